@@ -1,0 +1,9 @@
+"""Command module placeholder: its owner registers the real commands here."""
+
+from __future__ import annotations
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add this module's commands to the app."""

@@ -1,0 +1,25 @@
+"""Errors that the CLI turns into one-line messages and exit codes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class InputError(Exception):
+    """Bad input: a file that cannot be read as claimed, or an invalid option.
+
+    The CLI prints ``error: <path>: <message>`` and exits with code 2.
+    """
+
+    def __init__(self, path: str | Path | None, message: str) -> None:
+        self.path = None if path is None else str(path)
+        self.message = message
+        super().__init__(self.one_line())
+
+    def one_line(self) -> str:
+        text = " ".join(self.message.split())
+        return f"{self.path}: {text}" if self.path else text
+
+
+class AnalysisError(Exception):
+    """The input was fine but the analysis could not be carried out (exit code 1)."""
