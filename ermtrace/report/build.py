@@ -1,0 +1,262 @@
+"""Build the report dict (the content of report.json) from loop results.
+
+The report is plain JSON data following ``report.schema.json``; the HTML page and
+the command-line summary are rendered from it, so what a user sees and what a
+script reads cannot disagree.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import platform
+import sys
+from collections.abc import Iterable, Mapping, Sequence
+from datetime import UTC, datetime
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from ermtrace.report.curves import curves_records, mean_curves
+from ermtrace.report.schema import SCHEMA_NAME, SCHEMA_VERSION
+
+#: Packages whose versions can change the numbers of a report.
+VERSIONED_PACKAGES = (
+    "ermtrace",
+    "numpy",
+    "pandas",
+    "scikit-learn",
+    "scipy",
+    "joblib",
+    "numba",
+    "pymunk",
+    "mcap",
+    "mcap-ros2-support",
+    "mcap-ros1-support",
+    "rosbags",
+    "pyarrow",
+    "matplotlib",
+    "dask",
+    "distributed",
+)
+
+
+def package_versions() -> dict[str, str | None]:
+    """Python, platform and the installed versions of ``VERSIONED_PACKAGES``."""
+    out: dict[str, str | None] = {
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+    }
+    for package in VERSIONED_PACKAGES:
+        try:
+            out[package] = version(package)
+        except PackageNotFoundError:
+            out[package] = None
+    return out
+
+
+def sha256_file(path: Path) -> tuple[str, int]:
+    """SHA-256 hex digest and size of a file, or of every file under a folder.
+
+    A folder (a ROS 2 bag) hashes its files' relative names and contents in sorted
+    order, so the digest identifies the whole bag.
+    """
+    path = Path(path)
+    digest = hashlib.sha256()
+    size = 0
+    files = [path] if path.is_file() else sorted(p for p in path.rglob("*") if p.is_file())
+    for file in files:
+        if path.is_dir():
+            digest.update(str(file.relative_to(path)).encode("utf-8") + b"\0")
+        with file.open("rb") as handle:
+            for chunk in iter(lambda: handle.read(1 << 20), b""):
+                digest.update(chunk)
+                size += len(chunk)
+    return digest.hexdigest(), size
+
+
+def input_entry(
+    path: Path | str,
+    role: str,
+    fmt: str | None = None,
+    sha256: str | None = None,
+    size_bytes: int | None = None,
+) -> dict[str, Any]:
+    """One ``inputs`` entry; the checksum is computed unless given (e.g. by ingest)."""
+    if sha256 is None or size_bytes is None:
+        sha256, size_bytes = sha256_file(Path(path))
+    return {
+        "role": role,
+        "path": str(path),
+        "format": fmt,
+        "sha256": sha256,
+        "size_bytes": int(size_bytes),
+    }
+
+
+def purity(groups: Sequence[Sequence[str]], behaviours: Mapping[str, str | None] | None) -> float | None:
+    """Share of objects that sit in a group whose majority behaviour is their own.
+
+    ``sum over groups of (count of the group's most common class) / objects``: 1.0
+    when every group holds one behaviour class. None without ground truth for
+    every object.
+    """
+    if not behaviours:
+        return None
+    total = 0
+    agree = 0
+    for group in groups:
+        classes = [behaviours.get(m) for m in group]
+        if any(c is None for c in classes):
+            return None
+        counts: dict[str, int] = {}
+        for c in classes:
+            counts[str(c)] = counts.get(str(c), 0) + 1
+        agree += max(counts.values())
+        total += len(group)
+    return agree / total if total else None
+
+
+def _number(value: Any) -> float | None:
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _get(obj: Any, *names: str, default: Any = None) -> Any:
+    """First attribute or key of ``obj`` among ``names``."""
+    for attr in names:
+        if isinstance(obj, Mapping) and attr in obj:
+            return obj[attr]
+        if hasattr(obj, attr):
+            return getattr(obj, attr)
+    return default
+
+
+_ERROR_KEYS = [(a, b) for a in ("i", "j", "M") for b in ("i", "j", "M")]
+
+
+def evaluation_entry(estimate: Any) -> dict[str, Any]:
+    """One evaluated pair (a ``PairEstimate``) as report data, without error vectors."""
+    ids = list(_get(estimate, "pair", "ids"))
+    sizes = _get(estimate, "sizes")
+    if sizes is None:
+        sizes = [_get(estimate, "n_i"), _get(estimate, "n_j")]
+    means = _get(estimate, "e_bar", "means", "errors", "e", default={}) or {}
+    errors: dict[str, float | None] = {}
+    for key in _ERROR_KEYS:
+        value = means.get(key, means.get(",".join(key))) if isinstance(means, Mapping) else None
+        if value is not None:
+            errors[",".join(key)] = _number(value)
+    return {
+        "pair": [str(ids[0]), str(ids[1])],
+        "sizes": [int(sizes[0]), int(sizes[1])],
+        "er": _number(_get(estimate, "er")),
+        "p_i": _number(_get(estimate, "p_i")),
+        "p_j": _number(_get(estimate, "p_j")),
+        "errors": errors,
+        "passed": bool(_get(estimate, "passed")),
+        "failed": _get(estimate, "failed"),
+    }
+
+
+def merge_record_entry(record: Any, objects: Iterable[str]) -> dict[str, Any] | None:
+    """A ``MergeRecord`` as report data: evaluations, merges with members, groups.
+
+    Each merge lists the original objects on both sides; these are tracked from the
+    merge order, not parsed from ``M(a,b)`` ids (object names may contain commas).
+    """
+    if record is None:
+        return None
+    members: dict[str, list[str]] = {str(o): [str(o)] for o in objects}
+    merges = []
+    for order, merge in enumerate(_get(record, "merges", default=[]), start=1):
+        estimate = _get(merge, "estimate", "pair_estimate")
+        pair = _get(merge, "pair")
+        if pair is None and estimate is not None:
+            pair = _get(estimate, "pair", "ids")
+        a, b = (str(p) for p in pair)
+        new_id = str(_get(merge, "merged", "new_id", "id"))
+        sides = [members.get(a, [a]), members.get(b, [b])]
+        members[new_id] = sides[0] + sides[1]
+        source = estimate if estimate is not None else merge
+        merges.append(
+            {
+                "order": order,
+                "pair": [a, b],
+                "members": sides,
+                "merged": new_id,
+                "er": _number(_get(source, "er")),
+                "p_i": _number(_get(source, "p_i")),
+                "p_j": _number(_get(source, "p_j")),
+            }
+        )
+    return {
+        "evaluations": [evaluation_entry(e) for e in _get(record, "evaluations", default=[])],
+        "merges": merges,
+        "groups": [[str(m) for m in g] for g in _get(record, "groups", default=[])],
+    }
+
+
+def slice_entry(
+    strategy: str,
+    actions: int,
+    groups: Sequence[Sequence[str]],
+    record: Any,
+    ca: Mapping[str, float | None] | None,
+    box_average: float | None,
+    behaviours: Mapping[str, str | None] | None,
+    objects: Sequence[str],
+) -> dict[str, Any]:
+    """One ``slices`` entry."""
+    groups = [[str(m) for m in g] for g in groups]
+    return {
+        "strategy": str(strategy),
+        "actions": int(actions),
+        "groups": groups,
+        "purity": purity(groups, behaviours),
+        "ca": None if ca is None else {str(k): _number(v) for k, v in ca.items()},
+        "box_average": _number(box_average),
+        "merge_record": merge_record_entry(record, objects),
+    }
+
+
+def build_report(
+    *,
+    command: str,
+    inputs: Sequence[Mapping[str, Any]],
+    parameters: Mapping[str, Any],
+    seeds: Mapping[str, Any],
+    evaluation: Mapping[str, Any],
+    ground_truth: bool,
+    log: Mapping[str, Any] | None,
+    slices: Sequence[Mapping[str, Any]],
+    runs: pd.DataFrame,
+    repetitions: Sequence[Mapping[str, Any]] | None = None,
+    created: datetime | None = None,
+) -> dict[str, Any]:
+    """Assemble the report dict; ``runs`` is the runs table of ``report.curves``."""
+    created = created or datetime.now(UTC)
+    versions = package_versions()
+    report: dict[str, Any] = {
+        "schema": SCHEMA_NAME,
+        "schema_version": SCHEMA_VERSION,
+        "command": command,
+        "created_utc": created.strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "tool": {"name": "ermtrace", "version": versions.get("ermtrace") or "0.0.0"},
+        "versions": versions,
+        "inputs": [dict(i) for i in inputs],
+        "parameters": dict(parameters),
+        "seeds": dict(seeds),
+        "evaluation": dict(evaluation),
+        "ground_truth": bool(ground_truth),
+        "log": None if log is None else dict(log),
+        "slices": [dict(s) for s in slices],
+        "curves": curves_records(mean_curves(runs)),
+    }
+    if repetitions is not None:
+        report["repetitions"] = [dict(r) for r in repetitions]
+    return report

@@ -1,0 +1,44 @@
+"""The report.json schema: its version, where it lives, and validation.
+
+The schema file ships inside the package (``report.schema.json``) so that any
+installed ermtrace can check a report it or another version wrote. Bump
+``SCHEMA_VERSION`` (and the schema's ``schema_version`` const) on any change that
+an existing reader could misread; docs/report-schema.md lists the versions.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import cache
+from importlib import resources
+from typing import Any
+
+import jsonschema
+
+SCHEMA_NAME = "ermtrace-report"
+SCHEMA_VERSION = 1
+
+
+@cache
+def load_schema() -> dict[str, Any]:
+    """The report schema as a dict (JSON Schema draft 2020-12)."""
+    text = resources.files("ermtrace.report").joinpath("report.schema.json").read_text("utf-8")
+    return json.loads(text)
+
+
+def validate(report: dict[str, Any]) -> None:
+    """Raise ``jsonschema.ValidationError`` if ``report`` does not follow the schema."""
+    schema = load_schema()
+    validator = jsonschema.Draft202012Validator(
+        schema, format_checker=jsonschema.Draft202012Validator.FORMAT_CHECKER
+    )
+    validator.validate(report)
+
+
+def errors(report: dict[str, Any]) -> list[str]:
+    """Every schema violation in ``report``, one line each (empty when valid)."""
+    validator = jsonschema.Draft202012Validator(load_schema())
+    return [
+        f"{'/'.join(str(p) for p in err.absolute_path) or '<root>'}: {err.message}"
+        for err in sorted(validator.iter_errors(report), key=lambda e: list(e.absolute_path))
+    ]
