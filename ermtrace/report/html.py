@@ -18,6 +18,7 @@ import html
 import io
 import json
 import math
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
@@ -131,6 +132,8 @@ def _svg_text(fig: Figure, salt: str, css_class: str, label: str) -> str:
         fig.savefig(buf, format="svg", metadata={"Date": None})
     text = buf.getvalue()
     text = text[text.index("<svg") :]
+    # matplotlib's RDF block only names the generator; drop it to keep the page small.
+    text = re.sub(r"<metadata>.*?</metadata>\s*", "", text, count=1, flags=re.S)
     return text.replace(
         "<svg ", f"<svg class='{esc(css_class)}' role='img' aria-label='{esc(label)}' ", 1
     )

@@ -1,0 +1,66 @@
+"""report.html in headless Chromium: it loads without console errors, the plots are
+in the DOM, and the screenshot shows them (not a blank page)."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib import image
+from report_helpers import HOSTILE, sample_report
+
+from ermtrace.report import html
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+pytestmark = pytest.mark.skipif(
+    CHROMIUM is None, reason="chromium not installed (scripts/test.sh installs it as root)"
+)
+
+
+def chromium(tmp_path: Path, page: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    assert CHROMIUM is not None
+    cmd = [
+        CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+        "--no-first-run", "--disable-background-networking", "--disable-component-update",
+        "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}", "--enable-logging=stderr",
+        "--v=0", *args, page.as_uri(),
+    ]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
+
+
+def render_page(tmp_path: Path) -> Path:
+    page = tmp_path / "report.html"
+    page.write_text(html.render_html(sample_report(HOSTILE, repetitions=3)), encoding="utf-8")
+    return page
+
+
+def test_dom_has_plots_and_no_console_errors(tmp_path: Path) -> None:
+    page = render_page(tmp_path)
+    done = chromium(tmp_path, page, "--dump-dom")
+    assert done.returncode == 0, done.stderr[-2000:]
+    dom = done.stdout
+    assert 'class="plot curves-plot"' in dom
+    assert dom.count('class="plot merge-tree"') == 3
+    assert "<script" not in dom  # hostile names stayed text
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in dom
+    console = [line for line in done.stderr.splitlines() if ":CONSOLE" in line]
+    assert console == [], console
+
+
+def test_screenshot_shows_the_curves(tmp_path: Path) -> None:
+    page = render_page(tmp_path)
+    shot = tmp_path / "shot.png"
+    done = chromium(tmp_path, page, f"--screenshot={shot}", "--window-size=1200,1400")
+    assert done.returncode == 0 and shot.exists(), done.stderr[-2000:]
+    pixels = image.imread(shot)[..., :3]
+    assert pixels.shape[0] >= 1000 and pixels.shape[1] >= 1000
+    non_white = np.any(pixels < 0.95, axis=-1).mean()
+    assert non_white > 0.03, f"page looks blank ({non_white:.3%} non-white)"
+    # ERM's curve colour (#9467bd) and MergeAll's (#d62728) are drawn by the plot only.
+    for rgb in ((0x94, 0x67, 0xBD), (0xD6, 0x27, 0x28)):
+        target = np.array(rgb) / 255.0
+        close = np.all(np.abs(pixels - target) < 0.04, axis=-1).sum()
+        assert close > 50, f"no plotted pixels of colour {rgb}"
