@@ -1,0 +1,226 @@
+"""One simulated run: `simulate(scenario, actions, seed)` -> `SimRun`.
+
+The learning robot (`robot`) performs `actions` random actions among the scenario's
+objects. The run ends when action number `actions` starts, so the observations table
+has rows for steps 0..actions and gives exactly `actions` examples per object.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ermtrace.errors import InputError
+from simgen import __version__
+from simgen.arena import Arena, place
+from simgen.bodies import footprint_radius
+from simgen.controller import ACTIONS, Controller
+from simgen.observe import dist_ang
+from simgen.scenarios import PLACEMENT_GAP, Scenario
+
+MAX_ACTIONS = 100_000
+
+
+@dataclass
+class SimRun:
+    """Everything a run produced, before any file is written (architecture.md)."""
+
+    poses: pd.DataFrame  # t, object, x, y, yaw
+    actions: pd.DataFrame  # t, step, action, interrupted
+    cmd_vel: pd.DataFrame  # t, linear, angular
+    bumper: pd.DataFrame  # t, active
+    observations: pd.DataFrame  # step, object, dist, ang, action, behaviour, interrupted
+    metadata: dict[str, Any]
+    testgrid: pd.DataFrame | None = None  # x, y, heading, action, dist, ang, label
+    touched: dict[str, float] = field(default_factory=dict)  # object -> first contact time
+
+
+def valid_pose_rates(scenario: Scenario) -> list[int]:
+    """Pose rates (Hz) that sample the physics at a regular, exact period."""
+    hz = scenario.arena.control_hz * scenario.arena.substeps
+    return [r for r in range(1, hz + 1) if hz % r == 0]
+
+
+def random_chooser(rng: np.random.Generator) -> Callable[[], str]:
+    """Uniform random actions from a seeded generator."""
+
+    def choose() -> str:
+        return ACTIONS[int(rng.integers(len(ACTIONS)))]
+
+    return choose
+
+
+def build_arena(scenario: Scenario, seed: int) -> Arena:
+    """The arena with the learner and the scenario's objects at seeded random places."""
+    scenario.check_fits()
+    seq = np.random.SeedSequence(seed)
+    place_seq, learner_seq, *robot_seqs = seq.spawn(2 + len(scenario.objects))
+    rng = np.random.default_rng(place_seq)
+    radii = [footprint_radius("robot", scenario.robot)]
+    radii += [footprint_radius(o.kind, scenario.robot) for o in scenario.objects]
+    centres = place(rng, radii, scenario.arena.half, gap=PLACEMENT_GAP)
+    if centres is None:
+        raise InputError(None, f"scenario {scenario.name}: could not place {len(radii)} bodies "
+                         f"without overlap (seed {seed}); use fewer objects")
+    angles = rng.uniform(-np.pi, np.pi, size=len(radii))
+    arena = Arena(scenario.arena)
+    ctrl = Controller(scenario.robot, scenario.arena.control_dt,
+                      random_chooser(np.random.default_rng(learner_seq)))
+    arena.add_robot("robot", scenario.robot, tuple(centres[0]), float(angles[0]), ctrl)
+    for i, obj in enumerate(scenario.objects, start=1):
+        pos, ang = (float(centres[i, 0]), float(centres[i, 1])), float(angles[i])
+        if obj.kind == "robot":
+            params = scenario.robot.scaled(obj.speed)
+            c = Controller(params, scenario.arena.control_dt,
+                           random_chooser(np.random.default_rng(robot_seqs[i - 1])))
+            arena.add_robot(obj.name, params, pos, ang, c)
+        else:
+            arena.add_object(obj.name, obj.kind, pos, ang)
+    return arena
+
+
+def simulate(
+    scenario: Scenario,
+    actions: int = 100,
+    seed: int = 0,
+    pose_rate_hz: int | None = 30,
+    testgrid: bool = True,
+    progress: Callable[[int], None] | None = None,
+) -> SimRun:
+    """Run the scenario for `actions` learner actions; `pose_rate_hz=None` logs no pose stream.
+
+    `progress(step)` is called at every action start. With `testgrid`, the dense test
+    set of the learner's physics is attached (computed once per process, cached).
+    """
+    if isinstance(actions, bool) or not isinstance(actions, int) or not 1 <= actions <= MAX_ACTIONS:
+        raise InputError(None, f"actions must be an integer in 1..{MAX_ACTIONS}, got {actions!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError(None, f"seed must be a non-negative integer, got {seed!r}")
+    rates = valid_pose_rates(scenario)
+    if pose_rate_hz is not None and pose_rate_hz not in rates:
+        raise InputError(None, f"pose rate must divide the {rates[-1]} Hz physics rate "
+                         f"(one of {', '.join(map(str, rates))}), got {pose_rate_hz!r}")
+    arena = build_arena(scenario, seed)
+    learner = arena.agents[0]
+    n_bodies = len(arena.bodies)
+    physics_hz = scenario.arena.control_hz * scenario.arena.substeps
+    sample_every = physics_hz // pose_rate_hz if pose_rate_hz else 0
+
+    pose_t: list[float] = []
+    pose_state: list[np.ndarray] = []
+    act_t: list[float] = []
+    act_name: list[str] = []
+    act_cut: list[bool] = []
+    step_state: list[np.ndarray] = []
+    tick_t: list[float] = []
+    tick_cmd: list[tuple[float, float]] = []
+    tick_bump: list[bool] = []
+
+    def sample() -> None:
+        if sample_every and arena.step_count % sample_every == 0:
+            pose_t.append(arena.time)
+            pose_state.append(arena.state())
+
+    while True:
+        arena.control()
+        c = learner.controller
+        if c.cut:
+            act_cut[-1] = True
+        t = arena.time
+        sample()
+        if c.started is not None:
+            act_t.append(t)
+            act_name.append(c.started)
+            act_cut.append(False)
+            step_state.append(arena.state() if not pose_state or pose_t[-1] != t else pose_state[-1])
+            if progress is not None:
+                progress(len(act_t) - 1)
+            if len(act_t) == actions + 1:
+                break
+        tick_t.append(t)
+        tick_cmd.append((learner.linear, learner.angular))
+        tick_bump.append(c.manoeuvring)
+        for k in range(scenario.arena.substeps):
+            arena.step()
+            if k < scenario.arena.substeps - 1:
+                sample()
+
+    names = arena.names
+    poses = _pose_frame(pose_t, pose_state, names)
+    steps = np.arange(len(act_t))
+    actions_df = pd.DataFrame({
+        "t": np.asarray(act_t, dtype=float),
+        "step": steps.astype(np.int64),
+        "action": pd.array(act_name, dtype=object),
+        "interrupted": np.asarray(act_cut, dtype=bool),
+    })
+    states = np.stack(step_state)  # (steps, bodies, 3)
+    dist, ang = dist_ang(states[:, :1, 0], states[:, :1, 1], states[:, :1, 2],
+                         states[:, 1:, 0], states[:, 1:, 1])
+    k = n_bodies - 1
+    behaviours = scenario.behaviours
+    observations = pd.DataFrame({
+        "step": np.repeat(steps, k).astype(np.int64),
+        "object": pd.array(np.tile(np.asarray(names[1:], dtype=object), len(steps)), dtype=object),
+        "dist": dist.ravel(),
+        "ang": ang.ravel(),
+        "action": pd.array(np.repeat(np.asarray(act_name, dtype=object), k), dtype=object),
+        "behaviour": pd.array([behaviours[n] for n in names[1:]] * len(steps), dtype=object),
+        "interrupted": np.repeat(np.asarray(act_cut, dtype=bool), k),
+    })
+    cmd = np.asarray(tick_cmd, dtype=float).reshape(-1, 2)
+    run = SimRun(
+        poses=poses,
+        actions=actions_df,
+        cmd_vel=pd.DataFrame({"t": np.asarray(tick_t), "linear": cmd[:, 0], "angular": cmd[:, 1]}),
+        bumper=pd.DataFrame({"t": np.asarray(tick_t), "active": np.asarray(tick_bump, dtype=bool)}),
+        observations=observations,
+        metadata=_metadata(scenario, seed, actions, pose_rate_hz, arena),
+        touched=dict(arena.touched),
+    )
+    if testgrid:
+        from simgen.testgrid import cached_testgrid
+
+        run.testgrid = cached_testgrid(scenario.robot, scenario.arena)
+    return run
+
+
+def _pose_frame(times: list[float], states: list[np.ndarray], names: list[str]) -> pd.DataFrame:
+    if not states:
+        return pd.DataFrame({"t": pd.Series([], dtype=float), "object": pd.Series([], dtype=object),
+                             "x": pd.Series([], dtype=float), "y": pd.Series([], dtype=float),
+                             "yaw": pd.Series([], dtype=float)})
+    arr = np.stack(states)  # (samples, bodies, 3)
+    n, b = arr.shape[:2]
+    return pd.DataFrame({
+        "t": np.repeat(np.asarray(times, dtype=float), b),
+        "object": pd.array(np.tile(np.asarray(names, dtype=object), n), dtype=object),
+        "x": arr[:, :, 0].ravel(),
+        "y": arr[:, :, 1].ravel(),
+        "yaw": arr[:, :, 2].ravel(),
+    })
+
+
+def _metadata(scenario: Scenario, seed: int, actions: int, pose_rate_hz: int | None,
+              arena: Arena) -> dict[str, Any]:
+    objects = {o.name: o.to_dict() for o in scenario.objects}
+    return {
+        "generator": "simgen",
+        "scenario": scenario.name,
+        "scenario_spec": scenario.to_dict(),
+        "seed": seed,
+        "simgen_version": __version__,
+        "arena": scenario.arena.to_dict(),
+        "robot": scenario.robot.to_dict(),
+        "behaviours": scenario.behaviours,
+        "objects": objects,
+        "actions": actions,
+        "pose_rate_hz": pose_rate_hz,
+        "frame": "world",
+        "angles": "REP-103: yaw and ang counter-clockwise positive; ang in degrees (-180, 180]",
+        "duration_s": arena.time,
+    }

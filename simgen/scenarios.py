@@ -1,0 +1,207 @@
+"""Scenarios: which objects share the arena with the learning robot.
+
+The paper's five (1B, 2B, 4B, 4B4R, 4B8R: boxes and faster mobile robots), any
+`--boxes N --robots M` mix, and TOML scenario files for worlds the paper never tried
+(robots of several speeds, cylinders, light balls that roll when pushed).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from ermtrace.errors import InputError
+from simgen.arena import ArenaParams
+from simgen.bodies import OBJECT_KINDS, OBJECT_PARAMS, RobotParams, footprint_radius
+
+MOBILE_SPEED_FACTOR = 3.0
+"""Other mobile robots move this many times faster than the learner (paper: "substantially")."""
+
+KINDS = (*OBJECT_KINDS, "robot")
+DEFAULT_BEHAVIOUR = {"box": "static", "cylinder": "static", "ball": "rolling", "robot": "moving"}
+MAX_OBJECTS = 200
+PLACEMENT_GAP = 0.04  # m of free floor kept between initial footprints
+MAX_FILL = 0.4  # at most this share of the floor covered by footprints plus gaps
+
+_NAME = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
+_BEHAVIOUR = re.compile(r"^[A-Za-z0-9_.-]{1,40}$")
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """One object besides the learner: its id, kind, ground-truth class and speed factor."""
+
+    name: str
+    kind: str
+    behaviour: str
+    speed: float = 1.0  # robots only: multiple of the learner's speeds
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        if self.kind != "robot":
+            del d["speed"]
+        return d
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A world: the objects, the learner's parameters and the arena."""
+
+    name: str
+    objects: tuple[ObjectSpec, ...]
+    robot: RobotParams = field(default_factory=RobotParams)
+    arena: ArenaParams = field(default_factory=ArenaParams)
+
+    @property
+    def behaviours(self) -> dict[str, str]:
+        return {o.name: o.behaviour for o in self.objects}
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "objects": [o.to_dict() for o in self.objects]}
+
+    def check_fits(self) -> None:
+        """Raise InputError when the objects cannot be placed without overlap."""
+        radii = [footprint_radius("robot", self.robot)]
+        radii += [footprint_radius(o.kind, self.robot) for o in self.objects]
+        covered = sum(math.pi * (r + PLACEMENT_GAP / 2) ** 2 for r in radii)
+        floor = self.arena.size**2
+        if len(self.objects) > MAX_OBJECTS or covered > MAX_FILL * floor:
+            raise InputError(
+                None,
+                f"scenario {self.name}: {len(self.objects)} objects and the robot do not fit "
+                f"in the {self.arena.size:g} m x {self.arena.size:g} m arena "
+                f"(they would cover {covered / floor:.0%} of the floor; at most {MAX_FILL:.0%})",
+            )
+
+
+def from_counts(boxes: int, robots: int, speed: float = MOBILE_SPEED_FACTOR) -> Scenario:
+    """`boxes` boxes and `robots` mobile robots, named like the paper's scenarios."""
+    for what, n in (("boxes", boxes), ("robots", robots)):
+        if isinstance(n, bool) or not isinstance(n, int) or n < 0 or n > MAX_OBJECTS:
+            raise InputError(None, f"--{what} must be an integer in 0..{MAX_OBJECTS}, got {n!r}")
+    objs = [ObjectSpec(f"box{i + 1}", "box", "static") for i in range(boxes)]
+    objs += [ObjectSpec(f"mobile{i + 1}", "robot", "moving", speed) for i in range(robots)]
+    name = f"{boxes}B" + (f"{robots}R" if robots else "")
+    scenario = Scenario(name, tuple(objs))
+    scenario.check_fits()
+    return scenario
+
+
+PAPER_SCENARIOS: dict[str, tuple[int, int]] = {
+    "1B": (1, 0),
+    "2B": (2, 0),
+    "4B": (4, 0),
+    "4B4R": (4, 4),
+    "4B8R": (4, 8),
+}
+
+
+def builtin(name: str) -> Scenario:
+    """One of the paper's scenarios by name (case-insensitive)."""
+    key = name.strip().upper()
+    if key not in PAPER_SCENARIOS:
+        known = ", ".join(PAPER_SCENARIOS)
+        raise InputError(None, f"unknown scenario {name!r} (known: {known}; or --boxes/--robots, --scenario-file)")
+    return from_counts(*PAPER_SCENARIOS[key])
+
+
+def _check_keys(path: Path, where: str, table: dict[str, Any], allowed: set[str]) -> None:
+    extra = sorted(set(table) - allowed)
+    if extra:
+        raise InputError(path, f"{where}: unknown key(s) {', '.join(extra)} (allowed: {', '.join(sorted(allowed))})")
+
+
+def _number(path: Path, where: str, value: Any, lo: float, hi: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise InputError(path, f"{where} must be a number, got {value!r}")
+    if not lo < value <= hi:
+        raise InputError(path, f"{where} must be in ({lo:g}, {hi:g}], got {value!r}")
+    return float(value)
+
+
+def _robot_params(path: Path, table: Any) -> RobotParams:
+    if not isinstance(table, dict):
+        raise InputError(path, "[robot] must be a table")
+    names = {f.name for f in fields(RobotParams)}
+    _check_keys(path, "[robot]", table, names)
+    degrees = {"turn_rate", "avoid_turn_rate", "bumper_half_angle"}
+    limits = {"radius": (0.0, 0.2), "mass": (0.0, 100.0), "bumper_half_angle": (0.0, 90.0)}
+    values: dict[str, float] = {}
+    for key, value in table.items():
+        lo, hi = limits.get(key, (0.0, 10.0) if key.endswith("duration") else (0.0, 1000.0))
+        v = _number(path, f"[robot] {key}", value, lo, hi)
+        values[key] = math.radians(v) if key in degrees else v
+    return RobotParams(**values)
+
+
+def load_file(path: str | Path) -> Scenario:
+    """Read and validate a TOML scenario file (format in docs/simgen.md)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(path, "scenario file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(path, f"cannot read scenario file: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(path, f"malformed TOML: {exc}") from None
+    _check_keys(path, "top level", data, {"name", "robot", "objects"})
+    name = data.get("name", path.stem)
+    if not isinstance(name, str) or not _BEHAVIOUR.match(name):
+        raise InputError(path, f"name must be 1-40 characters of letters, digits, _.-; got {name!r}")
+    robot = _robot_params(path, data["robot"]) if "robot" in data else RobotParams()
+    groups = data.get("objects", [])
+    if not isinstance(groups, list) or not all(isinstance(g, dict) for g in groups):
+        raise InputError(path, "objects must be an array of tables ([[objects]])")
+    objs: list[ObjectSpec] = []
+    seen: set[str] = set()
+    counters: dict[str, int] = {}
+    for i, g in enumerate(groups, start=1):
+        where = f"[[objects]] #{i}"
+        _check_keys(path, where, g, {"kind", "count", "behaviour", "speed", "name"})
+        kind = g.get("kind")
+        if kind not in KINDS:
+            raise InputError(path, f"{where}: kind must be one of {', '.join(KINDS)}, got {kind!r}")
+        count = g.get("count", 1)
+        if isinstance(count, bool) or not isinstance(count, int) or not 0 <= count <= MAX_OBJECTS:
+            raise InputError(path, f"{where}: count must be an integer in 0..{MAX_OBJECTS}, got {count!r}")
+        behaviour = g.get("behaviour", DEFAULT_BEHAVIOUR[kind])
+        if not isinstance(behaviour, str) or not _BEHAVIOUR.match(behaviour):
+            raise InputError(path, f"{where}: behaviour must be 1-40 characters of letters, digits, _.-; got {behaviour!r}")
+        speed = 1.0
+        if kind == "robot":
+            speed = _number(path, f"{where} speed", g.get("speed", MOBILE_SPEED_FACTOR), 0.0, 20.0)
+        elif "speed" in g:
+            raise InputError(path, f"{where}: speed applies to kind = \"robot\" only")
+        prefix = g.get("name", "mobile" if kind == "robot" else kind)
+        if not isinstance(prefix, str) or not _NAME.match(prefix) or prefix == "robot":
+            raise InputError(path, f"{where}: name must match [a-z][a-z0-9_]* (not 'robot'), got {prefix!r}")
+        for _ in range(count):
+            counters[prefix] = counters.get(prefix, 0) + 1
+            obj_name = f"{prefix}{counters[prefix]}"
+            if obj_name in seen:
+                raise InputError(path, f"{where}: object name {obj_name} is used twice")
+            seen.add(obj_name)
+            objs.append(ObjectSpec(obj_name, kind, behaviour, speed))
+    scenario = Scenario(name, tuple(objs), robot=robot)
+    try:
+        scenario.check_fits()
+    except InputError as exc:
+        raise InputError(path, exc.message) from None
+    return scenario
+
+
+__all__ = [
+    "MOBILE_SPEED_FACTOR",
+    "OBJECT_PARAMS",
+    "PAPER_SCENARIOS",
+    "ObjectSpec",
+    "Scenario",
+    "builtin",
+    "from_counts",
+    "load_file",
+]

@@ -1,0 +1,92 @@
+"""The paper's dense test set: 10 x 10 start positions x 12 headings x 3 actions = 3600.
+
+One box in the centre of the arena; the learning robot starts at each grid position
+and heading, executes one action in the same physics as the runs (bumper manoeuvre
+included), and the example is labelled by the sign of the change of its distance to
+the box, measured when the next action would start.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Iterator
+
+import numpy as np
+import pandas as pd
+
+from simgen.arena import Arena, ArenaParams
+from simgen.bodies import RobotParams
+from simgen.controller import ACTIONS, Controller
+from simgen.observe import dist_ang, label
+
+GRID_SIZE = 10
+GRID_EXTENT = 0.8  # m: start positions span [-0.8, 0.8] in x and y (box at the origin)
+HEADINGS_DEG = tuple(range(0, 360, 30))
+
+
+def grid_points(extent: float = GRID_EXTENT, n: int = GRID_SIZE) -> np.ndarray:
+    """The n start coordinates used for both x and y."""
+    return np.linspace(-extent, extent, n)
+
+
+def _scripted(first: str) -> Callable[[], str]:
+    seq: Iterator[str] = iter((first,))
+
+    def choose() -> str:
+        return next(seq, "straight")
+
+    return choose
+
+
+def execute(
+    robot: RobotParams, arena_params: ArenaParams, x: float, y: float, heading: float, action: str
+) -> tuple[float, float, float]:
+    """Run one action from (x, y, heading rad) next to a box at the origin.
+
+    Returns (dist, ang, dist after the action incl. any bumper manoeuvre).
+    """
+    arena = Arena(arena_params)
+    arena.add_object("box", "box", (0.0, 0.0), 0.0)
+    ctrl = Controller(robot, arena_params.control_dt, _scripted(action))
+    agent = arena.add_robot("robot", robot, (x, y), heading, ctrl)
+    arena.control()
+    d0, a0 = dist_ang(x, y, heading, 0.0, 0.0)
+    while True:
+        for _ in range(arena_params.substeps):
+            arena.step()
+        arena.control()
+        if ctrl.started is not None:
+            break
+    box = arena.bodies[0].position
+    p = agent.body.position
+    d1, _ = dist_ang(p.x, p.y, agent.body.angle, box.x, box.y)
+    return float(d0), float(a0), float(d1)
+
+
+def testgrid(
+    robot: RobotParams | None = None,
+    arena_params: ArenaParams | None = None,
+    extent: float = GRID_EXTENT,
+    n: int = GRID_SIZE,
+) -> pd.DataFrame:
+    """The dense test set: columns x, y, heading (deg), action, dist, ang, label."""
+    robot = robot or RobotParams()
+    arena_params = arena_params or ArenaParams()
+    coords = grid_points(extent, n)
+    rows: list[tuple[float, float, float, str, float, float, float]] = []
+    for x in coords:
+        for y in coords:
+            for h in HEADINGS_DEG:
+                for action in ACTIONS:
+                    d0, a0, d1 = execute(robot, arena_params, float(x), float(y), np.radians(h), action)
+                    rows.append((float(x), float(y), float(h), action, d0, a0, d1))
+    df = pd.DataFrame(rows, columns=["x", "y", "heading", "action", "dist", "ang", "dist_next"])
+    df["label"] = pd.array(label(df["dist"].to_numpy(), df["dist_next"].to_numpy()), dtype=object)
+    df["action"] = df["action"].astype(object)
+    return df.drop(columns="dist_next")
+
+
+@functools.lru_cache(maxsize=4)
+def cached_testgrid(robot: RobotParams, arena_params: ArenaParams) -> pd.DataFrame:
+    """`testgrid` computed once per process for the given physics (callers must not mutate)."""
+    return testgrid(robot, arena_params)
