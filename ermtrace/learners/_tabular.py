@@ -1,0 +1,202 @@
+"""Reading a learner's input table into continuous and nominal parts.
+
+The paper's learners take a pandas DataFrame directly: numeric columns are
+continuous, categorical/string/bool columns nominal. A column's nominal value list
+comes from its Categorical categories when it has them (so every fit sees the same
+values, including ones absent from the training rows), otherwise from the sorted
+distinct training values. Plain numpy input is all continuous.
+
+Everything here validates: NaN, inf, empty tables and mismatched lengths raise
+``ValueError`` with a message naming the column.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import pandas as pd
+
+Kind = Literal["continuous", "nominal"]
+
+
+@dataclass(frozen=True)
+class Column:
+    """One input column: its name, kind and (nominal only) its value list."""
+
+    name: Hashable
+    kind: Kind
+    values: tuple[Any, ...] = ()
+
+
+@dataclass(frozen=True)
+class Schema:
+    """The columns a learner was fitted on, in input order."""
+
+    columns: tuple[Column, ...]
+    from_frame: bool
+
+    @property
+    def continuous(self) -> list[int]:
+        """Positions of the continuous columns."""
+        return [i for i, c in enumerate(self.columns) if c.kind == "continuous"]
+
+    @property
+    def nominal(self) -> list[int]:
+        """Positions of the nominal columns."""
+        return [i for i, c in enumerate(self.columns) if c.kind == "nominal"]
+
+    @property
+    def names(self) -> list[Hashable]:
+        return [c.name for c in self.columns]
+
+
+@dataclass(frozen=True)
+class Encoded:
+    """A table as arrays: continuous values and nominal value indices.
+
+    ``nominal[r, j]`` indexes ``schema.columns[schema.nominal[j]].values``; -1 marks a
+    value outside the list (unseen in training), which learners skip or zero.
+    """
+
+    continuous: np.ndarray  # float64, (n, n_continuous)
+    nominal: np.ndarray  # int64, (n, n_nominal)
+
+    @property
+    def n_rows(self) -> int:
+        return int(self.continuous.shape[0])
+
+
+def _is_nominal(series: pd.Series) -> bool:
+    dtype = series.dtype
+    if isinstance(dtype, pd.CategoricalDtype) or pd.api.types.is_bool_dtype(dtype):
+        return True
+    return not pd.api.types.is_numeric_dtype(dtype)
+
+
+def _as_frame(X: Any) -> tuple[pd.DataFrame, bool]:
+    if isinstance(X, pd.DataFrame):
+        return X, True
+    arr = np.asarray(X)
+    if arr.ndim != 2:
+        raise ValueError(f"X must be a 2-D table; got an array with {arr.ndim} dimension(s)")
+    if not np.issubdtype(arr.dtype, np.number) or np.issubdtype(arr.dtype, np.complexfloating):
+        raise ValueError(
+            f"numpy X must be real numeric (all columns continuous); got dtype {arr.dtype}; "
+            "pass a DataFrame for nominal columns"
+        )
+    return pd.DataFrame(arr.astype(np.float64, copy=False)), False
+
+
+def infer_schema(X: Any) -> Schema:
+    """The schema a fit on ``X`` uses (kinds and nominal value lists)."""
+    frame, from_frame = _as_frame(X)
+    if frame.shape[0] == 0:
+        raise ValueError("empty input: X has no rows")
+    if not frame.columns.is_unique:
+        raise ValueError("X has duplicate column names")
+    columns: list[Column] = []
+    for name in frame.columns:
+        series = frame[name]
+        if not _is_nominal(series):
+            columns.append(Column(name, "continuous"))
+            continue
+        if series.isna().any():
+            raise ValueError(f"column {name!r} has missing (NaN/None) values")
+        if isinstance(series.dtype, pd.CategoricalDtype):
+            values = tuple(series.cat.categories)
+        elif pd.api.types.is_bool_dtype(series.dtype):
+            values = (False, True)
+        else:
+            try:
+                values = tuple(sorted(pd.unique(series)))
+            except TypeError as exc:
+                raise ValueError(f"column {name!r} mixes values that cannot be ordered") from exc
+        columns.append(Column(name, "nominal", values))
+    return Schema(tuple(columns), from_frame)
+
+
+def encode(X: Any, schema: Schema) -> Encoded:
+    """``X`` as arrays on ``schema`` (columns by name for a DataFrame, by position otherwise)."""
+    frame, from_frame = _as_frame(X)
+    if frame.shape[0] == 0:
+        raise ValueError("empty input: X has no rows")
+    if from_frame and schema.from_frame:
+        missing = [c.name for c in schema.columns if c.name not in frame.columns]
+        if missing:
+            raise ValueError(f"X lacks the column(s) the learner was fitted on: {missing}")
+        frame = frame[schema.names]
+    else:
+        if frame.shape[1] != len(schema.columns):
+            raise ValueError(
+                f"X has {frame.shape[1]} columns; the learner was fitted on {len(schema.columns)}"
+            )
+        if not from_frame and schema.nominal:
+            raise ValueError("numpy X cannot carry nominal columns; pass a DataFrame")
+        frame = frame.set_axis(schema.names, axis=1)
+    n = frame.shape[0]
+    cont = np.empty((n, len(schema.continuous)), dtype=np.float64)
+    for j, i in enumerate(schema.continuous):
+        col = schema.columns[i]
+        series = frame[col.name]
+        if _is_nominal(series):
+            raise ValueError(f"column {col.name!r} was continuous in training but is not numeric")
+        values = series.to_numpy(dtype=np.float64, na_value=np.nan)
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"column {col.name!r} has NaN or infinite values")
+        cont[:, j] = values
+    nom = np.empty((n, len(schema.nominal)), dtype=np.int64)
+    for j, i in enumerate(schema.nominal):
+        col = schema.columns[i]
+        series = frame[col.name]
+        if series.isna().any():
+            raise ValueError(f"column {col.name!r} has missing (NaN/None) values")
+        lookup = {v: k for k, v in enumerate(col.values)}
+        nom[:, j] = [lookup.get(v, -1) for v in series.tolist()]
+    return Encoded(cont, nom)
+
+
+def encode_labels(y: Any, n_rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(classes, codes)``: classes are y's categories if Categorical, else ``np.unique(y)``."""
+    if isinstance(y, pd.Series | pd.Categorical | pd.Index) and isinstance(
+        y.dtype, pd.CategoricalDtype
+    ):
+        cat = pd.Categorical(y)
+        if len(cat) != n_rows:
+            raise ValueError(f"y has {len(cat)} labels for {n_rows} rows of X")
+        if (cat.codes < 0).any():
+            raise ValueError("y has missing labels")
+        return np.asarray(cat.categories, dtype=object), cat.codes.astype(np.int64)
+    arr = np.asarray(y.to_numpy() if isinstance(y, pd.Series) else y)
+    if arr.ndim != 1:
+        raise ValueError(f"y must be one-dimensional; got shape {arr.shape}")
+    if len(arr) != n_rows:
+        raise ValueError(f"y has {len(arr)} labels for {n_rows} rows of X")
+    if len(arr) == 0:
+        raise ValueError("empty input: y has no labels")
+    if pd.isna(arr).any():
+        raise ValueError("y has missing labels")
+    try:
+        classes, codes = np.unique(arr, return_inverse=True)
+    except TypeError as exc:
+        raise ValueError("y mixes labels that cannot be ordered") from exc
+    return classes, codes.astype(np.int64).ravel()
+
+
+def take_rows(X: Any, rows: Sequence[int] | np.ndarray) -> Any:
+    """Rows of ``X`` by position, keeping its type (DataFrame dtypes, Categoricals)."""
+    if isinstance(X, pd.DataFrame):
+        return X.iloc[np.asarray(rows)]
+    return np.asarray(X)[np.asarray(rows)]
+
+
+def take_labels(y: Any, rows: Sequence[int] | np.ndarray) -> Any:
+    """Labels of ``y`` by position, keeping a Categorical's categories."""
+    idx = np.asarray(rows)
+    if isinstance(y, pd.Series):
+        return y.iloc[idx]
+    if isinstance(y, pd.Categorical):
+        return y[idx]
+    return np.asarray(y)[idx]

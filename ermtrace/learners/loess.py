@@ -1,0 +1,339 @@
+"""LOESS estimate of P(class | continuous attribute), as Orange 2's naive Bayes used it.
+
+``fit_loess(x, y, n_classes)`` returns a :class:`LoessCurve`: evaluation points (the
+distinct training values, or ``n_points`` of them evenly spaced by rank) and, at each,
+a class distribution from a tricube-weighted local linear regression of each class's
+0/1 indicator on x over the ``window_size(N, proportion)`` nearest examples, squashed
+into (0, 1) and normalised. The curve interpolates linearly between points and holds
+the end values outside. ``../shared/spec/learners.md`` is the reference; docs/learners.md
+lists where this departs from Orange 2's code.
+
+The window kernel (:func:`loess_at`) takes the index of one sorted example to leave
+out, so leave-one-out (:mod:`ermtrace.learners.nbc`) evaluates the reduced data's curve
+with exactly the arithmetic a refit performs, in the same order.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+#: Evaluation points per curve when an attribute has more distinct values (learners.md).
+DEFAULT_N_POINTS = 50
+#: Weighted variance of x below which a window's fit is its weighted class frequencies.
+VARIANCE_FLOOR = 1e-10
+_LN9 = math.log(9.0)
+
+
+def window_size(n: int, proportion: float) -> int:
+    """Examples in a LOESS window: ceil(n * proportion), at least 3, at most n.
+
+    The product is rounded to 9 decimals first so that e.g. 30 * 0.1 (which is
+    3.0000000000000004 in binary floating point) gives 3, as the arithmetic intends.
+    """
+    if n <= 0:
+        raise ValueError("window_size needs at least one example")
+    k = max(3, math.ceil(round(n * proportion, 9)))
+    return min(k, n)
+
+
+@numba.njit(cache=True)
+def selected_rank(j: int, m: int, n_points: int) -> int:
+    """Rank (among ``m`` sorted distinct values) of evaluation point ``j``.
+
+    All ranks when ``m <= n_points``; otherwise ``round(j (m-1) / (n_points-1))``
+    with halves rounded up, in integer arithmetic, so ranks 0 and m-1 are always
+    included and the points are strictly increasing.
+    """
+    if m <= n_points:
+        return j
+    return (2 * j * (m - 1) + (n_points - 1)) // (2 * (n_points - 1))
+
+
+@numba.njit(cache=True)
+def squash(v: float) -> float:
+    """Orange's logistic squashing of a fitted value into (0, 1) beyond [0.1, 0.9]."""
+    if v > 0.9:
+        return 1.0 / (1.0 + math.exp(-10.0 * (v - 0.9) * _LN9 - _LN9))
+    if v < 0.1:
+        return 1.0 / (1.0 + math.exp(10.0 * (0.1 - v) * _LN9 + _LN9))
+    return v
+
+
+@numba.njit(cache=True)
+def loess_at(
+    xs: np.ndarray, ys: np.ndarray, n_classes: int, point: float, k: int, skip: int, out: np.ndarray
+) -> None:
+    """Class distribution of the LOESS curve at ``point`` into ``out`` (length n_classes).
+
+    ``xs`` are the attribute's training values sorted ascending (stably), ``ys`` their
+    class codes; ``skip`` is a position in ``xs`` to treat as absent (-1: none);
+    ``k`` is the window size for the remaining examples (``window_size``).
+    The window is the k nearest examples; h is the k-th smallest distance; every
+    example at distance <= h is in it (those at h weigh 0, so ties at the edge do not
+    matter). h == 0 (one distinct value) gives the window's class frequencies.
+    """
+    n = xs.shape[0]
+    r = np.searchsorted(xs, point)
+    left = r - 1
+    h = 0.0
+    taken = 0
+    while taken < k:
+        if left == skip:
+            left -= 1
+        if r == skip:
+            r += 1
+        dl = abs(xs[left] - point) if left >= 0 else np.inf
+        dr = abs(xs[r] - point) if r < n else np.inf
+        if dl <= dr:
+            h = dl
+            left -= 1
+        else:
+            h = dr
+            r += 1
+        taken += 1
+    while left >= 0 and (left == skip or abs(xs[left] - point) <= h):
+        left -= 1
+    while r < n and (r == skip or abs(xs[r] - point) <= h):
+        r += 1
+    lo = left + 1
+    hi = r
+    for c in range(n_classes):
+        out[c] = 0.0
+    if h == 0.0:
+        count = 0.0
+        for j in range(lo, hi):
+            if j != skip:
+                out[ys[j]] += 1.0
+                count += 1.0
+        for c in range(n_classes):
+            out[c] = out[c] / count
+    else:
+        sw = 0.0
+        swx = 0.0
+        for j in range(lo, hi):
+            if j == skip:
+                continue
+            u = abs(xs[j] - point) / h
+            if u >= 1.0:
+                continue
+            t = 1.0 - u * u * u
+            w = t * t * t
+            sw += w
+            swx += w * xs[j]
+            out[ys[j]] += w
+        mx = swx / sw
+        sxx = 0.0
+        sxy = np.zeros(n_classes)
+        for j in range(lo, hi):
+            if j == skip:
+                continue
+            u = abs(xs[j] - point) / h
+            if u >= 1.0:
+                continue
+            t = 1.0 - u * u * u
+            w = t * t * t
+            dx = xs[j] - mx
+            sxx += w * dx * dx
+            sxy[ys[j]] += w * dx
+        if sxx / sw < VARIANCE_FLOOR:
+            for c in range(n_classes):
+                out[c] = out[c] / sw
+        else:
+            for c in range(n_classes):
+                out[c] = out[c] / sw + sxy[c] / sxx * (point - mx)
+    total = 0.0
+    for c in range(n_classes):
+        out[c] = squash(out[c])
+        total += out[c]
+    for c in range(n_classes):
+        out[c] = out[c] / total
+
+
+@numba.njit(cache=True)
+def _curve_values(
+    xs: np.ndarray, ys: np.ndarray, n_classes: int, points: np.ndarray, k: int
+) -> np.ndarray:
+    values = np.empty((points.shape[0], n_classes))
+    for p in range(points.shape[0]):
+        loess_at(xs, ys, n_classes, points[p], k, -1, values[p])
+    return values
+
+
+def evaluation_points(distinct: np.ndarray, n_points: int = DEFAULT_N_POINTS) -> np.ndarray:
+    """The curve's x positions, from the sorted distinct training values."""
+    m = len(distinct)
+    count = min(m, n_points)
+    ranks = np.array([selected_rank(j, m, n_points) for j in range(count)], dtype=np.int64)
+    return distinct[ranks]
+
+
+def interpolate(
+    x: np.ndarray, x1: np.ndarray, x2: np.ndarray, v1: np.ndarray, v2: np.ndarray
+) -> np.ndarray:
+    """Linear interpolation between (x1, v1) and (x2, v2); exactly v1 where x == x1.
+
+    Arrays: x, x1, x2 of shape (n,); v1, v2 of shape (n, n_classes). Rows with
+    x == x1 take v1 whatever x2 is (so callers may pass x2 == x1 there).
+    """
+    same = x == x1
+    span = np.where(same, 1.0, x2 - x1)
+    frac = np.where(same, 0.0, x - x1)[:, None]
+    inner = v1 + frac * (v2 - v1) / span[:, None]
+    return np.where(same[:, None], v1, inner)
+
+
+@dataclass(frozen=True)
+class LoessCurve:
+    """P(class | x) at evaluation points; call it to evaluate anywhere."""
+
+    points: np.ndarray  # (m,), strictly increasing
+    values: np.ndarray  # (m, n_classes), rows sum to 1
+
+    def bracket(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Indices (j1, j2) of the points used for each x (j1 == j2 at or beyond an end)."""
+        m = len(self.points)
+        j = np.searchsorted(self.points, x, side="right") - 1
+        j1 = np.clip(j, 0, m - 1)
+        j2 = np.where((j >= 0) & (j < m - 1), j + 1, j1)
+        return j1, j2
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Class distributions at ``x``: interpolated inside, end values outside."""
+        x = np.asarray(x, dtype=np.float64)
+        j1, j2 = self.bracket(x)
+        x1 = self.points[j1]
+        # Clamped rows evaluate as "at x1" so they take the end point's value.
+        x_eff = np.where(j1 == j2, x1, x)
+        return interpolate(x_eff, x1, self.points[j2], self.values[j1], self.values[j2])
+
+
+def sorted_training(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(order, xs, ys)``: stable sort of the training values and their class codes."""
+    order = np.argsort(x, kind="stable")
+    return order, np.ascontiguousarray(x[order]), np.ascontiguousarray(y[order])
+
+
+def fit_loess(
+    x: np.ndarray,
+    y: np.ndarray,
+    n_classes: int,
+    window_proportion: float = 0.1,
+    n_points: int = DEFAULT_N_POINTS,
+) -> LoessCurve:
+    """LOESS curve of P(class | x) from values ``x`` and class codes ``y`` in [0, n_classes)."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.int64)
+    if x.ndim != 1 or x.shape != y.shape:
+        raise ValueError("x and y must be one-dimensional and of equal length")
+    if len(x) == 0:
+        raise ValueError("LOESS needs at least one example")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("LOESS values must be finite")
+    if n_points < 2:
+        raise ValueError(f"n_points must be at least 2, got {n_points}")
+    _, xs, ys = sorted_training(x, y)
+    points = evaluation_points(np.unique(xs), n_points)
+    k = window_size(len(xs), window_proportion)
+    return LoessCurve(points, _curve_values(xs, ys, n_classes, points, k))
+
+
+@numba.njit(cache=True)
+def _reduced_point(
+    distinct: np.ndarray, j: int, q: int, removed: bool, m_red: int, n_points: int
+) -> float:
+    """Evaluation point j of the data without one example of value distinct[q]."""
+    rank = selected_rank(j, m_red, n_points)
+    if removed and rank >= q:
+        rank += 1
+    return distinct[rank]
+
+
+@numba.njit(cache=True)
+def _loo_kernel(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    n_classes: int,
+    distinct: np.ndarray,
+    counts: np.ndarray,
+    k: int,
+    n_points: int,
+    x1: np.ndarray,
+    x2: np.ndarray,
+    v1: np.ndarray,
+    v2: np.ndarray,
+) -> None:
+    n = xs.shape[0]
+    m = distinct.shape[0]
+    for s in range(n):
+        x = xs[s]
+        q = np.searchsorted(distinct, x)
+        removed = counts[q] == 1
+        m_red = m - 1 if removed else m
+        count = min(m_red, n_points)
+
+        # binary search: the largest j whose point is <= x (j = -1: x is left of all points)
+        lo, hi = 0, count
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if _reduced_point(distinct, mid, q, removed, m_red, n_points) <= x:
+                lo = mid + 1
+            else:
+                hi = mid
+        j = lo - 1
+        if j < 0:
+            p1 = _reduced_point(distinct, 0, q, removed, m_red, n_points)
+            x1[s] = p1
+            x2[s] = p1
+            loess_at(xs, ys, n_classes, p1, k, s, v1[s])
+            v2[s, :] = v1[s, :]
+            continue
+        p1 = _reduced_point(distinct, j, q, removed, m_red, n_points)
+        x1[s] = p1
+        loess_at(xs, ys, n_classes, p1, k, s, v1[s])
+        if p1 == x or j == count - 1:
+            x2[s] = p1
+            v2[s, :] = v1[s, :]
+        else:
+            p2 = _reduced_point(distinct, j + 1, q, removed, m_red, n_points)
+            x2[s] = p2
+            loess_at(xs, ys, n_classes, p2, k, s, v2[s])
+
+
+def loo_curve_values(
+    x: np.ndarray,
+    y: np.ndarray,
+    n_classes: int,
+    window_proportion: float = 0.1,
+    n_points: int = DEFAULT_N_POINTS,
+) -> np.ndarray:
+    """Row i: the curve fitted without example i, evaluated at x[i]. Shape (n, n_classes).
+
+    Equal (to rounding of the final interpolation) to
+    ``fit_loess(delete(x, i), delete(y, i), ...)(x[i:i+1])``: the reduced data's
+    evaluation points and window size are derived exactly (removing a value that
+    occurs once drops it from the distinct values, which can move every selected
+    rank), and only the one or two points bracketing x[i] are evaluated, each over
+    its window with example i skipped. Cost O(n * window) instead of O(n^2).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.int64)
+    n = len(x)
+    if n < 2:
+        raise ValueError("leave-one-out needs at least 2 examples")
+    order, xs, ys = sorted_training(x, y)
+    distinct, counts = np.unique(xs, return_counts=True)
+    k = window_size(n - 1, window_proportion)
+    x1 = np.empty(n)
+    x2 = np.empty(n)
+    v1 = np.empty((n, n_classes))
+    v2 = np.empty((n, n_classes))
+    _loo_kernel(xs, ys, n_classes, distinct, counts, k, n_points, x1, x2, v1, v2)
+    x_eff = np.where(x1 == x2, x1, xs)
+    sorted_result = interpolate(x_eff, x1, x2, v1, v2)
+    result = np.empty_like(sorted_result)
+    result[order] = sorted_result
+    return result
