@@ -1,0 +1,191 @@
+"""Log files → canonical trace (poses, actions) → observations table.
+
+``load(path, mapping=None)`` reads any supported log (format sniffed from its bytes)
+and returns an :class:`IngestResult`; ``inspect(path, mapping=None)`` adds what a
+user needs to check a mapping before an analysis (topics, counts, time span).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from ermtrace.errors import InputError
+from ermtrace.ingest.detect import detect_format
+from ermtrace.ingest.mapping import ROBOT, Mapping, build_mapping, load_mapping_file
+from ermtrace.ingest.readers.base import TopicInfo
+from ermtrace.ingest.steps import observe
+from ermtrace.ingest.trace import Trace, trace_from_source
+
+__all__ = [
+    "IngestResult",
+    "InputError",
+    "Mapping",
+    "build_mapping",
+    "inspect",
+    "load",
+    "load_mapping_file",
+]
+
+
+@dataclass
+class IngestResult:
+    """What ingest hands to the engine (contract: ``docs/architecture.md``).
+
+    Beyond the contract: ``topics`` (every topic of a message log), ``resolved`` (what
+    the mapping matched), ``examples`` (examples per object), ``time_span`` (s).
+    """
+
+    observations: pd.DataFrame
+    test_set: pd.DataFrame | None
+    metadata: dict[str, Any]
+    behaviours: dict[str, str] | None
+    warnings: list[str]
+    gaps: int
+    source: dict[str, Any]
+    poses: pd.DataFrame
+    actions: pd.DataFrame
+    topics: list[TopicInfo] = field(default_factory=list)
+    resolved: dict[str, Any] = field(default_factory=dict)
+    examples: dict[str, int] = field(default_factory=dict)
+    time_span: tuple[float, float] | None = None
+
+
+def file_digest(path: Path) -> tuple[str, int]:
+    """sha256 and size of a file, or of a bag directory's files in name order."""
+    h = hashlib.sha256()
+    size = 0
+    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
+    for f in files:
+        if path.is_dir():
+            h.update(str(f.relative_to(path)).encode() + b"\0")
+        with f.open("rb") as fh:
+            while chunk := fh.read(1 << 20):
+                h.update(chunk)
+                size += len(chunk)
+    return h.hexdigest(), size
+
+
+def load(path: str | Path, mapping: Mapping | None = None) -> IngestResult:
+    """Read ``path`` into an :class:`IngestResult`; bad input raises :class:`InputError`."""
+    p = Path(path)
+    mapping = mapping or Mapping()
+    fmt = detect_format(p)
+    digest, size = file_digest(p)
+    source = {"path": str(p), "format": fmt, "sha256": digest, "size_bytes": size}
+    if fmt in ("csv", "parquet"):
+        return _load_table(p, fmt, mapping, source)
+    if fmt == "mcap":
+        from ermtrace.ingest.readers.mcap import McapSource
+
+        opened: Any = McapSource(p)
+    else:
+        from ermtrace.ingest.readers.rosbag import RosbagSource
+
+        opened = RosbagSource(p)
+    with opened as src:
+        trace = trace_from_source(src, mapping)
+        trace.metadata = src.metadata()
+        trace.test_set = src.test_set()
+        span = src.time_span()
+    time_span = None if span is None else (span[0] / 1e9, span[1] / 1e9)
+    return _finish(trace, mapping, source, time_span)
+
+
+def _behaviours(trace_meta: dict[str, Any], mapping: Mapping) -> dict[str, str] | None:
+    out: dict[str, str] = {}
+    meta_b = trace_meta.get("behaviours")
+    if isinstance(meta_b, dict):
+        out.update({mapping.display_name(str(k)): str(v) for k, v in meta_b.items()})
+    out.update({mapping.display_name(k): v for k, v in mapping.all_behaviours().items()})
+    out.pop(ROBOT, None)
+    return out or None
+
+
+def _finish(
+    trace: Trace, mapping: Mapping, source: dict[str, Any], time_span: tuple[float, float] | None
+) -> IngestResult:
+    behaviours = _behaviours(trace.metadata, mapping)
+    steps = observe(trace, mapping.max_age, behaviours)
+    if behaviours:
+        unlabelled = sorted(set(steps.observations["object"]) - set(behaviours))
+        if unlabelled:
+            steps.warnings.append(f"no behaviour label for: {', '.join(unlabelled)}")
+    if time_span is None and not trace.poses.empty:
+        time_span = (float(trace.poses["t"].min()), float(trace.poses["t"].max()))
+    return IngestResult(
+        observations=steps.observations,
+        test_set=trace.test_set,
+        metadata=trace.metadata,
+        behaviours=behaviours,
+        warnings=trace.warnings + steps.warnings,
+        gaps=steps.gaps,
+        source=source,
+        poses=trace.poses[["t", "object", "x", "y", "yaw"]].reset_index(drop=True),
+        actions=trace.actions[["t", "step", "action", "interrupted"]].reset_index(drop=True),
+        topics=trace.topics,
+        resolved=trace.resolved,
+        examples=steps.examples,
+        time_span=time_span,
+    )
+
+
+def _load_table(p: Path, fmt: str, mapping: Mapping, source: dict[str, Any]) -> IngestResult:
+    from ermtrace.ingest.readers import tabular
+
+    df, meta = tabular.read_table(p, fmt)
+    shape = tabular.table_shape(p, df)
+    test_set = tabular.test_set_for(p)
+    if shape == "poses":
+        trace = tabular.trace_from_poses_table(p, df, meta, mapping)
+        trace.test_set = test_set
+        return _finish(trace, mapping, source, None)
+    obs, warnings = tabular.observations_from_table(p, df, mapping)
+    behaviours = _behaviours(meta, mapping)
+    if behaviours is None and "behaviour" in obs.columns:
+        labelled = obs.dropna(subset=["behaviour"]).drop_duplicates("object")
+        behaviours = dict(zip(labelled["object"], labelled["behaviour"].astype(str), strict=True)) or None
+    elif behaviours:
+        obs["behaviour"] = pd.Series([behaviours.get(o) for o in obs["object"]], dtype=str, index=obs.index)
+        cols = [c for c in obs.columns if c != "interrupted"] + ["interrupted"]
+        obs = obs[cols]
+    examples = {}
+    for name, g in obs.groupby("object"):
+        s = set(g["step"].tolist())
+        examples[str(name)] = sum(1 for t in s if t + 1 in s)
+    steps_seen = sorted(set(obs["step"].tolist()))
+    gaps = 0
+    if steps_seen:
+        n_steps = steps_seen[-1] - steps_seen[0] + 1
+        gaps = sum(n_steps - len(g) for _, g in obs.groupby("object"))
+    if gaps:
+        warnings.append(f"{gaps} (object, step) pair(s) absent from the table")
+    empty = pd.DataFrame({"t": [], "object": pd.Series(dtype=str), "x": [], "y": [], "yaw": []})
+    acts = (
+        obs.drop_duplicates("step")[["step", "action", "interrupted"]]
+        .assign(t=float("nan"))[["t", "step", "action", "interrupted"]]
+        .reset_index(drop=True)
+    )
+    return IngestResult(
+        observations=obs,
+        test_set=test_set,
+        metadata=meta,
+        behaviours=behaviours,
+        warnings=warnings,
+        gaps=gaps,
+        source=source,
+        poses=empty,
+        actions=acts,
+        resolved={"shape": "observations"},
+        examples=examples,
+    )
+
+
+def inspect(path: str | Path, mapping: Mapping | None = None) -> IngestResult:
+    """Same as :func:`load`; kept separate so the CLI's intent reads plainly and so a
+    later version can stop after the index for huge logs."""
+    return load(path, mapping)

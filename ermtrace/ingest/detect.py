@@ -1,0 +1,64 @@
+"""Format sniffing: which reader a path needs, decided from its bytes, not its name."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ermtrace.errors import InputError
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+ROS1_MAGIC = b"#ROSBAG V2.0\n"
+PARQUET_MAGIC = b"PAR1"
+SQLITE_MAGIC = b"SQLite format 3\x00"
+
+FORMATS = ("mcap", "ros1bag", "ros2bag", "csv", "parquet")
+
+
+def detect_format(path: str | Path) -> str:
+    """Return one of :data:`FORMATS` for ``path``, or raise :class:`InputError`.
+
+    A directory holding ``metadata.yaml`` is a ROS 2 bag (either storage); a lone
+    ``.db3`` or ROS 2 ``.mcap`` file is read on its own terms (sqlite files need
+    their bag directory, so they are refused with a hint).
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InputError(p, "no such file or directory")
+    if p.is_dir():
+        if (p / "metadata.yaml").is_file():
+            return "ros2bag"
+        raise InputError(p, "directory is not a ROS 2 bag (no metadata.yaml)")
+    try:
+        with p.open("rb") as f:
+            head = f.read(64)
+    except OSError as exc:
+        raise InputError(p, f"cannot read: {exc.strerror or exc}") from None
+    if not head:
+        raise InputError(p, "file is empty")
+    if head.startswith(MCAP_MAGIC):
+        return "mcap"
+    if head.startswith(ROS1_MAGIC):
+        return "ros1bag"
+    if head.startswith(PARQUET_MAGIC):
+        return "parquet"
+    if head.startswith(SQLITE_MAGIC):
+        if (p.parent / "metadata.yaml").is_file():
+            return "ros2bag"
+        raise InputError(p, "SQLite file without its ROS 2 bag directory (metadata.yaml)")
+    if head.startswith(b"#ROSBAG"):
+        raise InputError(p, "unsupported ROS bag version (only V2.0 is read)")
+    if _looks_like_text(head):
+        return "csv"
+    raise InputError(p, "unknown file format (not MCAP, ROS bag, Parquet or CSV)")
+
+
+def _looks_like_text(head: bytes) -> bool:
+    try:
+        text = head.decode("utf-8")
+    except UnicodeDecodeError:
+        # A multi-byte character cut at byte 64 is still text.
+        try:
+            text = head[:-3].decode("utf-8")
+        except UnicodeDecodeError:
+            return False
+    return "\x00" not in text and ("," in text or "\n" in text or ";" in text or "\t" in text)

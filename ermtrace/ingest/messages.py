@@ -1,0 +1,155 @@
+"""Decoded ROS messages → plain numbers.
+
+Works on whatever the decoders hand back: rosbags dataclasses, mcap-ros2 / mcap-ros1
+dynamic objects, or JSON decoded to namespaces; they all expose fields as attributes.
+ROS 1 (``geometry_msgs/PoseStamped``) and ROS 2 (``geometry_msgs/msg/PoseStamped``)
+type names are both accepted.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+
+class PoseSample(NamedTuple):
+    """One planar pose at ``t`` (integer nanoseconds); ``frame`` is the tf child frame."""
+
+    frame: str | None
+    t: int
+    x: float
+    y: float
+    yaw: float
+    quat_norm: float
+
+
+def normalise_type(msgtype: str) -> str:
+    """``pkg/msg/Name`` and ``pkg/Name`` → ``pkg/Name``."""
+    return msgtype.replace("/msg/", "/")
+
+
+# Where the pose lives inside each carrier, and whether it has a header.
+_POSE_PATHS: dict[str, tuple[tuple[str, ...], bool]] = {
+    "geometry_msgs/PoseStamped": (("pose",), True),
+    "geometry_msgs/PoseWithCovarianceStamped": (("pose", "pose"), True),
+    "nav_msgs/Odometry": (("pose", "pose"), True),
+    "geometry_msgs/Pose": ((), False),
+    "geometry_msgs/PoseWithCovariance": (("pose",), False),
+}
+_TF_TYPES = {"tf2_msgs/TFMessage", "tf/tfMessage"}
+_TRANSFORM_TYPES = {"geometry_msgs/TransformStamped"}
+_POSE2D_TYPES = {"geometry_msgs/Pose2D"}
+
+POSE_TYPES = frozenset(_POSE_PATHS) | _TF_TYPES | _TRANSFORM_TYPES | _POSE2D_TYPES
+MULTI_FRAME_TYPES = frozenset(_TF_TYPES | _TRANSFORM_TYPES)
+STRING_TYPES = frozenset({"std_msgs/String"})
+BOOL_TYPES = frozenset({"std_msgs/Bool"})
+TWIST_TYPES = frozenset({"geometry_msgs/Twist", "geometry_msgs/TwistStamped"})
+
+
+def is_pose_type(msgtype: str) -> bool:
+    return normalise_type(msgtype) in POSE_TYPES
+
+
+def stamp_ns(stamp: Any) -> int | None:
+    """A ROS time (``sec/nanosec``, ROS 1 ``secs/nsecs``, Foxglove ``sec/nsec``) in nanoseconds.
+
+    Integer nanoseconds keep header stamps and recording times exactly comparable.
+    """
+    if stamp is None:
+        return None
+    sec = _first(stamp, ("sec", "secs"))
+    nsec = _first(stamp, ("nanosec", "nsecs", "nsec"))
+    if sec is None:
+        to_nsec = getattr(stamp, "to_nsec", None)
+        return int(to_nsec()) if callable(to_nsec) else None
+    return int(sec) * 1_000_000_000 + int(nsec or 0)
+
+
+def _first(obj: Any, names: tuple[str, ...]) -> Any:
+    for n in names:
+        v = getattr(obj, n, None)
+        if v is not None:
+            return v
+    return None
+
+
+def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Heading about +z (REP-103); the formula is invariant to the quaternion's scale."""
+    return math.atan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
+
+
+def _time(msg: Any, has_header: bool, log_t: int, use_header: bool) -> int:
+    if has_header and use_header:
+        header = getattr(msg, "header", None)
+        t = stamp_ns(getattr(header, "stamp", None)) if header is not None else None
+        if t:  # a zero stamp means "not set"; fall back to the recording time
+            return t
+    return log_t
+
+
+def _from_pose(frame: str | None, t: int, pose: Any) -> PoseSample:
+    p, q = pose.position, pose.orientation
+    qx, qy, qz, qw = float(q.x), float(q.y), float(q.z), float(q.w)
+    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    return PoseSample(frame, t, float(p.x), float(p.y), yaw_from_quaternion(qx, qy, qz, qw), norm)
+
+
+def _from_transform(ts: Any, log_t: int, use_header: bool) -> PoseSample:
+    tr = ts.transform
+    p, q = tr.translation, tr.rotation
+    qx, qy, qz, qw = float(q.x), float(q.y), float(q.z), float(q.w)
+    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    t = _time(ts, True, log_t, use_header)
+    return PoseSample(
+        str(ts.child_frame_id), t, float(p.x), float(p.y), yaw_from_quaternion(qx, qy, qz, qw), norm
+    )
+
+
+def pose_samples(
+    msg: Any, msgtype: str, log_t: int, use_header: bool = True, parent: str | None = None
+) -> list[PoseSample]:
+    """Planar poses carried by ``msg`` (several for a TFMessage).
+
+    ``parent``: keep only transforms whose ``header.frame_id`` equals it (tf only).
+    """
+    kind = normalise_type(msgtype)
+    if kind in _POSE_PATHS:
+        path, has_header = _POSE_PATHS[kind]
+        pose = msg
+        for name in path:
+            pose = getattr(pose, name)
+        return [_from_pose(None, _time(msg, has_header, log_t, use_header), pose)]
+    if kind in _POSE2D_TYPES:
+        return [PoseSample(None, log_t, float(msg.x), float(msg.y), float(msg.theta), 1.0)]
+    if kind in _TRANSFORM_TYPES:
+        items = [msg]
+    elif kind in _TF_TYPES:
+        items = list(msg.transforms)
+    else:
+        raise TypeError(f"{msgtype} is not a pose carrier")
+    out = []
+    for ts in items:
+        if parent is not None and _strip_slash(str(ts.header.frame_id)) != _strip_slash(parent):
+            continue
+        out.append(_from_transform(ts, log_t, use_header))
+    return out
+
+
+def _strip_slash(frame: str) -> str:
+    return frame.lstrip("/")
+
+
+def string_data(msg: Any) -> str:
+    return str(msg.data)
+
+
+def bool_data(msg: Any) -> bool:
+    return bool(msg.data)
+
+
+def twist_sample(msg: Any, msgtype: str, log_t: int, use_header: bool = True) -> tuple[int, float, float]:
+    """``(t, linear.x, angular.z)`` from Twist or TwistStamped."""
+    if normalise_type(msgtype) == "geometry_msgs/TwistStamped":
+        return _time(msg, True, log_t, use_header), float(msg.twist.linear.x), float(msg.twist.angular.z)
+    return log_t, float(msg.linear.x), float(msg.angular.z)

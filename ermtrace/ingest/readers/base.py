@@ -1,0 +1,100 @@
+"""What a message-log reader offers the trace builder: topics, filtered decoded messages,
+metadata and an optional test set."""
+
+from __future__ import annotations
+
+import io
+import json
+from collections.abc import Collection, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import pandas as pd
+
+from ermtrace.errors import InputError
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """One topic (channel/connection) of a log, as its index describes it."""
+
+    topic: str
+    msgtype: str
+    count: int
+    encoding: str
+
+
+class MessageSource(Protocol):
+    """A log of timestamped messages on named topics."""
+
+    path: Path
+    format: str
+
+    def topics(self) -> list[TopicInfo]:
+        """Every topic, without decoding any message."""
+        ...
+
+    def messages(self, topics: Collection[str]) -> Iterator[tuple[str, str, int, Any]]:
+        """``(topic, msgtype, log_time_ns, decoded)`` for the named topics only, in log-time
+        order; messages on other topics are never decoded."""
+        ...
+
+    def metadata(self) -> dict[str, Any]:
+        """The log's own metadata (``{}`` when it has none)."""
+        ...
+
+    def test_set(self) -> pd.DataFrame | None:
+        """A test set shipped with the log, if any."""
+        ...
+
+    def time_span(self) -> tuple[int, int] | None:
+        """First and last recording time (ns) over all topics, if the index knows it."""
+        ...
+
+
+def parse_json_values(data: dict[str, str]) -> dict[str, Any]:
+    """Metadata values are strings; those that hold JSON are decoded."""
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        try:
+            out[k] = json.loads(v)
+        except (TypeError, ValueError):
+            out[k] = v
+    return out
+
+
+def read_table_bytes(path: Path, name: str, data: bytes) -> pd.DataFrame:
+    """A test-set attachment (Parquet, CSV or JSON records) as a DataFrame."""
+    try:
+        if data[:4] == b"PAR1":
+            return pd.read_parquet(io.BytesIO(data))
+        if name.endswith(".json"):
+            return pd.DataFrame(json.loads(data))
+        return pd.read_csv(io.BytesIO(data))
+    except Exception as exc:  # any parse failure of an embedded table is bad input
+        raise InputError(path, f"test set attachment {name!r} is unreadable: {exc}") from None
+
+
+def sidecar_test_set(path: Path) -> pd.DataFrame | None:
+    """``<log>.testgrid.parquet`` next to a file, or ``testgrid.parquet`` inside a bag dir."""
+    candidates = [path / "testgrid.parquet"] if path.is_dir() else []
+    candidates.append(path.with_name(path.name.split(".")[0] + ".testgrid.parquet"))
+    for c in candidates:
+        if c.is_file():
+            return read_table_bytes(c, c.name, c.read_bytes())
+    return None
+
+
+def sidecar_metadata(path: Path) -> dict[str, Any]:
+    """``<log>.meta.json`` next to a file (for formats without a metadata record)."""
+    c = path.with_name(path.name.split(".")[0] + ".meta.json")
+    if not c.is_file():
+        return {}
+    try:
+        data = json.loads(c.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise InputError(c, f"invalid metadata sidecar: {exc}") from None
+    if not isinstance(data, dict):
+        raise InputError(c, "metadata sidecar must hold a JSON object")
+    return data

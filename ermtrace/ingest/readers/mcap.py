@@ -1,0 +1,160 @@
+"""MCAP files with ``cdr`` (ROS 2), ``ros1`` or ``json`` message encodings.
+
+Messages are filtered by topic before decoding (``iter_messages(topics=...)``), so
+image or point-cloud channels cost only the bytes the chunk reader skips over.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Collection, Iterator
+from pathlib import Path
+from types import SimpleNamespace
+from typing import IO, Any
+
+import pandas as pd
+from mcap.decoder import DecoderFactory
+from mcap.reader import McapReader, make_reader
+from mcap.records import Schema
+from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
+from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
+
+from ermtrace.errors import InputError
+from ermtrace.ingest.readers.base import TopicInfo, parse_json_values, read_table_bytes
+
+ENCODINGS = ("cdr", "ros1", "json")
+
+
+class JsonDecoderFactory(DecoderFactory):
+    """``json`` messages → nested namespaces (attribute access, like the ROS decoders)."""
+
+    def decoder_for(self, message_encoding: str, schema: Schema | None) -> Any:
+        if message_encoding != "json":
+            return None
+
+        def decode(data: bytes) -> Any:
+            return json.loads(data, object_hook=lambda d: SimpleNamespace(**d))
+
+        return decode
+
+
+class McapSource:
+    """A :class:`~ermtrace.ingest.readers.base.MessageSource` over one MCAP file."""
+
+    format = "mcap"
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._file: IO[bytes] = self.path.open("rb")
+        self._reader: McapReader = make_reader(
+            self._file,
+            decoder_factories=[Ros2DecoderFactory(), Ros1DecoderFactory(), JsonDecoderFactory()],
+        )
+        self._topics: list[TopicInfo] | None = None
+        self._span: tuple[int, int] | None = None
+        self._summary: Any = None
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self) -> McapSource:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _fail(self, exc: Exception) -> InputError:
+        return InputError(self.path, f"corrupt or truncated MCAP ({type(exc).__name__}: {exc})")
+
+    def topics(self) -> list[TopicInfo]:
+        if self._topics is not None:
+            return self._topics
+        try:
+            summary = self._reader.get_summary()
+        except Exception as exc:
+            raise self._fail(exc) from None
+        if summary is None or summary.statistics is None:
+            self._topics = self._scan_topics()
+            return self._topics
+        self._summary = summary
+        counts = summary.statistics.channel_message_counts
+        out = []
+        for cid, ch in sorted(summary.channels.items()):
+            schema = summary.schemas.get(ch.schema_id)
+            out.append(
+                TopicInfo(ch.topic, schema.name if schema else "", counts.get(cid, 0), ch.message_encoding)
+            )
+        st = summary.statistics
+        if st.message_count:
+            self._span = (st.message_start_time, st.message_end_time)
+        self._topics = out
+        return out
+
+    def _scan_topics(self) -> list[TopicInfo]:
+        """Files without a summary section: one pass over the records, nothing decoded."""
+        found: dict[int, list[Any]] = {}
+        lo, hi = None, None
+        try:
+            for schema, channel, message in self._reader.iter_messages(log_time_order=False):
+                entry = found.get(channel.id)
+                if entry is None:
+                    found[channel.id] = [channel.topic, schema.name if schema else "", 0, channel.message_encoding]
+                    entry = found[channel.id]
+                entry[2] += 1
+                lo = message.log_time if lo is None else min(lo, message.log_time)
+                hi = message.log_time if hi is None else max(hi, message.log_time)
+        except Exception as exc:
+            raise self._fail(exc) from None
+        if lo is not None and hi is not None:
+            self._span = (lo, hi)
+        return [TopicInfo(*v) for _, v in sorted(found.items())]
+
+    def time_span(self) -> tuple[int, int] | None:
+        self.topics()
+        return self._span
+
+    def messages(self, topics: Collection[str]) -> Iterator[tuple[str, str, int, Any]]:
+        wanted = set(topics)
+        for info in self.topics():
+            if info.topic in wanted and info.encoding not in ENCODINGS:
+                raise InputError(
+                    self.path,
+                    f"topic {info.topic} has message encoding {info.encoding!r}; "
+                    f"readable encodings are {', '.join(ENCODINGS)}",
+                )
+        if not wanted:
+            return
+        try:
+            for schema, channel, message, decoded in self._reader.iter_decoded_messages(
+                topics=sorted(wanted), log_time_order=True
+            ):
+                yield channel.topic, schema.name if schema else "", message.log_time, decoded
+        except InputError:
+            raise
+        except Exception as exc:
+            raise self._fail(exc) from None
+
+    def metadata(self) -> dict[str, Any]:
+        """Metadata records; simgen's record (or a lone record) is flattened to the top."""
+        records: dict[str, dict[str, Any]] = {}
+        try:
+            for rec in self._reader.iter_metadata():
+                records[rec.name] = parse_json_values(dict(rec.metadata))
+        except Exception as exc:
+            raise self._fail(exc) from None
+        if "simgen" in records:
+            return {**records.pop("simgen"), **({"records": records} if records else {})}
+        if len(records) == 1:
+            return next(iter(records.values()))
+        return {"records": records} if records else {}
+
+    def test_set(self) -> pd.DataFrame | None:
+        try:
+            attachments = list(self._reader.iter_attachments())
+        except Exception as exc:
+            raise self._fail(exc) from None
+        for att in attachments:
+            name = att.name.lower()
+            if "testgrid" in name or "test_set" in name or "testset" in name:
+                return read_table_bytes(self.path, att.name, bytes(att.data))
+        return None

@@ -1,0 +1,103 @@
+"""ROS 1 ``.bag`` files and ROS 2 bag directories (sqlite3 or MCAP storage) via
+``rosbags.highlevel.AnyReader``; only the connections that are mapped are read."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Collection, Iterator
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from ermtrace.errors import InputError
+from ermtrace.ingest.mapping import METADATA_TOPIC
+from ermtrace.ingest.readers.base import TopicInfo, sidecar_metadata, sidecar_test_set
+
+
+class RosbagSource:
+    """A :class:`~ermtrace.ingest.readers.base.MessageSource` over a ROS 1 or ROS 2 bag."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.format = "ros2bag" if self.path.is_dir() else "ros1bag"
+        default = get_typestore(Stores.ROS2_HUMBLE if self.format == "ros2bag" else Stores.ROS1_NOETIC)
+        try:
+            self._reader = AnyReader([self.path], default_typestore=default)
+            self._reader.open()
+        except Exception as exc:
+            raise self._fail(exc) from None
+
+    def _fail(self, exc: Exception) -> InputError:
+        kind = "ROS 2 bag" if self.format == "ros2bag" else "ROS 1 bag"
+        return InputError(self.path, f"corrupt or unreadable {kind} ({type(exc).__name__}: {exc})")
+
+    def close(self) -> None:
+        self._reader.close()
+
+    def __enter__(self) -> RosbagSource:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def topics(self) -> list[TopicInfo]:
+        merged: dict[tuple[str, str], list[Any]] = {}
+        for c in self._reader.connections:
+            enc = getattr(c.ext, "serialization_format", "ros1")
+            entry = merged.setdefault((c.topic, c.msgtype), [c.topic, c.msgtype, 0, enc])
+            entry[2] += c.msgcount
+        return [TopicInfo(*v) for v in merged.values()]
+
+    def time_span(self) -> tuple[int, int] | None:
+        if not any(c.msgcount for c in self._reader.connections):
+            return None
+        return self._reader.start_time, self._reader.end_time - 1
+
+    def messages(self, topics: Collection[str]) -> Iterator[tuple[str, str, int, Any]]:
+        wanted = set(topics)
+        conns = [c for c in self._reader.connections if c.topic in wanted]
+        for c in conns:
+            enc = getattr(c.ext, "serialization_format", "ros1")
+            if enc not in ("cdr", "ros1"):
+                raise InputError(self.path, f"topic {c.topic} has serialization format {enc!r}; readable: cdr")
+        if not conns:
+            return
+        try:
+            for conn, timestamp, raw in self._reader.messages(connections=conns):
+                yield conn.topic, conn.msgtype, timestamp, self._reader.deserialize(raw, conn.msgtype)
+        except InputError:
+            raise
+        except Exception as exc:
+            raise self._fail(exc) from None
+
+    def metadata(self) -> dict[str, Any]:
+        """ROS 2 ``custom_data`` (JSON under ``simgen``), else a ``/simgen/metadata`` String
+        topic, else a ``<bag>.meta.json`` sidecar."""
+        if self.format == "ros2bag":
+            storage = getattr(self._reader.readers[0], "storage", None)
+            custom = getattr(getattr(storage, "metadata", None), "custom", None) or {}
+            if "simgen" in custom:
+                try:
+                    data = json.loads(custom["simgen"])
+                except ValueError as exc:
+                    raise InputError(self.path, f"custom_data 'simgen' is not JSON: {exc}") from None
+                if isinstance(data, dict):
+                    return data
+        if any(t.topic == METADATA_TOPIC for t in self.topics()):
+            last: Any = None
+            for _, _, _, msg in self.messages([METADATA_TOPIC]):
+                last = msg
+            if last is not None:
+                try:
+                    data = json.loads(last.data)
+                except (AttributeError, ValueError) as exc:
+                    raise InputError(self.path, f"{METADATA_TOPIC} does not hold JSON: {exc}") from None
+                if isinstance(data, dict):
+                    return data
+        return sidecar_metadata(self.path)
+
+    def test_set(self) -> pd.DataFrame | None:
+        return sidecar_test_set(self.path)

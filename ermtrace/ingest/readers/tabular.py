@@ -1,0 +1,168 @@
+"""CSV and Parquet tables in the two shapes of ``spec/logs.md``.
+
+- poses: ``t, object, x, y, yaw`` (s, m, rad; ``object == "robot"`` is the learner) with
+  an ``action`` column: a non-empty ``action`` marks an action start at that row's
+  ``t``; rows with an action and no pose (empty ``object`` or ``x``) are pure action
+  events. An optional ``interrupted`` column flags those actions.
+- observations: ``step, object, dist, ang, action`` [``behaviour``, ``interrupted``],
+  passed through after validation.
+
+Metadata comes from the Parquet key-value metadata (``ermtrace`` or ``simgen`` key,
+JSON) or a ``<name>.meta.json`` sidecar; a test set from ``<name>.testgrid.parquet``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+
+from ermtrace.errors import InputError
+from ermtrace.ingest.mapping import ROBOT, Mapping
+from ermtrace.ingest.readers.base import sidecar_metadata, sidecar_test_set
+from ermtrace.ingest.trace import NS, Trace, actions_from_labels, clean_samples, empty_poses
+
+POSE_COLUMNS = ("t", "object", "x", "y", "yaw")
+OBS_COLUMNS = ("step", "object", "dist", "ang", "action")
+
+
+def read_table(path: Path, fmt: str) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """The table and the metadata stored with it."""
+    meta: dict[str, Any] = {}
+    try:
+        if fmt == "parquet":
+            pf = pq.ParquetFile(path)
+            kv = pf.schema_arrow.metadata or {}
+            for key in (b"ermtrace", b"simgen"):
+                if key in kv:
+                    meta = json.loads(kv[key])
+                    break
+            df = pf.read().to_pandas()
+        else:
+            df = pd.read_csv(path, dtype={"object": str, "action": str, "behaviour": str}, keep_default_na=True)
+    except InputError:
+        raise
+    except Exception as exc:  # pyarrow/pandas raise many types for damaged files
+        raise InputError(path, f"unreadable {fmt.upper()} ({type(exc).__name__}: {exc})") from None
+    if not meta:
+        meta = sidecar_metadata(path)
+    if isinstance(meta.get("metadata"), dict):
+        meta = meta["metadata"]
+    return df, meta
+
+
+def table_shape(path: Path, df: pd.DataFrame) -> str:
+    cols = set(df.columns)
+    if set(OBS_COLUMNS) <= cols:
+        return "observations"
+    if set(POSE_COLUMNS) <= cols:
+        return "poses"
+    raise InputError(
+        path,
+        f"table has columns {', '.join(map(str, df.columns))}; expected poses ({', '.join(POSE_COLUMNS)}, action) "
+        f"or observations ({', '.join(OBS_COLUMNS)})",
+    )
+
+
+def _numeric(path: Path, df: pd.DataFrame, cols: tuple[str, ...]) -> None:
+    for c in cols:
+        try:
+            df[c] = pd.to_numeric(df[c], errors="raise").astype(float)
+        except (ValueError, TypeError):
+            raise InputError(path, f"column {c!r} is not numeric") from None
+
+
+def trace_from_poses_table(path: Path, df: pd.DataFrame, meta: dict[str, Any], mapping: Mapping) -> Trace:
+    """A poses-shape table → :class:`Trace`."""
+    df = df.copy()
+    if "action" not in df.columns:
+        raise InputError(path, "poses table has no 'action' column: the steps cannot be found")
+    _numeric(path, df, ("t", "x", "y", "yaw"))
+    if not np.isfinite(df["t"]).all():
+        raise InputError(path, "column 't' has missing or non-finite times")
+    t_ns = np.round(df["t"].to_numpy() * NS).astype(np.int64)
+    df["t_ns"] = t_ns
+    act_mask = df["action"].notna() & (df["action"].astype(str).str.strip() != "")
+    warnings: list[str] = []
+    acts = df[act_mask]
+    msgs = list(zip(acts["t_ns"].to_numpy().tolist(), acts["action"].astype(str).tolist(), strict=True))
+    actions = actions_from_labels(msgs, path, warnings, source="action column")
+    if "interrupted" in df.columns and not actions.empty:
+        flags = acts.assign(i=acts["interrupted"].fillna(False).astype(bool)).groupby("t_ns")["i"].any()
+        actions["interrupted"] = actions["t_ns"].map(flags).fillna(False).astype(bool).to_numpy()
+    pose_rows = df[df["object"].notna() & (df["object"].astype(str) != "") & df["x"].notna()]
+    frames = []
+    for name, g in pose_rows.groupby("object", sort=False):
+        shown = ROBOT if name == ROBOT else mapping.display_name(str(name))
+        frames.append(
+            clean_samples(
+                shown,
+                g["t_ns"].to_numpy(np.int64),
+                g["x"].to_numpy(float),
+                g["y"].to_numpy(float),
+                g["yaw"].to_numpy(float),
+                np.ones(len(g)),
+                warnings,
+            )
+        )
+    poses = pd.concat(frames, ignore_index=True) if frames else empty_poses()
+    if ROBOT not in set(poses["object"]):
+        raise InputError(path, f"no rows with object == {ROBOT!r}: the learning robot's poses are missing")
+    objects = sorted(set(poses["object"]) - {ROBOT})
+    return Trace(
+        poses=poses,
+        actions=actions,
+        metadata=meta,
+        warnings=warnings,
+        expected_objects=[ROBOT, *objects],
+        resolved={"robot": "object == 'robot'", "objects": {o: f"object == {o!r}" for o in objects}, "actions": "action column"},
+    )
+
+
+def observations_from_table(path: Path, df: pd.DataFrame, mapping: Mapping) -> tuple[pd.DataFrame, list[str]]:
+    """An observations-shape table, validated: integer steps, finite numbers, known actions."""
+    df = df.copy()
+    warnings: list[str] = []
+    _numeric(path, df, ("dist", "ang"))
+    try:
+        steps = pd.to_numeric(df["step"], errors="raise")
+    except (ValueError, TypeError):
+        raise InputError(path, "column 'step' is not numeric") from None
+    if steps.isna().any() or (steps != np.round(steps)).any():
+        raise InputError(path, "column 'step' must hold whole numbers")
+    df["step"] = steps.astype(np.int64)
+    df["object"] = df["object"].astype(str).map(mapping.display_name).astype(str)
+    df["action"] = df["action"].astype(str).str.strip().str.lower().astype(str)
+    bad = ~df["action"].isin(["left", "straight", "right"])
+    if bad.any():
+        raise InputError(path, f"unknown action {df.loc[bad, 'action'].iloc[0]!r} (expected left, straight, right)")
+    finite = np.isfinite(df["dist"]) & np.isfinite(df["ang"])
+    if (~finite).any():
+        warnings.append(f"{int((~finite).sum())} observation(s) with NaN/inf dist or ang dropped")
+        df = df[finite]
+    if (df["dist"] < 0).any():
+        raise InputError(path, "column 'dist' has negative distances")
+    dup = df.duplicated(["step", "object"], keep="last")
+    if dup.any():
+        warnings.append(f"{int(dup.sum())} duplicate (step, object) row(s); the last of each kept")
+        df = df[~dup]
+    ang = df["ang"].to_numpy(float)
+    if ((ang <= -180) | (ang > 180)).any():
+        warnings.append("ang outside (-180, 180] wrapped")
+        w = np.mod(ang + 180.0, 360.0) - 180.0
+        df["ang"] = np.where(w <= -180.0, 180.0, w)
+    if "interrupted" in df.columns:
+        df["interrupted"] = df["interrupted"].fillna(False).astype(bool)
+    else:
+        df["interrupted"] = False
+    cols = [*OBS_COLUMNS] + (["behaviour"] if "behaviour" in df.columns else []) + ["interrupted"]
+    out = df[cols].sort_values(["step", "object"], kind="stable", ignore_index=True)
+    return out, warnings
+
+
+def test_set_for(path: Path) -> pd.DataFrame | None:
+    return sidecar_test_set(path)

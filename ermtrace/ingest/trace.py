@@ -1,0 +1,494 @@
+"""The canonical trace: planar poses per object and the robot's action starts.
+
+Readers of message logs hand a :class:`~ermtrace.ingest.readers.base.MessageSource`
+to :func:`trace_from_source`, which resolves the mapping against the log's topics,
+decodes only the mapped topics, and cleans what it gets (documented in
+``docs/ingest.md``): non-finite poses dropped, quaternions renormalised (zero ones
+dropped), samples sorted when time goes backwards, duplicate stamps collapsed to the
+last one; each with a warning.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ermtrace.errors import InputError
+from ermtrace.ingest import messages as m
+from ermtrace.ingest.mapping import (
+    DEFAULT_ACTION_TOPIC,
+    DEFAULT_BUMPER_TOPIC,
+    DEFAULT_CMD_VEL_TOPIC,
+    DEFAULT_OBJECTS,
+    DEFAULT_ROBOT_TOPIC,
+    DEFAULT_TF_TOPICS,
+    ROBOT,
+    Mapping,
+)
+from ermtrace.ingest.readers.base import MessageSource, TopicInfo
+
+ACTIONS = ("left", "straight", "right")
+QUAT_TOLERANCE = 1e-3
+NS = 1_000_000_000
+
+
+@dataclass
+class Trace:
+    """Poses and actions of one run, plus what the log said about itself.
+
+    ``poses``: ``t`` (s), ``object``, ``x``, ``y`` (m), ``yaw`` (rad), ``t_ns`` (int);
+    ``actions``: ``t``, ``step``, ``action``, ``interrupted``, ``t_ns``.
+    """
+
+    poses: pd.DataFrame
+    actions: pd.DataFrame
+    metadata: dict[str, Any] = field(default_factory=dict)
+    behaviours: dict[str, str] | None = None
+    test_set: pd.DataFrame | None = None
+    topics: list[TopicInfo] = field(default_factory=list)
+    resolved: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    expected_objects: list[str] = field(default_factory=list)
+
+
+# ---------------------------------------------------------------- mapping resolution
+
+
+def _glob_regex(pattern: str) -> re.Pattern[str]:
+    """``*`` matches one topic segment, ``**`` any number; the matched text names the object."""
+    out = []
+    i = 0
+    while i < len(pattern):
+        if pattern.startswith("**", i):
+            out.append("(.+)")
+            i += 2
+        elif pattern[i] == "*":
+            out.append("([^/]+)")
+            i += 1
+        elif pattern[i] == "?":
+            out.append("[^/]")
+            i += 1
+        else:
+            out.append(re.escape(pattern[i]))
+            i += 1
+    return re.compile("".join(out) + r"\Z")
+
+
+def _name_from_topic(topic: str) -> str:
+    """Object name for a literal topic: ``/mocap/box1/pose`` → ``box1``, ``/box1`` → ``box1``."""
+    parts = [p for p in topic.split("/") if p]
+    if len(parts) >= 2 and parts[-1] in ("pose", "pose2d", "odom", "odometry", "ground_truth"):
+        return parts[-2]
+    return parts[-1] if parts else topic
+
+
+def _is_glob(s: str) -> bool:
+    return any(ch in s for ch in "*?[")
+
+
+def _frame_match(patterns: tuple[str, ...], frame: str) -> bool:
+    import fnmatch
+
+    f = frame.lstrip("/")
+    return any(fnmatch.fnmatchcase(f, p.lstrip("/")) for p in patterns)
+
+
+@dataclass
+class _Plan:
+    robot_topic: str | None = None
+    object_topics: dict[str, str] = field(default_factory=dict)  # topic -> raw name
+    tf_topics: list[str] = field(default_factory=list)
+    action_topic: str | None = None
+    cmd_vel_topic: str | None = None
+    bumper_topic: str | None = None
+    warnings: list[str] = field(default_factory=list)
+
+
+def resolve(mapping: Mapping, topics: list[TopicInfo], path: Path) -> _Plan:
+    """Match the mapping against the log's topics; explicit names must exist."""
+    by_topic = {t.topic: t for t in topics}
+    plan = _Plan()
+
+    def need(topic: str, role: str, kinds: frozenset[str] | None) -> str:
+        if topic not in by_topic:
+            raise InputError(path, f"{role} topic {topic} is not in the log ({_topic_list(topics)})")
+        if kinds is not None and m.normalise_type(by_topic[topic].msgtype) not in kinds:
+            raise InputError(
+                path, f"{role} topic {topic} has type {by_topic[topic].msgtype}, expected one of {', '.join(sorted(kinds))}"
+            )
+        return topic
+
+    if mapping.uses_tf:
+        wanted_tf = mapping.tf_topics or DEFAULT_TF_TOPICS
+        plan.tf_topics = [t for t in wanted_tf if t in by_topic]
+        if mapping.tf_topics:
+            for t in mapping.tf_topics:
+                need(t, "tf", m.MULTI_FRAME_TYPES)
+        if not plan.tf_topics:
+            raise InputError(path, f"frames were mapped but the log has no tf topic ({_topic_list(topics)})")
+    if mapping.robot_frame is None:
+        if mapping.robot_topic is not None:
+            plan.robot_topic = need(mapping.robot_topic, "robot pose", m.POSE_TYPES - m.MULTI_FRAME_TYPES)
+        elif DEFAULT_ROBOT_TOPIC in by_topic:
+            plan.robot_topic = need(DEFAULT_ROBOT_TOPIC, "robot pose", m.POSE_TYPES - m.MULTI_FRAME_TYPES)
+        else:
+            raise InputError(
+                path,
+                f"no robot pose: {DEFAULT_ROBOT_TOPIC} is not in the log; name it with --robot-topic "
+                f"or --robot-frame (pose topics: {_topic_list([t for t in topics if m.is_pose_type(t.msgtype)])})",
+            )
+
+    objects = mapping.objects
+    if objects is None and not mapping.uses_tf:
+        objects = DEFAULT_OBJECTS
+    pose_kinds = m.POSE_TYPES - m.MULTI_FRAME_TYPES
+    if isinstance(objects, dict):
+        for name, topic in objects.items():
+            plan.object_topics[need(topic, f"object {name!r} pose", pose_kinds)] = name
+    elif objects:
+        for pattern in objects:
+            if not _is_glob(pattern):
+                plan.object_topics[need(pattern, "object pose", pose_kinds)] = _name_from_topic(pattern)
+                continue
+            rx = _glob_regex(pattern)
+            hits = 0
+            for t in topics:
+                mt = rx.match(t.topic)
+                if mt is None or t.topic == plan.robot_topic or not m.is_pose_type(t.msgtype):
+                    continue
+                if m.normalise_type(t.msgtype) in m.MULTI_FRAME_TYPES:
+                    continue
+                groups = [g for g in mt.groups() if g]
+                plan.object_topics[t.topic] = "/".join(groups) if groups else _name_from_topic(t.topic)
+                hits += 1
+            if hits == 0 and (mapping.objects is not None or not mapping.uses_tf):
+                raise InputError(path, f"no pose topic matches the object pattern {pattern} ({_topic_list(topics)})")
+
+    if mapping.action_topic is not None:
+        plan.action_topic = need(mapping.action_topic, "action", m.STRING_TYPES)
+    elif mapping.cmd_vel_topic is not None:
+        plan.cmd_vel_topic = need(mapping.cmd_vel_topic, "cmd_vel", m.TWIST_TYPES)
+    elif DEFAULT_ACTION_TOPIC in by_topic:
+        plan.action_topic = need(DEFAULT_ACTION_TOPIC, "action", m.STRING_TYPES)
+    elif DEFAULT_CMD_VEL_TOPIC in by_topic:
+        plan.cmd_vel_topic = need(DEFAULT_CMD_VEL_TOPIC, "cmd_vel", m.TWIST_TYPES)
+        plan.warnings.append(f"no {DEFAULT_ACTION_TOPIC}: actions discretised from {DEFAULT_CMD_VEL_TOPIC}")
+    else:
+        raise InputError(
+            path,
+            f"no actions: neither {DEFAULT_ACTION_TOPIC} nor {DEFAULT_CMD_VEL_TOPIC} is in the log; "
+            "name one with --action-topic or --cmd-vel-topic",
+        )
+    if mapping.bumper_topic is not None:
+        plan.bumper_topic = need(mapping.bumper_topic, "bumper", m.BOOL_TYPES)
+    elif DEFAULT_BUMPER_TOPIC in by_topic and m.normalise_type(by_topic[DEFAULT_BUMPER_TOPIC].msgtype) in m.BOOL_TYPES:
+        plan.bumper_topic = DEFAULT_BUMPER_TOPIC
+    return plan
+
+
+def _topic_list(topics: list[TopicInfo], limit: int = 12) -> str:
+    names = [t.topic for t in topics]
+    if not names:
+        return "it has no topics"
+    more = f", ... {len(names) - limit} more" if len(names) > limit else ""
+    return "topics: " + ", ".join(names[:limit]) + more
+
+
+# ---------------------------------------------------------------- reading
+
+
+def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
+    """Read the mapped topics of ``source`` into a clean :class:`Trace`."""
+    path = source.path
+    topics = source.topics()
+    plan = resolve(mapping, topics, path)
+    use_header = mapping.stamp == "header"
+    raw: dict[str, list[tuple[int, float, float, float, float]]] = defaultdict(list)
+    action_msgs: list[tuple[int, str]] = []
+    twists: list[tuple[int, float, float]] = []
+    bumper: list[tuple[int, bool]] = []
+    tf_parent = mapping.world_frame
+    object_frames = mapping.object_frames or ("*",)
+    robot_frame = mapping.robot_frame
+
+    wanted = set(plan.object_topics) | set(plan.tf_topics)
+    for t in (plan.robot_topic, plan.action_topic, plan.cmd_vel_topic, plan.bumper_topic):
+        if t:
+            wanted.add(t)
+    for topic, msgtype, log_ns, msg in source.messages(wanted):
+        try:
+            if topic == plan.robot_topic or topic in plan.object_topics:
+                name = ROBOT if topic == plan.robot_topic else plan.object_topics[topic]
+                for s in m.pose_samples(msg, msgtype, log_ns, use_header):
+                    raw[name].append((s.t, s.x, s.y, s.yaw, s.quat_norm))
+            elif topic in plan.tf_topics:
+                for s in m.pose_samples(msg, msgtype, log_ns, use_header, parent=tf_parent):
+                    frame = (s.frame or "").lstrip("/")
+                    if robot_frame is not None and frame == robot_frame.lstrip("/"):
+                        name = ROBOT
+                    elif _frame_match(object_frames, frame):
+                        name = frame
+                    else:
+                        continue
+                    raw[name].append((s.t, s.x, s.y, s.yaw, s.quat_norm))
+            elif topic == plan.action_topic:
+                action_msgs.append((log_ns, m.string_data(msg)))
+            elif topic == plan.cmd_vel_topic:
+                twists.append(m.twist_sample(msg, msgtype, log_ns, use_header))
+            elif topic == plan.bumper_topic:
+                bumper.append((log_ns, m.bool_data(msg)))
+        except (AttributeError, TypeError, ValueError) as exc:
+            raise InputError(path, f"topic {topic}: message does not fit type {msgtype} ({exc})") from None
+
+    warnings = list(plan.warnings)
+    expected = [ROBOT, *plan.object_topics.values()]
+    if mapping.object_frames:
+        expected += [f.lstrip("/") for f in mapping.object_frames if not _is_glob(f)]
+    poses = poses_frame(raw, mapping, path, warnings)
+    if plan.action_topic:
+        actions = actions_from_labels(action_msgs, path, warnings, source=plan.action_topic)
+    else:
+        actions = actions_from_cmd_vel(twists, mapping, warnings)
+    actions = mark_interrupted(actions, bumper)
+    resolved = {
+        "robot": plan.robot_topic or f"tf frame {robot_frame} on {', '.join(plan.tf_topics)}",
+        "objects": {mapping.display_name(v): k for k, v in plan.object_topics.items()},
+        "tf_topics": plan.tf_topics,
+        "actions": plan.action_topic or f"{plan.cmd_vel_topic} (dead band {mapping.dead_band} rad/s)",
+        "bumper": plan.bumper_topic,
+    }
+    if plan.tf_topics:
+        resolved["tf_objects"] = sorted(
+            set(poses["object"]) - {ROBOT} - set(resolved["objects"])
+        )
+    return Trace(
+        poses=poses,
+        actions=actions,
+        topics=topics,
+        resolved=resolved,
+        warnings=warnings,
+        expected_objects=list(dict.fromkeys(mapping.display_name(e) for e in expected)),
+    )
+
+
+# ---------------------------------------------------------------- cleaning
+
+
+def poses_frame(
+    raw: dict[str, list[tuple[int, float, float, float, float]]],
+    mapping: Mapping,
+    path: Path,
+    warnings: list[str],
+) -> pd.DataFrame:
+    """Per-object samples → the canonical pose table, cleaned, with renames applied."""
+    frames = []
+    seen_names: dict[str, str] = {}
+    for raw_name, rows in raw.items():
+        name = ROBOT if raw_name == ROBOT else mapping.display_name(raw_name)
+        if name in seen_names and seen_names[name] != raw_name:
+            raise InputError(path, f"objects {seen_names[name]!r} and {raw_name!r} both map to {name!r}")
+        seen_names[name] = raw_name
+        arr = np.array(rows, dtype=float) if rows else np.empty((0, 5))
+        t_ns = np.array([r[0] for r in rows], dtype=np.int64)
+        frames.append(clean_samples(name, t_ns, arr[:, 1], arr[:, 2], arr[:, 3], arr[:, 4], warnings))
+    if not frames:
+        return empty_poses()
+    return pd.concat(frames, ignore_index=True)
+
+
+def empty_poses() -> pd.DataFrame:
+    return pd.DataFrame(
+        {
+            "t": pd.Series(dtype=float),
+            "object": pd.Series(dtype=str),
+            "x": pd.Series(dtype=float),
+            "y": pd.Series(dtype=float),
+            "yaw": pd.Series(dtype=float),
+            "t_ns": pd.Series(dtype=np.int64),
+        }
+    )
+
+
+def clean_samples(
+    name: str,
+    t_ns: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    yaw: np.ndarray,
+    quat_norm: np.ndarray,
+    warnings: list[str],
+) -> pd.DataFrame:
+    """Drop non-finite and zero-quaternion samples, sort, collapse duplicate stamps."""
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(yaw) & np.isfinite(quat_norm)
+    if (~ok).any():
+        warnings.append(f"{name}: {int((~ok).sum())} pose(s) with NaN/inf values dropped")
+    zero = ok & (quat_norm < 1e-9)
+    if zero.any():
+        warnings.append(f"{name}: {int(zero.sum())} pose(s) with a zero quaternion dropped")
+    ok &= ~zero
+    off = ok & (np.abs(quat_norm - 1.0) > QUAT_TOLERANCE)
+    if off.any():
+        warnings.append(
+            f"{name}: {int(off.sum())} quaternion(s) not unit length (norm up to "
+            f"{float(np.max(np.abs(quat_norm[off] - 1.0))) + 1:.3g}); yaw taken from the normalised rotation"
+        )
+    t_ns, x, y, yaw = t_ns[ok], x[ok], y[ok], yaw[ok]
+    if len(t_ns) > 1 and (np.diff(t_ns) < 0).any():
+        n_back = int((np.diff(t_ns) < 0).sum())
+        warnings.append(f"{name}: time goes backwards {n_back} time(s); samples sorted by time")
+    order = np.argsort(t_ns, kind="stable")
+    t_ns, x, y, yaw = t_ns[order], x[order], y[order], yaw[order]
+    if len(t_ns) > 1:
+        # keep the last sample received for each stamp
+        last = np.append(t_ns[1:] != t_ns[:-1], True)
+        n_dup = int((~last).sum())
+        if n_dup:
+            warnings.append(f"{name}: {n_dup} duplicate timestamp(s); the last sample of each kept")
+            t_ns, x, y, yaw = t_ns[last], x[last], y[last], yaw[last]
+    return pd.DataFrame(
+        {
+            "t": t_ns / NS,
+            "object": pd.Series([name] * len(t_ns), dtype=str),
+            "x": x,
+            "y": y,
+            "yaw": np.arctan2(np.sin(yaw), np.cos(yaw)) if len(yaw) else yaw,
+            "t_ns": t_ns,
+        }
+    )
+
+
+def _empty_actions() -> pd.DataFrame:
+    return pd.DataFrame(
+        {
+            "t": pd.Series(dtype=float),
+            "step": pd.Series(dtype=np.int64),
+            "action": pd.Series(dtype=str),
+            "interrupted": pd.Series(dtype=bool),
+            "t_ns": pd.Series(dtype=np.int64),
+        }
+    )
+
+
+def actions_from_labels(
+    msgs: list[tuple[int, str]], path: Path, warnings: list[str], source: str = "actions"
+) -> pd.DataFrame:
+    """Action labels at their start times → numbered steps (sorted, duplicates collapsed)."""
+    if not msgs:
+        return _empty_actions()
+    labels = []
+    for _, a in msgs:
+        label = a.strip().lower()
+        if label not in ACTIONS:
+            raise InputError(path, f"{source}: action {a!r} is not one of {', '.join(ACTIONS)}")
+        labels.append(label)
+    t_ns = np.array([t for t, _ in msgs], dtype=np.int64)
+    if len(t_ns) > 1 and (np.diff(t_ns) < 0).any():
+        warnings.append(f"{source}: time goes backwards {int((np.diff(t_ns) < 0).sum())} time(s); actions sorted by time")
+    order = np.argsort(t_ns, kind="stable")
+    t_ns = t_ns[order]
+    lab = np.array(labels, dtype=object)[order]
+    if len(t_ns) > 1:
+        last = np.append(t_ns[1:] != t_ns[:-1], True)
+        if (~last).any():
+            warnings.append(f"{source}: {int((~last).sum())} action(s) share a start time with a later one; the last kept")
+            t_ns, lab = t_ns[last], lab[last]
+    return pd.DataFrame(
+        {
+            "t": t_ns / NS,
+            "step": np.arange(len(t_ns), dtype=np.int64),
+            "action": pd.Series(list(lab), dtype=str),
+            "interrupted": np.zeros(len(t_ns), dtype=bool),
+            "t_ns": t_ns,
+        }
+    )
+
+
+def discretise(angular: np.ndarray, dead_band: float) -> np.ndarray:
+    """Angular velocity (rad/s, CCW positive) → ``left`` / ``straight`` / ``right``."""
+    return np.where(angular > dead_band, "left", np.where(angular < -dead_band, "right", "straight"))
+
+
+def actions_from_cmd_vel(
+    twists: list[tuple[int, float, float]], mapping: Mapping, warnings: list[str]
+) -> pd.DataFrame:
+    """Steps from velocity commands.
+
+    Each command is discretised by the sign of its angular velocity outside the dead
+    band. ``cmd_vel_steps = "message"``: every command starts a step. ``"change"``:
+    a step starts when the discretised action changes, and also every
+    ``step_period`` seconds within a run of one action when that is set. Commands
+    with both velocities inside the dead band (the robot stopped) start no step.
+    """
+    if not twists:
+        return _empty_actions()
+    arr = sorted(twists, key=lambda r: r[0])
+    if arr != twists:
+        warnings.append("cmd_vel: time goes backwards; commands sorted by time")
+    t_ns = np.array([r[0] for r in arr], dtype=np.int64)
+    lin = np.array([r[1] for r in arr], dtype=float)
+    ang = np.array([r[2] for r in arr], dtype=float)
+    finite = np.isfinite(lin) & np.isfinite(ang)
+    if (~finite).any():
+        warnings.append(f"cmd_vel: {int((~finite).sum())} command(s) with NaN/inf dropped")
+    moving = finite & ((np.abs(lin) > mapping.dead_band) | (np.abs(ang) > mapping.dead_band))
+    t_ns, ang = t_ns[moving], ang[moving]
+    labels = discretise(ang, mapping.dead_band)
+    starts: list[int] = []
+    prev_label: str | None = None
+    prev_t = -math.inf
+    period = None if mapping.step_period is None else round(mapping.step_period * NS)
+    prev_ns = None
+    for i, (tn, lab) in enumerate(zip(t_ns, labels, strict=True)):
+        if prev_ns is not None and tn == prev_ns:
+            continue
+        new = (
+            mapping.cmd_vel_steps == "message"
+            or lab != prev_label
+            or (period is not None and tn - prev_t >= period)
+        )
+        if new:
+            starts.append(i)
+            prev_label, prev_t = lab, tn
+        prev_ns = tn
+    idx = np.array(starts, dtype=np.int64)
+    return pd.DataFrame(
+        {
+            "t": t_ns[idx] / NS,
+            "step": np.arange(len(idx), dtype=np.int64),
+            "action": pd.Series(list(labels[idx]), dtype=str),
+            "interrupted": np.zeros(len(idx), dtype=bool),
+            "t_ns": t_ns[idx],
+        }
+    )
+
+
+def mark_interrupted(actions: pd.DataFrame, bumper: list[tuple[int, bool]]) -> pd.DataFrame:
+    """A step is interrupted when the bumper is active at any time during it.
+
+    "During" is ``[start, next start)``; the bumper's state at the start counts (the
+    last message before it), and the last step runs to the end of the bumper stream.
+    """
+    if actions.empty or not bumper:
+        return actions
+    b = sorted(bumper)
+    bt = np.array([x[0] for x in b], dtype=np.int64)
+    bv = np.array([x[1] for x in b], dtype=bool)
+    starts = actions["t_ns"].to_numpy()
+    ends = np.append(starts[1:], np.iinfo(np.int64).max)
+    # active at the start: the latest message at or before it
+    at = np.searchsorted(bt, starts, side="right") - 1
+    active_at_start = np.where(at >= 0, bv[np.clip(at, 0, None)], False)
+    cum = np.concatenate([[0], np.cumsum(bv)])
+    lo = np.searchsorted(bt, starts, side="left")
+    hi = np.searchsorted(bt, ends, side="left")
+    any_inside = (cum[hi] - cum[lo]) > 0
+    out = actions.copy()
+    out["interrupted"] = active_at_start | any_inside
+    return out
