@@ -1,0 +1,165 @@
+"""ERM merging with its full merge record.
+
+1. C = every candidate pair among the objects (all pairs are evaluated, in the
+   order of the collection: (o1,o2), (o1,o3), ..., (o2,o3), ...).
+2. While C is not empty: pick the pair with the smallest ``max(p_i, p_j)``, ties
+   broken by the smaller ``min(p_i, p_j)``, then by the members (each side's original
+   ids sorted, the two sides sorted, compared lexicographically). p-values within
+   1e-12 of each other count as tied (engine choice, so that ties decide the same
+   however the errors were computed). Merge it into ``M(a,b)`` (examples of a, then
+   of b); drop every pair holding a or b; evaluate ``(k, M(a,b))`` for every other
+   current object k, in current order, and add those that pass. The merged object
+   is placed after the current objects.
+3. One model per remaining object on its learning set.
+
+``merge(...)`` returns an :class:`ERMResult`: the :class:`MergeRecord` and one
+fitted model per group.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from ermtrace.gloo import KFoldCV
+from ermtrace.learningsets import LearningSets
+from ermtrace.pairs import Block, PairEstimate, PairEstimator
+
+P_TIE = 1e-12
+"""p-values closer than this count as tied when choosing the next merge."""
+
+
+@dataclass(eq=False)
+class Merge:
+    """One merge: its position, the pair, the new object's id and members."""
+
+    order: int
+    pair: tuple[str, str]
+    new_id: str
+    members: tuple[str, ...]
+    estimate: PairEstimate
+
+    def to_dict(self, vectors: bool = False) -> dict[str, Any]:
+        est = self.estimate
+        return {
+            "order": self.order,
+            "pair": list(self.pair),
+            "new_id": self.new_id,
+            "members": list(self.members),
+            "er": est.er,
+            "p_i": est.p_i,
+            "p_j": est.p_j,
+            "errors": {f"{a},{b}": v for (a, b), v in est.errors.items()},
+            **({"vectors": est.to_dict(vectors=True)["vectors"]} if vectors else {}),
+        }
+
+
+@dataclass(eq=False)
+class MergeRecord:
+    """Everything ERM decided: every pair evaluated, the merges in order, the groups."""
+
+    objects: list[str]
+    sizes: dict[str, int]
+    n: int
+    evaluations: list[PairEstimate] = field(default_factory=list)
+    merges: list[Merge] = field(default_factory=list)
+    groups: list[list[str]] = field(default_factory=list)
+    group_ids: list[str] = field(default_factory=list)
+    gloo: str = "leave-one-out"
+
+    def to_dict(self, vectors: bool = False) -> dict[str, Any]:
+        return {
+            "objects": list(self.objects),
+            "sizes": dict(self.sizes),
+            "n": self.n,
+            "gloo": self.gloo,
+            "groups": [list(g) for g in self.groups],
+            "group_ids": list(self.group_ids),
+            "merges": [m.to_dict(vectors) for m in self.merges],
+            "evaluations": [e.to_dict(vectors) for e in self.evaluations],
+        }
+
+    def merge_tree(self) -> list[tuple[str, str, str]]:
+        """``[(left, right, new_id)]`` in merge order."""
+        return [(m.pair[0], m.pair[1], m.new_id) for m in self.merges]
+
+
+@dataclass(eq=False)
+class ERMResult:
+    record: MergeRecord
+    models: dict[str, Any]
+    """Group id -> fitted model (takes attribute DataFrames)."""
+
+    @property
+    def groups(self) -> list[list[str]]:
+        return self.record.groups
+
+    @property
+    def group_ids(self) -> list[str]:
+        return self.record.group_ids
+
+
+def select(candidates: Sequence[PairEstimate]) -> PairEstimate:
+    """The next pair to merge (the spec's rule with the p-tie tolerance)."""
+    best_max = min(max(c.p_i, c.p_j) for c in candidates)
+    pool = [c for c in candidates if max(c.p_i, c.p_j) <= best_max + P_TIE]
+    best_min = min(min(c.p_i, c.p_j) for c in pool)
+    pool = [c for c in pool if min(c.p_i, c.p_j) <= best_min + P_TIE]
+    return min(pool, key=lambda c: c.members_key())
+
+
+def canonical_groups(blocks: Sequence[Block], order: Sequence[str]) -> tuple[list[list[str]], list[Block]]:
+    """Groups with members in collection order, sorted by their first member."""
+    pos = {o: k for k, o in enumerate(order)}
+    keyed = sorted(blocks, key=lambda b: min(pos[m] for m in b.members))
+    return [sorted(b.members, key=pos.__getitem__) for b in keyed], keyed
+
+
+def merge(
+    sets: LearningSets,
+    learner: Any,
+    n: int = 5,
+    cv: KFoldCV | None = None,
+    cache: bool = True,
+    fit_models: bool = True,
+) -> ERMResult:
+    """Run ERM on ``sets`` with base learner ``learner`` and threshold ``n``."""
+    est = PairEstimator(sets, learner, n=n, cv=cv, cache=cache)
+    record = MergeRecord(
+        objects=list(sets.ids),
+        sizes=sets.sizes(),
+        n=n,
+        gloo=cv.describe() if cv is not None else "leave-one-out",
+    )
+    current: list[Block] = [est.originals[o] for o in sets.ids]
+    by_id = {b.id: b for b in current}
+    cands: dict[tuple[str, str], PairEstimate] = {}
+    for x in range(len(current)):
+        for z in range(x + 1, len(current)):
+            e = est.estimate(current[x], current[z])
+            record.evaluations.append(e)
+            if e.passed:
+                cands[e.pair] = e
+    while cands:
+        best = select(list(cands.values()))
+        a, b = by_id[best.i], by_id[best.j]
+        m = est.merged(a, b, best.merged_id, loo=best.vectors[("M", "M")])
+        record.merges.append(Merge(len(record.merges), best.pair, m.id, m.members, best))
+        cands = {k: v for k, v in cands.items() if a.id not in k and b.id not in k}
+        current = [c for c in current if c is not a and c is not b]
+        for k in current:
+            e = est.estimate(k, m)
+            record.evaluations.append(e)
+            if e.passed:
+                cands[e.pair] = e
+        current.append(m)
+        by_id[m.id] = m
+    groups, ordered = canonical_groups(current, sets.ids)
+    record.groups = groups
+    record.group_ids = [b.id for b in ordered]
+    models = {b.id: est.user_model(b) for b in ordered} if fit_models else {}
+    return ERMResult(record, models)
+
+
+__all__ = ["P_TIE", "ERMResult", "Merge", "MergeRecord", "canonical_groups", "merge", "select"]

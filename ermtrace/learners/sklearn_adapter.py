@@ -1,0 +1,148 @@
+"""Any scikit-learn classifier on learning sets with nominal columns.
+
+:class:`SklearnAdapter` wraps a plain scikit-learn classifier so it accepts the
+engine's attribute DataFrames:
+
+- numeric columns pass through as float64;
+- each nominal column (a pandas ``Categorical``; other non-numeric columns are
+  treated the same way) becomes one 0/1 column per category, in the order of the
+  column's categorical dtype. The categories come from the dtype, not from the rows
+  being fitted, so every fit and every prediction sees the same columns: a model
+  built without any ``right`` action still has a ``action=right`` column (all zeros
+  in its training data). A missing or unknown nominal value encodes as all zeros.
+  A non-categorical string column falls back to the sorted values seen at ``fit``.
+
+The encoded column order is the DataFrame's column order, each nominal column
+expanded in place (``action=left, action=straight, action=right``).
+NumPy input (no column types) passes through unchanged.
+
+The adapter is a scikit-learn meta-estimator: ``get_params``/``set_params`` (with
+``estimator__<param>``), ``clone``; fitted attributes ``estimator_``, ``classes_``,
+``feature_names_out_``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from sklearn.base import BaseEstimator, ClassifierMixin, clone
+
+
+def _categories(col: pd.Series) -> list[Any]:
+    if isinstance(col.dtype, pd.CategoricalDtype):
+        return list(col.cat.categories)
+    return sorted(pd.unique(col.dropna().astype(str)))
+
+
+def encoding_spec(X: pd.DataFrame) -> list[tuple[str, list[Any] | None]]:
+    """``[(column, categories or None for numeric)]`` as :func:`encode` uses it."""
+    spec = []
+    for name in X.columns:
+        col = X[name]
+        if isinstance(col.dtype, pd.CategoricalDtype) or not pd.api.types.is_numeric_dtype(col.dtype):
+            spec.append((name, _categories(col)))
+        else:
+            spec.append((name, None))
+    return spec
+
+
+def is_stably_encodable(X: pd.DataFrame) -> bool:
+    """True when every nominal column is Categorical, so encoding is row-wise:
+    encoding a subset of rows equals taking those rows of the encoded whole."""
+    return all(
+        isinstance(X[c].dtype, pd.CategoricalDtype) or pd.api.types.is_numeric_dtype(X[c].dtype)
+        for c in X.columns
+    )
+
+
+def encode(X: pd.DataFrame, spec: list[tuple[str, list[Any] | None]]) -> np.ndarray:
+    """Numeric passthrough plus one-hot nominal columns, as a float64 array."""
+    n = len(X)
+    width = sum(1 if cats is None else len(cats) for _, cats in spec)
+    out = np.zeros((n, width), dtype=np.float64)
+    pos = 0
+    for name, cats in spec:
+        col = X[name]
+        if cats is None:
+            out[:, pos] = col.to_numpy(dtype=np.float64)
+            pos += 1
+            continue
+        if isinstance(col.dtype, pd.CategoricalDtype) and list(col.cat.categories) == cats:
+            codes = col.cat.codes.to_numpy()
+        else:
+            codes = pd.Categorical(col.astype(object).where(col.notna(), None), categories=cats).codes
+            codes = np.asarray(codes)
+        ok = codes >= 0
+        out[np.flatnonzero(ok), pos + codes[ok]] = 1.0
+        pos += len(cats)
+    return out
+
+
+def feature_names(spec: list[tuple[str, list[Any] | None]]) -> list[str]:
+    names = []
+    for name, cats in spec:
+        if cats is None:
+            names.append(str(name))
+        else:
+            names.extend(f"{name}={c}" for c in cats)
+    return names
+
+
+class SklearnAdapter(ClassifierMixin, BaseEstimator):
+    """A scikit-learn classifier with nominal columns one-hot encoded (see module doc)."""
+
+    def __init__(self, estimator: Any = None) -> None:
+        self.estimator = estimator
+
+    def _base(self):
+        if self.estimator is None:
+            raise ValueError("SklearnAdapter needs an estimator")
+        return self.estimator
+
+    def _encode(self, X: Any) -> np.ndarray:
+        if isinstance(X, pd.DataFrame):
+            return encode(X, self.encoding_)
+        return np.asarray(X)
+
+    def fit(self, X: Any, y: Any) -> SklearnAdapter:
+        self.encoding_ = encoding_spec(X) if isinstance(X, pd.DataFrame) else None
+        Z = self._encode(X) if self.encoding_ is not None else np.asarray(X)
+        self.estimator_ = clone(self._base()).fit(Z, y)
+        self.classes_ = self.estimator_.classes_
+        self.feature_names_out_ = feature_names(self.encoding_) if self.encoding_ is not None else None
+        return self
+
+    def _z(self, X: Any) -> np.ndarray:
+        if self.encoding_ is not None and isinstance(X, pd.DataFrame):
+            return encode(X, self.encoding_)
+        return np.asarray(X)
+
+    def predict_proba(self, X: Any) -> np.ndarray:
+        return self.estimator_.predict_proba(self._z(X))
+
+    def predict(self, X: Any) -> np.ndarray:
+        return self.estimator_.predict(self._z(X))
+
+    @classmethod
+    def from_fitted(cls, template: SklearnAdapter, fitted_inner: Any, X_like: pd.DataFrame) -> SklearnAdapter:
+        """An adapter whose inner estimator was fitted on ``encode(X)`` by the engine."""
+        out = clone(template)
+        out.encoding_ = encoding_spec(X_like)
+        out.estimator_ = fitted_inner
+        out.classes_ = fitted_inner.classes_
+        out.feature_names_out_ = feature_names(out.encoding_)
+        return out
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        try:
+            inner = self._base().__sklearn_tags__()
+            tags.input_tags = inner.input_tags
+        except Exception:  # pragma: no cover - tags are advisory
+            pass
+        return tags
+
+    def __repr__(self, N_CHAR_MAX: int = 700) -> str:
+        return f"SklearnAdapter({self.estimator!r})"

@@ -1,0 +1,377 @@
+"""Per-object learning sets, built from an observations table or any grouped table.
+
+A :class:`LearningSet` holds one object's examples: attributes ``X`` (a pandas
+DataFrame whose numeric columns are continuous and whose categorical columns are
+nominal), labels ``y`` (object ndarray), the step ``t`` of each example and the
+object's behaviour class when known. A :class:`LearningSets` is an ordered mapping
+``object_id -> LearningSet`` with the problem's classes, slicing by number of actions
+and concatenation.
+
+The robot domain (``docs/architecture.md``): the example of object k at step t has
+attributes ``(dist[k,t], ang[k,t], action[t])`` and class ``"+"`` when
+``dist[k,t+1] >= dist[k,t]``, else ``"-"``. It needs observations of k at both t and
+t+1. ``action`` is a Categorical with categories ``["left", "straight", "right"]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+ROBOT_ATTRIBUTES: tuple[str, ...] = ("dist", "ang", "action")
+ACTIONS: tuple[str, ...] = ("left", "straight", "right")
+LABELS: tuple[str, ...] = ("+", "-")
+ACTION_DTYPE = pd.CategoricalDtype(list(ACTIONS), ordered=False)
+
+
+def _is_nominal(series: pd.Series) -> bool:
+    return not pd.api.types.is_numeric_dtype(series.dtype) or isinstance(
+        series.dtype, pd.CategoricalDtype
+    )
+
+
+def normalize_attributes(X: pd.DataFrame, categories: Mapping[str, Sequence[Any]] | None = None) -> pd.DataFrame:
+    """Return ``X`` with numeric columns as float64 and nominal columns as Categorical.
+
+    ``categories`` fixes the categories of named nominal columns (a string column not
+    named there gets its sorted distinct values). Bool columns count as numeric.
+    """
+    categories = dict(categories or {})
+    out = {}
+    for name in X.columns:
+        col = X[name]
+        if isinstance(col.dtype, pd.CategoricalDtype):
+            if name in categories and list(col.cat.categories) != list(categories[name]):
+                col = col.astype(str).astype(pd.CategoricalDtype(list(categories[name])))
+            out[name] = col
+        elif pd.api.types.is_numeric_dtype(col.dtype):
+            out[name] = col.astype(np.float64)
+        else:
+            cats = categories.get(name)
+            if cats is None:
+                cats = sorted(pd.unique(col.dropna().astype(str)))
+            out[name] = col.astype(str).where(col.notna(), None).astype(
+                pd.CategoricalDtype(list(cats))
+            )
+    return pd.DataFrame(out, index=X.index)
+
+
+def coerce_like(X: pd.DataFrame, like: pd.DataFrame) -> pd.DataFrame:
+    """Select ``like``'s columns from ``X`` and give them ``like``'s dtypes.
+
+    Used to bring a test set's attribute columns to a learning set's form (e.g. the
+    ``action`` column becomes the same Categorical). Values outside a categorical
+    column's categories become NaN (unseen values).
+    """
+    missing = [c for c in like.columns if c not in X.columns]
+    if missing:
+        raise ValueError(f"missing attribute column(s): {', '.join(map(str, missing))}")
+    out = {}
+    for name in like.columns:
+        dtype = like[name].dtype
+        col = X[name]
+        if isinstance(dtype, pd.CategoricalDtype):
+            if not (isinstance(col.dtype, pd.CategoricalDtype) and col.dtype == dtype):
+                col = col.astype(str).where(col.notna(), None).astype(dtype)
+        else:
+            col = col.astype(dtype)
+        out[name] = col.reset_index(drop=True)
+    return pd.DataFrame(out)
+
+
+@dataclass(frozen=True, eq=False)
+class LearningSet:
+    """One object's examples. Row order is the order of its steps."""
+
+    object_id: str
+    X: pd.DataFrame
+    y: np.ndarray
+    steps: np.ndarray
+    behaviour: str | None = None
+
+    def __post_init__(self) -> None:
+        if len(self.X) != len(self.y) or len(self.y) != len(self.steps):
+            raise ValueError(
+                f"learning set {self.object_id!r}: X, y and steps differ in length "
+                f"({len(self.X)}, {len(self.y)}, {len(self.steps)})"
+            )
+
+    def __len__(self) -> int:
+        return len(self.y)
+
+    def take(self, positions: np.ndarray) -> LearningSet:
+        """The examples at the given positions (in that order)."""
+        positions = np.asarray(positions, dtype=np.intp)
+        return LearningSet(
+            self.object_id,
+            self.X.iloc[positions].reset_index(drop=True),
+            self.y[positions],
+            self.steps[positions],
+            self.behaviour,
+        )
+
+    def upto(self, n_actions: int) -> LearningSet:
+        """The examples with ``step < n_actions``."""
+        return self.between(None, n_actions)
+
+    def between(self, start: int | None, stop: int | None) -> LearningSet:
+        """The examples with ``start <= step < stop`` (either bound may be None)."""
+        mask = np.ones(len(self.steps), dtype=bool)
+        if start is not None:
+            mask &= self.steps >= start
+        if stop is not None:
+            mask &= self.steps < stop
+        if mask.all():
+            return self
+        return self.take(np.flatnonzero(mask))
+
+    def __repr__(self) -> str:
+        return (
+            f"LearningSet({self.object_id!r}, n={len(self)}, "
+            f"columns={list(self.X.columns)}, behaviour={self.behaviour!r})"
+        )
+
+
+class LearningSets(Mapping[str, LearningSet]):
+    """Ordered mapping ``object_id -> LearningSet`` with the problem's classes.
+
+    ``classes`` is the sorted label list of the whole collection (or given): slices
+    made with :meth:`upto` keep it, so "uniform over the problem's classes" and the
+    probability columns mean the same in every slice.
+    """
+
+    __slots__ = ("_index", "classes", "sets")
+
+    def __init__(self, sets: Iterable[LearningSet] | Mapping[str, LearningSet], classes: Sequence[Any] | None = None) -> None:
+        items = tuple(sets.values()) if isinstance(sets, Mapping) else tuple(sets)
+        index: dict[str, int] = {}
+        for pos, s in enumerate(items):
+            if s.object_id in index:
+                raise ValueError(f"duplicate object id {s.object_id!r}")
+            index[s.object_id] = pos
+        if items:
+            cols = list(items[0].X.columns)
+            for s in items[1:]:
+                if list(s.X.columns) != cols:
+                    raise ValueError(
+                        f"learning set {s.object_id!r} has columns {list(s.X.columns)}, "
+                        f"expected {cols}"
+                    )
+        if classes is None:
+            labels = [s.y for s in items if len(s)]
+            classes = sorted(pd.unique(np.concatenate(labels))) if labels else []
+        self.sets: tuple[LearningSet, ...] = items
+        self.classes: tuple[Any, ...] = tuple(classes)
+        self._index: dict[str, int] = index
+
+    # Mapping protocol
+    def __getitem__(self, object_id: str) -> LearningSet:
+        return self.sets[self._index[object_id]]
+
+    def __iter__(self) -> Iterator[str]:
+        return (s.object_id for s in self.sets)
+
+    def __len__(self) -> int:
+        return len(self.sets)
+
+    def __repr__(self) -> str:
+        sizes = ", ".join(f"{s.object_id}:{len(s)}" for s in self.sets)
+        return f"LearningSets([{sizes}], classes={list(self.classes)})"
+
+    def __reduce__(self):
+        return (LearningSets, (self.sets, self.classes))
+
+    @property
+    def ids(self) -> list[str]:
+        return [s.object_id for s in self.sets]
+
+    @property
+    def columns(self) -> list[str]:
+        return list(self.sets[0].X.columns) if self.sets else []
+
+    def sizes(self) -> dict[str, int]:
+        return {s.object_id: len(s) for s in self.sets}
+
+    def n_actions(self) -> int:
+        """Number of action steps covered: ``max(step) + 1`` over all examples (0 if none)."""
+        steps = [s.steps.max() for s in self.sets if len(s)]
+        return int(max(steps)) + 1 if steps else 0
+
+    def upto(self, n_actions: int) -> LearningSets:
+        """Examples with ``step < n_actions``. Objects with no example yet stay, empty."""
+        return LearningSets([s.upto(n_actions) for s in self.sets], self.classes)
+
+    def between(self, start: int | None, stop: int | None) -> LearningSets:
+        """Examples with ``start <= step < stop``."""
+        return LearningSets([s.between(start, stop) for s in self.sets], self.classes)
+
+    def subset(self, ids: Iterable[str]) -> LearningSets:
+        return LearningSets([self[i] for i in ids], self.classes)
+
+    def behaviours(self) -> dict[str, str | None]:
+        return {s.object_id: s.behaviour for s in self.sets}
+
+    def has_behaviours(self) -> bool:
+        return any(s.behaviour is not None for s in self.sets)
+
+    def concat(self, ids: Sequence[str], object_id: str | None = None) -> LearningSet:
+        """One learning set: the examples of ``ids`` concatenated in that order."""
+        parts = [self[i] for i in ids]
+        if object_id is None:
+            object_id = ids[0] if len(ids) == 1 else "M(" + ",".join(ids) + ")"
+        return concat_sets(parts, object_id)
+
+    # constructors
+    @classmethod
+    def from_observations(
+        cls,
+        obs: pd.DataFrame,
+        exclude_interrupted: bool = False,
+        behaviours: Mapping[str, str] | None = None,
+    ) -> LearningSets:
+        """Learning sets from the observations table (``step, object, dist, ang, action``
+        and optional ``behaviour``, ``interrupted``).
+
+        Objects keep the order of their first appearance. An example needs rows of the
+        object at t and t+1; steps flagged ``interrupted`` are dropped when
+        ``exclude_interrupted``. ``behaviours`` overrides the table's column.
+        """
+        required = ["step", "object", "dist", "ang", "action"]
+        missing = [c for c in required if c not in obs.columns]
+        if missing:
+            raise ValueError(f"observations table lacks column(s): {', '.join(missing)}")
+        df = obs.reset_index(drop=True)
+        objects = pd.unique(df["object"].astype(str))
+        obj_col = df["object"].astype(str).to_numpy()
+        step = df["step"].to_numpy(dtype=np.int64)
+        dist = df["dist"].to_numpy(dtype=np.float64)
+        ang = df["ang"].to_numpy(dtype=np.float64)
+        action = df["action"].astype(str).to_numpy()
+        interrupted = (
+            df["interrupted"].fillna(False).to_numpy(dtype=bool)
+            if "interrupted" in df.columns
+            else np.zeros(len(df), dtype=bool)
+        )
+        beh_col = df["behaviour"] if "behaviour" in df.columns else None
+        bad = set(pd.unique(action)) - set(ACTIONS)
+        if bad:
+            raise ValueError(f"unknown action(s) {sorted(bad)}; expected {list(ACTIONS)}")
+        sets = []
+        for obj in objects:
+            rows = np.flatnonzero(obj_col == obj)
+            rows = rows[np.argsort(step[rows], kind="stable")]
+            s = step[rows]
+            if len(s) > 1 and np.any(np.diff(s) == 0):
+                raise ValueError(f"object {obj!r} has more than one row for a step")
+            nxt = np.flatnonzero(np.diff(s) == 1)  # positions p with a row at s[p] + 1
+            cur, after = rows[nxt], rows[nxt + 1]
+            keep = ~interrupted[cur] if exclude_interrupted else np.ones(len(cur), dtype=bool)
+            cur, after = cur[keep], after[keep]
+            X = pd.DataFrame(
+                {
+                    "dist": dist[cur],
+                    "ang": ang[cur],
+                    "action": pd.Categorical(action[cur], dtype=ACTION_DTYPE),
+                }
+            )
+            y = np.where(dist[after] >= dist[cur], "+", "-").astype(object)
+            beh = None
+            if behaviours is not None and obj in behaviours:
+                beh = str(behaviours[obj])
+            elif beh_col is not None:
+                vals = beh_col.iloc[rows].dropna()
+                beh = str(vals.iloc[0]) if len(vals) else None
+            sets.append(LearningSet(str(obj), X, y, step[cur].astype(np.int64), beh))
+        return cls(sets, classes=list(LABELS))
+
+    @classmethod
+    def from_table(
+        cls,
+        table: pd.DataFrame,
+        object_column: str = "object",
+        label_column: str = "label",
+        attributes: Sequence[str] | None = None,
+        step_column: str | None = "step",
+        behaviour_column: str | None = "behaviour",
+    ) -> LearningSets:
+        """Learning sets from a table with an object column, attributes and labels.
+
+        ``attributes`` defaults to every other column except ``step_column`` and
+        ``behaviour_column`` when present. Without a step column, an example's step is
+        its position within its object. String columns become Categoricals whose
+        categories are the sorted values of the whole table, so every subset encodes
+        the same way.
+        """
+        for col in (object_column, label_column):
+            if col not in table.columns:
+                raise ValueError(f"no column {col!r} (columns: {', '.join(map(str, table.columns))})")
+        df = table.reset_index(drop=True)
+        has_step = step_column is not None and step_column in df.columns
+        has_beh = behaviour_column is not None and behaviour_column in df.columns
+        if attributes is None:
+            skip = {object_column, label_column}
+            if has_step:
+                skip.add(step_column)
+            if has_beh:
+                skip.add(behaviour_column)
+            attributes = [c for c in df.columns if c not in skip]
+        else:
+            attributes = list(attributes)
+            missing = [c for c in attributes if c not in df.columns]
+            if missing:
+                raise ValueError(f"no attribute column(s) {', '.join(map(str, missing))}")
+        if not attributes:
+            raise ValueError("no attribute columns")
+        if df[label_column].isna().any():
+            raise ValueError(f"column {label_column!r} has missing labels")
+        X_all = normalize_attributes(df[attributes])
+        obj_col = df[object_column].astype(str).to_numpy()
+        y_all = df[label_column].to_numpy(dtype=object)
+        steps_all = df[step_column].to_numpy(dtype=np.int64) if has_step else None
+        sets = []
+        for obj in pd.unique(obj_col):
+            rows = np.flatnonzero(obj_col == obj)
+            if steps_all is not None:
+                rows = rows[np.argsort(steps_all[rows], kind="stable")]
+                steps = steps_all[rows]
+            else:
+                steps = np.arange(len(rows), dtype=np.int64)
+            beh = None
+            if has_beh:
+                vals = df[behaviour_column].iloc[rows].dropna()
+                beh = str(vals.iloc[0]) if len(vals) else None
+            sets.append(
+                LearningSet(str(obj), X_all.iloc[rows].reset_index(drop=True), y_all[rows], steps, beh)
+            )
+        return cls(sets)
+
+    @classmethod
+    def from_arrays(cls, X: pd.DataFrame, y: np.ndarray, groups: np.ndarray, classes: Sequence[Any] | None = None) -> LearningSets:
+        """Learning sets from aligned ``X`` (DataFrame), ``y`` and group ids (kept as str)."""
+        X = X.reset_index(drop=True)
+        y = np.asarray(y, dtype=object)
+        g = np.asarray([str(v) for v in groups], dtype=object)
+        sets = []
+        for obj in pd.unique(g):
+            rows = np.flatnonzero(g == obj)
+            sets.append(
+                LearningSet(str(obj), X.iloc[rows].reset_index(drop=True), y[rows], np.arange(len(rows), dtype=np.int64))
+            )
+        return cls(sets, classes=classes)
+
+
+def concat_sets(parts: Sequence[LearningSet], object_id: str) -> LearningSet:
+    """Concatenate learning sets in the given order (behaviour kept when all agree)."""
+    if len(parts) == 1:
+        p = parts[0]
+        return LearningSet(object_id, p.X, p.y, p.steps, p.behaviour)
+    X = pd.concat([p.X for p in parts], ignore_index=True)
+    y = np.concatenate([p.y for p in parts]).astype(object)
+    steps = np.concatenate([p.steps for p in parts]).astype(np.int64)
+    behs = {p.behaviour for p in parts}
+    beh = behs.pop() if len(behs) == 1 else None
+    return LearningSet(object_id, X, y, steps, beh)

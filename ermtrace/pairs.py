@@ -1,0 +1,291 @@
+"""ESTIMATE-ERRORS-AND-SIGNIFICANCES: the nine error vectors of a pair, ER, t-tests, criteria.
+
+For objects i, j with learning sets L_i, L_j and L_M = L_i ++ L_j, the model built on
+X in {i, j, M} is tested on Y in {i, j, M} by GLOO. By the definition (identity of
+examples), everything follows from five pieces:
+
+- ``LOO(i)``, ``LOO(j)``, ``LOO(M)``: leave-one-out errors on each set;
+- ``A(L_i)`` on ``L_j`` and ``A(L_j)`` on ``L_i`` (disjoint: plain train/test).
+
+``e(i,M) = LOO(i) ++ e(i,j)``, ``e(j,M) = e(j,i) ++ LOO(j)``, ``e(M,i)`` and
+``e(M,j)`` are the two parts of ``LOO(M)``.
+
+:class:`PairEstimator` caches per-object work across the pairs of one ERM run: a
+(possibly merged) object's LOO vector and its full-data model, and that model's
+error vector on each original object's examples (a merged set is a concatenation of
+original ones, so ``e(k, M(a,b)) = e(k, a) ++ e(k, b)``). Only ``LOO(M)`` is new
+for a pair, and it becomes the merged object's LOO if the pair is merged.
+``cache=False`` recomputes every piece for every pair (the generic path, for
+benchmarks); the numbers are the same.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ermtrace.gloo import TOLERANCE, ZERO, KFoldCV, Runtime, concat_rows
+from ermtrace.learningsets import LearningSets
+
+ROLES = ("i", "j", "M")
+KEYS: tuple[tuple[str, str], ...] = tuple((a, b) for a in ROLES for b in ROLES)
+FAILED_MIN_EXAMPLES = "min_examples"
+FAILED_ER = "er"
+FAILED_COMPLEMENT = "complement"
+
+
+def one_sided_paired_p(a: np.ndarray, b: np.ndarray) -> float:
+    """p of H0 "mean(a) >= mean(b)" against "less" (R: ``t.test(a, b, paired=TRUE,
+    alternative="less")``), with the spec's zero-variance rule: when sd(a - b) is
+    below 1e-12, p = 0 if mean(a - b) < -1e-12, else 1."""
+    d = np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)
+    N = len(d)
+    if N == 0:
+        return 1.0
+    mean = float(d.mean())
+    sd = float(d.std(ddof=1)) if N > 1 else 0.0
+    if not sd >= ZERO:  # also catches N == 1
+        return 0.0 if mean < -ZERO else 1.0
+    from scipy.stats import t as student_t
+
+    tstat = mean / (sd / math.sqrt(N))
+    return float(student_t.cdf(tstat, N - 1))
+
+
+@dataclass(eq=False)
+class PairEstimate:
+    """One pair's evaluation. ``errors``/``vectors`` are empty when criterion 1 failed."""
+
+    i: str
+    j: str
+    members_i: tuple[str, ...]
+    members_j: tuple[str, ...]
+    n_i: int
+    n_j: int
+    errors: dict[tuple[str, str], float] = field(default_factory=dict)
+    vectors: dict[tuple[str, str], np.ndarray] = field(default_factory=dict, repr=False)
+    er: float | None = None
+    p_i: float | None = None
+    p_j: float | None = None
+    passed: bool = False
+    failed: str | None = None
+
+    @property
+    def pair(self) -> tuple[str, str]:
+        return (self.i, self.j)
+
+    @property
+    def merged_id(self) -> str:
+        return f"M({self.i},{self.j})"
+
+    def rank_key(self) -> tuple[float, float]:
+        return (max(self.p_i, self.p_j), min(self.p_i, self.p_j))
+
+    def members_key(self) -> list[list[str]]:
+        return sorted([sorted(self.members_i), sorted(self.members_j)])
+
+    def to_dict(self, vectors: bool = False) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "pair": [self.i, self.j],
+            "members": [list(self.members_i), list(self.members_j)],
+            "sizes": [self.n_i, self.n_j],
+            "errors": {f"{a},{b}": _num(v) for (a, b), v in self.errors.items()},
+            "er": _num(self.er),
+            "p_i": _num(self.p_i),
+            "p_j": _num(self.p_j),
+            "passed": self.passed,
+            "failed": self.failed,
+        }
+        if vectors:
+            out["vectors"] = {f"{a},{b}": [float(x) for x in v] for (a, b), v in self.vectors.items()}
+        return out
+
+
+def _num(v: float | None) -> float | None:
+    if v is None:
+        return None
+    v = float(v)
+    return None if math.isnan(v) else v
+
+
+def judge(n_i: int, n_j: int, errors: dict[tuple[str, str], float], n: int) -> str | None:
+    """Which criterion fails first (None: a candidate). ``errors`` may be empty for 1."""
+    if min(n_i, n_j) < max(n, 1):
+        return FAILED_MIN_EXAMPLES
+    er = (n_i * errors[("i", "i")] + n_j * errors[("j", "j")]) / (n_i + n_j) - errors[("M", "M")]
+    if not er >= -TOLERANCE:
+        return FAILED_ER
+    if not errors[("M", "M")] <= min(errors[("i", "M")], errors[("j", "M")]) + TOLERANCE:
+        return FAILED_COMPLEMENT
+    return None
+
+
+def estimate_from_vectors(
+    i: str,
+    j: str,
+    members_i: Sequence[str],
+    members_j: Sequence[str],
+    vectors: dict[tuple[str, str], np.ndarray],
+    n: int,
+) -> PairEstimate:
+    """ē's, ER, p-values and criteria from the nine vectors."""
+    n_i = len(vectors[("i", "i")])
+    n_j = len(vectors[("j", "j")])
+    errors = {k: float(v.mean()) if len(v) else float("nan") for k, v in vectors.items()}
+    est = PairEstimate(i, j, tuple(members_i), tuple(members_j), n_i, n_j, errors, vectors)
+    est.er = (n_i * errors[("i", "i")] + n_j * errors[("j", "j")]) / (n_i + n_j) - errors[("M", "M")]
+    est.p_i = one_sided_paired_p(vectors[("M", "M")], vectors[("i", "M")])
+    est.p_j = one_sided_paired_p(vectors[("M", "M")], vectors[("j", "M")])
+    est.failed = judge(n_i, n_j, errors, n)
+    est.passed = est.failed is None
+    return est
+
+
+@dataclass(eq=False)
+class Block:
+    """A current object of an ERM run: an original object or a merger of several."""
+
+    id: str
+    members: tuple[str, ...]
+    Z: Any
+    y: np.ndarray
+    yi: np.ndarray
+    folds: np.ndarray | None
+    loo: np.ndarray | None = None
+    model: Any = None
+
+    def __len__(self) -> int:
+        return len(self.y)
+
+
+class PairEstimator:
+    """Pair estimation over one collection of learning sets, with per-object caching."""
+
+    def __init__(
+        self,
+        sets: LearningSets,
+        learner: Any,
+        n: int = 5,
+        cv: KFoldCV | None = None,
+        cache: bool = True,
+    ) -> None:
+        self.sets = sets
+        self.n = n
+        self.cv = cv
+        self.cache = cache
+        self.rt = Runtime(learner, sets.classes)
+        self.originals: dict[str, Block] = {}
+        for s in sets.sets:
+            folds = cv.folds(s.object_id, len(s)) if cv is not None else None
+            self.originals[s.object_id] = Block(
+                s.object_id, (s.object_id,), self.rt.prepare(s.X), s.y, self.rt.class_index(s.y), folds
+            )
+        self._cross: dict[tuple[str, str], np.ndarray] = {}
+
+    # building blocks
+    def merged(self, a: Block, b: Block, new_id: str | None = None, loo: np.ndarray | None = None) -> Block:
+        folds = None
+        if self.cv is not None:
+            folds = np.concatenate([a.folds, b.folds])
+        return Block(
+            new_id or f"M({a.id},{b.id})",
+            a.members + b.members,
+            concat_rows([a.Z, b.Z]),
+            np.concatenate([a.y, b.y]),
+            np.concatenate([a.yi, b.yi]),
+            folds,
+            loo=loo if self.cache else None,
+        )
+
+    def loo(self, block: Block) -> np.ndarray:
+        if block.loo is not None:
+            return block.loo
+        e = self.rt.loo_errors(block.Z, block.y, block.yi, block.folds)
+        if self.cache:
+            block.loo = e
+        return e
+
+    def model(self, block: Block) -> Any:
+        if block.model is not None:
+            return block.model
+        m = self.rt.fit(block.Z, block.y, block.yi)
+        if self.cache:
+            block.model = m
+        return m
+
+    def cross(self, block: Block, target: Block) -> np.ndarray:
+        """Errors of ``A(block)`` on ``target``'s examples (disjoint sets)."""
+        if not self.cache:
+            return self.rt.errors(self.model(block), target.Z, target.yi)
+        parts = []
+        for m in target.members:
+            key = (block.id, m)
+            e = self._cross.get(key)
+            if e is None:
+                o = self.originals[m]
+                e = self.rt.errors(self.model(block), o.Z, o.yi)
+                self._cross[key] = e
+            parts.append(e)
+        return np.concatenate(parts) if len(parts) > 1 else parts[0]
+
+    def vectors(self, a: Block, b: Block) -> tuple[dict[tuple[str, str], np.ndarray], np.ndarray]:
+        """The nine vectors and LOO(M)."""
+        loo_i = self.loo(a)
+        loo_j = self.loo(b)
+        e_ij = self.cross(a, b)
+        e_ji = self.cross(b, a)
+        mb = self.merged(a, b)
+        loo_m = self.rt.loo_errors(mb.Z, mb.y, mb.yi, mb.folds)
+        ni = len(a)
+        v = {
+            ("i", "i"): loo_i,
+            ("i", "j"): e_ij,
+            ("i", "M"): np.concatenate([loo_i, e_ij]),
+            ("j", "i"): e_ji,
+            ("j", "j"): loo_j,
+            ("j", "M"): np.concatenate([e_ji, loo_j]),
+            ("M", "i"): loo_m[:ni],
+            ("M", "j"): loo_m[ni:],
+            ("M", "M"): loo_m,
+        }
+        return v, loo_m
+
+    def estimate(self, a: Block, b: Block) -> PairEstimate:
+        if min(len(a), len(b)) < max(self.n, 1):
+            return PairEstimate(
+                a.id, b.id, a.members, b.members, len(a), len(b), failed=FAILED_MIN_EXAMPLES
+            )
+        v, _ = self.vectors(a, b)
+        return estimate_from_vectors(a.id, b.id, a.members, b.members, v, self.n)
+
+    def user_model(self, block: Block) -> Any:
+        """The block's full-data model as a user-facing model taking DataFrames."""
+        X_like = self.sets[block.members[0]].X
+        return self.rt.wrap(self.model(block), X_like)
+
+
+def estimate_pair(
+    sets: LearningSets, i: str, j: str, learner: Any, n: int = 5, cv: KFoldCV | None = None
+) -> PairEstimate:
+    """Estimate one pair of original objects (convenience wrapper)."""
+    pe = PairEstimator(sets.subset([i, j]), learner, n=n, cv=cv)
+    return pe.estimate(pe.originals[i], pe.originals[j])
+
+
+__all__ = [
+    "FAILED_COMPLEMENT",
+    "FAILED_ER",
+    "FAILED_MIN_EXAMPLES",
+    "KEYS",
+    "Block",
+    "PairEstimate",
+    "PairEstimator",
+    "estimate_from_vectors",
+    "estimate_pair",
+    "judge",
+    "one_sided_paired_p",
+]
