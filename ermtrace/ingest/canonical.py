@@ -1,0 +1,116 @@
+"""The canonical Parquet layout written by ``ermtrace convert``.
+
+``convert LOG -o trace.parquet`` writes, each to a temporary name then renamed:
+
+- ``trace.parquet``: the observations table (``step, object, dist, ang, action,
+  [behaviour,] interrupted``), one row per (step, object);
+- ``trace.poses.parquet``: the canonical trace in the poses shape (``t, object, x, y,
+  yaw, action, interrupted``; ``action`` set at action starts);
+- ``trace.testgrid.parquet``: the test set, when the log has one.
+
+Both tables carry the Parquet key-value entry ``ermtrace`` (JSON: ``layout``,
+``metadata``, ``behaviours``, ``source``, ``gaps``, ``warnings``), so reading either
+back with ``ermtrace.ingest.load`` restores the metadata.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ermtrace.ingest.mapping import ROBOT
+
+if TYPE_CHECKING:
+    from ermtrace.ingest import IngestResult
+
+LAYOUT = "ermtrace.trace/1"
+
+
+def poses_table(poses: pd.DataFrame, actions: pd.DataFrame) -> pd.DataFrame:
+    """Poses with the action starts folded in (on the robot's row at that instant, or an
+    action-only row with no object and pose)."""
+    p = poses[["t", "object", "x", "y", "yaw"]].copy()
+    p["object"] = p["object"].astype(object)
+    p["action"] = pd.Series([None] * len(p), dtype=object, index=p.index)
+    p["interrupted"] = pd.Series([None] * len(p), dtype=object, index=p.index)
+    t_ns = np.round(p["t"].to_numpy(float) * 1e9).astype(np.int64)
+    robot_at = {int(t): i for t, i in zip(t_ns[p["object"].to_numpy() == ROBOT], p.index[p["object"] == ROBOT], strict=True)}
+    extra = []
+    for t, act, cut in zip(actions["t"].to_numpy(float), actions["action"].astype(str), actions["interrupted"].astype(bool), strict=True):
+        i = robot_at.get(round(t * 1e9))
+        if i is not None:
+            p.at[i, "action"] = act
+            p.at[i, "interrupted"] = bool(cut)
+        else:
+            extra.append({"t": t, "object": None, "x": np.nan, "y": np.nan, "yaw": np.nan, "action": act, "interrupted": bool(cut)})
+    if extra:
+        p = pd.concat([p, pd.DataFrame(extra)], ignore_index=True)
+    p = p.sort_values("t", kind="stable", ignore_index=True)
+    p["interrupted"] = p["interrupted"].astype("boolean")
+    return p
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)
+
+
+def _write_parquet(df: pd.DataFrame, target: Path, kv: bytes) -> Path:
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    table = table.replace_schema_metadata({**(table.schema.metadata or {}), b"ermtrace": kv})
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    try:
+        pq.write_table(table, tmp)
+        return Path(tmp)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def sibling(out: Path, part: str) -> Path:
+    """``trace.parquet`` → ``trace.<part>.parquet``."""
+    stem = out.name[: -len(".parquet")] if out.name.endswith(".parquet") else out.name
+    return out.with_name(f"{stem}.{part}.parquet")
+
+
+def write_canonical(result: IngestResult, out: str | Path) -> list[Path]:
+    """Write the layout above; nothing is renamed into place until every file is written."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    info = {
+        "layout": LAYOUT,
+        "metadata": result.metadata,
+        "behaviours": result.behaviours,
+        "source": result.source,
+        "gaps": result.gaps,
+        "warnings": result.warnings,
+    }
+    kv = json.dumps(info, default=_json_default).encode()
+    jobs: list[tuple[pd.DataFrame, Path]] = [(result.observations, out)]
+    if not result.poses.empty:
+        jobs.append((poses_table(result.poses, result.actions), sibling(out, "poses")))
+    if result.test_set is not None:
+        jobs.append((result.test_set, sibling(out, "testgrid")))
+    temps: list[tuple[Path, Path]] = []
+    try:
+        for df, target in jobs:
+            temps.append((_write_parquet(df, target, kv), target))
+    except BaseException:
+        for tmp, _ in temps:
+            tmp.unlink(missing_ok=True)
+        raise
+    for tmp, target in temps:
+        os.replace(tmp, target)
+    return [t for _, t in temps]
