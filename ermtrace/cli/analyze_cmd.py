@@ -1,9 +1,419 @@
-"""Command module placeholder: its owner registers the real commands here."""
+"""`ermtrace analyze`, `compare` and `sweep`: the commands that write reports.
+
+Exit codes: 0 ok, 1 the analysis failed, 2 bad input (a one-line ``error:``
+message on stderr; nothing is written).
+"""
 
 from __future__ import annotations
 
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
 import typer
+
+from ermtrace.errors import InputError
+
+LearnerOpt = Annotated[str, typer.Option("--learner", "-l", help="c45, nbc, svm or sklearn:<module>.<Class> (see `ermtrace learners`).")]
+LearnerParamOpt = Annotated[list[str] | None, typer.Option("--learner-param", "-p", metavar="KEY=VALUE", help="A learner parameter (repeatable).")]
+UOpt = Annotated[int, typer.Option("--u", min=1, help="Actions between ERM runs (slice length).")]
+NOpt = Annotated[int, typer.Option("--n", min=1, help="Minimum examples per learning set for a merge.")]
+StrategyOpt = Annotated[list[str] | None, typer.Option("--strategy", "-s", help="NoMerging, MergeAll, Oracle or ERM (repeatable; default: every applicable one).")]
+MapOpt = Annotated[Path | None, typer.Option("--map", help="TOML mapping file for logs that do not follow simgen's names.")]
+TestOpt = Annotated[Path | None, typer.Option("--test", help="Test set: any supported log, or a CSV/Parquet table with dist, ang, action, label.")]
+ForceOpt = Annotated[bool, typer.Option("--force", help="Replace an existing output folder.")]
+JobsOpt = Annotated[int, typer.Option("--jobs", "-j", min=1, help="Worker processes.")]
+SeedOpt = Annotated[int, typer.Option("--seed", min=0, help="Seed for every random choice (learners with a random_state).")]
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing but errors (and --json).")]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print a machine-readable summary on stdout.")]
+ExclOpt = Annotated[bool, typer.Option("--exclude-interrupted", help="Drop steps cut short by collision avoidance.")]
 
 
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to the app."""
+    """Add analyze, compare and sweep to the app."""
+    app.command("analyze")(analyze)
+    app.command("compare")(compare)
+    app.command("sweep")(sweep)
+
+
+# --------------------------------------------------------------------------- analyze / compare
+
+
+def analyze(
+    log: Annotated[Path, typer.Argument(help="The log: MCAP, ROS 1 bag, ROS 2 bag folder, CSV or Parquet.")],
+    learner: LearnerOpt = "c45",
+    learner_param: LearnerParamOpt = None,
+    u: UOpt = 5,
+    n: NOpt = 5,
+    strategy: StrategyOpt = None,
+    map_file: MapOpt = None,
+    test: TestOpt = None,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Report folder (default: <log name>-report).")] = None,
+    force: ForceOpt = False,
+    jobs: JobsOpt = 1,
+    seed: SeedOpt = 0,
+    exclude_interrupted: ExclOpt = False,
+    quiet: QuietOpt = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Replay the LEARNING-LOOP over a log and write a report folder.
+
+    The folder holds report.json, curves.csv/.parquet, runs.csv and a self-contained
+    report.html (learning curves, final groups, one merge tree per slice).
+    """
+    _run_log_command("analyze", log, learner, learner_param, u, n, strategy, map_file, test,
+                     out, force, jobs, seed, exclude_interrupted, quiet, json_out)
+
+
+def compare(
+    log: Annotated[Path, typer.Argument(help="The log: MCAP, ROS 1 bag, ROS 2 bag folder, CSV or Parquet.")],
+    learner: LearnerOpt = "c45",
+    learner_param: LearnerParamOpt = None,
+    u: UOpt = 5,
+    n: NOpt = 5,
+    map_file: MapOpt = None,
+    test: TestOpt = None,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Report folder (default: <log name>-compare).")] = None,
+    force: ForceOpt = False,
+    jobs: JobsOpt = 1,
+    seed: SeedOpt = 0,
+    exclude_interrupted: ExclOpt = False,
+    quiet: QuietOpt = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """All strategies on one log: one plot, one table (Oracle only with ground truth)."""
+    _run_log_command("compare", log, learner, learner_param, u, n, None, map_file, test, out,
+                     force, jobs, seed, exclude_interrupted, quiet, json_out)
+
+
+def _run_log_command(
+    command: str,
+    log: Path,
+    learner: str,
+    learner_param: list[str] | None,
+    u: int,
+    n: int,
+    strategy: list[str] | None,
+    map_file: Path | None,
+    test: Path | None,
+    out: Path | None,
+    force: bool,
+    jobs: int,
+    seed: int,
+    exclude_interrupted: bool,
+    quiet: bool,
+    json_out: bool,
+) -> None:
+    from ermtrace import analysis, evaluation
+    from ermtrace.ingest import build_mapping, load
+    from ermtrace.learningsets import LearningSets
+    from ermtrace.report.build import build_report, input_entry
+    from ermtrace.report.curves import mean_curves, runs_table
+    from ermtrace.report.html import render_html
+    from ermtrace.report.writer import check_target, write_report_folder
+
+    if not log.exists():
+        raise InputError(log, "no such file or folder")
+    out = out or Path(f"{_safe_stem(log)}-{'report' if command == 'analyze' else 'compare'}")
+    check_target(out, force)
+    params = _learner_params(learner_param)
+    mapping = build_mapping(map_file) if map_file else None
+    say = _Say(quiet)
+    say(f"reading {log}")
+    ingested = load(log, mapping)
+    try:
+        sets = LearningSets.from_observations(ingested.observations, exclude_interrupted)
+    except ValueError as exc:
+        raise InputError(log, str(exc)) from None
+    if test is not None:
+        ev = evaluation.load_test_file(test, mapping, exclude_interrupted)
+    elif ingested.test_set is not None:
+        ev = evaluation.shipped(ingested.test_set, str(log))
+    else:
+        ev = evaluation.prequential(u)
+    behaviours = ingested.behaviours
+    say(f"{len(sets)} objects, {sets.n_actions()} steps; evaluation: {ev.description}")
+    result = analysis.analyse(sets, learner, params, strategy, u, n, ev, behaviours,
+                              seed=seed, n_jobs=jobs)
+    runs = runs_table(result.runs)
+    if not len(runs) and ev.source == "prequential":
+        ev = evaluation.none()
+    src = ingested.source
+    inputs = [input_entry(log, "log", src.get("format"), src.get("sha256"), src.get("size_bytes"))]
+    if map_file is not None:
+        inputs.append(input_entry(map_file, "mapping", "toml"))
+    if ev.input_entry is not None:
+        inputs.append(ev.input_entry)
+    ground_truth = bool(behaviours) and all(behaviours.get(o) for o in sets.ids)
+    report = build_report(
+        command=command,
+        inputs=inputs,
+        parameters={
+            "learner": learner, "learner_params": params, "u": u, "n": n,
+            "strategies": result.strategies, "exclude_interrupted": exclude_interrupted,
+            "jobs": jobs, "mapping": None if mapping is None else _jsonable(_mapping_dict(mapping)),
+        },
+        seeds={"analysis": seed, "log": _int_or_none(ingested.metadata.get("seed"))},
+        evaluation=ev.report_entry(result.scored, result.scored_objects),
+        ground_truth=ground_truth,
+        log={
+            "objects": sets.ids,
+            "steps": sets.n_actions(),
+            "examples_per_object": sets.sizes(),
+            "behaviours": dict(behaviours) if behaviours else None,
+            "metadata": _jsonable(ingested.metadata),
+            "gaps": int(ingested.gaps),
+            "warnings": [str(w) for w in ingested.warnings],
+        },
+        slices=result.slices,
+        runs=runs,
+    )
+    curves = mean_curves(runs)
+    write_report_folder(out, report, curves, runs, render_html(report), force=force)
+    _print_summary(report, out, quiet, json_out)
+
+
+# --------------------------------------------------------------------------- sweep
+
+
+def sweep(
+    scenario: Annotated[str | None, typer.Option("--scenario", help="simgen scenario (1B, 2B, 4B, 4B4R, 4B8R).")] = None,
+    repetitions: Annotated[int, typer.Option("--repetitions", "-r", min=1, help="simgen runs (seeds seed, seed+1, ...).")] = 100,
+    actions: Annotated[int, typer.Option("--actions", min=1, help="Actions per simgen run.")] = 100,
+    logs: Annotated[Path | None, typer.Option("--logs", help="A folder of logs instead of simgen runs (one repetition per log).")] = None,
+    map_file: MapOpt = None,
+    learner: LearnerOpt = "c45",
+    learner_param: LearnerParamOpt = None,
+    u: UOpt = 5,
+    n: NOpt = 5,
+    strategy: StrategyOpt = None,
+    jobs: JobsOpt = 1,
+    scheduler: Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler address (tcp://host:8786) to run repetitions on a cluster.")] = None,
+    cache: Annotated[Path | None, typer.Option("--cache", help="Cache folder of finished repetitions (default ~/.cache/ermtrace/sweep).")] = None,
+    no_cache: Annotated[bool, typer.Option("--no-cache", help="Compute every repetition; cache nothing.")] = False,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Report folder (default: sweep-<scenario or folder>-<learner>).")] = None,
+    force: ForceOpt = False,
+    seed: SeedOpt = 0,
+    exclude_interrupted: ExclOpt = False,
+    quiet: QuietOpt = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Mean learning curves with 95% confidence intervals over many runs.
+
+    Either simgen runs of a scenario across seeds, or every log in a folder; all
+    strategies by default. Finished repetitions are cached, so an interrupted sweep
+    picks up where it stopped.
+    """
+    from ermtrace import sweep as sweep_mod
+    from ermtrace.analysis import ALL_STRATEGIES
+    from ermtrace.report.build import build_report, input_entry
+    from ermtrace.report.curves import mean_curves, runs_table
+    from ermtrace.report.html import render_html
+    from ermtrace.report.writer import check_target, write_report_folder
+
+    if (scenario is None) == (logs is None):
+        raise InputError(None, "give either --scenario or --logs FOLDER")
+    params = _learner_params(learner_param)
+    if scenario is not None:
+        _check_scenario(scenario)
+    log_files = sweep_mod.logs_in(logs) if logs is not None else []
+    if map_file is not None and not map_file.is_file():
+        raise InputError(map_file, "mapping file not found")
+    name = scenario if scenario is not None else Path(logs or ".").name
+    out = out or Path(f"sweep-{_safe(name)}-{_safe(learner)}")
+    check_target(out, force)
+    spec = sweep_mod.SweepSpec(
+        learner=learner, learner_params=params, u=u, n=n,
+        strategies=tuple(strategy) if strategy else None,
+        exclude_interrupted=exclude_interrupted, scenario=scenario, actions=actions,
+        seed=seed, repetitions=repetitions if scenario is not None else 0,
+        logs=tuple(log_files), mapping_file=str(map_file) if map_file else None,
+    )
+    cache_dir = None if no_cache else (cache or sweep_mod.default_cache_dir())
+    outcome = sweep_mod.run_sweep(spec, cache_dir, jobs=jobs, scheduler=scheduler,
+                                  progress=not quiet)
+    runs = runs_table(outcome.runs_rows())
+    strategies = [s for s in ALL_STRATEGIES
+                  if any(s in r["strategies"] for r in outcome.results)]
+    repetitions_data = []
+    for task, result in zip(outcome.tasks, outcome.results, strict=True):
+        src = dict(task["source"])
+        source = ({"kind": "simgen", "scenario": src["scenario"], "seed": int(src["seed"])}
+                  if src["kind"] == "simgen" else
+                  {"kind": "log", "path": src["path"], "sha256": src["sha256"]})
+        repetitions_data.append({
+            "repetition": int(task["repetition"]), "source": source,
+            "cache_key": sweep_mod.task_key(task), "final_groups": result["final_groups"],
+            "final_purity": result["final_purity"],
+        })
+    sources = {r["evaluation"] for r in outcome.results}
+    scored = "static" if scenario is not None else "all"
+    if scenario is not None:
+        description = "the dense test set simgen ships with each run (3600 examples)"
+    elif sources == {"shipped"}:
+        description = "the test set shipped in each log"
+    elif sources == {"prequential"}:
+        description = f"prequential: each slice's models predict each object's next {u} steps"
+    else:
+        description = "per log: its shipped test set, else prequential scoring"
+    inputs = [input_entry(p, "log", None, t["source"]["sha256"], _size(Path(p)))
+              for p, t in zip(log_files, outcome.tasks, strict=True)]
+    if map_file is not None:
+        inputs.append(input_entry(map_file, "mapping", "toml"))
+    report = build_report(
+        command="sweep",
+        inputs=inputs,
+        parameters={
+            "learner": learner, "learner_params": params, "u": u, "n": n,
+            "strategies": strategies, "exclude_interrupted": exclude_interrupted,
+            "jobs": jobs, "scenario": scenario, "actions": actions if scenario else None,
+            "repetitions": len(outcome.tasks), "scheduler": scheduler,
+        },
+        seeds={"analysis": seed, "log": None,
+               "repetitions": [int(t["source"]["seed"]) for t in outcome.tasks
+                               if t["source"]["kind"] == "simgen"]},
+        evaluation={"source": "shipped" if scenario or sources == {"shipped"} else
+                    ("prequential" if sources == {"prequential"} else "shipped"),
+                    "description": description, "examples": None, "path": None,
+                    "scored": scored, "scored_objects": []},
+        ground_truth=scenario is not None or "Oracle" in strategies,
+        log=None,
+        slices=[],
+        runs=runs,
+        repetitions=repetitions_data,
+    )
+    write_report_folder(out, report, mean_curves(runs), runs, render_html(report), force=force)
+    if not quiet:
+        typer.echo(f"{outcome.computed} repetitions computed, "
+                   f"{len(outcome.tasks) - outcome.computed} from the cache", err=True)
+    _print_summary(report, out, quiet, json_out)
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+class _Say:
+    def __init__(self, quiet: bool) -> None:
+        self.quiet = quiet
+
+    def __call__(self, text: str) -> None:
+        if not self.quiet:
+            typer.echo(text, err=True)
+
+
+def _learner_params(items: list[str] | None) -> dict[str, Any]:
+    from ermtrace.learners.registry import LearnerError, parse_params
+
+    try:
+        return parse_params(items or [])
+    except LearnerError as exc:
+        raise InputError(None, str(exc)) from None
+
+
+def _check_scenario(name: str) -> None:
+    from simgen.scenarios import builtin
+
+    builtin(name)  # raises InputError for an unknown scenario
+
+
+def _safe(text: str) -> str:
+    """A file-name-safe rendering of a user-given name (never of log content)."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("._") or "run"
+
+
+def _safe_stem(path: Path) -> str:
+    return _safe(path.name.removesuffix(path.suffix) if path.is_file() else path.name)
+
+
+def _size(path: Path) -> int:
+    from ermtrace.report.build import sha256_file
+
+    return sha256_file(path)[1]
+
+
+def _int_or_none(value: Any) -> int | None:
+    try:
+        return None if value is None or isinstance(value, bool) else int(value)
+    except (TypeError, ValueError):
+        return None
+
+
+def _jsonable(value: Any) -> Any:
+    """Metadata as strict JSON data (unknown types become strings)."""
+    return json.loads(json.dumps(value, default=str, allow_nan=True).replace("NaN", "null"))
+
+
+def _mapping_dict(mapping: Any) -> dict[str, Any]:
+    from dataclasses import asdict, is_dataclass
+
+    return asdict(mapping) if is_dataclass(mapping) else dict(mapping)
+
+
+def _print_summary(report: dict[str, Any], out: Path, quiet: bool, json_out: bool) -> None:
+    """The short summary: final groups (with purity), CA per slice, where the report is."""
+    last: dict[str, dict[str, Any]] = {}
+    for s in report["slices"]:
+        if s["strategy"] not in last or s["actions"] > last[s["strategy"]]["actions"]:
+            last[s["strategy"]] = s
+    if json_out:
+        summary = {
+            "report": str(out),
+            "command": report["command"],
+            "evaluation": report["evaluation"]["source"],
+            "final": {k: {"actions": v["actions"], "groups": v["groups"], "purity": v["purity"],
+                          "box_average": v["box_average"]} for k, v in last.items()},
+            "curves": report["curves"],
+        }
+        if report.get("repetitions"):
+            summary["repetitions"] = len(report["repetitions"])
+        sys.stdout.write(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    if quiet:
+        return
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    console = Console(stderr=json_out, highlight=False)
+    behaviours = (report.get("log") or {}).get("behaviours") or {}
+    shown = [s for s in ("ERM", "Oracle") if s in last] or list(last)[:1]
+    for strategy in shown[:1]:
+        s = last[strategy]
+        table = Table(title=f"{strategy}: final groups after {s['actions']} actions")
+        table.add_column("group", justify="right")
+        table.add_column("members")
+        table.add_column("size", justify="right")
+        if behaviours:
+            table.add_column("purity", justify="right")
+        from ermtrace.report.html import _group_purity
+
+        for index, group in enumerate(s["groups"], start=1):
+            members = Text(", ".join(group[:12]) + (f", … (+{len(group) - 12})" if len(group) > 12 else ""))
+            row: list[Any] = [str(index), members, str(len(group))]
+            if behaviours:
+                p = _group_purity(group, behaviours)
+                row.append("–" if p is None else f"{p:.2f}")
+            table.add_row(*row)
+        console.print(table)
+    curves = report["curves"]
+    if curves:
+        strategies = list(dict.fromkeys(c["strategy"] for c in curves))
+        table = Table(title=f"CA per slice ({report['evaluation']['source']})")
+        table.add_column("actions", justify="right")
+        for strategy in strategies:
+            table.add_column(strategy, justify="right")
+        cell = {(c["strategy"], c["actions"]): c for c in curves}
+        for a in sorted({c["actions"] for c in curves}):
+            row = [str(a)]
+            for strategy in strategies:
+                c = cell.get((strategy, a))
+                if c is None or c["ca_mean"] is None:
+                    row.append("–")
+                elif c["ci_low"] is None:
+                    row.append(f"{c['ca_mean']:.3f}")
+                else:
+                    row.append(f"{c['ca_mean']:.3f} ±{(c['ci_high'] - c['ci_low']) / 2:.3f}")
+            table.add_row(*row)
+        console.print(table)
+    console.print(Text(f"report: {out / 'report.html'}"))

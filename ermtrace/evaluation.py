@@ -1,0 +1,215 @@
+"""Where the learning curves' accuracies come from, stated in every report.
+
+Three sources, in the order ``analyze`` picks them:
+
+- ``file``: ``--test FILE``. A CSV/Parquet table with ``dist, ang, action, label``
+  columns (a test set or a learning-set file) is used as it is; any other supported
+  log is ingested and the examples of its objects become the test set (only its
+  static objects' examples when it has ground truth, since the scores are of box
+  models).
+- ``shipped``: the test set the log carries (simgen's dense 3600-example grid).
+- ``prequential``: for real logs without either, each slice's models predict the
+  next u steps of each object before those steps are learned (the slice after the
+  last one has no future steps and gets no score).
+
+Scores are classification accuracy of the model used for each scored object;
+scored objects are the static ones (the paper's boxes) when behaviours are known,
+otherwise every object, each weighing the same.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ermtrace.errors import InputError
+from ermtrace.learningsets import ROBOT_ATTRIBUTES, LearningSets, coerce_like
+
+TEST_COLUMNS = (*ROBOT_ATTRIBUTES, "label")
+STATIC = "static"
+
+
+@dataclass
+class Evaluation:
+    """The evaluation source of one analysis."""
+
+    source: str  # "shipped" | "file" | "prequential" | "none"
+    description: str
+    test: pd.DataFrame | None = None
+    path: str | None = None
+    input_entry: dict[str, Any] | None = None
+
+    def report_entry(self, scored: str, scored_objects: Sequence[str]) -> dict[str, Any]:
+        return {
+            "source": self.source,
+            "description": self.description,
+            "examples": None if self.test is None else len(self.test),
+            "path": self.path,
+            "scored": scored,
+            "scored_objects": [str(o) for o in scored_objects],
+        }
+
+
+def scored_objects(behaviours: Mapping[str, str | None] | None, objects: Sequence[str]) -> tuple[str, list[str]]:
+    """``("static", boxes)`` when ground truth names static objects, else ``("all", objects)``."""
+    if behaviours:
+        boxes = [o for o in objects if behaviours.get(o) == STATIC]
+        if boxes:
+            return STATIC, boxes
+    return "all", list(objects)
+
+
+def check_test_table(path: Path | str | None, table: pd.DataFrame) -> pd.DataFrame:
+    """Validate a test table's columns and labels; returns ``dist, ang, action, label``."""
+    missing = [c for c in TEST_COLUMNS if c not in table.columns]
+    if missing:
+        raise InputError(path, f"test set lacks column(s) {', '.join(missing)}")
+    out = table[list(TEST_COLUMNS)].reset_index(drop=True).copy()
+    out["label"] = out["label"].astype(str).astype(object)
+    bad = sorted(set(out["label"]) - {"+", "-"})
+    if bad:
+        raise InputError(path, f"test set labels must be '+' or '-', found {bad[:5]}")
+    for col in ("dist", "ang"):
+        values = pd.to_numeric(out[col], errors="coerce").to_numpy(dtype=float)
+        if not np.isfinite(values).all():
+            raise InputError(path, f"test set column {col!r} has missing or non-finite values")
+        out[col] = values
+    actions = set(out["action"].astype(str))
+    if not actions <= {"left", "straight", "right"}:
+        raise InputError(path, f"test set has unknown action(s) {sorted(actions - {'left', 'straight', 'right'})}")
+    if out.empty:
+        raise InputError(path, "test set is empty")
+    return out
+
+
+def examples_table(sets: LearningSets, objects: Sequence[str] | None = None) -> pd.DataFrame:
+    """The examples of ``objects`` (default all) as one ``dist, ang, action, label`` table."""
+    ids = list(objects) if objects is not None else sets.ids
+    parts = []
+    for obj in ids:
+        s = sets[obj]
+        if len(s):
+            part = s.X[list(ROBOT_ATTRIBUTES)].copy()
+            part["label"] = s.y
+            parts.append(part)
+    if not parts:
+        return pd.DataFrame({c: [] for c in TEST_COLUMNS})
+    return pd.concat(parts, ignore_index=True)
+
+
+def load_test_file(path: Path, mapping: Any = None, exclude_interrupted: bool = False) -> Evaluation:
+    """``--test FILE``: a test/learning-set table, or any log whose examples are used."""
+    from ermtrace.ingest import load
+    from ermtrace.report.build import input_entry
+
+    path = Path(path)
+    if not path.exists():
+        raise InputError(path, "test file not found")
+    table = _read_labelled_table(path)
+    if table is not None:
+        test = check_test_table(path, table)
+        entry = input_entry(path, "test", path.suffix.lstrip(".").lower())
+        return Evaluation("file", f"test set {path.name} ({len(test)} examples)", test,
+                          str(path), entry)
+    ingested = load(path, mapping)
+    try:
+        sets = LearningSets.from_observations(ingested.observations, exclude_interrupted)
+    except ValueError as exc:
+        raise InputError(path, str(exc)) from None
+    kind, objects = scored_objects(ingested.behaviours, sets.ids)
+    test = check_test_table(path, examples_table(sets, objects))
+    which = "its static objects" if kind == STATIC else "all its objects"
+    src = ingested.source
+    entry = input_entry(path, "test", src.get("format"), src.get("sha256"), src.get("size_bytes"))
+    return Evaluation(
+        "file",
+        f"examples of {which} in log {path.name} ({len(test)} examples)",
+        test,
+        str(path),
+        entry,
+    )
+
+
+def _read_labelled_table(path: Path) -> pd.DataFrame | None:
+    """A CSV/Parquet file with a ``label`` column, or None if it is something else."""
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".csv":
+            head = pd.read_csv(path, nrows=0)
+            if "label" not in head.columns:
+                return None
+            return pd.read_csv(path, dtype={"label": str, "action": str})
+        if suffix in (".parquet", ".pq"):
+            import pyarrow.parquet as pq
+
+            if "label" not in pq.read_schema(path).names:
+                return None
+            return pd.read_parquet(path)
+    except (OSError, ValueError) as exc:
+        raise InputError(path, f"cannot read test table: {exc}") from None
+    return None
+
+
+def shipped(test: pd.DataFrame, path: str) -> Evaluation:
+    """The log's own test set."""
+    test = check_test_table(path, test)
+    return Evaluation("shipped", f"the test set shipped in the log ({len(test)} examples)", test)
+
+
+def prequential(u: int) -> Evaluation:
+    return Evaluation(
+        "prequential",
+        f"prequential: each slice's models predict each object's next {u} steps before "
+        "they are learned",
+    )
+
+
+def none() -> Evaluation:
+    return Evaluation("none", "no evaluation: no test set and no future steps to predict")
+
+
+# --------------------------------------------------------------------------- scoring
+
+
+def accuracy(model: Any, X: pd.DataFrame, y: np.ndarray) -> float | None:
+    """Classification accuracy of ``model`` on ``(X, y)``; None for no examples.
+
+    The predicted class is the most probable one; a tie goes to the class listed
+    first in ``model.classes_`` (the sorted class list).
+    """
+    if len(y) == 0:
+        return None
+    proba = np.asarray(model.predict_proba(X))
+    classes = np.asarray(model.classes_, dtype=object)
+    predicted = classes[np.argmax(proba, axis=1)]
+    return float(np.mean(predicted == np.asarray(y, dtype=object)))
+
+
+def prequential_scores(
+    sets: LearningSets,
+    models: Mapping[str, Any],
+    start: int,
+    stop: int,
+    objects: Sequence[str],
+) -> tuple[dict[str, float | None], float | None]:
+    """CA of each object's model on its examples with ``start <= step < stop``.
+
+    ``models`` maps each original object to the model of its group. Returns the CA
+    per scored object (None where the object has no such examples) and their mean.
+    """
+    future = sets.between(start, stop)
+    ca: dict[str, float | None] = {}
+    for obj in objects:
+        s = future[obj]
+        if not len(s) or obj not in models:
+            ca[obj] = None
+            continue
+        X = coerce_like(s.X, sets[obj].X) if len(sets[obj]) else s.X
+        ca[obj] = accuracy(models[obj], X, s.y)
+    values = [v for v in ca.values() if v is not None]
+    return ca, (float(np.mean(values)) if values else None)
