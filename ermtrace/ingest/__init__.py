@@ -164,12 +164,16 @@ def _load_table(p: Path, fmt: str, mapping: Mapping, source: dict[str, Any]) -> 
         gaps = sum(n_steps - len(g) for _, g in obs.groupby("object"))
     if gaps:
         warnings.append(f"{gaps} (object, step) pair(s) absent from the table")
-    empty = pd.DataFrame({"t": [], "object": pd.Series(dtype=str), "x": [], "y": [], "yaw": []})
-    acts = (
-        obs.drop_duplicates("step")[["step", "action", "interrupted"]]
-        .assign(t=float("nan"))[["t", "step", "action", "interrupted"]]
-        .reset_index(drop=True)
-    )
+    siblings = tabular.simgen_siblings(p)
+    if siblings is not None:
+        poses, acts = siblings
+    else:
+        poses = pd.DataFrame({"t": [], "object": pd.Series(dtype=str), "x": [], "y": [], "yaw": []})
+        acts = (
+            obs.drop_duplicates("step")[["step", "action", "interrupted"]]
+            .assign(t=float("nan"))[["t", "step", "action", "interrupted"]]
+            .reset_index(drop=True)
+        )
     return IngestResult(
         observations=obs,
         test_set=test_set,
@@ -178,7 +182,7 @@ def _load_table(p: Path, fmt: str, mapping: Mapping, source: dict[str, Any]) -> 
         warnings=warnings,
         gaps=gaps,
         source=source,
-        poses=empty,
+        poses=poses,
         actions=acts,
         resolved={"shape": "observations"},
         examples=examples,

@@ -1,7 +1,8 @@
 """Extra log formats for a SimRun: MCAP/json, ROS 1 bag, ROS 2 bags, CSV.
 
-``register(add)`` hands every format to the simgen writer registry; ``FORMATS`` maps
-the format names to writers ``(run, path) -> None``.
+``simgen.writers`` picks these up from ``WRITERS`` (format name → writer
+``(run, path) -> None``) and ``SUFFIXES`` (format name → file suffixes it is inferred
+from); ``register(add)`` offers the same to any other registry.
 """
 
 from __future__ import annotations
@@ -30,7 +31,16 @@ FORMATS: dict[str, Writer] = {
     "csv": _lazy("csv", "write_csv"),
 }
 
-SUFFIXES = {"mcap-json": ".mcap", "rosbag1": ".bag", "rosbag2-sqlite3": "", "rosbag2-mcap": "", "csv": ".csv"}
+WRITERS = FORMATS
+
+# ".mcap" stays with simgen's own cdr writer; ROS 2 bags are directories (no suffix).
+SUFFIXES: dict[str, tuple[str, ...]] = {
+    "mcap-json": (),
+    "rosbag1": (".bag",),
+    "rosbag2-sqlite3": (),
+    "rosbag2-mcap": (),
+    "csv": (".csv",),
+}
 
 
 def register(add: Callable[[str, Writer], None]) -> None:

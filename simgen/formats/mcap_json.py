@@ -1,5 +1,7 @@
 """MCAP with ``json`` message encoding and ``jsonschema`` schemas (Foxglove reads these
-without ROS); metadata record ``simgen`` and the test set as an attachment."""
+without ROS). Topics, metadata records (``simgen`` with the whole metadata as JSON
+under ``json``, ``behaviours``) and the ``testgrid.parquet`` attachment are laid out
+as in simgen's own cdr MCAP writer (``simgen/writers/mcap_ros2.py``)."""
 
 from __future__ import annotations
 
@@ -73,9 +75,12 @@ def write_mcap_json(run: RunLike, path: Path) -> None:
         for e in events(run):
             body = json.dumps(message(e.kind, e.t_ns, e.values)).encode()
             w.add_message(channels[e.topic], log_time=e.t_ns, data=body, publish_time=e.t_ns)
-        w.add_metadata(
-            "simgen", {k: json.dumps(v, default=json_default) for k, v in run.metadata.items()}
-        )
+        md = run.metadata
+        w.add_metadata("simgen", {
+            **{k: str(md.get(k)) for k in ("scenario", "seed", "simgen_version", "actions", "pose_rate_hz")},
+            "json": json.dumps(md, sort_keys=True, default=json_default),
+        })
+        w.add_metadata("behaviours", {str(k): str(v) for k, v in md.get("behaviours", {}).items()})
         grid = testgrid_parquet_bytes(run)
         if grid is not None:
             w.add_attachment(0, 0, "testgrid.parquet", "application/vnd.apache.parquet", grid)

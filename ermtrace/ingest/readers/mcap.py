@@ -135,18 +135,26 @@ class McapSource:
             raise self._fail(exc) from None
 
     def metadata(self) -> dict[str, Any]:
-        """Metadata records; simgen's record (or a lone record) is flattened to the top."""
-        records: dict[str, dict[str, Any]] = {}
+        """Metadata records. simgen's ``simgen`` record holds the whole metadata as JSON
+        under ``json`` and its ``behaviours`` record the labels; a lone record of another
+        writer is returned flattened, several are kept under ``records``."""
+        raw: dict[str, dict[str, str]] = {}
         try:
             for rec in self._reader.iter_metadata():
-                records[rec.name] = parse_json_values(dict(rec.metadata))
+                raw[rec.name] = dict(rec.metadata)
         except Exception as exc:
             raise self._fail(exc) from None
-        if "simgen" in records:
-            return {**records.pop("simgen"), **({"records": records} if records else {})}
-        if len(records) == 1:
-            return next(iter(records.values()))
-        return {"records": records} if records else {}
+        if "simgen" in raw:
+            rec = parse_json_values(raw.pop("simgen"))
+            meta = dict(rec["json"]) if isinstance(rec.get("json"), dict) else rec
+            if "behaviours" in raw and not isinstance(meta.get("behaviours"), dict):
+                meta["behaviours"] = raw.pop("behaviours")
+            if raw:
+                meta["records"] = raw
+            return meta
+        if len(raw) == 1:
+            return parse_json_values(next(iter(raw.values())))
+        return {"records": raw} if raw else {}
 
     def test_set(self) -> pd.DataFrame | None:
         try:

@@ -80,7 +80,7 @@ def trace_from_poses_table(path: Path, df: pd.DataFrame, meta: dict[str, Any], m
     """A poses-shape table → :class:`Trace`."""
     df = df.copy()
     if "action" not in df.columns:
-        raise InputError(path, "poses table has no 'action' column: the steps cannot be found")
+        df = _with_sibling_actions(path, df)
     _numeric(path, df, ("t", "x", "y", "yaw"))
     if not np.isfinite(df["t"]).all():
         raise InputError(path, "column 't' has missing or non-finite times")
@@ -121,6 +121,46 @@ def trace_from_poses_table(path: Path, df: pd.DataFrame, meta: dict[str, Any], m
         expected_objects=[ROBOT, *objects],
         resolved={"robot": "object == 'robot'", "objects": {o: f"object == {o!r}" for o in objects}, "actions": "action column"},
     )
+
+
+def sibling(path: Path, table: str) -> Path:
+    """``run.poses.parquet`` → ``run.<table>.parquet`` (named up to the first dot)."""
+    return path.with_name(f"{path.name.split('.')[0]}.{table}{path.suffix}")
+
+
+def _with_sibling_actions(path: Path, df: pd.DataFrame) -> pd.DataFrame:
+    """A poses table without an ``action`` column takes its actions from the sibling
+    ``<name>.actions.parquet|csv`` (``t, action[, interrupted]``), as simgen writes them."""
+    side = sibling(path, "actions")
+    if not side.is_file():
+        raise InputError(path, f"poses table has no 'action' column and no {side.name} beside it: the steps cannot be found")
+    acts, _ = read_table(side, "parquet" if side.suffix == ".parquet" else "csv")
+    if not {"t", "action"} <= set(acts.columns):
+        raise InputError(side, "actions table needs columns 't' and 'action'")
+    rows = pd.DataFrame({"t": acts["t"], "object": None, "x": np.nan, "y": np.nan, "yaw": np.nan, "action": acts["action"]})
+    if "interrupted" in acts.columns:
+        rows["interrupted"] = acts["interrupted"].astype(bool)
+        df = df.assign(interrupted=None)
+    return pd.concat([df.assign(action=None), rows], ignore_index=True)
+
+
+def simgen_siblings(path: Path) -> tuple[pd.DataFrame, pd.DataFrame] | None:
+    """simgen's Parquet run: the poses and actions listed under ``simgen.tables``."""
+    if path.suffix != ".parquet":
+        return None
+    try:
+        kv = pq.ParquetFile(path).schema_arrow.metadata or {}
+        listing = json.loads(kv.get(b"simgen.tables", b"{}"))
+    except Exception:
+        return None
+    if not {"poses", "actions"} <= set(listing):
+        return None
+    poses_p, acts_p = path.with_name(listing["poses"]), path.with_name(listing["actions"])
+    if not (poses_p.is_file() and acts_p.is_file()):
+        return None
+    poses, _ = read_table(poses_p, "parquet")
+    actions, _ = read_table(acts_p, "parquet")
+    return poses[["t", "object", "x", "y", "yaw"]], actions[["t", "step", "action", "interrupted"]]
 
 
 def observations_from_table(path: Path, df: pd.DataFrame, mapping: Mapping) -> tuple[pd.DataFrame, list[str]]:
