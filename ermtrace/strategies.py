@@ -1,0 +1,172 @@
+"""Strategies that decide which objects share a model: NoMerging, MergeAll, Oracle, ERM.
+
+A strategy is one small class with a ``name`` and
+``group(sets, learner, n) -> Grouping``. ``Grouping.groups`` lists the groups of
+original object ids (members in collection order, groups by first member);
+``group_ids`` names them (an object's own id, ``ALL``, ``behaviour:<class>``, or
+ERM's merge ids such as ``M(box1,M(box2,box3))``). A strategy may hand back fitted
+models (ERM does, from its cache); :func:`fit_group_models` fits the others.
+
+A new strategy::
+
+    class EveryOther:
+        name = "EveryOther"
+        def group(self, sets, learner, n):
+            ids = sets.ids
+            return Grouping.from_groups([ids[0::2], ids[1::2]])
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+from ermtrace.gloo import KFoldCV, Runtime
+from ermtrace.learningsets import LearningSets
+
+
+def default_group_id(members: Sequence[str]) -> str:
+    return members[0] if len(members) == 1 else "M(" + ",".join(members) + ")"
+
+
+@dataclass(eq=False)
+class Grouping:
+    groups: list[list[str]]
+    group_ids: list[str]
+    record: Any = None
+    """The ERM MergeRecord, for strategies that have one."""
+    models: dict[str, Any] | None = None
+    """Fitted models by group id, when the strategy built them."""
+
+    @classmethod
+    def from_groups(cls, groups: Sequence[Sequence[str]], group_ids: Sequence[str] | None = None) -> Grouping:
+        groups = [list(g) for g in groups if len(g)]
+        ids = list(group_ids) if group_ids is not None else [default_group_id(g) for g in groups]
+        return cls(groups, ids)
+
+    def group_of(self) -> dict[str, str]:
+        """Original object id -> id of its group."""
+        return {o: gid for gid, g in zip(self.group_ids, self.groups, strict=True) for o in g}
+
+
+@runtime_checkable
+class Strategy(Protocol):
+    name: str
+
+    def group(self, sets: LearningSets, learner: Any, n: int) -> Grouping: ...
+
+
+class NoMerging:
+    """One model per object on its own data."""
+
+    name = "NoMerging"
+
+    def group(self, sets: LearningSets, learner: Any, n: int) -> Grouping:
+        return Grouping.from_groups([[o] for o in sets.ids])
+
+
+class MergeAll:
+    """One model on all objects' data."""
+
+    name = "MergeAll"
+
+    def group(self, sets: LearningSets, learner: Any, n: int) -> Grouping:
+        return Grouping.from_groups([list(sets.ids)], ["ALL"] if len(sets) else [])
+
+
+class Oracle:
+    """Objects of the same behaviour class together (needs ground-truth labels).
+
+    An object without a behaviour label stays on its own.
+    """
+
+    name = "Oracle"
+
+    def group(self, sets: LearningSets, learner: Any, n: int) -> Grouping:
+        if not sets.has_behaviours():
+            raise ValueError("the Oracle strategy needs behaviour labels, and these learning sets have none")
+        groups: dict[str, list[str]] = {}
+        ids: dict[str, str] = {}
+        for o, beh in sets.behaviours().items():
+            key = f"behaviour:{beh}" if beh is not None else f"object:{o}"
+            groups.setdefault(key, []).append(o)
+            ids[key] = f"behaviour:{beh}" if beh is not None else o
+        return Grouping.from_groups(list(groups.values()), [ids[k] for k in groups])
+
+
+class ERM:
+    """Error Reduction Merging (``ermtrace.erm.merge``); ``gloo_folds`` selects the
+    K-fold approximation of GLOO (None: exact leave-one-out)."""
+
+    name = "ERM"
+
+    def __init__(self, gloo_folds: int | None = None, seed: int = 0) -> None:
+        self.gloo_folds = gloo_folds
+        self.seed = seed
+
+    def cv(self) -> KFoldCV | None:
+        return KFoldCV(self.gloo_folds, self.seed) if self.gloo_folds else None
+
+    def group(self, sets: LearningSets, learner: Any, n: int) -> Grouping:
+        from ermtrace.erm import merge
+
+        result = merge(sets, learner, n=n, cv=self.cv())
+        rec = result.record
+        return Grouping(rec.groups, rec.group_ids, record=rec, models=result.models)
+
+    def __repr__(self) -> str:
+        return f"ERM(gloo_folds={self.gloo_folds!r}, seed={self.seed!r})"
+
+
+STRATEGIES: dict[str, type] = {
+    "nomerging": NoMerging,
+    "mergeall": MergeAll,
+    "oracle": Oracle,
+    "erm": ERM,
+}
+ALIASES = {"none": "nomerging", "no-merging": "nomerging", "all": "mergeall", "merge-all": "mergeall"}
+
+
+def by_name(name: str | Strategy, **params: Any) -> Strategy:
+    """A strategy by (case-insensitive) name, e.g. ``"ERM"``, ``"NoMerging"``;
+    instances are returned as they are."""
+    if not isinstance(name, str):
+        return name
+    key = name.strip().lower()
+    key = ALIASES.get(key, key)
+    if key not in STRATEGIES:
+        raise ValueError(f"unknown strategy {name!r}; choose from NoMerging, MergeAll, Oracle, ERM")
+    return STRATEGIES[key](**params)
+
+
+def fit_group_models(sets: LearningSets, grouping: Grouping, learner: Any) -> dict[str, Any]:
+    """One model per group on the concatenation of its members' sets (in group order).
+
+    Models the strategy already built are kept. Degenerate sets follow the GLOO rules
+    (single class: probability 1; empty: uniform over the problem's classes).
+    """
+    models = dict(grouping.models or {})
+    rt = None
+    for gid, members in zip(grouping.group_ids, grouping.groups, strict=True):
+        if gid in models:
+            continue
+        if rt is None:
+            rt = Runtime(learner, sets.classes)
+        s = sets.concat(members, gid)
+        models[gid] = rt.wrap(rt.fit(rt.prepare(s.X), s.y), s.X)
+    return models
+
+
+__all__ = [
+    "ERM",
+    "STRATEGIES",
+    "Grouping",
+    "MergeAll",
+    "NoMerging",
+    "Oracle",
+    "Strategy",
+    "by_name",
+    "default_group_id",
+    "fit_group_models",
+]
