@@ -1,7 +1,205 @@
-"""The `simgen` command (placeholder until the simgen issue lands)."""
+"""The `simgen` command: simulate runs and write logs; `simgen testgrid` writes the test set.
+
+Bad input (unknown scenario, bad counts, malformed scenario file, unwritable output)
+prints one line `error: ...` and exits 2; nothing is left half-written.
+"""
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
 
-def main() -> None:
-    raise SystemExit("simgen: not built yet")
+import typer
+from typer import Abort, Exit
+
+from ermtrace.errors import InputError
+
+if TYPE_CHECKING:
+    from rich.progress import Progress
+
+    from simgen.scenarios import Scenario
+
+try:  # recent typer vendors click as typer._click
+    from typer._click.exceptions import ClickException
+except ImportError:  # pragma: no cover - older typer uses click itself
+    from click.exceptions import ClickException  # type: ignore[no-redef]
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=False,
+    invoke_without_command=True,
+    help="Simulate the paper's arena (pymunk) and write synthetic robot logs (MCAP, Parquet, ...).",
+)
+
+MAX_REPETITIONS = 10_000
+PROGRESS_MIN_ACTIONS = 500  # show a progress bar when a command simulates at least this many
+
+
+def _default_suffix(fmt: str) -> str:
+    from simgen import writers
+
+    writers.formats()
+    for suffix, name in writers._SUFFIXES.items():
+        if name == fmt:
+            return suffix
+    raise InputError(None, f"unknown format {fmt!r} (available: {', '.join(writers.formats())})")
+
+
+def _output_paths(output: Path | None, fmt: str | None, repetitions: int) -> tuple[list[Path], str]:
+    from simgen import writers
+
+    if fmt is not None and fmt not in writers.formats():
+        raise InputError(None, f"unknown format {fmt!r} (available: {', '.join(writers.formats())})")
+    if output is None:
+        output = Path("run" + _default_suffix(fmt or "mcap"))
+    fmt = fmt or writers.infer_format(output)
+    if repetitions == 1:
+        return [output], fmt
+    name = output.name
+    suffix = next((s for s in sorted(writers._SUFFIXES, key=len, reverse=True)
+                   if name.lower().endswith(s)), output.suffix)
+    stem = name[: len(name) - len(suffix)] if suffix else name
+    width = max(3, len(str(repetitions - 1)))
+    return [output.with_name(f"{stem}-{k:0{width}d}{suffix}") for k in range(repetitions)], fmt
+
+
+def _check_writable(path: Path) -> None:
+    """Fail before simulating when the output cannot be written."""
+    import tempfile
+
+    parent = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise InputError(path, "output path is a directory")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except (FileExistsError, NotADirectoryError):
+        raise InputError(path, "cannot write here: a parent of the output is not a directory") from None
+    except OSError as exc:
+        raise InputError(path, f"cannot write here: {exc.strerror or exc}") from None
+
+
+def _scenario(
+    scenario: str | None, boxes: int | None, robots: int | None, scenario_file: Path | None
+) -> Scenario:
+    from simgen import scenarios
+
+    given = sum(x is not None for x in (scenario, scenario_file)) + (boxes is not None or robots is not None)
+    if given == 0:
+        raise InputError(None, "give --scenario (1B, 2B, 4B, 4B4R, 4B8R), --boxes/--robots, or --scenario-file")
+    if given > 1:
+        raise InputError(None, "--scenario, --boxes/--robots and --scenario-file exclude each other")
+    if scenario_file is not None:
+        return scenarios.load_file(scenario_file)
+    if scenario is not None:
+        return scenarios.builtin(scenario)
+    return scenarios.from_counts(boxes or 0, robots or 0)
+
+
+def _progress(total: int, enabled: bool) -> Progress:
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TimeRemainingColumn(), disable=not enabled, transient=False,
+                    console=Console(stderr=True))
+
+
+@app.callback()
+def run(
+    ctx: typer.Context,
+    scenario: Annotated[str | None, typer.Option("--scenario", "-s", help="Paper scenario: 1B, 2B, 4B, 4B4R, 4B8R.")] = None,
+    boxes: Annotated[int | None, typer.Option(help="Number of boxes (instead of --scenario).")] = None,
+    robots: Annotated[int | None, typer.Option(help="Number of other mobile robots (instead of --scenario).")] = None,
+    scenario_file: Annotated[Path | None, typer.Option("--scenario-file", help="TOML scenario file (see docs/simgen.md).")] = None,
+    actions: Annotated[int, typer.Option(help="Learner actions per run.")] = 100,
+    seed: Annotated[int, typer.Option(help="Seed of the first run; run k uses seed + k.")] = 0,
+    repetitions: Annotated[int, typer.Option("--repetitions", "-k", help="Number of runs (files NAME-000.EXT, ...).")] = 1,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Output file (default run.mcap).")] = None,
+    fmt: Annotated[str | None, typer.Option("--format", help="mcap, parquet, ... (default: from the suffix).")] = None,
+    pose_rate: Annotated[int, typer.Option(help="Pose messages per second (must divide 120).")] = 30,
+    no_testgrid: Annotated[bool, typer.Option("--no-testgrid", help="Do not ship the dense test set.")] = False,
+) -> None:
+    """Simulate K runs of a scenario and write one log per run."""
+    if ctx.invoked_subcommand is not None:
+        return
+    from simgen.run import MAX_ACTIONS, simulate
+    from simgen.writers import write
+
+    if not 1 <= actions <= MAX_ACTIONS:
+        raise InputError(None, f"--actions must be in 1..{MAX_ACTIONS}, got {actions}")
+    if not 1 <= repetitions <= MAX_REPETITIONS:
+        raise InputError(None, f"--repetitions must be in 1..{MAX_REPETITIONS}, got {repetitions}")
+    if seed < 0:
+        raise InputError(None, f"--seed must be non-negative, got {seed}")
+    world = _scenario(scenario, boxes, robots, scenario_file)
+    paths, fmt_name = _output_paths(output, fmt, repetitions)
+    for p in paths[:1]:
+        _check_writable(p)
+    total = actions * repetitions
+    with _progress(total, total >= PROGRESS_MIN_ACTIONS and sys.stderr.isatty()) as bar:
+        task = bar.add_task(f"simgen {world.name}", total=total)
+        for k, path in enumerate(paths):
+            done = k * actions
+
+            def tick(step: int, done: int = done) -> None:
+                bar.update(task, completed=done + min(step, actions))
+
+            sim = simulate(world, actions=actions, seed=seed + k, pose_rate_hz=pose_rate,
+                           testgrid=not no_testgrid, progress=tick)
+            write(sim, path, fmt_name)
+            print(f"wrote {path} ({world.name}, seed {seed + k}, {actions} actions, {fmt_name})", flush=True)
+
+
+@app.command("testgrid")
+def testgrid_cmd(
+    output: Annotated[Path, typer.Option("--output", "-o", help="Output .parquet or .csv file.")] = Path("testgrid.parquet"),
+) -> None:
+    """Write the dense test set (10 x 10 positions x 12 headings x 3 actions around a box)."""
+    from simgen.testgrid import testgrid
+    from simgen.writers._atomic import atomic_files
+
+    suffix = output.suffix.lower()
+    if suffix not in (".parquet", ".csv"):
+        raise InputError(output, "the test grid is written as .parquet or .csv")
+    _check_writable(output)
+    grid = testgrid()
+    with atomic_files(output) as (tmp,):
+        if suffix == ".csv":
+            grid.to_csv(tmp, index=False)
+        else:
+            grid.to_parquet(tmp, index=False)
+    counts = grid["label"].value_counts()
+    print(f"wrote {output} ({len(grid)} examples: {counts.get('+', 0)} '+', {counts.get('-', 0)} '-')")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point; returns the exit code (0, or 2 on bad input)."""
+    command = typer.main.get_command(app)
+    try:
+        command.main(args=argv if argv is not None else sys.argv[1:], prog_name="simgen",
+                     standalone_mode=False)
+    except InputError as exc:
+        print(f"error: {exc.one_line()}", file=sys.stderr)
+        return 2
+    except Abort:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+    except Exit as exc:
+        return int(exc.exit_code or 0)
+    except ClickException as exc:
+        print(f"error: {' '.join(exc.format_message().split())}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
