@@ -29,6 +29,9 @@ class Column:
     name: Hashable
     kind: Kind
     values: tuple[Any, ...] = ()
+    #: True when ``values`` do not depend on the rows (Categorical categories, bool);
+    #: False when they are the distinct training values (string columns).
+    fixed_values: bool = True
 
 
 @dataclass(frozen=True)
@@ -105,16 +108,18 @@ def infer_schema(X: Any) -> Schema:
             continue
         if series.isna().any():
             raise ValueError(f"column {name!r} has missing (NaN/None) values")
+        fixed = True
         if isinstance(series.dtype, pd.CategoricalDtype):
             values = tuple(series.cat.categories)
         elif pd.api.types.is_bool_dtype(series.dtype):
             values = (False, True)
         else:
+            fixed = False
             try:
                 values = tuple(sorted(pd.unique(series)))
             except TypeError as exc:
                 raise ValueError(f"column {name!r} mixes values that cannot be ordered") from exc
-        columns.append(Column(name, "nominal", values))
+        columns.append(Column(name, "nominal", values, fixed))
     return Schema(tuple(columns), from_frame)
 
 

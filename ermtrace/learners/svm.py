@@ -1,0 +1,459 @@
+"""The paper's SVM ("svm"): libsvm C-SVC with Orange 2's preprocessing and Platt scaling.
+
+As ``../shared/spec/learners.md`` describes Orange 2's SVMLearner with the paper's
+overrides: C-SVC, C = 100, polynomial kernel (gamma <x, y> + coef0)^degree with degree 3,
+coef0 1 and gamma 1/k (k = input columns after nominal expansion); continuous columns
+scaled to [0, 1] by the training min and max (zero span counts as 1; test values are
+not clipped); a nominal attribute with more than two values becomes one 0/1 column per
+value, a binary (or single-valued) one a single 0/1 column. libsvm is scikit-learn's
+(``sklearn.svm.SVC``, eps 1e-3, shrinking on).
+
+Probabilities follow libsvm's own ``-b 1`` procedure, reimplemented here on top of
+``SVC`` because ``SVC(probability=True)`` is deprecated in scikit-learn 1.9 and
+``CalibratedClassifierCV`` (stratified folds, one-vs-rest sigmoids) would be a
+different model and fails on the tiny learning sets ERM sees: for every pair of
+classes, decision values from a 5-fold cross-validation on a seeded random
+permutation (libsvm's fold layout and its rule for folds whose training part has one
+class), a sigmoid fitted by libsvm's Newton method (Lin, Lin & Weng 2007, with Platt's
+prior-corrected targets), pairwise probabilities clipped to [1e-7, 1 - 1e-7] and, for
+more than two classes, coupled by libsvm's ``multiclass_probability``. The only
+departure from libsvm is the random generator of the permutation (numpy's, from
+``random_state``), so results are deterministic for a seed but not bit-equal to a
+given libsvm binary.
+
+Leave-one-out (:meth:`PaperSVM.loo_proba`): ``loo="exact"`` (default) refits without
+each row with the same seed, so it equals the literal refit; ``loo="reuse_sv"`` is a
+documented approximation that reuses the full model where it can (see its docstring).
+"""
+
+from __future__ import annotations
+
+import math
+from itertools import combinations
+from numbers import Integral, Real
+from typing import Any, Literal
+
+import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin, clone
+from sklearn.svm import SVC
+from sklearn.utils.validation import check_is_fitted
+
+from ermtrace.learners._tabular import (
+    Encoded,
+    Schema,
+    encode,
+    encode_labels,
+    infer_schema,
+    take_labels,
+    take_rows,
+)
+
+#: libsvm clips pairwise probabilities into [MIN_PROB, 1 - MIN_PROB].
+MIN_PROB = 1e-7
+
+
+def sigmoid_train(dec: np.ndarray, labels: np.ndarray) -> tuple[float, float]:
+    """Platt's sigmoid P(+1 | f) = 1 / (1 + exp(A f + B)), fitted as libsvm does.
+
+    ``labels`` > 0 mark the positive class. Newton's method with backtracking line
+    search on the regularised targets (N+ + 1) / (N+ + 2) and 1 / (N- + 2).
+    """
+    dec = np.asarray(dec, dtype=np.float64)
+    pos = np.asarray(labels) > 0
+    prior1 = float(pos.sum())
+    prior0 = float(len(pos) - prior1)
+    max_iter, min_step, sigma, eps = 100, 1e-10, 1e-12, 1e-5
+    t = np.where(pos, (prior1 + 1.0) / (prior1 + 2.0), 1.0 / (prior0 + 2.0))
+
+    def objective(a: float, b: float) -> float:
+        f = dec * a + b
+        return float(
+            np.sum(
+                np.where(
+                    f >= 0,
+                    t * f + np.log1p(np.exp(-np.abs(f))),
+                    (t - 1) * f + np.log1p(np.exp(-np.abs(f))),
+                )
+            )
+        )
+
+    a, b = 0.0, math.log((prior0 + 1.0) / (prior1 + 1.0))
+    fval = objective(a, b)
+    for _ in range(max_iter):
+        f = dec * a + b
+        e = np.exp(-np.abs(f))
+        p = np.where(f >= 0, e / (1.0 + e), 1.0 / (1.0 + e))
+        q = 1.0 - p
+        d2 = p * q
+        h11 = sigma + float(np.sum(dec * dec * d2))
+        h22 = sigma + float(np.sum(d2))
+        h21 = float(np.sum(dec * d2))
+        d1 = t - p
+        g1 = float(np.sum(dec * d1))
+        g2 = float(np.sum(d1))
+        if abs(g1) < eps and abs(g2) < eps:
+            break
+        det = h11 * h22 - h21 * h21
+        da = -(h22 * g1 - h21 * g2) / det
+        db = -(-h21 * g1 + h11 * g2) / det
+        gd = g1 * da + g2 * db
+        step = 1.0
+        while step >= min_step:
+            new_a, new_b = a + step * da, b + step * db
+            new_f = objective(new_a, new_b)
+            if new_f < fval + 0.0001 * step * gd:
+                a, b, fval = new_a, new_b, new_f
+                break
+            step /= 2.0
+        if step < min_step:
+            break
+    return a, b
+
+
+def sigmoid_predict(dec: np.ndarray, a: float, b: float) -> np.ndarray:
+    """P(+1 | f) under the fitted sigmoid, computed without overflow."""
+    f = np.asarray(dec, dtype=np.float64) * a + b
+    e = np.exp(-np.abs(f))
+    return np.where(f >= 0, e / (1.0 + e), 1.0 / (1.0 + e))
+
+
+def multiclass_probability(r: np.ndarray) -> np.ndarray:
+    """libsvm's pairwise coupling (Wu, Lin & Weng 2004, method 2) of r[i, j] = P(i | i or j)."""
+    k = r.shape[0]
+    q = np.zeros((k, k))
+    for t in range(k):
+        for j in range(k):
+            if j != t:
+                q[t, t] += r[j, t] * r[j, t]
+                q[t, j] = -r[j, t] * r[t, j]
+    p = np.full(k, 1.0 / k)
+    eps = 0.005 / k
+    for _ in range(max(100, k)):
+        qp = q @ p
+        pqp = float(p @ qp)
+        if np.max(np.abs(qp - pqp)) < eps:
+            break
+        for t in range(k):
+            diff = (-qp[t] + pqp) / q[t, t]
+            p[t] += diff
+            pqp = (pqp + diff * (diff * q[t, t] + 2 * qp[t])) / (1 + diff) / (1 + diff)
+            qp = (qp + diff * q[t]) / (1 + diff)
+            p /= 1 + diff
+    return p
+
+
+class _Expansion:
+    """Orange's SVM preprocessing: [0, 1] scaling and nominal 0/1 columns."""
+
+    def __init__(self, schema: Schema, enc: Encoded) -> None:
+        self.schema = schema
+        cont = enc.continuous
+        self.low = cont.min(axis=0) if cont.shape[1] else np.zeros(0)
+        span = (cont.max(axis=0) - self.low) if cont.shape[1] else np.zeros(0)
+        self.span = np.where(span == 0, 1.0, span)
+        self.widths = [
+            len(schema.columns[i].values) if len(schema.columns[i].values) > 2 else 1
+            for i in schema.nominal
+        ]
+        self.n_columns = cont.shape[1] + sum(self.widths)
+
+    def transform(self, enc: Encoded) -> np.ndarray:
+        parts = [(enc.continuous - self.low) / self.span]
+        for j, width in enumerate(self.widths):
+            codes = enc.nominal[:, j]
+            if width == 1:
+                # binary: 0 / 1 by value index; a value outside the list sits halfway
+                parts.append(np.where(codes < 0, 0.5, codes.astype(np.float64))[:, None])
+            else:
+                block = np.zeros((len(codes), width))
+                seen = codes >= 0
+                block[np.flatnonzero(seen), codes[seen]] = 1.0
+                parts.append(block)
+        return np.ascontiguousarray(np.hstack(parts))
+
+
+class PaperSVM(ClassifierMixin, BaseEstimator):
+    """C-SVC with a cubic polynomial kernel and Platt probabilities, as the paper ran it.
+
+    Parameters
+    ----------
+    C, degree, coef0 : the paper's overrides (100, 3, 1).
+    gamma : float or None, default None
+        None means 1 / k, k the number of columns after nominal expansion (Orange).
+    tol : float, default 1e-3
+        libsvm's stopping tolerance (eps).
+    shrinking : bool, default True
+    probability_folds : int, default 5
+        Folds of the internal cross-validation that fits the Platt sigmoids.
+    random_state : int, default 0
+        Seed of the cross-validation permutation; fits are deterministic for a seed.
+    cache_size : float, default 200
+        libsvm kernel cache in MB (speed only).
+    loo : {"exact", "reuse_sv"}, default "exact"
+        Leave-one-out method of :meth:`loo_proba`.
+    """
+
+    def __init__(
+        self,
+        C: float = 100.0,
+        degree: int = 3,
+        coef0: float = 1.0,
+        gamma: float | None = None,
+        tol: float = 1e-3,
+        shrinking: bool = True,
+        probability_folds: int = 5,
+        random_state: int | None = 0,
+        cache_size: float = 200.0,
+        loo: Literal["exact", "reuse_sv"] = "exact",
+    ) -> None:
+        self.C = C
+        self.degree = degree
+        self.coef0 = coef0
+        self.gamma = gamma
+        self.tol = tol
+        self.shrinking = shrinking
+        self.probability_folds = probability_folds
+        self.random_state = random_state
+        self.cache_size = cache_size
+        self.loo = loo
+
+    # -- fitting -----------------------------------------------------------------
+
+    def _check_params(self) -> None:
+        for name in ("C", "tol", "cache_size"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, Real) or not v > 0:
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
+        if isinstance(self.degree, bool) or not isinstance(self.degree, Integral) or self.degree < 0:
+            raise ValueError(f"degree must be a non-negative integer, got {self.degree!r}")
+        if not isinstance(self.coef0, Real):
+            raise ValueError(f"coef0 must be a number, got {self.coef0!r}")
+        if self.gamma is not None and (not isinstance(self.gamma, Real) or not self.gamma > 0):
+            raise ValueError(f"gamma must be None (1/k) or a positive number, got {self.gamma!r}")
+        folds = self.probability_folds
+        if isinstance(folds, bool) or not isinstance(folds, Integral) or folds < 2:
+            raise ValueError(f"probability_folds must be an integer >= 2, got {folds!r}")
+        if self.loo not in ("exact", "reuse_sv"):
+            raise ValueError(f"loo must be 'exact' or 'reuse_sv', got {self.loo!r}")
+
+    def _svc(self) -> SVC:
+        return SVC(
+            C=float(self.C),
+            kernel="poly",
+            degree=int(self.degree),
+            gamma=self.gamma_,
+            coef0=float(self.coef0),
+            tol=float(self.tol),
+            shrinking=bool(self.shrinking),
+            cache_size=float(self.cache_size),
+            decision_function_shape="ovo",
+        )
+
+    def fit(self, X: Any, y: Any) -> PaperSVM:
+        """Fit on a DataFrame (numeric columns continuous, others nominal) or numeric array."""
+        self._check_params()
+        schema = infer_schema(X)
+        enc = encode(X, schema)
+        classes, codes = encode_labels(y, enc.n_rows)
+        if not schema.columns:
+            raise ValueError("the SVM needs at least one attribute column")
+        self.schema_ = schema
+        self.classes_ = classes
+        self.class_counts_ = np.bincount(codes, minlength=len(classes))
+        self.present_ = np.flatnonzero(self.class_counts_ > 0)
+        self.expansion_ = _Expansion(schema, enc)
+        self.n_columns_ = self.expansion_.n_columns
+        self.gamma_ = float(self.gamma) if self.gamma is not None else 1.0 / self.n_columns_
+        self.n_features_in_ = len(schema.columns)
+        if schema.from_frame and all(isinstance(c, str) for c in schema.names):
+            self.feature_names_in_ = np.asarray(schema.names, dtype=object)
+        Z = self.expansion_.transform(enc)
+        self._fit_arrays(Z, codes)
+        return self
+
+    def _fit_arrays(self, Z: np.ndarray, codes: np.ndarray) -> None:
+        self.pairs_: list[tuple[int, int]] = list(combinations(self.present_.tolist(), 2))
+        if len(self.present_) < 2:
+            self.svc_ = None
+            self.prob_a_ = np.zeros(0)
+            self.prob_b_ = np.zeros(0)
+            return
+        self.svc_ = self._svc().fit(Z, codes)
+        rng = np.random.default_rng(self.random_state)
+        a_list, b_list = [], []
+        for ci, cj in self.pairs_:
+            rows = np.flatnonzero((codes == ci) | (codes == cj))
+            labels = np.where(codes[rows] == ci, 1, -1)
+            dec = self._cv_decision_values(Z[rows], labels, rng)
+            a, b = sigmoid_train(dec, labels)
+            a_list.append(a)
+            b_list.append(b)
+        self.prob_a_ = np.array(a_list)
+        self.prob_b_ = np.array(b_list)
+
+    def _cv_decision_values(
+        self, Z: np.ndarray, labels: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        """Out-of-fold decision values (positive favours label +1), libsvm's fold layout."""
+        n = len(labels)
+        folds = int(self.probability_folds)
+        perm = rng.permutation(n)
+        dec = np.zeros(n)
+        for f in range(folds):
+            begin, end = f * n // folds, (f + 1) * n // folds
+            test = perm[begin:end]
+            if len(test) == 0:
+                continue
+            train = np.concatenate([perm[:begin], perm[end:]])
+            lab = labels[train]
+            n_pos = int((lab > 0).sum())
+            n_neg = len(lab) - n_pos
+            if n_pos == 0 and n_neg == 0:
+                dec[test] = 0.0
+            elif n_neg == 0:
+                dec[test] = 1.0
+            elif n_pos == 0:
+                dec[test] = -1.0
+            else:
+                model = self._svc().fit(Z[train], lab)
+                dec[test] = model.decision_function(Z[test])
+        return dec
+
+    # -- prediction --------------------------------------------------------------
+
+    def _pairwise_decisions(self, Z: np.ndarray) -> np.ndarray:
+        """(n, n_pairs) decision values, positive favouring the pair's first class."""
+        dec = self.svc_.decision_function(Z)
+        if dec.ndim == 1:  # binary: scikit-learn's sign favours the second class
+            return -dec[:, None]
+        return dec
+
+    def _proba_from_decisions(self, dec: np.ndarray) -> np.ndarray:
+        n = dec.shape[0]
+        out = np.zeros((n, len(self.classes_)))
+        present = self.present_
+        if len(present) == 1:
+            out[:, present[0]] = 1.0
+            return out
+        r = np.clip(sigmoid_predict(dec, self.prob_a_, self.prob_b_), MIN_PROB, 1 - MIN_PROB)
+        if len(present) == 2:
+            out[:, present[0]] = r[:, 0]
+            out[:, present[1]] = 1.0 - r[:, 0]
+            return out
+        position = {c: k for k, c in enumerate(present.tolist())}
+        for row in range(n):
+            pair_r = np.zeros((len(present), len(present)))
+            for p, (ci, cj) in enumerate(self.pairs_):
+                pair_r[position[ci], position[cj]] = r[row, p]
+                pair_r[position[cj], position[ci]] = 1.0 - r[row, p]
+            out[row, present] = multiclass_probability(pair_r)
+        return out
+
+    def _transform(self, X: Any) -> np.ndarray:
+        return self.expansion_.transform(encode(X, self.schema_))
+
+    def decision_function(self, X: Any) -> np.ndarray:
+        """Pairwise decision values (n, n_pairs), positive favouring the first class of
+        each pair in ``pairs_`` (for two classes: ``classes_[present_[0]]``)."""
+        check_is_fitted(self, "classes_")
+        Z = self._transform(X)
+        if self.svc_ is None:
+            return np.zeros((Z.shape[0], 0))
+        return self._pairwise_decisions(Z)
+
+    def predict_proba(self, X: Any) -> np.ndarray:
+        """Platt-scaled class probabilities, columns in ``classes_`` order."""
+        check_is_fitted(self, "classes_")
+        Z = self._transform(X)
+        if self.svc_ is None:
+            return self._proba_from_decisions(np.zeros((Z.shape[0], 0)))
+        return self._proba_from_decisions(self._pairwise_decisions(Z))
+
+    def predict(self, X: Any) -> np.ndarray:
+        """Most probable class (libsvm -b 1 prediction)."""
+        return self.classes_[np.argmax(self.predict_proba(X), axis=1)]
+
+    # -- leave-one-out -------------------------------------------------------------
+
+    def loo_proba(self, X: Any, y: Any) -> np.ndarray:
+        """Leave-one-out probabilities, columns on the full fit's ``classes_``.
+
+        ``loo="exact"``: row i is ``clone(self).fit(X without i, y without i)
+        .predict_proba(row i)`` with the same seed, literally (cost: n refits, each
+        ``probability_folds + 1`` SVC trainings per class pair).
+
+        ``loo="reuse_sv"`` (approximate, opt-in): rows whose removal changes the
+        preprocessing or the class set (the only example of its class, the unique
+        minimum or maximum of a continuous column, the only holder of a string value)
+        are refitted exactly as above. For the others, the scaling, k and gamma are
+        provably those of the full fit; a support vector of the full model gets an
+        SVC retrained without it (its decision values then equal the refit's
+        exactly), any other row the full model's decision values (equal to the
+        refit's up to libsvm's tolerance, as a non-support vector does not constrain
+        the solution); both then use the full fit's Platt sigmoids instead of
+        sigmoids re-fitted by a new internal cross-validation, which is the
+        approximation. Cost: about one SVC training per support vector. Also fits
+        ``self`` on (X, y).
+        """
+        self.fit(X, y)
+        enc = encode(X, self.schema_)
+        _, codes = encode_labels(y, enc.n_rows)
+        n = enc.n_rows
+        if n < 2:
+            raise ValueError("leave-one-out needs at least 2 examples")
+        if self.loo == "exact":
+            return self._loo_refit(X, y, np.arange(n))
+        out = np.zeros((n, len(self.classes_)))
+        structural = self._structural_rows(enc, codes)
+        if structural.any():
+            rows = np.flatnonzero(structural)
+            out[rows] = self._loo_refit(X, y, rows)
+        rest = ~structural
+        if not rest.any():
+            return out
+        if self.svc_ is None:  # one class: every reduced fit predicts it
+            out[rest] = self._proba_from_decisions(np.zeros((int(rest.sum()), 0)))
+            return out
+        Z = self.expansion_.transform(enc)
+        support = np.zeros(n, dtype=bool)
+        support[self.svc_.support_] = True
+        reuse = rest & ~support
+        if reuse.any():
+            out[reuse] = self._proba_from_decisions(self._pairwise_decisions(Z[reuse]))
+        full_svc = self.svc_
+        try:
+            for i in np.flatnonzero(rest & support):
+                keep = np.delete(np.arange(n), i)
+                self.svc_ = self._svc().fit(Z[keep], codes[keep])
+                out[i] = self._proba_from_decisions(self._pairwise_decisions(Z[i : i + 1]))[0]
+        finally:
+            self.svc_ = full_svc
+        return out
+
+    def _loo_refit(self, X: Any, y: Any, rows: np.ndarray) -> np.ndarray:
+        n = int(self.class_counts_.sum())
+        column = {c: k for k, c in enumerate(self.classes_.tolist())}
+        out = np.zeros((len(rows), len(self.classes_)))
+        for r, i in enumerate(rows):
+            keep = np.delete(np.arange(n), i)
+            model = clone(self).fit(take_rows(X, keep), take_labels(y, keep))
+            proba = model.predict_proba(take_rows(X, [i]))[0]
+            out[r, [column[c] for c in model.classes_.tolist()]] = proba
+        return out
+
+    def _structural_rows(self, enc: Encoded, codes: np.ndarray) -> np.ndarray:
+        """Rows whose removal changes the class set, the scaling or the expansion."""
+        flag = self.class_counts_[codes] == 1
+        for j in range(enc.continuous.shape[1]):
+            col = enc.continuous[:, j]
+            for extreme in (col.min(), col.max()):
+                hits = col == extreme
+                if hits.sum() == 1:
+                    flag |= hits
+        for j, i in enumerate(self.schema_.nominal):
+            if not self.schema_.columns[i].fixed_values:
+                _, inverse, counts = np.unique(
+                    enc.nominal[:, j], return_inverse=True, return_counts=True
+                )
+                flag |= counts[inverse.ravel()] == 1
+        return flag
