@@ -9,12 +9,13 @@ Three sources, in the order ``analyze`` picks them:
   models).
 - ``shipped``: the test set the log carries (simgen's dense 3600-example grid).
 - ``prequential``: for real logs without either, each slice's models predict the
-  next u steps of each object before those steps are learned (the slice after the
-  last one has no future steps and gets no score).
+  next u steps of each object before those steps are learned (the last slice has
+  no future steps and gets no score). The engine scores it (``replay(test=
+  "prequential")``).
 
-Scores are classification accuracy of the model used for each scored object;
-scored objects are the static ones (the paper's boxes) when behaviours are known,
-otherwise every object, each weighing the same.
+Scores are the engine's (:mod:`ermtrace.scoring`): classification accuracy of the
+model used for each object, averaged over the static objects (the paper's boxes)
+when behaviours are known, otherwise over every object, each weighing the same.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from ermtrace.errors import InputError
-from ermtrace.learningsets import ROBOT_ATTRIBUTES, LearningSets, coerce_like
+from ermtrace.learningsets import ROBOT_ATTRIBUTES, LearningSets
 
 TEST_COLUMNS = (*ROBOT_ATTRIBUTES, "label")
 STATIC = "static"
@@ -171,45 +172,3 @@ def prequential(u: int) -> Evaluation:
 
 def none() -> Evaluation:
     return Evaluation("none", "no evaluation: no test set and no future steps to predict")
-
-
-# --------------------------------------------------------------------------- scoring
-
-
-def accuracy(model: Any, X: pd.DataFrame, y: np.ndarray) -> float | None:
-    """Classification accuracy of ``model`` on ``(X, y)``; None for no examples.
-
-    The predicted class is the most probable one; a tie goes to the class listed
-    first in ``model.classes_`` (the sorted class list).
-    """
-    if len(y) == 0:
-        return None
-    proba = np.asarray(model.predict_proba(X))
-    classes = np.asarray(model.classes_, dtype=object)
-    predicted = classes[np.argmax(proba, axis=1)]
-    return float(np.mean(predicted == np.asarray(y, dtype=object)))
-
-
-def prequential_scores(
-    sets: LearningSets,
-    models: Mapping[str, Any],
-    start: int,
-    stop: int,
-    objects: Sequence[str],
-) -> tuple[dict[str, float | None], float | None]:
-    """CA of each object's model on its examples with ``start <= step < stop``.
-
-    ``models`` maps each original object to the model of its group. Returns the CA
-    per scored object (None where the object has no such examples) and their mean.
-    """
-    future = sets.between(start, stop)
-    ca: dict[str, float | None] = {}
-    for obj in objects:
-        s = future[obj]
-        if not len(s) or obj not in models:
-            ca[obj] = None
-            continue
-        X = coerce_like(s.X, sets[obj].X) if len(sets[obj]) else s.X
-        ca[obj] = accuracy(models[obj], X, s.y)
-    values = [v for v in ca.values() if v is not None]
-    return ca, (float(np.mean(values)) if values else None)

@@ -185,7 +185,6 @@ def run_repetition(task: Mapping[str, Any]) -> dict[str, Any]:
     here from its name and parameters so nothing unpicklable crosses processes.
     """
     from ermtrace import analysis, evaluation
-    from ermtrace.learningsets import LearningSets
 
     source = task["source"]
     if source["kind"] == "simgen":
@@ -194,19 +193,17 @@ def run_repetition(task: Mapping[str, Any]) -> dict[str, Any]:
 
         run = simulate(builtin(source["scenario"]), actions=int(source["actions"]),
                        seed=int(source["seed"]), pose_rate_hz=None, testgrid=True)
-        sets = LearningSets.from_observations(run.observations, task["exclude_interrupted"])
         behaviours = dict(run.metadata.get("behaviours") or {}) or None
+        sets = analysis.learning_sets(run.observations, behaviours, task["exclude_interrupted"],
+                                      None)
         ev = evaluation.shipped(run.testgrid, f"simgen {source['scenario']} seed {source['seed']}")
     else:
         from ermtrace.ingest import build_mapping, load
 
         mapping = build_mapping(source.get("mapping"))
         ingested = load(source["path"], mapping)
-        try:
-            sets = LearningSets.from_observations(ingested.observations, task["exclude_interrupted"])
-        except ValueError as exc:
-            raise InputError(source["path"], str(exc)) from None
-        behaviours = ingested.behaviours
+        sets = analysis.learning_sets(ingested.observations, ingested.behaviours,
+                                      task["exclude_interrupted"], source["path"])
         ev = (evaluation.shipped(ingested.test_set, source["path"])
               if ingested.test_set is not None else evaluation.prequential(task["u"]))
     result = analysis.analyse(
@@ -217,7 +214,6 @@ def run_repetition(task: Mapping[str, Any]) -> dict[str, Any]:
         u=task["u"],
         n=task["n"],
         evaluation=ev,
-        behaviours=behaviours,
         repetition=int(task["repetition"]),
         seed=int(task.get("learner_seed", 0)),
     )

@@ -108,7 +108,6 @@ def _run_log_command(
 ) -> None:
     from ermtrace import analysis, evaluation
     from ermtrace.ingest import build_mapping, load
-    from ermtrace.learningsets import LearningSets
     from ermtrace.report.build import build_report, input_entry
     from ermtrace.report.curves import mean_curves, runs_table
     from ermtrace.report.html import render_html
@@ -123,10 +122,8 @@ def _run_log_command(
     say = _Say(quiet)
     say(f"reading {log}")
     ingested = load(log, mapping)
-    try:
-        sets = LearningSets.from_observations(ingested.observations, exclude_interrupted)
-    except ValueError as exc:
-        raise InputError(log, str(exc)) from None
+    sets = analysis.learning_sets(ingested.observations, ingested.behaviours,
+                                  exclude_interrupted, str(log))
     if test is not None:
         ev = evaluation.load_test_file(test, mapping, exclude_interrupted)
     elif ingested.test_set is not None:
@@ -135,8 +132,8 @@ def _run_log_command(
         ev = evaluation.prequential(u)
     behaviours = ingested.behaviours
     say(f"{len(sets)} objects, {sets.n_actions()} steps; evaluation: {ev.description}")
-    result = analysis.analyse(sets, learner, params, strategy, u, n, ev, behaviours,
-                              seed=seed, n_jobs=jobs)
+    result = analysis.analyse(sets, learner, params, strategy, u, n, ev, seed=seed,
+                              n_jobs=jobs)
     runs = runs_table(result.runs)
     if not len(runs) and ev.source == "prequential":
         ev = evaluation.none()
