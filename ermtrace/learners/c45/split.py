@@ -1,0 +1,260 @@
+"""C4.5 split evaluation as J48's C45Split / C45ModelSelection compute it.
+
+Numeric attributes: every boundary between distinct sorted values (distinct means more
+than 1e-5 apart) is a candidate; both sides must hold ``minSplit`` rows, with
+``minSplit = 0.1 * n / numClasses`` clamped to ``[minNoObj, 25]``; the best
+information gain (first maximum, 1e-6 tolerance) is penalised by
+``log2(#candidates) / n`` (Release 8's MDL correction) and the cut is the midpoint
+of the two values. Nominal attributes split multiway on their declared values and
+need at least two branches with ``minNoObj`` rows. The chosen attribute has the
+highest gain ratio among those whose gain is at least the average gain minus 1e-3.
+
+The kernels take an optional ``skip`` position so the same arithmetic evaluates
+"this node without one row", which is what the fast leave-one-out needs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ermtrace.learners.c45.stats import TOL, eq, gr, sm
+
+_LOG2 = math.log(2.0)
+
+
+@njit(cache=True)
+def _lnf(x: float) -> float:
+    if x < 1e-6:
+        return 0.0
+    return x * math.log(x)
+
+
+@njit(cache=True)
+def numeric_split(
+    vals: np.ndarray, cls: np.ndarray, skip: int, n_classes: int, min_obj: int
+) -> tuple[bool, float, float, int, float]:
+    """Best cut on one numeric attribute: (ok, info gain, gain ratio, rows left, midpoint).
+
+    ``vals``/``cls`` are the node's rows sorted by value; ``skip`` is a position to
+    leave out (-1 for none).
+    """
+    n_all = vals.shape[0]
+    n = n_all - 1 if skip >= 0 else n_all
+    v = np.empty(n)
+    c = np.empty(n, np.int64)
+    j = 0
+    for t in range(n_all):
+        if t != skip:
+            v[j] = vals[t]
+            c[j] = cls[t]
+            j += 1
+    total = float(n)
+    per_class = np.zeros(n_classes)
+    for t in range(n):
+        per_class[c[t]] += 1.0
+    min_split = 0.1 * total / n_classes
+    if min_split - min_obj < 1e-6:
+        min_split = float(min_obj)
+    elif min_split - 25.0 > 1e-6:
+        min_split = 25.0
+    if 2 * min_split - n > 1e-6:
+        return False, 0.0, 0.0, 0, 0.0
+    rv = 0.0
+    for k in range(n_classes):
+        rv += _lnf(per_class[k])
+    default_ent = (_lnf(total) - rv) / _LOG2
+    left = np.zeros(n_classes)
+    right = per_class.copy()
+    bag0 = 0.0
+    bag1 = total
+    best = 0.0
+    split_index = -1
+    index = 0
+    last = 0
+    for nxt in range(1, n):
+        if v[nxt - 1] + 1e-5 < v[nxt]:
+            for t in range(last, nxt):
+                left[c[t]] += 1.0
+                right[c[t]] -= 1.0
+                bag0 += 1.0
+                bag1 -= 1.0
+            if min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
+                r = 0.0
+                for k in range(n_classes):
+                    r += _lnf(left[k])
+                r -= _lnf(bag0)
+                for k in range(n_classes):
+                    r += _lnf(right[k])
+                r -= _lnf(bag1)
+                num = default_ent - (-(r / _LOG2))
+                gain = 0.0
+                if not (num < 1e-6 and -num < 1e-6):
+                    gain = num / total
+                if gain - best > 1e-6:
+                    best = gain
+                    split_index = nxt - 1
+                index += 1
+            last = nxt
+    if index == 0:
+        return False, 0.0, 0.0, 0, 0.0
+    best = best - (math.log(index) / _LOG2) / total
+    if best < 1e-6:
+        return False, 0.0, 0.0, 0, 0.0
+    mid = (v[split_index + 1] + v[split_index]) / 2
+    if mid == v[split_index + 1]:
+        mid = v[split_index]
+    n_left = split_index + 1
+    se = 0.0
+    if total > 1e-6:
+        se -= _lnf(float(n_left))
+        se -= _lnf(float(n - n_left))
+        se -= _lnf(0.0)
+        se += _lnf(total)
+    se = se / _LOG2
+    ratio = 0.0
+    if not (se < 1e-6 and -se < 1e-6):
+        ratio = best / (se / total)
+    return True, best, ratio, n_left, mid
+
+
+@njit(cache=True)
+def numeric_split_each(
+    vals: np.ndarray, cls: np.ndarray, reps: np.ndarray, n_classes: int, min_obj: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``numeric_split`` with each position in ``reps`` left out in turn."""
+    m = reps.shape[0]
+    ok = np.zeros(m, np.bool_)
+    ig = np.zeros(m)
+    ratio = np.zeros(m)
+    n_left = np.zeros(m, np.int64)
+    mid = np.zeros(m)
+    for t in range(m):
+        a, b, c, d, e = numeric_split(vals, cls, reps[t], n_classes, min_obj)
+        ok[t] = a
+        ig[t] = b
+        ratio[t] = c
+        n_left[t] = d
+        mid[t] = e
+    return ok, ig, ratio, n_left, mid
+
+
+@njit(cache=True)
+def nominal_split(counts: np.ndarray, min_obj: int) -> tuple[bool, float, float]:
+    """Multiway split on a nominal attribute from its (values x classes) counts."""
+    n_bags, n_classes = counts.shape
+    per_bag = np.zeros(n_bags)
+    per_class = np.zeros(n_classes)
+    total = 0.0
+    for b in range(n_bags):
+        for k in range(n_classes):
+            per_bag[b] += counts[b, k]
+            per_class[k] += counts[b, k]
+        total += per_bag[b]
+    big = 0
+    for b in range(n_bags):
+        if min_obj - per_bag[b] < 1e-6:
+            big += 1
+    if big <= 1:
+        return False, 0.0, 0.0
+    rv = 0.0
+    for k in range(n_classes):
+        rv += _lnf(per_class[k])
+    old_ent = (_lnf(total) - rv) / _LOG2
+    r = 0.0
+    for b in range(n_bags):
+        for k in range(n_classes):
+            r += _lnf(counts[b, k])
+        r -= _lnf(per_bag[b])
+    num = old_ent - (-(r / _LOG2))
+    gain = 0.0
+    if not (num < 1e-6 and -num < 1e-6):
+        gain = num / total
+    se = 0.0
+    if total > 1e-6:
+        for b in range(n_bags):
+            se -= _lnf(per_bag[b])
+        se -= _lnf(0.0)
+        se += _lnf(total)
+    se = se / _LOG2
+    ratio = 0.0
+    if not (se < 1e-6 and -se < 1e-6):
+        ratio = gain / (se / total)
+    return True, gain, ratio
+
+
+@dataclass(frozen=True)
+class Split:
+    """The chosen test at a node: attribute, and for numeric ones the cut."""
+
+    attr: int
+    mid: float = 0.0  # midpoint between the two values around the cut (numeric only)
+    n_left: int = 0  # rows of the node going left (numeric only)
+
+
+def counts_in_rule(nominal: Sequence[bool], n_values: Sequence[int], n_all: int) -> list[bool]:
+    """Which attributes take part in the average gain (C45ModelSelection's 0.3 rule).
+
+    A nominal attribute with at least 0.3 * (training-set size) declared values is
+    left out of the average, unless every attribute is such a nominal one.
+    """
+    limit = 0.3 * n_all
+    multi_val = True
+    for nom, nv in zip(nominal, n_values, strict=True):
+        if not nom or sm(nv, limit):
+            multi_val = False
+            break
+    return [(not nom) or multi_val or sm(nv, limit) for nom, nv in zip(nominal, n_values, strict=True)]
+
+
+def choose(
+    ok: Sequence[bool], gain: Sequence[float], ratio: Sequence[float], in_average: Sequence[bool]
+) -> int:
+    """The attribute J48 splits on (-1: none): best gain ratio among above-average gains."""
+    total = 0.0
+    valid = 0
+    for a in range(len(ok)):
+        if ok[a] and in_average[a]:
+            total = total + gain[a]
+            valid += 1
+    if valid == 0:
+        return -1
+    average = total / valid
+    best = -1
+    best_ratio = 0.0
+    for a in range(len(ok)):
+        if ok[a] and gain[a] >= average - 1e-3 and gr(ratio[a], best_ratio):
+            best = a
+            best_ratio = ratio[a]
+    if eq(best_ratio, 0.0):
+        return -1
+    return best
+
+
+def choose_each(
+    ok: np.ndarray, gain: np.ndarray, ratio: np.ndarray, in_average: Sequence[bool]
+) -> np.ndarray:
+    """``choose`` for many candidate row sets at once; arrays are (attributes, cases)."""
+    n_attr, m = ok.shape
+    total = np.zeros(m)
+    valid = np.zeros(m, np.int64)
+    for a in range(n_attr):
+        if in_average[a]:
+            use = ok[a]
+            total = np.where(use, total + gain[a], total)
+            valid = valid + use
+    with np.errstate(invalid="ignore", divide="ignore"):
+        average = total / np.maximum(valid, 1)
+    best = np.full(m, -1, np.int64)
+    best_ratio = np.zeros(m)
+    for a in range(n_attr):
+        take = ok[a] & (gain[a] >= average - 1e-3) & (ratio[a] - best_ratio > TOL)
+        best = np.where(take, a, best)
+        best_ratio = np.where(take, ratio[a], best_ratio)
+    none = (valid == 0) | ((best_ratio < TOL) & (-best_ratio < TOL))
+    best[none] = -1
+    return best

@@ -1,0 +1,385 @@
+"""Growing, collapsing and pruning a C4.5 tree the way J48 does.
+
+Every step is a pure function of the rows at a node (plus the few whole-training-set
+settings in ``Problem``), which is what makes the fast leave-one-out in ``loo.py``
+possible:
+
+- ``grow``: C45ModelSelection at every node (leaf when fewer than ``2 * minNoObj``
+  rows, pure, or no useful split); numeric tests use as threshold the largest
+  training value not above the midpoint (J48's ``setSplitPoint``), ``<=`` goes left.
+- collapse: a subtree whose training errors are not below its root's (minus 1e-3)
+  becomes a leaf (decided top-down, so a node's decision only looks at its subtree).
+- prune: bottom-up C4.5 pessimistic pruning (``Stats.addErrs`` with CF) with subtree
+  raising: a node becomes a leaf, is replaced by its largest branch (re-fed with all
+  the node's rows and pruned again), or stays.
+
+Grown nodes are ``GNode``; the pruned result is an immutable tree of ``PNode``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from ermtrace.learners.c45.split import (
+    Split,
+    choose,
+    counts_in_rule,
+    nominal_split,
+    numeric_split,
+)
+from ermtrace.learners.c45.stats import (
+    TOL,
+    add_errs,
+    eq,
+    max_class,
+    num_incorrect,
+    sm,
+    sm_or_eq,
+)
+
+_NO_VALUE = -np.finfo(np.float64).max  # Java's -Double.MAX_VALUE
+_NO_RAISE = float(np.finfo(np.float64).max)  # J48 without subtree raising
+
+
+@dataclass
+class Problem:
+    """One training set as arrays, with the settings J48 reads from the whole set."""
+
+    cols: list[np.ndarray]  # per attribute: float64 values or int64 nominal codes
+    nominal: list[bool]
+    n_values: list[int]  # declared nominal values (0 for numeric)
+    y: np.ndarray  # int64 class codes
+    n_classes: int
+    min_obj: int
+    cf: float  # as a Java float
+    n_all: int  # training-set size, for the 0.3 rule
+    raising: bool = True  # subtree raising
+    do_collapse: bool = True
+    in_average: list[bool] = field(init=False)
+    uniq: list[np.ndarray | None] = field(init=False)  # sorted distinct values (numeric)
+    uniq_count: list[np.ndarray | None] = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.in_average = counts_in_rule(self.nominal, self.n_values, self.n_all)
+        self.uniq = []
+        self.uniq_count = []
+        for col, nom in zip(self.cols, self.nominal, strict=True):
+            if nom:
+                self.uniq.append(None)
+                self.uniq_count.append(None)
+            else:
+                u, c = np.unique(col, return_counts=True)
+                self.uniq.append(u)
+                self.uniq_count.append(c)
+
+    def threshold(self, attr: int, mid: float, without: int = -1) -> float:
+        """J48's ``setSplitPoint``: largest training value <= ``mid`` (within 1e-6).
+
+        ``without`` is a row whose value does not count (the held-out row of a
+        leave-one-out fold; its duplicates still do).
+        """
+        u = self.uniq[attr]
+        cnt = self.uniq_count[attr]
+        assert u is not None and cnt is not None
+        j = int(np.searchsorted(u, mid + TOL, side="left")) - 1
+        while j >= 0 and u[j] - mid >= TOL:
+            j -= 1
+        if j >= 0 and without >= 0 and cnt[j] == 1 and u[j] == self.cols[attr][without]:
+            j -= 1
+        return float(u[j]) if j >= 0 else _NO_VALUE
+
+    def counts(self, idx: np.ndarray) -> tuple[float, ...]:
+        """Class counts of rows ``idx`` as floats, in class order."""
+        return tuple(float(c) for c in np.bincount(self.y[idx], minlength=self.n_classes))
+
+
+def partition(prob: Problem, attr: int, thr: float, idx: np.ndarray) -> list[np.ndarray]:
+    """Rows ``idx`` per branch of the test on ``attr`` (``<= thr`` left, as whichSubset)."""
+    col = prob.cols[attr][idx]
+    if prob.nominal[attr]:
+        return [idx[col == v] for v in range(prob.n_values[attr])]
+    left = col - thr < TOL
+    return [idx[left], idx[~left]]
+
+
+@lru_cache(maxsize=65536)
+def leaf_errors(counts: tuple[float, ...], cf: float) -> float:
+    """Pessimistic error estimate of a leaf holding ``counts``."""
+    total = float(sum(counts))
+    if eq(total, 0.0):
+        return 0.0
+    wrong = total - counts[max_class(counts)]
+    return wrong + add_errs(total, wrong, cf)
+
+
+class PNode:
+    """A node of the pruned tree: a leaf (``attr == -1``) or a test with children."""
+
+    __slots__ = ("attr", "children", "counts", "est", "mid", "shape", "thr")
+
+    def __init__(
+        self,
+        counts: tuple[float, ...],
+        cf: float,
+        attr: int = -1,
+        mid: float = 0.0,
+        thr: float = 0.0,
+        children: tuple[PNode, ...] = (),
+    ) -> None:
+        self.counts = counts
+        self.attr = attr
+        self.mid = mid
+        self.thr = thr
+        self.children = children
+        if attr < 0:
+            self.est = leaf_errors(counts, cf)
+            self.shape: tuple | None = None
+        else:
+            est = 0.0
+            for ch in children:
+                est = est + ch.est
+            self.est = est
+            # What routing a row through this subtree depends on: tests and layout.
+            self.shape = (attr, thr, tuple(ch.shape for ch in children))
+
+    @property
+    def is_leaf(self) -> bool:
+        return self.attr < 0
+
+    @property
+    def total(self) -> float:
+        return float(sum(self.counts))
+
+
+class GNode:
+    """A node of the grown (unpruned) tree, with the rows that reached it."""
+
+    __slots__ = ("attr", "children", "collapse", "counts", "idx", "mid", "n_left", "pruned", "thr", "train_err")
+
+    def __init__(self, idx: np.ndarray, counts: tuple[float, ...]) -> None:
+        self.idx = idx
+        self.counts = counts
+        self.attr = -1
+        self.mid = 0.0
+        self.thr = 0.0
+        self.n_left = 0
+        self.children: list[GNode] = []
+        self.train_err = num_incorrect(counts)
+        self.collapse = False
+        self.pruned: PNode | None = None
+
+    @property
+    def is_leaf(self) -> bool:
+        return self.attr < 0
+
+
+def stops(prob: Problem, counts: tuple[float, ...], total: float) -> bool:
+    """Too few rows to split, or a pure node (C45ModelSelection's early exit)."""
+    return sm(total, 2 * prob.min_obj) or eq(total, counts[max_class(counts)])
+
+
+def select(prob: Problem, idx: np.ndarray) -> Split | None:
+    """C45ModelSelection.selectModel on rows ``idx`` (None: make a leaf)."""
+    n_attr = len(prob.cols)
+    ok = [False] * n_attr
+    gain = [0.0] * n_attr
+    ratio = [0.0] * n_attr
+    cuts: list[tuple[int, float]] = [(0, 0.0)] * n_attr
+    y = prob.y[idx]
+    for a in range(n_attr):
+        col = prob.cols[a][idx]
+        if prob.nominal[a]:
+            nv = prob.n_values[a]
+            table = np.bincount(col * prob.n_classes + y, minlength=nv * prob.n_classes)
+            ok[a], gain[a], ratio[a] = nominal_split(
+                table.reshape(nv, prob.n_classes).astype(np.float64), prob.min_obj
+            )
+        else:
+            order = np.lexsort((y, col))
+            res = numeric_split(col[order], y[order], -1, prob.n_classes, prob.min_obj)
+            ok[a], gain[a], ratio[a] = res[0], res[1], res[2]
+            cuts[a] = (res[3], res[4])
+    best = choose(ok, gain, ratio, prob.in_average)
+    if best < 0:
+        return None
+    n_left, mid = cuts[best]
+    return Split(best, mid, n_left)
+
+
+def grow(prob: Problem, idx: np.ndarray) -> GNode:
+    """Grow J48's unpruned tree on rows ``idx``; sets training errors and collapse flags."""
+    counts = prob.counts(idx)
+    node = GNode(idx, counts)
+    if stops(prob, counts, float(len(idx))):
+        return node
+    split = select(prob, idx)
+    if split is None:
+        return node
+    set_split(prob, node, split)
+    node.children = [grow(prob, part) for part in partition(prob, node.attr, node.thr, idx)]
+    finish(prob, node)
+    return node
+
+
+def set_split(prob: Problem, node: GNode, split: Split) -> None:
+    """Record the chosen test on a grown node (threshold from the whole training set)."""
+    node.attr = split.attr
+    if not prob.nominal[split.attr]:
+        node.mid = split.mid
+        node.n_left = split.n_left
+        node.thr = prob.threshold(split.attr, split.mid)
+
+
+def finish(prob: Problem, node: GNode) -> None:
+    """Training errors of the subtree and the collapse decision, once children exist."""
+    err = 0.0
+    for ch in node.children:
+        err = err + ch.train_err
+    node.train_err = err
+    node.collapse = prob.do_collapse and err >= num_incorrect(node.counts) - 1e-3
+
+
+def pruned(prob: Problem, node: GNode) -> PNode:
+    """The collapsed and pruned tree J48 makes from the subtree at ``node`` (memoised)."""
+    if node.pruned is None:
+        if node.is_leaf or node.collapse:
+            node.pruned = PNode(node.counts, prob.cf)
+        else:
+            sons = [pruned(prob, ch) for ch in node.children]
+            node.pruned = decide(
+                prob, node.attr, node.mid, node.thr, sons, node.idx, node.counts,
+                [len(ch.idx) for ch in node.children],
+            )
+    return node.pruned
+
+
+def largest_branch(sizes: list[int]) -> int:
+    """``Distribution.maxBag``: the last branch with the most rows."""
+    best = 0.0
+    index = -1
+    for b, s in enumerate(sizes):
+        if s - best > -TOL:
+            best = s
+            index = b
+    return index
+
+
+def decide(
+    prob: Problem,
+    attr: int,
+    mid: float,
+    thr: float,
+    sons: list[PNode],
+    idx: np.ndarray,
+    counts: tuple[float, ...],
+    sizes: list[int],
+    branch_err: float | None = None,
+) -> PNode:
+    """C45PruneableClassifierTree.prune at one node whose sons are already pruned.
+
+    ``branch_err`` may supply the largest branch's error on all of ``idx`` when the
+    caller knows it (the leave-one-out does); otherwise it is computed.
+    """
+    b = largest_branch(sizes)
+    if not prob.raising:
+        branch_err = _NO_RAISE
+    elif branch_err is None:
+        branch_err = branch_errors(prob, sons[b], idx)
+    err_leaf = leaf_errors(counts, prob.cf)
+    err_tree = 0.0
+    for s in sons:
+        err_tree = err_tree + s.est
+    if sm_or_eq(err_leaf, err_tree + 0.1) and sm_or_eq(err_leaf, branch_err + 0.1):
+        return PNode(counts, prob.cf)
+    if sm_or_eq(branch_err, err_tree + 0.1):
+        return reprune(prob, sons[b], idx)
+    return PNode(counts, prob.cf, attr, mid, thr, tuple(sons))
+
+
+def reprune(prob: Problem, shape: PNode, idx: np.ndarray) -> PNode:
+    """Subtree raising: give ``shape``'s tests all of ``idx`` and prune it again."""
+    counts = prob.counts(idx)
+    if shape.is_leaf:
+        return PNode(counts, prob.cf)
+    parts = partition(prob, shape.attr, shape.thr, idx)
+    sons = [reprune(prob, ch, part) for ch, part in zip(shape.children, parts, strict=True)]
+    return decide(prob, shape.attr, shape.mid, shape.thr, sons, idx, counts, [len(p) for p in parts])
+
+
+def branch_errors(prob: Problem, node: PNode, idx: np.ndarray) -> float:
+    """``getEstimatedErrorsForBranch``: pessimistic errors of ``node`` re-fed with ``idx``."""
+    if node.is_leaf:
+        return leaf_errors(prob.counts(idx), prob.cf)
+    err = 0.0
+    for ch, part in zip(node.children, partition(prob, node.attr, node.thr, idx), strict=True):
+        err = err + branch_errors(prob, ch, part)
+    return err
+
+
+def fit_tree(prob: Problem) -> PNode:
+    """The tree J48 builds on the whole of ``prob``."""
+    root = grow(prob, np.arange(len(prob.y)))
+    return pruned(prob, root)
+
+
+def distribution(prob: Problem, node: PNode, row: np.ndarray, without: int = -1) -> np.ndarray:
+    """Class probabilities J48 gives one row (``row[a]``: value or nominal code of attribute a).
+
+    A branch that no training row reached predicts its parent's distribution; a
+    nominal code of -1 (a value unknown to the fit) stops at the node testing it and
+    predicts that node's distribution. With ``without`` set, numeric thresholds are
+    those of a fit on the training set minus that row (leave-one-out).
+    """
+    while not node.is_leaf:
+        a = node.attr
+        v = row[a]
+        if prob.nominal[a]:
+            k = int(v)
+            if k < 0:
+                break
+        else:
+            thr = node.thr if without < 0 else prob.threshold(a, node.mid, without)
+            k = 0 if v - thr < TOL else 1
+        son = node.children[k]
+        if son.is_leaf and eq(son.total, 0.0):
+            break
+        node = son
+    total = node.total
+    if eq(total, 0.0):
+        return np.zeros(len(node.counts))
+    return np.asarray(node.counts) / total
+
+
+def distributions(prob: Problem, node: PNode, cols: list[np.ndarray]) -> np.ndarray:
+    """``distribution`` for every row of ``cols`` (per-attribute arrays), vectorised."""
+    n = len(cols[0]) if cols else 0
+    out = np.zeros((n, prob.n_classes))
+    _fill(prob, node, cols, np.arange(n), out)
+    return out
+
+
+def _fill(prob: Problem, node: PNode, cols: list[np.ndarray], idx: np.ndarray, out: np.ndarray) -> None:
+    if len(idx) == 0:
+        return
+    if not node.is_leaf:
+        col = cols[node.attr][idx]
+        if prob.nominal[node.attr]:
+            branch = col.astype(np.int64)
+        else:
+            branch = np.where(col - node.thr < TOL, 0, 1)
+        stay = branch < 0
+        for k, son in enumerate(node.children):
+            rows = idx[branch == k]
+            if son.is_leaf and eq(son.total, 0.0):
+                stay[branch == k] = True
+            else:
+                _fill(prob, son, cols, rows, out)
+        idx = idx[stay]
+        if len(idx) == 0:
+            return
+    total = node.total
+    if not eq(total, 0.0):
+        out[idx] = np.asarray(node.counts) / total
