@@ -1,4 +1,4 @@
-"""Command module placeholder: its owner registers the real commands here."""
+"""`ermtrace learners`: the learner names `--learner` accepts, one line each."""
 
 from __future__ import annotations
 
@@ -6,4 +6,12 @@ import typer
 
 
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to the app."""
+    @app.command("learners")
+    def learners_command() -> None:
+        """List the base learners, one line each."""
+        from ermtrace.learners import available
+
+        rows = available()
+        width = max(len(name) for name, _ in rows)
+        for name, desc in rows:
+            typer.echo(f"{name.ljust(width)}  {desc}")

@@ -17,6 +17,14 @@ app = typer.Typer(
 )
 
 
+@app.command("version")
+def version_command() -> None:
+    """Print ermtrace's version."""
+    from ermtrace import __version__
+
+    typer.echo(f"ermtrace {__version__}")
+
+
 def _register_commands() -> None:
     from ermtrace.cli import analyze_cmd, ingest_cmd, learners_cmd, merge_cmd
 
