@@ -351,9 +351,10 @@ class LearningSets(Mapping[str, LearningSet]):
 
     @classmethod
     def from_arrays(cls, X: pd.DataFrame, y: np.ndarray, groups: np.ndarray, classes: Sequence[Any] | None = None) -> LearningSets:
-        """Learning sets from aligned ``X`` (DataFrame), ``y`` and group ids (kept as str)."""
+        """Learning sets from aligned ``X`` (DataFrame), ``y`` (its dtype kept) and group
+        ids (as str); groups keep the order of first appearance."""
         X = X.reset_index(drop=True)
-        y = np.asarray(y, dtype=object)
+        y = np.asarray(y)
         g = np.asarray([str(v) for v in groups], dtype=object)
         sets = []
         for obj in pd.unique(g):

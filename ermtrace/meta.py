@@ -1,0 +1,173 @@
+"""``ERMClassifier``: ERM as a scikit-learn meta-estimator for any grouped tabular data.
+
+``fit(X, y, groups=...)`` runs ERM over the groups (customers, sensors, patients,
+objects seen by a robot): groups that behave alike are merged and share one model
+of the base ``estimator``. ``predict_proba(X, groups=...)`` predicts each row with
+the model of the merged group that contains its group.
+
+- ``groups=None`` at ``fit`` means one group: then the classifier is the base
+  estimator with the engine's degenerate-set rules (so scikit-learn's estimator
+  checks apply to it).
+- A group not seen at ``fit``, or ``groups=None`` at prediction time, is predicted
+  with the *fallback model*, fitted on all the training data (the MergeAll model).
+- ``X``: a NumPy array (all columns continuous) or a pandas DataFrame (numeric
+  columns continuous; categorical/string columns nominal). Plain scikit-learn
+  estimators get nominal columns one-hot encoded (``SklearnAdapter``).
+- Labels are encoded as ``0..k-1`` internally; ``classes_`` are the sorted labels.
+- ``gloo_folds``: approximate GLOO by generalized K-fold CV (``random_state`` seeds
+  the fold assignment); None (default) is the exact leave-one-out.
+
+Fitted attributes: ``classes_``, ``groups_`` (list of lists of original group
+values), ``group_ids_``, ``merge_record_`` (:class:`ermtrace.erm.MergeRecord`, ids as
+strings), ``models_`` (group id -> model), ``fallback_model_``, ``n_features_in_``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from sklearn.base import BaseEstimator, ClassifierMixin, clone
+from sklearn.utils.multiclass import check_classification_targets
+from sklearn.utils.validation import check_is_fitted, column_or_1d, validate_data
+
+
+def _default_estimator():
+    from sklearn.tree import DecisionTreeClassifier
+
+    return DecisionTreeClassifier(random_state=0)
+
+
+class ERMClassifier(ClassifierMixin, BaseEstimator):
+    """Error Reduction Merging over groups of rows (see module doc).
+
+    Parameters
+    ----------
+    estimator : classifier with ``fit``/``predict_proba``, default
+        ``DecisionTreeClassifier(random_state=0)``.
+    min_examples : int, default 5
+        ERM's n: both groups of a pair need at least this many rows.
+    gloo_folds : int or None, default None
+        K of the generalized K-fold approximation; None for exact GLOO.
+    random_state : int, default 0
+        Seed of the K-fold assignment.
+    """
+
+    def __init__(self, estimator: Any = None, min_examples: int = 5, gloo_folds: int | None = None, random_state: int = 0) -> None:
+        self.estimator = estimator
+        self.min_examples = min_examples
+        self.gloo_folds = gloo_folds
+        self.random_state = random_state
+
+    # input handling
+    def _frame(self, X: Any, reset: bool) -> pd.DataFrame:
+        if isinstance(X, pd.DataFrame):
+            validate_data(self, X, reset=reset, skip_check_array=True)
+            if not reset and list(X.columns) != self._columns:
+                X = X[self._columns]
+            return X.reset_index(drop=True)
+        X = validate_data(self, X, reset=reset, dtype="numeric")
+        return pd.DataFrame(np.asarray(X, dtype=np.float64), columns=[f"x{k}" for k in range(X.shape[1])])
+
+    def _group_keys(self, groups: Any, n: int) -> np.ndarray | None:
+        if groups is None:
+            return None
+        g = np.asarray(groups, dtype=object).ravel()
+        if len(g) != n:
+            raise ValueError(f"groups has {len(g)} values for {n} rows")
+        return np.asarray([str(v) for v in g], dtype=object)
+
+    def fit(self, X: Any, y: Any, groups: Any = None) -> ERMClassifier:
+        from ermtrace.erm import merge
+        from ermtrace.gloo import KFoldCV, Runtime
+        from ermtrace.learners import as_engine_learner
+        from ermtrace.learningsets import LearningSets, normalize_attributes
+
+        if y is None:
+            raise ValueError("requires y to be passed, but the target y is None")
+        if isinstance(X, pd.DataFrame):
+            frame = self._frame(X, reset=True)
+            self._columns = list(X.columns)
+            frame = normalize_attributes(frame)
+            y = column_or_1d(np.asarray(y), warn=True)
+            if len(y) != len(frame):
+                raise ValueError(f"X has {len(frame)} rows but y has {len(y)}")
+        else:
+            X, y = validate_data(self, X, y, dtype="numeric")
+            frame = pd.DataFrame(np.asarray(X, dtype=np.float64), columns=[f"x{k}" for k in range(X.shape[1])])
+            self._columns = list(frame.columns)
+        check_classification_targets(y)
+        self.classes_, y_enc = np.unique(y, return_inverse=True)
+        y_enc = y_enc.astype(np.int64)
+        self._dtypes = frame.dtypes
+        keys = self._group_keys(groups, len(y_enc))
+        if keys is None:
+            keys = np.full(len(y_enc), "all", dtype=object)
+            raw = {"all": None}
+        else:
+            raw = {}
+            for k, v in zip(keys, np.asarray(groups, dtype=object).ravel(), strict=True):
+                if k in raw and not _same(raw[k], v):
+                    raise ValueError(f"group values {raw[k]!r} and {v!r} have the same text {k!r}")
+                raw.setdefault(k, v)
+        sets = LearningSets.from_arrays(frame, y_enc, keys, classes=list(range(len(self.classes_))))
+        base = self.estimator if self.estimator is not None else _default_estimator()
+        learner = as_engine_learner(clone(base))
+        cv = KFoldCV(self.gloo_folds, self.random_state) if self.gloo_folds else None
+        result = merge(sets, learner, n=self.min_examples, cv=cv)
+        self.merge_record_ = result.record
+        self.group_ids_ = list(result.record.group_ids)
+        self.groups_ = [[raw[k] for k in g] for g in result.record.groups]
+        self.models_ = dict(result.models)
+        self._model_of = {k: gid for gid, g in zip(result.record.group_ids, result.record.groups, strict=True) for k in g}
+        if len(result.models) == 1:
+            self.fallback_model_ = next(iter(result.models.values()))
+        else:
+            rt = Runtime(learner, sets.classes)
+            self.fallback_model_ = rt.wrap(rt.fit(rt.prepare(frame), y_enc), frame)
+        return self
+
+    def _predict_frame(self, X: Any) -> pd.DataFrame:
+        from ermtrace.learningsets import coerce_like
+
+        frame = self._frame(X, reset=False)
+        like = pd.DataFrame({c: pd.Series([], dtype=t) for c, t in self._dtypes.items()})
+        return coerce_like(frame, like) if isinstance(X, pd.DataFrame) else frame
+
+    def predict_proba(self, X: Any, groups: Any = None) -> np.ndarray:
+        from ermtrace.scoring import aligned_proba
+
+        check_is_fitted(self, "models_")
+        frame = self._predict_frame(X)
+        n = len(frame)
+        k = len(self.classes_)
+        out = np.zeros((n, k), dtype=np.float64)
+        keys = self._group_keys(groups, n)
+        codes = list(range(k))
+        if keys is None:
+            if n:
+                out[:] = aligned_proba(self.fallback_model_, frame, codes)
+            return out
+        for key in pd.unique(keys):
+            rows = np.flatnonzero(keys == key)
+            gid = self._model_of.get(key)
+            model = self.models_[gid] if gid is not None else self.fallback_model_
+            out[rows] = aligned_proba(model, frame.iloc[rows], codes)
+        return out
+
+    def predict(self, X: Any, groups: Any = None) -> np.ndarray:
+        proba = self.predict_proba(X, groups=groups)
+        return self.classes_[np.argmax(proba, axis=1)]
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.allow_nan = False
+        return tags
+
+
+def _same(a: Any, b: Any) -> bool:
+    try:
+        return bool(a == b)
+    except Exception:
+        return a is b
