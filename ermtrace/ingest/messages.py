@@ -41,7 +41,9 @@ _TRANSFORM_TYPES = {"geometry_msgs/TransformStamped"}
 _POSE2D_TYPES = {"geometry_msgs/Pose2D"}
 
 POSE_TYPES = frozenset(_POSE_PATHS) | _TF_TYPES | _TRANSFORM_TYPES | _POSE2D_TYPES
-MULTI_FRAME_TYPES = frozenset(_TF_TYPES | _TRANSFORM_TYPES)
+TF_TYPES = frozenset(_TF_TYPES)
+TF_CARRIERS = frozenset(_TF_TYPES | _TRANSFORM_TYPES)  # may sit on a tf topic
+TOPIC_POSE_TYPES = POSE_TYPES - TF_TYPES  # one body per topic (TransformStamped: vicon_bridge style)
 STRING_TYPES = frozenset({"std_msgs/String"})
 BOOL_TYPES = frozenset({"std_msgs/Bool"})
 TWIST_TYPES = frozenset({"geometry_msgs/Twist", "geometry_msgs/TwistStamped"})

@@ -130,14 +130,14 @@ def resolve(mapping: Mapping, topics: list[TopicInfo], path: Path) -> _Plan:
         plan.tf_topics = [t for t in wanted_tf if t in by_topic]
         if mapping.tf_topics:
             for t in mapping.tf_topics:
-                need(t, "tf", m.MULTI_FRAME_TYPES)
+                need(t, "tf", m.TF_CARRIERS)
         if not plan.tf_topics:
             raise InputError(path, f"frames were mapped but the log has no tf topic ({_topic_list(topics)})")
     if mapping.robot_frame is None:
         if mapping.robot_topic is not None:
-            plan.robot_topic = need(mapping.robot_topic, "robot pose", m.POSE_TYPES - m.MULTI_FRAME_TYPES)
+            plan.robot_topic = need(mapping.robot_topic, "robot pose", m.TOPIC_POSE_TYPES)
         elif DEFAULT_ROBOT_TOPIC in by_topic:
-            plan.robot_topic = need(DEFAULT_ROBOT_TOPIC, "robot pose", m.POSE_TYPES - m.MULTI_FRAME_TYPES)
+            plan.robot_topic = need(DEFAULT_ROBOT_TOPIC, "robot pose", m.TOPIC_POSE_TYPES)
         else:
             raise InputError(
                 path,
@@ -148,7 +148,7 @@ def resolve(mapping: Mapping, topics: list[TopicInfo], path: Path) -> _Plan:
     objects = mapping.objects
     if objects is None and not mapping.uses_tf:
         objects = DEFAULT_OBJECTS
-    pose_kinds = m.POSE_TYPES - m.MULTI_FRAME_TYPES
+    pose_kinds = m.TOPIC_POSE_TYPES
     if isinstance(objects, dict):
         for name, topic in objects.items():
             plan.object_topics[need(topic, f"object {name!r} pose", pose_kinds)] = name
@@ -163,7 +163,7 @@ def resolve(mapping: Mapping, topics: list[TopicInfo], path: Path) -> _Plan:
                 mt = rx.match(t.topic)
                 if mt is None or t.topic == plan.robot_topic or not m.is_pose_type(t.msgtype):
                     continue
-                if m.normalise_type(t.msgtype) in m.MULTI_FRAME_TYPES:
+                if m.normalise_type(t.msgtype) in m.TF_TYPES or t.topic in plan.tf_topics:
                     continue
                 groups = [g for g in mt.groups() if g]
                 plan.object_topics[t.topic] = "/".join(groups) if groups else _name_from_topic(t.topic)
@@ -470,10 +470,12 @@ def actions_from_cmd_vel(
 
 
 def mark_interrupted(actions: pd.DataFrame, bumper: list[tuple[int, bool]]) -> pd.DataFrame:
-    """A step is interrupted when the bumper is active at any time during it.
+    """A step is interrupted when a bumper message stamped during it, ``[start, next
+    start)``, is true (the last step runs to the end of the stream).
 
-    "During" is ``[start, next start)``; the bumper's state at the start counts (the
-    last message before it), and the last step runs to the end of the bumper stream.
+    The bumper is read as a sampled state, as simgen and periodic publishers write it;
+    a true state carried over from before a start does not count, since an action
+    starts only once the previous manoeuvre is over.
     """
     if actions.empty or not bumper:
         return actions
@@ -482,13 +484,9 @@ def mark_interrupted(actions: pd.DataFrame, bumper: list[tuple[int, bool]]) -> p
     bv = np.array([x[1] for x in b], dtype=bool)
     starts = actions["t_ns"].to_numpy()
     ends = np.append(starts[1:], np.iinfo(np.int64).max)
-    # active at the start: the latest message at or before it
-    at = np.searchsorted(bt, starts, side="right") - 1
-    active_at_start = np.where(at >= 0, bv[np.clip(at, 0, None)], False)
     cum = np.concatenate([[0], np.cumsum(bv)])
     lo = np.searchsorted(bt, starts, side="left")
     hi = np.searchsorted(bt, ends, side="left")
-    any_inside = (cum[hi] - cum[lo]) > 0
     out = actions.copy()
-    out["interrupted"] = active_at_start | any_inside
+    out["interrupted"] = (cum[hi] - cum[lo]) > 0
     return out
