@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pandas as pd
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.validation import check_is_fitted
 
@@ -26,6 +27,11 @@ def attribute_columns(X: Any, schema: Schema) -> list[np.ndarray]:
         else:
             cols.append(np.ascontiguousarray(enc.continuous[:, next(cont)]))
     return cols
+
+
+def _is_categorical(y: Any) -> bool:
+    """Whether y's class list is declared (Categorical) rather than read from its values."""
+    return isinstance(getattr(y, "dtype", None), pd.CategoricalDtype)
 
 
 class C45Classifier(ClassifierMixin, BaseEstimator):
@@ -122,7 +128,7 @@ class C45Classifier(ClassifierMixin, BaseEstimator):
         from ermtrace.learners.c45.loo import loo_proba
 
         _, _, prob = self._problem(X, y)
-        return loo_proba(prob)
+        return loo_proba(prob, fixed_classes=_is_categorical(y))
 
     # -- showing --------------------------------------------------------------
 

@@ -18,6 +18,7 @@ Grown nodes are ``GNode``; the pruned result is an immutable tree of ``PNode``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -273,20 +274,22 @@ def decide(
     mid: float,
     thr: float,
     sons: list[PNode],
-    idx: np.ndarray,
+    idx: np.ndarray | Callable[[], np.ndarray],
     counts: tuple[float, ...],
     sizes: list[int],
     branch_err: float | None = None,
 ) -> PNode:
     """C45PruneableClassifierTree.prune at one node whose sons are already pruned.
 
-    ``branch_err`` may supply the largest branch's error on all of ``idx`` when the
-    caller knows it (the leave-one-out does); otherwise it is computed.
+    ``idx`` is the node's rows, or a function making them (the leave-one-out only
+    builds them when raising needs them); ``branch_err`` may supply the largest
+    branch's error on those rows when the caller knows it.
     """
     b = largest_branch(sizes)
     if not prob.raising:
         branch_err = _NO_RAISE
     elif branch_err is None:
+        idx = idx() if callable(idx) else idx
         branch_err = branch_errors(prob, sons[b], idx)
     err_leaf = leaf_errors(counts, prob.cf)
     err_tree = 0.0
@@ -295,7 +298,7 @@ def decide(
     if sm_or_eq(err_leaf, err_tree + 0.1) and sm_or_eq(err_leaf, branch_err + 0.1):
         return PNode(counts, prob.cf)
     if sm_or_eq(branch_err, err_tree + 0.1):
-        return reprune(prob, sons[b], idx)
+        return reprune(prob, sons[b], idx() if callable(idx) else idx)
     return PNode(counts, prob.cf, attr, mid, thr, tuple(sons))
 
 

@@ -1,0 +1,377 @@
+"""Exact leave-one-out for C4.5 without refitting n trees.
+
+Why it is exact. Given the settings every fold shares (classes, ``minNoObj``, CF and
+the training-set size n - 1 that the 0.3 rule reads), J48's grown, collapsed and
+pruned subtree at a node is a pure function of the multiset of rows at that node:
+the split choice reads only those rows; collapse compares the subtree's training
+errors with the node's; pruning and subtree raising re-route only those rows through
+tests of that subtree. (Numeric thresholds are the largest *training-set* value not
+above the midpoint, but no training value lies between threshold and midpoint, so
+routing training rows by either is the same; only the held-out row itself, and
+test rows, can fall in between, and we route the held-out row with thresholds
+recomputed on the training set without it.)
+
+Removing row i changes the rows of exactly the nodes on i's path in the tree grown
+on all rows. Walking that path from the root: at each node the split choice is
+re-evaluated on the node's rows minus i (for all i at once per node, with numba
+kernels); where it is unchanged (same attribute, same partition of the remaining
+rows) every sibling subtree receives the same rows as before, so its grown,
+collapsed and pruned forms are reused as they are; at the first node where it
+changes, that subtree is regrown from scratch on its rows minus i. Then the
+collapse and prune decisions are redone bottom-up along the path, with the reused
+siblings and the recomputed child; the error of a raised branch is read from the
+rows' cached routes through it (minus i) when its tests are unchanged. Rows whose
+removal leads through the same path with the same class, no change of split, and
+the same cached routes produce the same pruned tree, which is computed once.
+
+A class held by a single row (when the classes come from ``np.unique(y)``, so the
+fold has one class fewer and J48's ``minSplit`` changes) is handled by a literal refit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ermtrace.learners.c45.split import choose_each, nominal_split, numeric_split_each
+from ermtrace.learners.c45.stats import TOL, eq, max_class, num_incorrect, sm
+from ermtrace.learners.c45.tree import (
+    GNode,
+    PNode,
+    Problem,
+    decide,
+    distribution,
+    fit_tree,
+    grow,
+    largest_branch,
+    leaf_errors,
+    pruned,
+)
+
+_SAME, _MID, _CHANGED = 0, 1, 2
+
+
+def fold_problem(prob: Problem, keep: np.ndarray, n_classes: int, y: np.ndarray) -> Problem:
+    """The ``Problem`` of a fit on rows ``keep`` (with class codes ``y``)."""
+    return Problem(
+        cols=[c[keep] for c in prob.cols],
+        nominal=prob.nominal,
+        n_values=prob.n_values,
+        y=y,
+        n_classes=n_classes,
+        min_obj=prob.min_obj,
+        cf=prob.cf,
+        n_all=len(keep),
+        raising=prob.raising,
+        do_collapse=prob.do_collapse,
+    )
+
+
+def refit_row(prob: Problem, i: int, fixed_classes: bool) -> np.ndarray:
+    """Row i's leave-one-out prediction by literally refitting without it."""
+    n = len(prob.y)
+    keep = np.delete(np.arange(n), i)
+    y = prob.y[keep]
+    present = np.arange(prob.n_classes)
+    if not fixed_classes:
+        present = np.unique(y)
+        y = np.searchsorted(present, y)
+    fold = fold_problem(prob, keep, len(present), y)
+    tree = fit_tree(fold)
+    row = np.array([c[i] for c in prob.cols], dtype=object)
+    out = np.zeros(prob.n_classes)
+    out[present] = distribution(fold, tree, row)
+    return out
+
+
+def loo_proba_refit(prob: Problem, fixed_classes: bool) -> np.ndarray:
+    """Leave-one-out by n literal refits (the reference the fast path must equal)."""
+    return np.array([refit_row(prob, i, fixed_classes) for i in range(len(prob.y))])
+
+
+class _Route:
+    """Where each row of a node goes in one son's pruned subtree (for raising errors)."""
+
+    __slots__ = ("leaf_counts", "leaf_err", "leaf_of", "tree")
+
+    def __init__(self, prob: Problem, tree: PNode, idx: np.ndarray) -> None:
+        self.tree = tree
+        self.leaf_of = np.full(len(prob.y), -1, np.int64)
+        self.leaf_counts: list[np.ndarray] = []
+        self._walk(prob, tree, idx)
+        self.leaf_err = [leaf_errors(tuple(map(float, c)), prob.cf) for c in self.leaf_counts]
+
+    def _walk(self, prob: Problem, node: PNode, idx: np.ndarray) -> None:
+        if node.is_leaf:
+            self.leaf_of[idx] = len(self.leaf_counts)
+            self.leaf_counts.append(np.bincount(prob.y[idx], minlength=prob.n_classes))
+            return
+        col = prob.cols[node.attr][idx]
+        if prob.nominal[node.attr]:
+            parts = [idx[col == v] for v in range(prob.n_values[node.attr])]
+        else:
+            left = col - node.thr < TOL
+            parts = [idx[left], idx[~left]]
+        for son, part in zip(node.children, parts, strict=True):
+            self._walk(prob, son, part)
+
+    def errors_without(self, prob: Problem, row: int) -> float:
+        """``getEstimatedErrorsForBranch`` on the node's rows minus ``row``."""
+        leaf = int(self.leaf_of[row])
+        counts = self.leaf_counts[leaf].copy()
+        counts[prob.y[row]] -= 1
+        changed = leaf_errors(tuple(map(float, counts)), prob.cf)
+        pos = [0]
+
+        def total(node: PNode) -> float:
+            if node.is_leaf:
+                k = pos[0]
+                pos[0] += 1
+                return changed if k == leaf else self.leaf_err[k]
+            err = 0.0
+            for son in node.children:
+                err = err + total(son)
+            return err
+
+        return total(self.tree)
+
+
+class _NodeInfo:
+    """Per grown node: what removing each of its rows does to the split choice."""
+
+    __slots__ = ("branch", "mid", "pos", "routes", "status")
+
+    def __init__(self) -> None:
+        self.status: np.ndarray
+        self.mid: np.ndarray
+        self.branch: np.ndarray  # son index of each row (split nodes)
+        self.pos: dict[int, int]
+        self.routes: dict[int, _Route] = {}
+
+
+class FastLOO:
+    """Exact leave-one-out predictions for every row of ``prob``."""
+
+    def __init__(self, prob: Problem, fixed_classes: bool) -> None:
+        self.fixed_classes = fixed_classes
+        self.full = prob
+        n = len(prob.y)
+        # Every fold is a fit on n - 1 rows with the same classes.
+        self.prob = fold_problem(prob, np.arange(n), prob.n_classes, prob.y)
+        self.prob.n_all = n - 1
+        self.prob.__post_init__()
+        self.root = grow(self.prob, np.arange(n))
+        self.info: dict[int, _NodeInfo] = {}
+        self.leaf_at = np.zeros(n, np.int64)
+        self._analyse(self.root)
+        self.memo: dict[tuple, PNode] = {}
+
+    # -- per-node analysis ---------------------------------------------------
+
+    def _analyse(self, node: GNode) -> None:
+        info = _NodeInfo()
+        self.info[id(node)] = info
+        idx = node.idx
+        info.pos = {int(r): p for p, r in enumerate(idx)}
+        info.status, info.mid = self._choices(node)
+        if node.is_leaf:
+            self.leaf_at[idx] = id(node)
+            return
+        info.branch = np.zeros(len(idx), np.int64)
+        for k, ch in enumerate(node.children):
+            info.branch[[info.pos[int(r)] for r in ch.idx]] = k
+            self._analyse(ch)
+        if self.prob.raising:
+            # Sons that can be the largest branch once one row is gone.
+            sizes = [len(ch.idx) for ch in node.children]
+            for b, size in enumerate(sizes):
+                if size >= max(sizes) - 1:
+                    self._route(node, b)
+
+    def _choices(self, node: GNode) -> tuple[np.ndarray, np.ndarray]:
+        """Status (same / new midpoint / changed) and new midpoint per row removed."""
+        prob = self.prob
+        idx = node.idx
+        m = len(idx)
+        y = prob.y[idx]
+        status = np.zeros(m, np.int64)
+        mids = np.full(m, node.mid)
+        counts = np.asarray(node.counts)
+        stop_by_class = np.zeros(prob.n_classes, bool)
+        for c in range(prob.n_classes):
+            if counts[c] > 0:
+                reduced = counts.copy()
+                reduced[c] -= 1
+                stop_by_class[c] = _stops(prob, reduced)
+        stop = stop_by_class[y]
+        if node.is_leaf and stop.all():
+            return status, mids
+        n_attr = len(prob.cols)
+        ok = np.zeros((n_attr, m), bool)
+        gain = np.zeros((n_attr, m))
+        ratio = np.zeros((n_attr, m))
+        n_left = np.zeros((n_attr, m), np.int64)
+        mid = np.zeros((n_attr, m))
+        for a in range(n_attr):
+            col = prob.cols[a][idx]
+            if prob.nominal[a]:
+                nv = prob.n_values[a]
+                table = np.bincount(col * prob.n_classes + y, minlength=nv * prob.n_classes)
+                table = table.reshape(nv, prob.n_classes).astype(np.float64)
+                key = col * prob.n_classes + y
+                for kk in np.unique(key):
+                    reduced = table.copy()
+                    reduced[kk // prob.n_classes, kk % prob.n_classes] -= 1
+                    res = nominal_split(reduced, prob.min_obj)
+                    sel = key == kk
+                    ok[a, sel], gain[a, sel], ratio[a, sel] = res
+            else:
+                order = np.lexsort((y, col))
+                vs, cs = col[order], y[order]
+                new_run = np.ones(m, bool)
+                new_run[1:] = (vs[1:] != vs[:-1]) | (cs[1:] != cs[:-1])
+                reps = np.flatnonzero(new_run)
+                run_of = np.cumsum(new_run) - 1
+                r_ok, r_gain, r_ratio, r_left, r_mid = numeric_split_each(
+                    vs, cs, reps, prob.n_classes, prob.min_obj
+                )
+                at = np.empty(m, np.int64)
+                at[order] = run_of
+                ok[a], gain[a], ratio[a] = r_ok[at], r_gain[at], r_ratio[at]
+                n_left[a], mid[a] = r_left[at], r_mid[at]
+        best = choose_each(ok, gain, ratio, prob.in_average)
+        if node.is_leaf:
+            status[(~stop) & (best >= 0)] = _CHANGED
+            return status, mids
+        a = node.attr
+        changed = stop | (best != a)
+        if not prob.nominal[a]:
+            was_left = prob.cols[a][idx] - node.thr < TOL
+            changed |= n_left[a] != node.n_left - was_left
+            moved = (~changed) & (mid[a] != node.mid)
+            status[moved] = _MID
+            mids[moved] = mid[a][moved]
+        status[changed] = _CHANGED
+        return status, mids
+
+    # -- one fold ------------------------------------------------------------
+
+    def _route(self, node: GNode, b: int) -> _Route:
+        info = self.info[id(node)]
+        route = info.routes.get(b)
+        if route is None:
+            route = _Route(self.prob, pruned(self.prob, node.children[b]), node.idx)
+            info.routes[b] = route
+        return route
+
+    def _without(self, node: GNode, i: int) -> tuple[float, PNode, bool]:
+        """(training errors, pruned subtree, reusable?) of ``node``'s rows minus row i.
+
+        ``reusable`` is False when the result depends on more than the fold's path,
+        class and cached routes (a regrown subtree, a new midpoint, or raising).
+        """
+        prob = self.prob
+        info = self.info[id(node)]
+        p = info.pos[i]
+        st = int(info.status[p])
+        if st == _CHANGED:
+            sub = grow(prob, node.idx[node.idx != i])
+            return sub.train_err, pruned(prob, sub), False
+        c = int(prob.y[i])
+        counts = list(node.counts)
+        counts[c] -= 1.0
+        counts_t = tuple(counts)
+        if node.is_leaf:
+            return num_incorrect(counts_t), PNode(counts_t, prob.cf), True
+        k = int(info.branch[p])
+        child_err, child, reusable = self._without(node.children[k], i)
+        reusable = reusable and st == _SAME
+        train_err = 0.0
+        for j, ch in enumerate(node.children):
+            train_err = train_err + (child_err if j == k else ch.train_err)
+        if prob.do_collapse and train_err >= num_incorrect(counts_t) - 1e-3:
+            return train_err, PNode(counts_t, prob.cf), reusable
+        sons = [child if j == k else pruned(prob, ch) for j, ch in enumerate(node.children)]
+        sizes = [len(ch.idx) - (1 if j == k else 0) for j, ch in enumerate(node.children)]
+        mid, thr = node.mid, node.thr
+        if st == _MID:
+            mid = float(info.mid[p])
+            thr = prob.threshold(node.attr, mid)
+        branch_err = None
+        if prob.raising:
+            b = largest_branch(sizes)
+            if st == _SAME and sons[b].shape == pruned(prob, node.children[b]).shape:
+                branch_err = self._route(node, b).errors_without(prob, i)
+            else:
+                reusable = False
+        rows = _Rows(node.idx, i)
+        result = decide(prob, node.attr, mid, thr, sons, rows, counts_t, sizes, branch_err)
+        if rows.used_for_raise:
+            reusable = False
+        return train_err, result, reusable
+
+    def _key(self, i: int) -> tuple:
+        """Folds with equal keys have the same pruned tree when reusable."""
+        parts: list[int] = [int(self.leaf_at[i]), int(self.prob.y[i])]
+        node = self.root
+        while not node.is_leaf:
+            info = self.info[id(node)]
+            p = info.pos[i]
+            parts.append(int(info.status[p]))
+            for b in info.routes:
+                parts.append(int(info.routes[b].leaf_of[i]))
+            node = node.children[int(info.branch[p])]
+        parts.append(int(self.info[id(node)].status[self.info[id(node)].pos[i]]))
+        return tuple(parts)
+
+    def row(self, i: int) -> np.ndarray:
+        """Row i's prediction by the tree fitted without row i."""
+        key = self._key(i)
+        tree = self.memo.get(key)
+        if tree is None:
+            _, tree, reusable = self._without(self.root, i)
+            if reusable:
+                self.memo[key] = tree
+        row = np.array([c[i] for c in self.prob.cols], dtype=object)
+        return distribution(self.prob, tree, row, without=i)
+
+    def all(self) -> np.ndarray:
+        n = len(self.prob.y)
+        out = np.zeros((n, self.prob.n_classes))
+        counts = np.bincount(self.prob.y, minlength=self.prob.n_classes)
+        for i in range(n):
+            if not self.fixed_classes and counts[self.prob.y[i]] == 1:
+                out[i] = refit_row(self.full, i, self.fixed_classes)
+            else:
+                out[i] = self.row(i)
+        return out
+
+
+class _Rows:
+    """A node's rows minus one, built only if pruning needs them (raising)."""
+
+    __slots__ = ("i", "idx", "used_for_raise")
+
+    def __init__(self, idx: np.ndarray, i: int) -> None:
+        self.idx = idx
+        self.i = i
+        self.used_for_raise = False
+
+    def __call__(self) -> np.ndarray:
+        self.used_for_raise = True
+        return self.idx[self.idx != self.i]
+
+
+def _stops(prob: Problem, counts: np.ndarray) -> bool:
+    total = float(counts.sum())
+    return sm(total, 2 * prob.min_obj) or eq(total, float(counts[max_class(counts)]))
+
+
+def loo_proba(prob: Problem, fixed_classes: bool = True) -> np.ndarray:
+    """Exact leave-one-out class distributions, one row per training row.
+
+    ``fixed_classes``: the class list does not depend on the rows (y Categorical);
+    otherwise a fold that loses a class is refitted with one class fewer.
+    """
+    if len(prob.y) < 2:
+        raise ValueError("leave-one-out needs at least two rows")
+    return FastLOO(prob, fixed_classes).all()
