@@ -1,0 +1,84 @@
+"""Scenario construction and TOML scenario files, with validation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ermtrace.errors import InputError
+from simgen.run import simulate
+from simgen.scenarios import MOBILE_SPEED_FACTOR, builtin, from_counts, load_file
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "simgen" / "examples" / "mixed_speeds.toml"
+
+
+@pytest.mark.parametrize(("name", "boxes", "robots"), [("1B", 1, 0), ("2B", 2, 0), ("4B", 4, 0),
+                                                        ("4B4R", 4, 4), ("4B8R", 4, 8)])
+def test_paper_scenarios(name: str, boxes: int, robots: int) -> None:
+    s = builtin(name.lower())
+    assert s.name == name
+    assert sum(o.kind == "box" for o in s.objects) == boxes
+    assert [o.speed for o in s.objects if o.kind == "robot"] == [MOBILE_SPEED_FACTOR] * robots
+    assert set(s.behaviours.values()) <= {"static", "moving"}
+
+
+def test_unknown_scenario() -> None:
+    with pytest.raises(InputError, match="unknown scenario"):
+        builtin("3B")
+
+
+@settings(max_examples=25)
+@given(st.integers(-5, 120), st.integers(-5, 120))
+def test_counts_either_fit_or_are_refused(boxes: int, robots: int) -> None:
+    try:
+        s = from_counts(boxes, robots)
+    except InputError as exc:
+        assert boxes < 0 or robots < 0 or "do not fit" in exc.message
+        return
+    assert len(s.objects) == boxes + robots
+
+
+def test_example_file_runs_with_its_behaviour_classes() -> None:
+    s = load_file(EXAMPLE)
+    assert s.name == "mixed-speeds"
+    run = simulate(s, actions=10, seed=3, testgrid=False)
+    classes = run.metadata["behaviours"]
+    assert classes["fast1"] == "moving-fast" and classes["slow3"] == "moving-slow"
+    assert classes["cylinder2"] == "static" and classes["ball1"] == "rolling"
+    assert run.metadata["objects"]["fast2"]["speed"] == 4.0
+    assert set(run.observations["object"]) == set(classes)
+
+
+BAD_FILES = {
+    "syntax": ("[[objects]\nkind = 'box'", "malformed TOML"),
+    "unknown_key": ("colour = 'red'", "unknown key"),
+    "kind": ("[[objects]]\nkind = 'piano'", "kind must be one of"),
+    "count": ("[[objects]]\nkind = 'box'\ncount = -2", "count must be"),
+    "count_type": ("[[objects]]\nkind = 'box'\ncount = 'many'", "count must be"),
+    "speed": ("[[objects]]\nkind = 'robot'\nspeed = 0", "speed must be in"),
+    "box_speed": ("[[objects]]\nkind = 'box'\nspeed = 2", "applies to kind"),
+    "too_many": ("[[objects]]\nkind = 'box'\ncount = 150", "do not fit"),
+    "name": ("[[objects]]\nkind = 'box'\nname = '../x'", "name must match"),
+    "robot_param": ("[robot]\nspeed = -1", "must be in"),
+    "robot_key": ("[robot]\nwheels = 3", "unknown key"),
+    "objects_type": ("objects = 3", "array of tables"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_FILES))
+def test_malformed_scenario_files(case: str, tmp_path: Path) -> None:
+    text, message = BAD_FILES[case]
+    path = tmp_path / f"{case}.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=message) as info:
+        load_file(path)
+    assert info.value.path == str(path)
+    assert "\n" not in info.value.one_line()
+
+
+def test_missing_scenario_file(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="not found"):
+        load_file(tmp_path / "nope.toml")
