@@ -85,7 +85,7 @@ def _time(msg: Any, has_header: bool, log_t: int, use_header: bool) -> int:
     if has_header and use_header:
         header = getattr(msg, "header", None)
         t = stamp_ns(getattr(header, "stamp", None)) if header is not None else None
-        if t:  # a zero stamp means "not set"; fall back to the recording time
+        if t is not None:  # zero stamps ("not set") are handled per topic by the trace
             return t
     return log_t
 

@@ -210,7 +210,7 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
     topics = source.topics()
     plan = resolve(mapping, topics, path)
     use_header = mapping.stamp == "header"
-    raw: dict[str, list[tuple[int, float, float, float, float]]] = defaultdict(list)
+    raw: dict[str, list[tuple[int, float, float, float, float, int]]] = defaultdict(list)
     action_msgs: list[tuple[int, str]] = []
     twists: list[tuple[int, float, float]] = []
     bumper: list[tuple[int, bool]] = []
@@ -227,7 +227,7 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
             if topic == plan.robot_topic or topic in plan.object_topics:
                 name = ROBOT if topic == plan.robot_topic else plan.object_topics[topic]
                 for s in m.pose_samples(msg, msgtype, log_ns, use_header):
-                    raw[name].append((s.t, s.x, s.y, s.yaw, s.quat_norm))
+                    raw[name].append((s.t, s.x, s.y, s.yaw, s.quat_norm, log_ns))
             elif topic in plan.tf_topics:
                 for s in m.pose_samples(msg, msgtype, log_ns, use_header, parent=tf_parent):
                     frame = (s.frame or "").lstrip("/")
@@ -237,7 +237,7 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
                         name = frame
                     else:
                         continue
-                    raw[name].append((s.t, s.x, s.y, s.yaw, s.quat_norm))
+                    raw[name].append((s.t, s.x, s.y, s.yaw, s.quat_norm, log_ns))
             elif topic == plan.action_topic:
                 action_msgs.append((log_ns, m.string_data(msg)))
             elif topic == plan.cmd_vel_topic:
@@ -282,12 +282,14 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
 
 
 def poses_frame(
-    raw: dict[str, list[tuple[int, float, float, float, float]]],
+    raw: dict[str, list[tuple[int, float, float, float, float, int]]],
     mapping: Mapping,
     path: Path,
     warnings: list[str],
 ) -> pd.DataFrame:
-    """Per-object samples → the canonical pose table, cleaned, with renames applied."""
+    """Per-object samples ``(stamp, x, y, yaw, quat_norm, log_time)`` → the canonical pose
+    table, cleaned, with renames applied. A body whose header stamps are all zero (a
+    driver that never sets them) is timed by the recording time instead."""
     frames = []
     seen_names: dict[str, str] = {}
     for raw_name, rows in raw.items():
@@ -295,8 +297,12 @@ def poses_frame(
         if name in seen_names and seen_names[name] != raw_name:
             raise InputError(path, f"objects {seen_names[name]!r} and {raw_name!r} both map to {name!r}")
         seen_names[name] = raw_name
-        arr = np.array(rows, dtype=float) if rows else np.empty((0, 5))
+        arr = np.array(rows, dtype=float) if rows else np.empty((0, 6))
         t_ns = np.array([r[0] for r in rows], dtype=np.int64)
+        log_ns = np.array([r[5] for r in rows], dtype=np.int64)
+        if len(t_ns) and not t_ns.any() and log_ns.any():
+            warnings.append(f"{name}: header stamps are all zero; recording times used")
+            t_ns = log_ns
         frames.append(clean_samples(name, t_ns, arr[:, 1], arr[:, 2], arr[:, 3], arr[:, 4], warnings))
     if not frames:
         return empty_poses()

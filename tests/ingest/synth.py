@@ -45,8 +45,7 @@ class Synth:
 
     def __post_init__(self) -> None:
         rng = np.random.default_rng(self.seed)
-        self.sample_ns = np.arange(self.seconds * RATE + 1, dtype=np.int64) * (NS // RATE)
-        # 1/30 s is not a whole number of ns; keep whole seconds exact
+        # 1/30 s is not a whole number of ns; k * NS // RATE keeps whole seconds exact
         self.sample_ns = np.array([k * NS // RATE for k in range(self.seconds * RATE + 1)], dtype=np.int64)
         names = ["left", "straight", "right"]
         self.actions = [(s * NS, names[int(rng.integers(3))]) for s in range(self.seconds)]
@@ -230,3 +229,44 @@ def write_mcap_raw(s: Synth, path: Path, encoding: str, image_side: int = 0) -> 
             if image_side and t % (NS // 10) < NS // RATE:
                 put("/camera/image_raw", "sensor_msgs/msg/Image", t, m.image(t, image_side))
         w.finish()
+
+
+def write_pose_mcap(
+    path: Path,
+    poses: dict[str, list[tuple[int, float, float, float, float]]],
+    actions: list[tuple[int, str]],
+    encoding: str = "cdr",
+    log_order: bool = False,
+    foreign_channel: bool = False,
+) -> None:
+    """A simgen-named MCAP (cdr) from explicit samples ``(t_ns, x, y, yaw, quat_scale)``
+    per body. ``log_order``: recording times follow the list order whatever the stamps
+    say (so header stamps can go backwards). ``encoding`` other than cdr labels the pose
+    channels with it; ``foreign_channel`` adds an unmapped protobuf topic."""
+    m = Msgs(ros1=False)
+    with path.open("wb") as f:
+        w = McapWriter(f)
+        w.start()
+        sid = {}
+        for typ in ("geometry_msgs/msg/PoseStamped", "std_msgs/msg/String"):
+            text, _ = m.store.generate_msgdef(typ, ros_version=2)
+            sid[typ] = w.register_schema(typ, "ros2msg", text.encode())
+        for body, samples in poses.items():
+            topic = "/robot/pose" if body == "robot" else f"/objects/{body}/pose"
+            ch = w.register_channel(topic, encoding, sid["geometry_msgs/msg/PoseStamped"])
+            for i, (t, x, y, yaw, scale) in enumerate(samples):
+                msg = m.pose_stamped(t, x, y, yaw, scale)
+                log = i * NS // RATE if log_order else t
+                w.add_message(ch, log_time=log, data=m.ser(msg, "geometry_msgs/msg/PoseStamped"), publish_time=log)
+        ch = w.register_channel("/robot/action", "cdr", sid["std_msgs/msg/String"])
+        for t, a in actions:
+            w.add_message(ch, log_time=t, data=m.ser(m.string(a), "std_msgs/msg/String"), publish_time=t)
+        if foreign_channel:
+            pb = w.register_schema("foo.Bar", "protobuf", b"\x00")
+            ch = w.register_channel("/weird", "protobuf", pb)
+            w.add_message(ch, log_time=0, data=b"\x01\x02", publish_time=0)
+        w.finish()
+
+
+def synth_samples(s: Synth, bodies: tuple[str, ...] = ("robot", *OBJECTS)) -> dict[str, list[tuple[int, float, float, float, float]]]:
+    return {b: [(t, *s.pose(b, t), 1.0) for t in s.sample_ns.tolist()] for b in bodies}

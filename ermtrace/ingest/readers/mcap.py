@@ -46,8 +46,10 @@ class McapSource:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self._file: IO[bytes] = self.path.open("rb")
+        # CRCs catch corrupted chunks that would otherwise decode to wrong numbers.
         self._reader: McapReader = make_reader(
             self._file,
+            validate_crcs=True,
             decoder_factories=[Ros2DecoderFactory(), Ros1DecoderFactory(), JsonDecoderFactory()],
         )
         self._topics: list[TopicInfo] | None = None
