@@ -112,16 +112,18 @@ def loess_at(
         for c in range(n_classes):
             out[c] = out[c] / count
     else:
+        # tricube weights, kept for the second (centred) pass; 0 for skip and the edge
+        weights = np.empty(hi - lo)
         sw = 0.0
         swx = 0.0
         for j in range(lo, hi):
-            if j == skip:
-                continue
             u = abs(xs[j] - point) / h
-            if u >= 1.0:
+            if j == skip or u >= 1.0:
+                weights[j - lo] = 0.0
                 continue
             t = 1.0 - u * u * u
             w = t * t * t
+            weights[j - lo] = w
             sw += w
             swx += w * xs[j]
             out[ys[j]] += w
@@ -129,13 +131,9 @@ def loess_at(
         sxx = 0.0
         sxy = np.zeros(n_classes)
         for j in range(lo, hi):
-            if j == skip:
+            w = weights[j - lo]
+            if w == 0.0:
                 continue
-            u = abs(xs[j] - point) / h
-            if u >= 1.0:
-                continue
-            t = 1.0 - u * u * u
-            w = t * t * t
             dx = xs[j] - mx
             sxx += w * dx * dx
             sxy[ys[j]] += w * dx

@@ -92,7 +92,12 @@ class LoessNaiveBayes(ClassifierMixin, BaseEstimator):
 
     def fit(self, X: Any, y: Any) -> LoessNaiveBayes:
         """Fit on a DataFrame (numeric columns continuous, others nominal) or numeric array."""
-        schema, enc, classes, codes = self._prepare(X, y)
+        self._fit_encoded(*self._prepare(X, y))
+        return self
+
+    def _fit_encoded(
+        self, schema: Schema, enc: Encoded, classes: np.ndarray, codes: np.ndarray
+    ) -> None:
         k = len(classes)
         n = enc.n_rows
         self.schema_ = schema
@@ -113,7 +118,6 @@ class LoessNaiveBayes(ClassifierMixin, BaseEstimator):
         self.n_features_in_ = len(schema.columns)
         if schema.from_frame and all(isinstance(c, str) for c in schema.names):
             self.feature_names_in_ = np.asarray(schema.names, dtype=object)
-        return self
 
     def predict_proba(self, X: Any) -> np.ndarray:
         """Class probabilities, columns in ``classes_`` order."""
@@ -152,9 +156,8 @@ class LoessNaiveBayes(ClassifierMixin, BaseEstimator):
         continuous attribute, against O(n^2) for n refits. Also fits ``self`` on
         (X, y).
         """
-        self.fit(X, y)
-        enc = encode(X, self.schema_)
-        _, codes = encode_labels(y, enc.n_rows)
+        schema, enc, classes, codes = self._prepare(X, y)
+        self._fit_encoded(schema, enc, classes, codes)
         n = enc.n_rows
         if n < 2:
             raise ValueError("leave-one-out needs at least 2 examples")
