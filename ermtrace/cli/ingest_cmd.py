@@ -93,8 +93,10 @@ def _print_summary(s: dict[str, Any]) -> None:
     if s["topics"]:
         typer.echo("topics:")
         w = max(len(t["topic"]) for t in s["topics"])
+        wt = max(len(t["type"]) for t in s["topics"])
+        wc = max(len(str(t["count"])) for t in s["topics"])
         for t in s["topics"]:
-            typer.echo(f"  {t['topic']:<{w}}  {t['type']}  {t['count']} msgs  [{t['encoding']}]")
+            typer.echo(f"  {t['topic']:<{w}}  {t['type']:<{wt}}  {t['count']:>{wc}} msgs  [{t['encoding']}]")
     typer.echo("mapping resolved to:")
     for k, v in s["resolved"].items():
         if isinstance(v, dict):
