@@ -17,6 +17,9 @@ from ermtrace.learners.c45.tree import PNode, Problem, distributions, fit_tree
 
 def attribute_columns(X: Any, schema: Schema) -> list[np.ndarray]:
     """``X`` as one array per attribute in input order (floats, or nominal codes, -1 unknown)."""
+    fast = _fast_columns(X, schema)
+    if fast is not None:
+        return fast
     enc = encode(X, schema)
     cont = iter(range(enc.continuous.shape[1]))
     nom = iter(range(enc.nominal.shape[1]))
@@ -26,6 +29,34 @@ def attribute_columns(X: Any, schema: Schema) -> list[np.ndarray]:
             cols.append(np.ascontiguousarray(enc.nominal[:, next(nom)]))
         else:
             cols.append(np.ascontiguousarray(enc.continuous[:, next(cont)]))
+    return cols
+
+
+def _fast_columns(X: Any, schema: Schema) -> list[np.ndarray] | None:
+    """The common case (float columns, Categoricals with the fitted categories) without copies
+    through generic encoding; None when any column needs the general path."""
+    if not (isinstance(X, pd.DataFrame) and schema.from_frame) or len(X) == 0:
+        return None
+    cols: list[np.ndarray] = []
+    for c in schema.columns:
+        if c.name not in X.columns:
+            return None
+        series = X[c.name]
+        dtype = series.dtype
+        if c.kind == "nominal":
+            if not isinstance(dtype, pd.CategoricalDtype) or tuple(dtype.categories) != c.values:
+                return None
+            codes = series.cat.codes.to_numpy().astype(np.int64)
+            if (codes < 0).any():
+                return None
+            cols.append(codes)
+        else:
+            if dtype.kind not in "fiu":
+                return None
+            values = series.to_numpy(dtype=np.float64)
+            if not np.isfinite(values).all():
+                return None
+            cols.append(np.ascontiguousarray(values))
     return cols
 
 

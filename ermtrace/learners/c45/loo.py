@@ -32,7 +32,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ermtrace.learners.c45.split import choose_each, nominal_split, numeric_split_each
+from ermtrace.learners.c45.split import (
+    choose_each,
+    lnf_table,
+    nominal_split,
+    numeric_split_each,
+    numeric_split_removals,
+)
 from ermtrace.learners.c45.stats import TOL, eq, max_class, num_incorrect, sm
 from ermtrace.learners.c45.tree import (
     GNode,
@@ -162,6 +168,8 @@ class FastLOO:
         self.root = grow(self.prob, np.arange(n))
         self.info: dict[int, _NodeInfo] = {}
         self.leaf_at = np.zeros(n, np.int64)
+        # Everything a fold's pruned tree depends on besides the shared data (see _key).
+        self.keys: list[list[int]] = [[int(c)] for c in prob.y.tolist()]
         self._analyse(self.root)
         self.memo: dict[tuple, PNode] = {}
 
@@ -173,8 +181,13 @@ class FastLOO:
         idx = node.idx
         info.pos = {int(r): p for p, r in enumerate(idx)}
         info.status, info.mid = self._choices(node)
+        rows = idx.tolist()
+        for r, st in zip(rows, info.status.tolist(), strict=True):
+            self.keys[r].append(st)
         if node.is_leaf:
             self.leaf_at[idx] = id(node)
+            for r in rows:
+                self.keys[r].append(id(node))
             return
         info.branch = np.zeros(len(idx), np.int64)
         for k, ch in enumerate(node.children):
@@ -185,7 +198,9 @@ class FastLOO:
             sizes = [len(ch.idx) for ch in node.children]
             for b, size in enumerate(sizes):
                 if size >= max(sizes) - 1:
-                    self._route(node, b)
+                    leaf_of = self._route(node, b).leaf_of[idx].tolist()
+                    for r, leaf in zip(rows, leaf_of, strict=True):
+                        self.keys[r].append(leaf)
 
     def _choices(self, node: GNode) -> tuple[np.ndarray, np.ndarray]:
         """Status (same / new midpoint / changed) and new midpoint per row removed."""
@@ -225,19 +240,8 @@ class FastLOO:
                     sel = key == kk
                     ok[a, sel], gain[a, sel], ratio[a, sel] = res
             else:
-                order = np.lexsort((y, col))
-                vs, cs = col[order], y[order]
-                new_run = np.ones(m, bool)
-                new_run[1:] = (vs[1:] != vs[:-1]) | (cs[1:] != cs[:-1])
-                reps = np.flatnonzero(new_run)
-                run_of = np.cumsum(new_run) - 1
-                r_ok, r_gain, r_ratio, r_left, r_mid = numeric_split_each(
-                    vs, cs, reps, prob.n_classes, prob.min_obj
-                )
-                at = np.empty(m, np.int64)
-                at[order] = run_of
-                ok[a], gain[a], ratio[a] = r_ok[at], r_gain[at], r_ratio[at]
-                n_left[a], mid[a] = r_left[at], r_mid[at]
+                res = _numeric_removals(col, y, prob.n_classes, prob.min_obj)
+                ok[a], gain[a], ratio[a], n_left[a], mid[a] = res
         best = choose_each(ok, gain, ratio, prob.in_average)
         if node.is_leaf:
             status[(~stop) & (best >= 0)] = _CHANGED
@@ -310,18 +314,14 @@ class FastLOO:
         return train_err, result, reusable
 
     def _key(self, i: int) -> tuple:
-        """Folds with equal keys have the same pruned tree when reusable."""
-        parts: list[int] = [int(self.leaf_at[i]), int(self.prob.y[i])]
-        node = self.root
-        while not node.is_leaf:
-            info = self.info[id(node)]
-            p = info.pos[i]
-            parts.append(int(info.status[p]))
-            for b in info.routes:
-                parts.append(int(info.routes[b].leaf_of[i]))
-            node = node.children[int(info.branch[p])]
-        parts.append(int(self.info[id(node)].status[self.info[id(node)].pos[i]]))
-        return tuple(parts)
+        """Folds with equal keys get the same pruned tree when ``_without`` says reusable.
+
+        The key holds the class of the removed row, the status of the split choice at
+        each node of its path, its grown leaf, and its leaf in every cached route of a
+        raising candidate: with no regrowing, no new midpoint and no raising on the
+        path, those determine every count and decision ``_without`` uses.
+        """
+        return tuple(self.keys[i])
 
     def row(self, i: int) -> np.ndarray:
         """Row i's prediction by the tree fitted without row i."""
@@ -359,6 +359,36 @@ class _Rows:
     def __call__(self) -> np.ndarray:
         self.used_for_raise = True
         return self.idx[self.idx != self.i]
+
+
+def _numeric_removals(
+    col: np.ndarray, y: np.ndarray, n_classes: int, min_obj: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Best cut on one numeric attribute of a node with each row removed in turn."""
+    m = len(col)
+    gvals, group = np.unique(col, return_inverse=True)
+    group = group.ravel()
+    lnf = lnf_table(m)
+    if len(gvals) > 1 and np.min(np.diff(gvals)) <= 1e-5:
+        # Distinct values closer than J48's 1e-5 merge into chains that one removal can
+        # break: scan the reduced rows directly.
+        order = np.lexsort((y, col))
+        vs, cs = col[order], y[order]
+        new_run = np.ones(m, bool)
+        new_run[1:] = (vs[1:] != vs[:-1]) | (cs[1:] != cs[:-1])
+        reps = np.flatnonzero(new_run)
+        res = numeric_split_each(vs, cs, reps, n_classes, min_obj, lnf)
+        at = np.empty(m, np.int64)
+        at[order] = np.cumsum(new_run) - 1
+        return tuple(r[at] for r in res)  # type: ignore[return-value]
+    gcounts = np.zeros((len(gvals), n_classes), np.int64)
+    np.add.at(gcounts, (group, y), 1)
+    kind = group * n_classes + y
+    kinds, at = np.unique(kind, return_inverse=True)
+    res = numeric_split_removals(
+        gvals, gcounts, kinds // n_classes, kinds % n_classes, min_obj, lnf
+    )
+    return tuple(r[at.ravel()] for r in res)  # type: ignore[return-value]
 
 
 def _stops(prob: Problem, counts: np.ndarray) -> bool:

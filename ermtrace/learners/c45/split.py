@@ -35,13 +35,31 @@ def _lnf(x: float) -> float:
 
 
 @njit(cache=True)
+def _lnf_table(n: int) -> np.ndarray:
+    out = np.zeros(n + 1)
+    for k in range(n + 1):
+        out[k] = _lnf(float(k))
+    return out
+
+
+_TABLE = [np.zeros(1)]
+
+
+def lnf_table(n: int) -> np.ndarray:
+    """``x * ln(x)`` for the integer counts 0..n (counts are whole numbers here)."""
+    if len(_TABLE[0]) <= n:
+        _TABLE[0] = _lnf_table(max(2 * n, 1024))
+    return _TABLE[0]
+
+
+@njit(cache=True)
 def numeric_split(
-    vals: np.ndarray, cls: np.ndarray, skip: int, n_classes: int, min_obj: int
+    vals: np.ndarray, cls: np.ndarray, skip: int, n_classes: int, min_obj: int, lnf: np.ndarray
 ) -> tuple[bool, float, float, int, float]:
     """Best cut on one numeric attribute: (ok, info gain, gain ratio, rows left, midpoint).
 
     ``vals``/``cls`` are the node's rows sorted by value; ``skip`` is a position to
-    leave out (-1 for none).
+    leave out (-1 for none); ``lnf`` is ``lnf_table(len(vals))``.
     """
     n_all = vals.shape[0]
     n = n_all - 1 if skip >= 0 else n_all
@@ -54,9 +72,9 @@ def numeric_split(
             c[j] = cls[t]
             j += 1
     total = float(n)
-    per_class = np.zeros(n_classes)
+    per_class = np.zeros(n_classes, np.int64)
     for t in range(n):
-        per_class[c[t]] += 1.0
+        per_class[c[t]] += 1
     min_split = 0.1 * total / n_classes
     if min_split - min_obj < 1e-6:
         min_split = float(min_obj)
@@ -66,12 +84,12 @@ def numeric_split(
         return False, 0.0, 0.0, 0, 0.0
     rv = 0.0
     for k in range(n_classes):
-        rv += _lnf(per_class[k])
-    default_ent = (_lnf(total) - rv) / _LOG2
-    left = np.zeros(n_classes)
+        rv += lnf[per_class[k]]
+    default_ent = (lnf[n] - rv) / _LOG2
+    left = np.zeros(n_classes, np.int64)
     right = per_class.copy()
-    bag0 = 0.0
-    bag1 = total
+    bag0 = 0
+    bag1 = n
     best = 0.0
     split_index = -1
     index = 0
@@ -79,18 +97,18 @@ def numeric_split(
     for nxt in range(1, n):
         if v[nxt - 1] + 1e-5 < v[nxt]:
             for t in range(last, nxt):
-                left[c[t]] += 1.0
-                right[c[t]] -= 1.0
-                bag0 += 1.0
-                bag1 -= 1.0
+                left[c[t]] += 1
+                right[c[t]] -= 1
+                bag0 += 1
+                bag1 -= 1
             if min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
                 r = 0.0
                 for k in range(n_classes):
-                    r += _lnf(left[k])
-                r -= _lnf(bag0)
+                    r += lnf[left[k]]
+                r -= lnf[bag0]
                 for k in range(n_classes):
-                    r += _lnf(right[k])
-                r -= _lnf(bag1)
+                    r += lnf[right[k]]
+                r -= lnf[bag1]
                 num = default_ent - (-(r / _LOG2))
                 gain = 0.0
                 if not (num < 1e-6 and -num < 1e-6):
@@ -111,10 +129,10 @@ def numeric_split(
     n_left = split_index + 1
     se = 0.0
     if total > 1e-6:
-        se -= _lnf(float(n_left))
-        se -= _lnf(float(n - n_left))
-        se -= _lnf(0.0)
-        se += _lnf(total)
+        se -= lnf[n_left]
+        se -= lnf[n - n_left]
+        se -= 0.0
+        se += lnf[n]
     se = se / _LOG2
     ratio = 0.0
     if not (se < 1e-6 and -se < 1e-6):
@@ -124,7 +142,12 @@ def numeric_split(
 
 @njit(cache=True)
 def numeric_split_each(
-    vals: np.ndarray, cls: np.ndarray, reps: np.ndarray, n_classes: int, min_obj: int
+    vals: np.ndarray,
+    cls: np.ndarray,
+    reps: np.ndarray,
+    n_classes: int,
+    min_obj: int,
+    lnf: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``numeric_split`` with each position in ``reps`` left out in turn."""
     m = reps.shape[0]
@@ -134,13 +157,183 @@ def numeric_split_each(
     n_left = np.zeros(m, np.int64)
     mid = np.zeros(m)
     for t in range(m):
-        a, b, c, d, e = numeric_split(vals, cls, reps[t], n_classes, min_obj)
+        a, b, c, d, e = numeric_split(vals, cls, reps[t], n_classes, min_obj, lnf)
         ok[t] = a
         ig[t] = b
         ratio[t] = c
         n_left[t] = d
         mid[t] = e
     return ok, ig, ratio, n_left, mid
+
+
+@njit(cache=True)
+def _gap_gain(
+    cum: np.ndarray, cum_n: np.ndarray, per_class: np.ndarray, j: int, c0: int, after: int,
+    n: int, min_split: float, default_ent: float, lnf: np.ndarray,
+) -> tuple[bool, float]:
+    """(valid, gain) of the cut after group ``j`` once a row of class ``c0`` is gone;
+    ``after`` is 1 when that row was left of the cut."""
+    n_classes = per_class.shape[0]
+    bag0 = cum_n[j] - after
+    bag1 = n - bag0
+    if not (min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6):
+        return False, 0.0
+    r = 0.0
+    for k in range(n_classes):
+        r += lnf[cum[j, k] - (after if k == c0 else 0)]
+    r -= lnf[bag0]
+    for k in range(n_classes):
+        left = cum[j, k] - (after if k == c0 else 0)
+        r += lnf[per_class[k] - (1 if k == c0 else 0) - left]
+    r -= lnf[bag1]
+    num = default_ent - (-(r / _LOG2))
+    gain = 0.0
+    if not (num < 1e-6 and -num < 1e-6):
+        gain = num / float(n)
+    return True, gain
+
+
+@njit(cache=True)
+def numeric_split_removals(
+    gvals: np.ndarray,
+    gcounts: np.ndarray,
+    rem_group: np.ndarray,
+    rem_class: np.ndarray,
+    min_obj: int,
+    lnf: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``numeric_split`` on a node minus one row, for many removed rows at once.
+
+    The node is given as its distinct values ``gvals`` (sorted, more than 1e-5
+    apart) with class counts ``gcounts`` (groups x classes); removal t takes one row
+    of class ``rem_class[t]`` out of group ``rem_group[t]``. A cut's gain only
+    depends on the removed row's class and side, so per class both variants are
+    computed once; each removal then replays J48's first-maximum scan (with its
+    1e-6 tolerance) over the cuts left of the row (a prefix, precomputed) and right
+    of it. The arithmetic is that of scanning the reduced rows.
+    """
+    n_groups, n_classes = gcounts.shape
+    m = rem_group.shape[0]
+    ok = np.zeros(m, np.bool_)
+    ig = np.zeros(m)
+    ratio = np.zeros(m)
+    n_left_out = np.zeros(m, np.int64)
+    mid_out = np.zeros(m)
+    if n_groups < 2:
+        return ok, ig, ratio, n_left_out, mid_out
+    cum = np.zeros((n_groups, n_classes), np.int64)
+    cum_n = np.zeros(n_groups, np.int64)
+    per_class = np.zeros(n_classes, np.int64)
+    size = np.zeros(n_groups, np.int64)
+    for g in range(n_groups):
+        for k in range(n_classes):
+            per_class[k] += gcounts[g, k]
+            cum[g, k] = per_class[k]
+            size[g] += gcounts[g, k]
+        cum_n[g] = cum_n[g - 1] + size[g] if g > 0 else size[g]
+    n = cum_n[n_groups - 1] - 1
+    total = float(n)
+    min_split = 0.1 * total / n_classes
+    if min_split - min_obj < 1e-6:
+        min_split = float(min_obj)
+    elif min_split - 25.0 > 1e-6:
+        min_split = 25.0
+    if 2 * min_split - n > 1e-6:
+        return ok, ig, ratio, n_left_out, mid_out
+    n_gaps = n_groups - 1
+    for c0 in range(n_classes):
+        has = False
+        for t in range(m):
+            if rem_class[t] == c0:
+                has = True
+                break
+        if not has:
+            continue
+        rv = 0.0
+        for k in range(n_classes):
+            rv += lnf[per_class[k] - (1 if k == c0 else 0)]
+        default_ent = (lnf[n] - rv) / _LOG2
+        valid_a = np.zeros(n_gaps, np.bool_)
+        gain_a = np.zeros(n_gaps)
+        valid_b = np.zeros(n_gaps, np.bool_)
+        gain_b = np.zeros(n_gaps)
+        for j in range(n_gaps):
+            valid_a[j], gain_a[j] = _gap_gain(
+                cum, cum_n, per_class, j, c0, 0, n, min_split, default_ent, lnf
+            )
+            valid_b[j], gain_b[j] = _gap_gain(
+                cum, cum_n, per_class, j, c0, 1, n, min_split, default_ent, lnf
+            )
+        # Scan state after the cuts 0..g-1 taken with the row on their right.
+        pre_best = np.zeros(n_gaps + 1)
+        pre_j = np.full(n_gaps + 1, -1, np.int64)
+        pre_count = np.zeros(n_gaps + 1, np.int64)
+        best = 0.0
+        best_j = -1
+        count = 0
+        for j in range(n_gaps):
+            pre_best[j] = best
+            pre_j[j] = best_j
+            pre_count[j] = count
+            if valid_a[j]:
+                if gain_a[j] - best > 1e-6:
+                    best = gain_a[j]
+                    best_j = j
+                count += 1
+        pre_best[n_gaps] = best
+        pre_j[n_gaps] = best_j
+        pre_count[n_gaps] = count
+        for t in range(m):
+            if rem_class[t] != c0:
+                continue
+            g0 = rem_group[t]
+            vanish = size[g0] == 1
+            skip = -1
+            start = g0
+            if vanish:
+                if g0 < n_groups - 1:
+                    skip = g0
+                else:
+                    start = g0 - 1  # the last cut disappears with the last group
+            best = pre_best[start]
+            best_j = pre_j[start]
+            index = pre_count[start]
+            for j in range(g0, n_gaps):
+                if j == skip or not valid_b[j]:
+                    continue
+                if gain_b[j] - best > 1e-6:
+                    best = gain_b[j]
+                    best_j = j
+                index += 1
+            if index == 0:
+                continue
+            best = best - (math.log(index) / _LOG2) / total
+            if best < 1e-6:
+                continue
+            lo = gvals[best_j]
+            hi = gvals[best_j + 1]
+            if vanish and best_j == g0 - 1:
+                hi = gvals[g0 + 1]
+            mid = (hi + lo) / 2
+            if mid == hi:
+                mid = lo
+            n_left = cum_n[best_j] - (1 if best_j >= g0 else 0)
+            se = 0.0
+            if total > 1e-6:
+                se -= lnf[n_left]
+                se -= lnf[n - n_left]
+                se -= 0.0
+                se += lnf[n]
+            se = se / _LOG2
+            rt = 0.0
+            if not (se < 1e-6 and -se < 1e-6):
+                rt = best / (se / total)
+            ok[t] = True
+            ig[t] = best
+            ratio[t] = rt
+            n_left_out[t] = n_left
+            mid_out[t] = mid
+    return ok, ig, ratio, n_left_out, mid_out
 
 
 @njit(cache=True)

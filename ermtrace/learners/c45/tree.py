@@ -28,6 +28,7 @@ from ermtrace.learners.c45.split import (
     Split,
     choose,
     counts_in_rule,
+    lnf_table,
     nominal_split,
     numeric_split,
 )
@@ -200,7 +201,9 @@ def select(prob: Problem, idx: np.ndarray) -> Split | None:
             )
         else:
             order = np.lexsort((y, col))
-            res = numeric_split(col[order], y[order], -1, prob.n_classes, prob.min_obj)
+            res = numeric_split(
+                col[order], y[order], -1, prob.n_classes, prob.min_obj, lnf_table(len(idx))
+            )
             ok[a], gain[a], ratio[a] = res[0], res[1], res[2]
             cuts[a] = (res[3], res[4])
     best = choose(ok, gain, ratio, prob.in_average)
