@@ -142,7 +142,7 @@ def resolve(mapping: Mapping, topics: list[TopicInfo], path: Path) -> _Plan:
             raise InputError(
                 path,
                 f"no robot pose: {DEFAULT_ROBOT_TOPIC} is not in the log; name it with --robot-topic "
-                f"or --robot-frame (pose topics: {_topic_list([t for t in topics if m.is_pose_type(t.msgtype)])})",
+                f"or --robot-frame ({_topic_list([t for t in topics if m.is_pose_type(t.msgtype)], 'pose topics')})",
             )
 
     objects = mapping.objects
@@ -193,12 +193,12 @@ def resolve(mapping: Mapping, topics: list[TopicInfo], path: Path) -> _Plan:
     return plan
 
 
-def _topic_list(topics: list[TopicInfo], limit: int = 12) -> str:
+def _topic_list(topics: list[TopicInfo], what: str = "topics", limit: int = 12) -> str:
     names = [t.topic for t in topics]
     if not names:
-        return "it has no topics"
+        return f"it has no {what}"
     more = f", ... {len(names) - limit} more" if len(names) > limit else ""
-    return "topics: " + ", ".join(names[:limit]) + more
+    return f"{what}: " + ", ".join(names[:limit]) + more
 
 
 # ---------------------------------------------------------------- reading
