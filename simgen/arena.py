@@ -20,6 +20,7 @@ from simgen.bodies import (
     ROBOT,
     WALL,
     RobotParams,
+    add_drive,
     make_object,
     make_robot,
 )
@@ -35,6 +36,7 @@ class ArenaParams:
     control_hz: int = 30  # controller and bumper rate (Webots-like 33 ms basic step)
     substeps: int = 4  # physics steps per control tick: 120 Hz physics
     iterations: int = 20  # pymunk solver iterations
+    collision_slop: float = 0.0005  # m of overlap the solver tolerates
 
     @property
     def control_dt(self) -> float:
@@ -64,6 +66,7 @@ class Agent:
     body: pymunk.Body
     shape: pymunk.Shape
     controller: Controller
+    motor: pymunk.Body  # kinematic body whose velocity the wheels impose on `body`
     linear: float = 0.0
     angular: float = 0.0
     bumped: bool = False  # front contact since the last control tick
@@ -86,6 +89,8 @@ class Arena:
         self.space.gravity = (0.0, 0.0)
         self.space.damping = 1.0
         self.space.iterations = self.params.iterations
+        # pymunk's default slop (0.1) assumes pixels; in metres it would allow 10 cm overlap.
+        self.space.collision_slop = self.params.collision_slop
         self._agent_of: dict[pymunk.Shape, Agent] = {}
         self._object_of: dict[pymunk.Shape, str] = {}
         self._add_walls()
@@ -126,16 +131,7 @@ class Arena:
     ) -> Agent:
         """Add a velocity-controlled robot with a front bumper."""
         body, shape = make_robot(self.space, params, position, angle)
-        agent = Agent(name, body, shape, controller)
-
-        def drive(b: pymunk.Body, gravity: object, damping: float, dt: float) -> None:
-            # Wheels set the velocity at every physics step; contacts then correct it,
-            # so robots do not sink into walls and push what is in front of them.
-            a = b.angle
-            b.velocity = (agent.linear * math.cos(a), agent.linear * math.sin(a))
-            b.angular_velocity = agent.angular
-
-        body.velocity_func = drive
+        agent = Agent(name, body, shape, controller, add_drive(self.space, body, params))
         self._agent_of[shape] = agent
         self.names.append(name)
         self.bodies.append(body)
@@ -168,10 +164,21 @@ class Arena:
                 self.touched[name] = self.time
 
     def control(self) -> None:
-        """Start of a control tick: every controller reads its bumper and sets its command."""
+        """Start of a control tick: every controller reads its bumper and sets its command.
+
+        The wheels command a velocity once per tick, along the heading at the middle
+        of the tick (heading + angular * tick / 2), so that free motion follows the
+        chord of the commanded arc. The command acts through force-limited velocity
+        constraints (`add_drive`) solved together with the contacts: a robot pushes
+        boxes, but does not sink into walls or other robots.
+        """
+        half_tick = 0.5 * self.params.control_dt
         for agent in self.agents:
             agent.linear, agent.angular = agent.controller.tick(agent.bumped)
             agent.bumped = False
+            a = agent.body.angle + agent.angular * half_tick
+            agent.motor.velocity = (agent.linear * math.cos(a), agent.linear * math.sin(a))
+            agent.motor.angular_velocity = agent.angular
 
     def step(self) -> None:
         """One fixed physics step."""
@@ -184,15 +191,17 @@ class Arena:
         for _ in range(self.params.substeps):
             self.step()
 
-    def state(self) -> np.ndarray:
-        """Current (x, y, yaw) of every body in `names` order, shape (n, 3), yaw in (-pi, pi]."""
+    def state(self, wrap: bool = True) -> np.ndarray:
+        """Current (x, y, yaw) of every body in `names` order, shape (n, 3), yaw in (-pi, pi]
+        (unwrapped when `wrap` is False, for callers that wrap many samples at once)."""
         out = np.empty((len(self.bodies), 3))
         for i, b in enumerate(self.bodies):
             p = b.position
             out[i, 0] = p.x
             out[i, 1] = p.y
             out[i, 2] = b.angle
-        out[:, 2] = wrap_angle(out[:, 2])
+        if wrap:
+            out[:, 2] = wrap_angle(out[:, 2])
         return out
 
 

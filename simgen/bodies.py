@@ -42,6 +42,8 @@ class RobotParams:
     avoid_turn_rate: float = math.radians(90.0)  # rad/s, turning on the spot to the left
     avoid_turn_duration: float = 1.0 / 3.0  # s: 30 degrees
     bumper_half_angle: float = math.radians(60.0)  # the bumper covers +-60 deg of the front
+    drive_force: float = 20.0  # N: most the wheels can push with (a box needs ~1.8 N)
+    drive_torque: float = 2.0  # N m
 
     def scaled(self, factor: float) -> RobotParams:
         """The same robot moving `factor` times faster (actions keep their duration)."""
@@ -126,7 +128,7 @@ def make_object(
 def make_robot(
     space: pymunk.Space, params: RobotParams, position: tuple[float, float], angle: float
 ) -> tuple[pymunk.Body, pymunk.Shape]:
-    """Add a robot body; its velocity is set by its controller (see `Arena`)."""
+    """Add a robot body; its controller drives it through `add_drive`."""
     moment = pymunk.moment_for_circle(params.mass, 0.0, params.radius)
     body = pymunk.Body(params.mass, moment)
     body.position = position
@@ -137,3 +139,21 @@ def make_robot(
     shape.collision_type = ROBOT
     space.add(body, shape)
     return body, shape
+
+
+def add_drive(space: pymunk.Space, body: pymunk.Body, params: RobotParams) -> pymunk.Body:
+    """The wheels: a kinematic "motor" body whose velocity is imposed on `body`.
+
+    A pivot joint and a gear joint with zero bias are pure velocity constraints; their
+    force limits make them yield to contacts (walls, heavier pushes) in the solver.
+    """
+    motor = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+    motor.position = body.position
+    pivot = pymunk.PivotJoint(motor, body, (0.0, 0.0), (0.0, 0.0))
+    pivot.max_bias = 0.0
+    pivot.max_force = params.drive_force
+    gear = pymunk.GearJoint(motor, body, 0.0, 1.0)
+    gear.max_bias = 0.0
+    gear.max_force = params.drive_torque
+    space.add(motor, pivot, gear)
+    return motor

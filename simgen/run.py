@@ -16,7 +16,7 @@ import pandas as pd
 
 from ermtrace.errors import InputError
 from simgen import __version__
-from simgen.arena import Arena, place
+from simgen.arena import Arena, place, wrap_angle
 from simgen.bodies import footprint_radius
 from simgen.controller import ACTIONS, Controller
 from simgen.observe import dist_ang
@@ -123,7 +123,7 @@ def simulate(
     def sample() -> None:
         if sample_every and arena.step_count % sample_every == 0:
             pose_t.append(arena.time)
-            pose_state.append(arena.state())
+            pose_state.append(arena.state(wrap=False))
 
     while True:
         arena.control()
@@ -136,7 +136,8 @@ def simulate(
             act_t.append(t)
             act_name.append(c.started)
             act_cut.append(False)
-            step_state.append(arena.state() if not pose_state or pose_t[-1] != t else pose_state[-1])
+            step_state.append(arena.state(wrap=False) if not pose_state or pose_t[-1] != t
+                              else pose_state[-1])
             if progress is not None:
                 progress(len(act_t) - 1)
             if len(act_t) == actions + 1:
@@ -159,6 +160,7 @@ def simulate(
         "interrupted": np.asarray(act_cut, dtype=bool),
     })
     states = np.stack(step_state)  # (steps, bodies, 3)
+    states[:, :, 2] = wrap_angle(states[:, :, 2])
     dist, ang = dist_ang(states[:, :1, 0], states[:, :1, 1], states[:, :1, 2],
                          states[:, 1:, 0], states[:, 1:, 1])
     k = n_bodies - 1
@@ -195,6 +197,7 @@ def _pose_frame(times: list[float], states: list[np.ndarray], names: list[str]) 
                              "x": pd.Series([], dtype=float), "y": pd.Series([], dtype=float),
                              "yaw": pd.Series([], dtype=float)})
     arr = np.stack(states)  # (samples, bodies, 3)
+    arr[:, :, 2] = wrap_angle(arr[:, :, 2])
     n, b = arr.shape[:2]
     return pd.DataFrame({
         "t": np.repeat(np.asarray(times, dtype=float), b),

@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import io
 import json
-import math
+import struct
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap_ros2.writer import Writer as Ros2Writer
+from mcap.well_known import MessageEncoding, SchemaEncoding
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
 
 from simgen.writers._atomic import atomic_files
 
@@ -76,49 +78,103 @@ def parquet_bytes(df: Any) -> bytes:
     return buf.getvalue()
 
 
-def _stamp(ns: int) -> dict[str, int]:
-    return {"sec": int(ns // 1_000_000_000), "nanosec": int(ns % 1_000_000_000)}
+# CDR (little endian) layouts of the messages, after the 4-byte encapsulation header
+# 00 01 00 00. Encoding whole columns at once keeps writing far cheaper than the
+# simulation; tests check the bytes against mcap_ros2's own encoder.
+_CDR_LE = 0x100  # bytes 00 01 00 00 read as a little-endian uint32
+_POSE = np.dtype([("enc", "<u4"), ("sec", "<i4"), ("nanosec", "<u4"), ("frame_len", "<u4"),
+                  ("frame", "S6"), ("pad", "V6"), ("position", "<f8", (3,)),
+                  ("orientation", "<f8", (4,))])
+_TWIST = np.dtype([("enc", "<u4"), ("linear", "<f8", (3,)), ("angular", "<f8", (3,))])
+_BOOL = np.dtype([("enc", "<u4"), ("data", "u1")])
+
+
+def encode_poses(ns: np.ndarray, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> list[bytes]:
+    """geometry_msgs/msg/PoseStamped in frame `world`, one CDR message per row."""
+    arr = np.zeros(len(ns), dtype=_POSE)
+    arr["enc"] = _CDR_LE
+    arr["sec"] = ns // 1_000_000_000
+    arr["nanosec"] = ns % 1_000_000_000
+    arr["frame_len"] = len(FRAME) + 1
+    arr["frame"] = FRAME.encode()
+    arr["position"][:, 0] = x
+    arr["position"][:, 1] = y
+    arr["orientation"][:, 2] = np.sin(yaw / 2)
+    arr["orientation"][:, 3] = np.cos(yaw / 2)
+    return _split(arr)
+
+
+def encode_twists(linear: np.ndarray, angular: np.ndarray) -> list[bytes]:
+    """geometry_msgs/msg/Twist with linear.x and angular.z set."""
+    arr = np.zeros(len(linear), dtype=_TWIST)
+    arr["enc"] = _CDR_LE
+    arr["linear"][:, 0] = linear
+    arr["angular"][:, 2] = angular
+    return _split(arr)
+
+
+def encode_bools(values: np.ndarray) -> list[bytes]:
+    """std_msgs/msg/Bool."""
+    arr = np.zeros(len(values), dtype=_BOOL)
+    arr["enc"] = _CDR_LE
+    arr["data"] = np.asarray(values, dtype=bool)
+    return _split(arr)
+
+
+def encode_string(text: str) -> bytes:
+    """std_msgs/msg/String."""
+    data = text.encode("utf-8")
+    return struct.pack("<II", _CDR_LE, len(data) + 1) + data + b"\0"
+
+
+def _split(arr: np.ndarray) -> list[bytes]:
+    buf = arr.tobytes()
+    size = arr.dtype.itemsize
+    return [buf[i : i + size] for i in range(0, len(buf), size)]
 
 
 def write(run: Any, path: Path) -> None:
     """Write `run` (a SimRun) to `path` as a ROS 2 MCAP file, atomically."""
     path = Path(path)
+    p, a, b, c = run.poses, run.actions, run.bumper, run.cmd_vel
+    pose_ns = to_ns(p["t"])
+    names = p["object"].astype(str).to_numpy()
+    topics = [pose_topic(n) for n in dict.fromkeys(names.tolist())]
+    topics += [ACTION_TOPIC, BUMPER_TOPIC, CMD_VEL_TOPIC]
+    # Every message as (time, kind, row) so that same-time messages come in a fixed
+    # order: poses (in body order, robot first), action, bumper, cmd_vel.
+    parts = [
+        (pose_ns, [pose_topic(n) for n in names],
+         encode_poses(pose_ns, p["x"].to_numpy(float), p["y"].to_numpy(float), p["yaw"].to_numpy(float))),
+        (to_ns(a["t"]), [ACTION_TOPIC] * len(a), [encode_string(s) for s in a["action"].astype(str)]),
+        (to_ns(b["t"]), [BUMPER_TOPIC] * len(b), encode_bools(b["active"].to_numpy(bool))),
+        (to_ns(c["t"]), [CMD_VEL_TOPIC] * len(c),
+         encode_twists(c["linear"].to_numpy(float), c["angular"].to_numpy(float))),
+    ]
+    times = np.concatenate([pt[0] for pt in parts])
+    kinds = np.concatenate([np.full(len(pt[0]), k) for k, pt in enumerate(parts)])
+    rows = np.concatenate([np.arange(len(pt[0])) for pt in parts])
+    order = np.lexsort((rows, kinds, times))
+    topic_of = [t for pt in parts for t in pt[1]]
+    data_of = [d for pt in parts for d in pt[2]]
+    schema_of = {t: "geometry_msgs/msg/PoseStamped" for t in topics if t.endswith("/pose")}
+    schema_of |= {ACTION_TOPIC: "std_msgs/msg/String", BUMPER_TOPIC: "std_msgs/msg/Bool",
+                  CMD_VEL_TOPIC: "geometry_msgs/msg/Twist"}
+    md = run.metadata
     with atomic_files(path) as (tmp,), open(tmp, "wb") as fh:
-        writer = Ros2Writer(fh)
-        schemas = {name: writer.register_msgdef(name, text) for name, text in MSGDEFS.items()}
-        events: list[tuple[int, int, str, str, dict[str, Any]]] = []
-        p = run.poses
-        pose_ns = to_ns(p["t"])
-        names = p["object"].astype(str).to_numpy()
-        xs, ys, yaws = (p[c].to_numpy(float) for c in ("x", "y", "yaw"))
-        for ns, name, x, y, yaw in zip(pose_ns.tolist(), names, xs.tolist(), ys.tolist(), yaws.tolist(), strict=True):
-            msg = {
-                "header": {"stamp": _stamp(ns), "frame_id": FRAME},
-                "pose": {
-                    "position": {"x": x, "y": y, "z": 0.0},
-                    "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(yaw / 2), "w": math.cos(yaw / 2)},
-                },
-            }
-            events.append((ns, 0, pose_topic(name), "geometry_msgs/msg/PoseStamped", msg))
-        a = run.actions
-        for ns, act in zip(to_ns(a["t"]).tolist(), a["action"].astype(str), strict=True):
-            events.append((ns, 1, ACTION_TOPIC, "std_msgs/msg/String", {"data": act}))
-        b = run.bumper
-        for ns, active in zip(to_ns(b["t"]).tolist(), b["active"].to_numpy(bool).tolist(), strict=True):
-            events.append((ns, 2, BUMPER_TOPIC, "std_msgs/msg/Bool", {"data": active}))
-        c = run.cmd_vel
-        for ns, lin, ang in zip(to_ns(c["t"]).tolist(), c["linear"].to_numpy(float).tolist(),
-                                c["angular"].to_numpy(float).tolist(), strict=True):
-            msg = {"linear": {"x": lin, "y": 0.0, "z": 0.0}, "angular": {"x": 0.0, "y": 0.0, "z": ang}}
-            events.append((ns, 3, CMD_VEL_TOPIC, "geometry_msgs/msg/Twist", msg))
-        # Stable sort: same-time poses keep the body order (robot first).
-        events.sort(key=lambda e: (e[0], e[1]))
-        seq: dict[str, int] = {}
-        for ns, _, topic, schema, msg in events:
-            n = seq.get(topic, 0)
-            seq[topic] = n + 1
-            writer.write_message(topic, schemas[schema], msg, log_time=ns, publish_time=ns, sequence=n)
-        md = run.metadata
+        writer = McapWriter(fh, compression=CompressionType.ZSTD)
+        writer.start(profile="ros2", library=f"simgen {md.get('simgen_version', '')}".strip())
+        schema_ids = {name: writer.register_schema(name, SchemaEncoding.ROS2, text.encode())
+                      for name, text in MSGDEFS.items()}
+        channel_ids = {t: writer.register_channel(t, MessageEncoding.CDR, schema_ids[schema_of[t]])
+                       for t in topics}
+        seq = dict.fromkeys(topics, 0)
+        for i in order.tolist():
+            topic = topic_of[i]
+            ns = int(times[i])
+            writer.add_message(channel_ids[topic], log_time=ns, data=data_of[i], publish_time=ns,
+                               sequence=seq[topic])
+            seq[topic] += 1
         writer.add_metadata("simgen", {
             "scenario": str(md.get("scenario")),
             "seed": str(md.get("seed")),

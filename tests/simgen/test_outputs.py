@@ -143,3 +143,26 @@ def test_failed_write_leaves_nothing(small_run: SimRun, tmp_path: Path, monkeypa
     with pytest.raises(OSError):
         write(small_run, tmp_path / "run.parquet")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_fast_cdr_encoders_match_mcap_ros2() -> None:
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    from simgen.writers import mcap_ros2 as w
+
+    def ref(name: str, msg: dict) -> bytes:
+        return serialize_dynamic(name, w.MSGDEFS[name])[name](msg)
+
+    ns = np.array([0, 33_333_333, 12_000_000_001], dtype=np.int64)
+    x, y, yaw = np.array([0.1, -0.5, 0.9]), np.array([0.0, 0.25, -0.7]), np.array([0.0, 3.1, -2.0])
+    for i, data in enumerate(w.encode_poses(ns, x, y, yaw)):
+        msg = {"header": {"stamp": {"sec": int(ns[i] // 10**9), "nanosec": int(ns[i] % 10**9)}, "frame_id": "world"},
+               "pose": {"position": {"x": x[i], "y": y[i], "z": 0.0},
+                        "orientation": {"x": 0.0, "y": 0.0, "z": np.sin(yaw[i] / 2), "w": np.cos(yaw[i] / 2)}}}
+        assert data == ref("geometry_msgs/msg/PoseStamped", msg)
+    for lin, ang, data in zip([0.12, -0.36], [0.6, 0.0], w.encode_twists(np.array([0.12, -0.36]), np.array([0.6, 0.0])), strict=True):
+        msg = {"linear": {"x": lin, "y": 0.0, "z": 0.0}, "angular": {"x": 0.0, "y": 0.0, "z": ang}}
+        assert data == ref("geometry_msgs/msg/Twist", msg)
+    assert w.encode_bools(np.array([True, False])) == [ref("std_msgs/msg/Bool", {"data": v}) for v in (True, False)]
+    for text in ("left", "straight", ""):
+        assert w.encode_string(text) == ref("std_msgs/msg/String", {"data": text})

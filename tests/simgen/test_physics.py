@@ -21,9 +21,13 @@ def _half_extent(name: str, run: SimRun) -> float:
 
 def test_nothing_leaves_the_arena(long_run: SimRun) -> None:
     half = long_run.metadata["arena"]["size"] / 2
+    # contacts are found after a physics step, so a body may overlap a wall by about
+    # one step of its motion before the solver pushes it back
+    fastest = long_run.metadata["robot"]["speed"] * 3.0
+    slop = 2 * fastest / long_run.metadata["arena"]["physics_hz"] + 0.001
     p = long_run.poses
     for name, g in p.groupby("object"):
-        limit = half - _half_extent(str(name), long_run) + 0.005  # 5 mm of contact slop
+        limit = half - _half_extent(str(name), long_run) + slop
         assert g["x"].abs().max() <= limit, name
         assert g["y"].abs().max() <= limit, name
     assert np.isfinite(p[["x", "y", "yaw"]].to_numpy()).all()
