@@ -1,0 +1,83 @@
+"""C45Classifier against Weka J48 (``-C 0.25 -M 2``) on every fixture in ../shared/fixtures/c45.
+
+Per fixture: the printed tree (attributes, nesting, branch order, thresholds, leaf
+classes and ``(weight/errors)``), leaf count and size, and ``fit_proba``,
+``test_proba`` and ``loo_proba`` within 1e-9, columns in the fixture's class order.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from ermtrace.learners.c45 import C45Classifier
+
+FIXTURES = Path(__file__).resolve().parents[2].parent / "shared" / "fixtures" / "c45"
+
+
+def _names() -> list[str]:
+    manifest = FIXTURES / "manifest.json"
+    if not manifest.is_file():
+        return []
+    return [d["name"] for d in json.loads(manifest.read_text())["datasets"]]
+
+
+def _frame(path: Path, spec: dict) -> pd.DataFrame:
+    raw = pd.read_csv(path, dtype=str, keep_default_na=False)
+    cols = {}
+    for c in spec["columns"]:
+        if c in spec["nominal"]:
+            cols[c] = pd.Categorical(raw[c], categories=spec["nominal"][c])
+        else:
+            cols[c] = raw[c].astype(np.float64)
+    return pd.DataFrame(cols)
+
+
+def _tree_lines(text: str) -> list[str]:
+    """J48's printout without header, footer and layout whitespace."""
+    skip = ("J48 pruned tree", "---", "Number of Leaves", "Size of the tree")
+    lines = [" ".join(line.split()) for line in text.splitlines()]
+    return [line for line in lines if line and not line.startswith(skip)]
+
+
+def _in_fixture_order(proba: np.ndarray, classes: np.ndarray, order: list[str]) -> np.ndarray:
+    at = [list(classes).index(c) for c in order]
+    return proba[:, at]
+
+
+@pytest.mark.parametrize("name", _names())
+def test_matches_j48(name: str, shared_dir: Path) -> None:
+    folder = shared_dir / "fixtures" / "c45" / name
+    spec = json.loads((folder / "spec.json").read_text())
+    j48 = json.loads((folder / "j48.json").read_text())
+    target = spec["class_column"]
+    train = _frame(folder / "train.csv", spec)
+    test = _frame(folder / "test.csv", spec)
+    X, y = train.drop(columns=[target]), train[target]
+    model = C45Classifier().fit(X, y)
+
+    assert _tree_lines(str(model)) == _tree_lines(j48["tree"])
+    assert model.n_leaves_ == j48["num_leaves"]
+    assert model.tree_size_ == j48["tree_size"]
+    assert _tree_lines(model.export_text()) == _tree_lines(j48["tree"])
+
+    order = j48["class_values"]
+    fit = _in_fixture_order(model.predict_proba(X), model.classes_, order)
+    np.testing.assert_allclose(fit, np.array(j48["fit_proba"]), rtol=0, atol=1e-9)
+    got = _in_fixture_order(
+        model.predict_proba(test.drop(columns=[target])), model.classes_, order
+    )
+    np.testing.assert_allclose(got, np.array(j48["test_proba"]), rtol=0, atol=1e-9)
+    if j48.get("loo_proba") is not None:
+        loo = _in_fixture_order(model.loo_proba(X, y), model.classes_, order)
+        np.testing.assert_allclose(loo, np.array(j48["loo_proba"]), rtol=0, atol=1e-9)
+
+
+def test_every_fixture_is_collected(shared_dir: Path) -> None:
+    folders = sorted(p.name for p in (shared_dir / "fixtures" / "c45").iterdir() if p.is_dir())
+    assert folders == sorted(_names())
+    assert len(folders) >= 40

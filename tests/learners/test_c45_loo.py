@@ -1,0 +1,132 @@
+"""C45Classifier.loo_proba against the literal refit without each row (to 1e-12).
+
+Robot-domain data from hypothesis (ties and duplicate rows are common), every
+option combination, and the cases where a fold differs from the full fit in more
+than its rows: a class held by one row, J48's 0.3 rule read on n - 1 rows, values
+closer than J48's 1e-5 cut tolerance, a threshold held only by the removed row.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ermtrace.learners.c45 import C45Classifier
+
+from .robot_strategies import ACTIONS, literal_loo, robot_sets
+
+_options = st.fixed_dictionaries(
+    {
+        "confidence": st.sampled_from([0.25, 0.1, 0.45]),
+        "min_objects": st.sampled_from([2, 1, 3]),
+        "subtree_raising": st.booleans(),
+        "collapse": st.booleans(),
+    }
+)
+
+
+def _check(est: C45Classifier, X: pd.DataFrame, y: np.ndarray) -> None:
+    got = est.loo_proba(X, y)
+    assert got.shape == (len(y), len(np.unique(y)))
+    np.testing.assert_allclose(got, literal_loo(est, X, y), rtol=0, atol=1e-12)
+
+
+@settings(max_examples=60)
+@given(robot_sets(max_size=60))
+def test_loo_equals_refit_with_defaults(data: tuple[pd.DataFrame, np.ndarray]) -> None:
+    X, y = data
+    _check(C45Classifier(), X, y)
+
+
+@settings(max_examples=40)
+@given(robot_sets(max_size=50), _options)
+def test_loo_equals_refit_for_every_option(
+    data: tuple[pd.DataFrame, np.ndarray], options: dict
+) -> None:
+    X, y = data
+    _check(C45Classifier(**options), X, y)
+
+
+@settings(max_examples=8)
+@given(robot_sets(min_size=120, max_size=160))
+def test_loo_equals_refit_on_larger_sets(data: tuple[pd.DataFrame, np.ndarray]) -> None:
+    X, y = data
+    _check(C45Classifier(), X, y)
+
+
+def _robot(n: int, seed: int, noise: float) -> tuple[pd.DataFrame, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    ang = np.round(rng.uniform(-179.99, 180.0, n), 2)
+    X = pd.DataFrame(
+        {
+            "dist": np.round(rng.uniform(0.0, 2.8, n), 3),
+            "ang": ang,
+            "action": pd.Categorical(rng.choice(ACTIONS, n), categories=ACTIONS),
+        }
+    )
+    y = np.where(np.abs(ang) > 90, "+", "-")
+    flip = rng.random(n) < noise
+    y = np.where(flip, np.where(y == "+", "-", "+"), y).astype(object)
+    return X, y
+
+
+def test_loo_equals_refit_on_noisy_robot_data() -> None:
+    for seed, noise in [(1, 0.05), (2, 0.2), (3, 0.5)]:
+        X, y = _robot(150, seed, noise)
+        _check(C45Classifier(), X, y)
+
+
+def test_categorical_labels_keep_every_class_in_every_fold() -> None:
+    X, y = _robot(40, 4, 0.1)
+    y[7] = "?"  # the only row of its class
+    cat = pd.Categorical(y, categories=["+", "-", "?"])
+    est = C45Classifier()
+    got = est.loo_proba(X, cat)
+    want = np.array(
+        [
+            C45Classifier()
+            .fit(X.drop(index=i), cat[np.arange(40) != i])
+            .predict_proba(X.iloc[[i]])[0]
+            for i in range(40)
+        ]
+    )
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    # With plain labels the fold without row 7 has two classes, so "?" gets 0 there.
+    _check(est, X, y)
+    assert est.loo_proba(X, y)[7, 2] == 0.0
+
+
+def test_nominal_attribute_at_the_03_rule_boundary() -> None:
+    # 3 declared values: counted in the average gain iff 3 < 0.3 * n; n = 11 counts it,
+    # every fold (10 rows) does not.
+    rng = np.random.default_rng(5)
+    n = 11
+    X = pd.DataFrame(
+        {
+            "a": pd.Categorical(rng.choice(["p", "q", "r"], n), categories=["p", "q", "r"]),
+            "x": np.round(rng.uniform(0, 1, n), 3),
+        }
+    )
+    y = np.where((X["a"] == "p") | (X["x"] > 0.7), "+", "-").astype(object)
+    _check(C45Classifier(), X, y)
+    _check(C45Classifier(min_objects=1), X, y)
+
+
+def test_values_closer_than_the_cut_tolerance() -> None:
+    rng = np.random.default_rng(6)
+    base = np.repeat([1.0, 2.0, 3.0], 10) + rng.integers(0, 3, 30) * 4e-6
+    X = pd.DataFrame({"v": base, "w": np.round(rng.uniform(0, 1, 30), 2)})
+    y = np.where(base + rng.normal(0, 0.5, 30) > 2.0, "+", "-").astype(object)
+    _check(C45Classifier(), X, y)
+
+
+def test_threshold_held_only_by_the_removed_row() -> None:
+    # Row 0 alone holds 0.45, the value just below the cut: without it the printed
+    # threshold moves down and row 0 itself falls on the other side.
+    X = pd.DataFrame({"v": [0.45, 0.1, 0.2, 0.3, 0.4, 0.6, 0.7, 0.8, 0.9, 1.0]})
+    y = np.array(["-"] * 5 + ["+"] * 5, dtype=object)
+    est = C45Classifier(min_objects=1)
+    _check(est, X, y)
+    assert str(est.fit(X, y)).count("v <= 0.45") == 1
