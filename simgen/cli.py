@@ -36,30 +36,17 @@ MAX_REPETITIONS = 10_000
 PROGRESS_MIN_ACTIONS = 500  # show a progress bar when a command simulates at least this many
 
 
-def _default_suffix(fmt: str) -> str:
-    from simgen import writers
-
-    writers.formats()
-    for suffix, name in writers._SUFFIXES.items():
-        if name == fmt:
-            return suffix
-    raise InputError(None, f"unknown format {fmt!r} (available: {', '.join(writers.formats())})")
-
-
 def _output_paths(output: Path | None, fmt: str | None, repetitions: int) -> tuple[list[Path], str]:
     from simgen import writers
 
     if fmt is not None and fmt not in writers.formats():
         raise InputError(None, f"unknown format {fmt!r} (available: {', '.join(writers.formats())})")
     if output is None:
-        output = Path("run" + _default_suffix(fmt or "mcap"))
+        output = Path("run" + writers.default_suffix(fmt or "mcap"))
     fmt = fmt or writers.infer_format(output)
     if repetitions == 1:
         return [output], fmt
-    name = output.name
-    suffix = next((s for s in sorted(writers._SUFFIXES, key=len, reverse=True)
-                   if name.lower().endswith(s)), output.suffix)
-    stem = name[: len(name) - len(suffix)] if suffix else name
+    stem, suffix = writers.split_suffix(output)
     width = max(3, len(str(repetitions - 1)))
     return [output.with_name(f"{stem}-{k:0{width}d}{suffix}") for k in range(repetitions)], fmt
 
@@ -70,7 +57,7 @@ def _check_writable(path: Path) -> None:
 
     parent = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
-        raise InputError(path, "output path is a directory")
+        raise InputError(path, "output path is an existing directory; remove it or choose another name")
     try:
         parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=parent):

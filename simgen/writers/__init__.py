@@ -18,7 +18,11 @@ from ermtrace.errors import InputError
 Writer = Callable[[Any, Path], None]
 
 _WRITERS: dict[str, Writer] = {}
-_SUFFIXES: dict[str, str] = {}
+_SUFFIXES: dict[str, str] = {}  # suffix -> format inferred from it
+_FORMAT_SUFFIX: dict[str, str] = {}  # format -> suffix of its default file name
+# Formats that register no suffix of their own: MCAP with json messages is still an
+# .mcap file; ROS 2 bags are directories (no suffix).
+_FALLBACK_SUFFIX = {"mcap-json": ".mcap"}
 _PLUGINS_LOADED = False
 PLUGIN_MODULES = ("simgen.formats",)
 
@@ -26,8 +30,10 @@ PLUGIN_MODULES = ("simgen.formats",)
 def register(name: str, writer: Writer, suffixes: Iterable[str] = ()) -> None:
     """Make `writer(run, path)` available as format `name`, inferred from `suffixes`."""
     _WRITERS[name] = writer
+    suffixes = [s.lower() for s in suffixes]
+    _FORMAT_SUFFIX[name] = suffixes[0] if suffixes else _FALLBACK_SUFFIX.get(name, "")
     for s in suffixes:
-        _SUFFIXES.setdefault(s.lower(), name)
+        _SUFFIXES.setdefault(s, name)
 
 
 def _load_builtin() -> None:
@@ -59,6 +65,25 @@ def formats() -> list[str]:
     """Names of every available format."""
     _load_plugins()
     return sorted(_WRITERS)
+
+
+def default_suffix(fmt: str) -> str:
+    """Suffix of a file of format `fmt` (`""` for directory formats such as ROS 2 bags)."""
+    _load_plugins()
+    if fmt not in _WRITERS:
+        raise InputError(None, f"unknown format {fmt!r} (available: {', '.join(formats())})")
+    return _FORMAT_SUFFIX[fmt]
+
+
+def split_suffix(path: str | Path) -> tuple[str, str]:
+    """`run.parquet` -> (`run`, `.parquet`), using the registered suffixes first."""
+    _load_plugins()
+    name = Path(path).name
+    for suffix in sorted(_SUFFIXES, key=len, reverse=True):
+        if name.lower().endswith(suffix):
+            return name[: len(name) - len(suffix)], name[len(name) - len(suffix) :]
+    suffix = Path(name).suffix
+    return name[: len(name) - len(suffix)], suffix
 
 
 def infer_format(path: str | Path) -> str:
