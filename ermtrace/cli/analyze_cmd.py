@@ -119,8 +119,6 @@ def _run_log_command(
     check_target(out, force)
     params = _learner_params(learner_param)
     mapping = build_mapping(map_file) if map_file else None
-    say = _Say(quiet)
-    say(f"reading {log}")
     ingested = load(log, mapping)
     sets = analysis.learning_sets(ingested.observations, ingested.behaviours,
                                   exclude_interrupted, str(log))
@@ -131,7 +129,6 @@ def _run_log_command(
     else:
         ev = evaluation.prequential(u)
     behaviours = ingested.behaviours
-    say(f"{len(sets)} objects, {sets.n_actions()} steps; evaluation: {ev.description}")
     result = analysis.analyse(sets, learner, params, strategy, u, n, ev, seed=seed,
                               n_jobs=jobs)
     runs = runs_table(result.runs)
@@ -169,6 +166,9 @@ def _run_log_command(
     )
     curves = mean_curves(runs)
     write_report_folder(out, report, curves, runs, render_html(report), force=force)
+    if not quiet:
+        typer.echo(f"{log}: {len(sets)} objects, {sets.n_actions()} steps, learner {learner}; "
+                   f"evaluation: {ev.description}", err=json_out)
     _print_summary(report, out, quiet, json_out)
 
 
@@ -291,15 +291,6 @@ def sweep(
 # --------------------------------------------------------------------------- helpers
 
 
-class _Say:
-    def __init__(self, quiet: bool) -> None:
-        self.quiet = quiet
-
-    def __call__(self, text: str) -> None:
-        if not self.quiet:
-            typer.echo(text, err=True)
-
-
 def _learner_params(items: list[str] | None) -> dict[str, Any]:
     from ermtrace.learners.registry import LearnerError, parse_params
 
@@ -413,4 +404,4 @@ def _print_summary(report: dict[str, Any], out: Path, quiet: bool, json_out: boo
                     row.append(f"{c['ca_mean']:.3f} ±{(c['ci_high'] - c['ci_low']) / 2:.3f}")
             table.add_row(*row)
         console.print(table)
-    console.print(Text(f"report: {out / 'report.html'}"))
+    typer.echo(f"report: {out / 'report.html'}", err=json_out)
