@@ -21,6 +21,7 @@ class PoseSample(NamedTuple):
     y: float
     yaw: float
     quat_norm: float
+    parent: str | None = None
 
 
 def normalise_type(msgtype: str) -> str:
@@ -104,7 +105,8 @@ def _from_transform(ts: Any, log_t: int, use_header: bool) -> PoseSample:
     norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
     t = _time(ts, True, log_t, use_header)
     return PoseSample(
-        str(ts.child_frame_id), t, float(p.x), float(p.y), yaw_from_quaternion(qx, qy, qz, qw), norm
+        str(ts.child_frame_id), t, float(p.x), float(p.y), yaw_from_quaternion(qx, qy, qz, qw), norm,
+        _strip_slash(str(ts.header.frame_id)),
     )
 
 

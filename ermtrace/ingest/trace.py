@@ -211,6 +211,7 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
     plan = resolve(mapping, topics, path)
     use_header = mapping.stamp == "header"
     raw: dict[str, list[tuple[int, float, float, float, float, int]]] = defaultdict(list)
+    tf_raw: dict[tuple[str, str], list[tuple[int, float, float, float, float, int]]] = defaultdict(list)
     action_msgs: list[tuple[int, str]] = []
     twists: list[tuple[int, float, float]] = []
     bumper: list[tuple[int, bool]] = []
@@ -237,7 +238,7 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
                         name = frame
                     else:
                         continue
-                    raw[name].append((s.t, s.x, s.y, s.yaw, s.quat_norm, log_ns))
+                    tf_raw[(name, s.parent or "")].append((s.t, s.x, s.y, s.yaw, s.quat_norm, log_ns))
             elif topic == plan.action_topic:
                 action_msgs.append((log_ns, m.string_data(msg)))
             elif topic == plan.cmd_vel_topic:
@@ -248,10 +249,14 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
             raise InputError(path, f"topic {topic}: message does not fit type {msgtype} ({exc})") from None
 
     warnings = list(plan.warnings)
+    world = _merge_tf(tf_raw, raw, mapping.world_frame, warnings) if plan.tf_topics else None
     expected = [ROBOT, *plan.object_topics.values()]
     if mapping.object_frames:
         expected += [f.lstrip("/") for f in mapping.object_frames if not _is_glob(f)]
     poses = poses_frame(raw, mapping, path, warnings)
+    if ROBOT not in set(poses["object"]):
+        where = plan.robot_topic or f"tf frame {robot_frame}"
+        raise InputError(path, f"the robot ({where}) has no valid pose in the log")
     if plan.action_topic:
         actions = actions_from_labels(action_msgs, path, warnings, source=plan.action_topic)
     else:
@@ -265,6 +270,7 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
         "bumper": plan.bumper_topic,
     }
     if plan.tf_topics:
+        resolved["world_frame"] = world
         resolved["tf_objects"] = sorted(
             set(poses["object"]) - {ROBOT} - set(resolved["objects"])
         )
@@ -276,6 +282,40 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
         warnings=warnings,
         expected_objects=list(dict.fromkeys(mapping.display_name(e) for e in expected)),
     )
+
+
+def _merge_tf(
+    tf_raw: dict[tuple[str, str], list[tuple[int, float, float, float, float, int]]],
+    raw: dict[str, list[tuple[int, float, float, float, float, int]]],
+    world_frame: str | None,
+    warnings: list[str],
+) -> str | None:
+    """Keep the tf samples expressed in the world frame, and return that frame.
+
+    Without ``world_frame``, the world is the parent of the robot's transforms (or, if
+    the robot comes from a topic, the most common parent): a tf tree's other edges
+    (``base_link -> laser``, ...) are relative poses, not positions in the arena.
+    """
+    if not tf_raw:
+        return world_frame
+    if world_frame is not None:
+        world = world_frame.lstrip("/")
+    else:
+        counts: dict[str, int] = defaultdict(int)
+        robot_parents = [(p, len(v)) for (n, p), v in tf_raw.items() if n == ROBOT]
+        for p, n in robot_parents or [(p, len(v)) for (_, p), v in tf_raw.items()]:
+            counts[p] += n
+        world = max(sorted(counts), key=lambda p: counts[p])
+    dropped = sorted({n for (n, p) in tf_raw if p != world} - {n for (n, p) in tf_raw if p == world})
+    for (name, parent), rows in tf_raw.items():
+        if parent == world:
+            raw[name].extend(rows)
+    if dropped:
+        more = f", ... {len(dropped) - 8} more" if len(dropped) > 8 else ""
+        warnings.append(
+            f"tf: frames not relative to {world!r} ignored: {', '.join(dropped[:8])}{more}"
+        )
+    return world
 
 
 # ---------------------------------------------------------------- cleaning

@@ -173,8 +173,9 @@ def write_ros2_odom_bag(s: Synth, path: Path, storage: str = "sqlite3", image_si
 
 
 def write_ros1_tf_bag(s: Synth, path: Path, image_side: int = 64) -> None:
-    """ROS 1 bag: every body on /tf (TFMessage, child frames base_link, box_a, ...),
-    actions on /teleop/action (String), a camera Image topic."""
+    """ROS 1 bag: every body on /tf (TFMessage, parent ``world``, child frames base_link,
+    box_a, ...) plus a sensor frame ``laser`` under base_link, actions on
+    /teleop/action (String), a camera Image topic."""
     m = Msgs(ros1=True)
     names = {"robot": "base_link", **{n: n for n in OBJECTS}}
     with Writer1(path) as w:
@@ -184,6 +185,9 @@ def write_ros1_tf_bag(s: Synth, path: Path, image_side: int = 64) -> None:
         starts = dict(s.actions)
         for t in s.sample_ns.tolist():
             trs = [m.transform(t, frame, *s.pose(body, t)) for body, frame in names.items()]
+            laser = m.transform(t, "laser", 0.1, 0.0, 0.0)
+            laser.header.frame_id = "base_link"
+            trs.append(laser)
             w.write(tf, t, m.ser(m.tf(trs), "tf2_msgs/msg/TFMessage"))
             if t in starts:
                 w.write(act, t, m.ser(m.string(starts[t]), "std_msgs/msg/String"))
