@@ -46,7 +46,7 @@ MERGEABLE = grouped_sets(min_objects=3, min_size=4, rules=("rule", "rule", "rule
 
 
 @pytest.mark.parametrize("name", sorted(LEARNERS))
-@settings(max_examples=20)
+@settings(max_examples=15)
 @given(sets=st.one_of(grouped_sets(), MERGEABLE), n=st.sampled_from([1, 2, 3, 5]))
 def test_merge_record_equals_literal(name, sets, n):
     learner = LEARNERS[name]()

@@ -1,0 +1,86 @@
+"""`ermtrace merge` and `ermtrace learners` end to end (subprocess)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from ermtrace.synthetic import robot_like_table
+
+
+def run(*args, cwd=None):
+    """The real entry point in a fresh interpreter."""
+    return subprocess.run([sys.executable, "-m", "ermtrace.cli.main", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def run_here(capsys, *args):
+    """The same entry point in this process (faster): (exit code, stdout, stderr)."""
+    from ermtrace.cli.main import main
+
+    code = 0
+    try:
+        main(list(args))
+    except SystemExit as exc:
+        code = exc.code or 0
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.fixture(scope="module")
+def sets_files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sets")
+    t = robot_like_table(2, 2, 15, seed=5)
+    t.to_csv(d / "sets.csv", index=False)
+    t.rename(columns={"object": "who", "label": "cls"}).to_parquet(d / "sets.parquet")
+    return d
+
+
+def test_merge_csv_with_sklearn_learner_and_param(sets_files):
+    out = sets_files / "out" / "merge.json"
+    r = run("merge", str(sets_files / "sets.csv"), "--learner", "sklearn:sklearn.naive_bayes.GaussianNB",
+            "--learner-param", "var_smoothing=1e-6", "--json", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "groups" in r.stdout and "pairs evaluated" in r.stdout
+    doc = json.loads(out.read_text())
+    assert doc["learner_params"] == {"var_smoothing": 1e-6}
+    assert sorted(o for g in doc["groups"] for o in g) == ["box1", "box2", "rnd1", "rnd2"]
+    assert len(doc["evaluations"]) >= 6
+    for m in doc["merges"]:
+        assert set(m) >= {"pair", "new_id", "er", "p_i", "p_j"}
+    assert doc["attributes"] == ["dist", "ang", "action"]  # step and behaviour are not attributes
+    assert not [p for p in out.parent.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_merge_parquet_with_column_options_and_kfold(sets_files, capsys):
+    out = sets_files / "k.json"
+    code, _, err = run_here(capsys, "merge", str(sets_files / "sets.parquet"), "--learner", "sklearn:sklearn.tree.DecisionTreeClassifier",
+            "--learner-param", "random_state=0", "--object-column", "who", "--label-column", "cls",
+            "--gloo-folds", "3", "--seed", "2", "--n", "4", "--json", str(out))
+    assert code == 0, err
+    doc = json.loads(out.read_text())
+    assert doc["gloo"] == "3-fold (seed 2)" and doc["n"] == 4
+
+
+def test_merge_bad_input_exits_2_with_one_line(sets_files, tmp_path, capsys):
+    gnb = "sklearn:sklearn.naive_bayes.GaussianNB"
+    code, _, err = run_here(capsys, "merge", str(tmp_path / "missing.csv"), "--learner", gnb)
+    assert code == 2 and err.strip().startswith("error: ") and len(err.strip().splitlines()) == 1
+    code, _, err = run_here(capsys, "merge", str(sets_files / "sets.csv"), "--learner", "nonesuch")
+    assert code == 2 and "unknown learner" in err
+    code, _, err = run_here(capsys, "merge", str(sets_files / "sets.csv"), "--learner", gnb, "-p", "bogus=1")
+    assert code == 2 and "no parameter" in err
+    code, _, err = run_here(capsys, "merge", str(sets_files / "sets.csv"), "--learner", gnb, "--label-column", "nope")
+    assert code == 2 and "nope" in err
+    (tmp_path / "bad.parquet").write_text("not parquet")
+    code, _, err = run_here(capsys, "merge", str(tmp_path / "bad.parquet"), "--learner", gnb)
+    assert code == 2 and "cannot read as Parquet" in err
+
+
+def test_learners_lists_one_line_each(capsys):
+    code, out, _ = run_here(capsys, "learners")
+    assert code == 0
+    lines = out.strip().splitlines()
+    assert [line.split()[0] for line in lines] == ["c45", "nbc", "svm", "sklearn:<module>.<Class>"]
