@@ -133,13 +133,16 @@ def bare_rosbag(path: Path) -> None:
             r.deserialize(raw, c.msgtype)
 
 
-def _best(fn, repeats: int) -> float:
-    best = math.inf
+def _best_pair(a, b, repeats: int) -> tuple[float, float]:
+    """Best times of ``a`` and ``b``, run alternately so load from other processes on a
+    shared machine hits both alike."""
+    best = [math.inf, math.inf]
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        for i, fn in enumerate((a, b)):
+            t0 = time.perf_counter()
+            fn()
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return best[0], best[1]
 
 
 def peak_rss_mb(path: Path) -> float:
@@ -159,7 +162,7 @@ def main(quick: bool) -> None:
     from ermtrace.ingest import load
 
     seconds = 20 if quick else 120
-    repeats = 2 if quick else 3
+    repeats = 3 if quick else 5
     with tempfile.TemporaryDirectory(prefix="bench_ingest_") as tmp:
         d = Path(tmp)
         print(f"throughput ({seconds} s of {len(BODIES)} bodies at {RATE} Hz + 1 action/s; best of {repeats})")
@@ -170,8 +173,7 @@ def main(quick: bool) -> None:
         ]
         for name, path, make, bare in logs:
             n = make(path)
-            t_bare = _best(lambda path=path, bare=bare: bare(path), repeats)
-            t_ing = _best(lambda path=path: load(path), repeats)
+            t_bare, t_ing = _best_pair(lambda path=path, bare=bare: bare(path), lambda path=path: load(path), repeats)
             print(
                 f"  {name:<17} ingest {n / t_ing:>9.0f} msg/s   bare loop {n / t_bare:>9.0f} msg/s   "
                 f"ratio {t_bare / t_ing:.2f}"
