@@ -335,11 +335,19 @@ class FastLOO:
         return distribution(self.prob, tree, row, without=i)
 
     def all(self) -> np.ndarray:
+        """Every row's prediction; exact duplicate rows (values and class) share one fold,
+        since their folds train on the same multiset of rows."""
         n = len(self.prob.y)
         out = np.zeros((n, self.prob.n_classes))
         counts = np.bincount(self.prob.y, minlength=self.prob.n_classes)
+        signature = np.vstack([self.prob.mat, self.prob.y[None, :].astype(np.float64)])
+        _, first, same_as = np.unique(signature.T, axis=0, return_index=True, return_inverse=True)
+        same_as = same_as.ravel()
         for i in range(n):
-            if not self.fixed_classes and counts[self.prob.y[i]] == 1:
+            j = int(first[same_as[i]])
+            if j < i:
+                out[i] = out[j]
+            elif not self.fixed_classes and counts[self.prob.y[i]] == 1:
                 out[i] = refit_row(self.full, i, self.fixed_classes)
             else:
                 out[i] = self.row(i)

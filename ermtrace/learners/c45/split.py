@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ermtrace.learners.c45.stats import TOL, eq, gr, sm
+from ermtrace.learners.c45.stats import TOL, sm
 
 _LOG2 = math.log(2.0)
 
@@ -404,34 +404,73 @@ def counts_in_rule(nominal: Sequence[bool], n_values: Sequence[int], n_all: int)
     return [(not nom) or multi_val or sm(nv, limit) for nom, nv in zip(nominal, n_values, strict=True)]
 
 
-def choose(
-    ok: Sequence[bool], gain: Sequence[float], ratio: Sequence[float], in_average: Sequence[bool]
-) -> int:
-    """The attribute J48 splits on (-1: none): best gain ratio among above-average gains."""
+@njit(cache=True)
+def select_rows(
+    mat: np.ndarray,
+    nominal: np.ndarray,
+    n_values: np.ndarray,
+    y: np.ndarray,
+    idx: np.ndarray,
+    n_classes: int,
+    min_obj: int,
+    in_average: np.ndarray,
+    lnf: np.ndarray,
+) -> tuple[int, float, int]:
+    """C45ModelSelection's choice on rows ``idx``: (attribute or -1, midpoint, rows left).
+
+    ``mat`` holds one row per attribute (nominal codes as floats). The chosen
+    attribute has the best gain ratio among those whose gain is at least the average
+    gain (over ``in_average`` attributes with a valid split) minus 1e-3.
+    """
+    n_attr = mat.shape[0]
+    m = idx.shape[0]
+    ok = np.zeros(n_attr, np.bool_)
+    gain = np.zeros(n_attr)
+    ratio = np.zeros(n_attr)
+    n_left = np.zeros(n_attr, np.int64)
+    mid = np.zeros(n_attr)
+    yy = np.empty(m, np.int64)
+    for t in range(m):
+        yy[t] = y[idx[t]]
+    vals = np.empty(m)
+    for a in range(n_attr):
+        if nominal[a]:
+            table = np.zeros((n_values[a], n_classes))
+            for t in range(m):
+                table[int(mat[a, idx[t]]), yy[t]] += 1.0
+            ok[a], gain[a], ratio[a] = nominal_split(table, min_obj)
+        else:
+            for t in range(m):
+                vals[t] = mat[a, idx[t]]
+            order = np.argsort(vals, kind="mergesort")
+            ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split(
+                vals[order], yy[order], -1, n_classes, min_obj, lnf
+            )
     total = 0.0
     valid = 0
-    for a in range(len(ok)):
+    for a in range(n_attr):
         if ok[a] and in_average[a]:
             total = total + gain[a]
             valid += 1
     if valid == 0:
-        return -1
+        return -1, 0.0, 0
     average = total / valid
     best = -1
     best_ratio = 0.0
-    for a in range(len(ok)):
-        if ok[a] and gain[a] >= average - 1e-3 and gr(ratio[a], best_ratio):
+    for a in range(n_attr):
+        if ok[a] and gain[a] >= average - 1e-3 and ratio[a] - best_ratio > 1e-6:
             best = a
             best_ratio = ratio[a]
-    if eq(best_ratio, 0.0):
-        return -1
-    return best
+    if best_ratio < 1e-6 and -best_ratio < 1e-6:
+        return -1, 0.0, 0
+    return best, mid[best], n_left[best]
 
 
 def choose_each(
     ok: np.ndarray, gain: np.ndarray, ratio: np.ndarray, in_average: Sequence[bool]
 ) -> np.ndarray:
-    """``choose`` for many candidate row sets at once; arrays are (attributes, cases)."""
+    """``select_rows``'s choice for many candidate row sets at once, from their per-attribute
+    (ok, gain, ratio) arrays of shape (attributes, cases)."""
     n_attr, m = ok.shape
     total = np.zeros(m)
     valid = np.zeros(m, np.int64)

@@ -24,14 +24,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ermtrace.learners.c45.split import (
-    Split,
-    choose,
-    counts_in_rule,
-    lnf_table,
-    nominal_split,
-    numeric_split,
-)
+from ermtrace.learners.c45.split import Split, counts_in_rule, lnf_table, select_rows
 from ermtrace.learners.c45.stats import (
     TOL,
     add_errs,
@@ -61,11 +54,24 @@ class Problem:
     raising: bool = True  # subtree raising
     do_collapse: bool = True
     in_average: list[bool] = field(init=False)
+    mat: np.ndarray = field(init=False)  # (attributes, rows) float64, for the numba kernels
+    nominal_arr: np.ndarray = field(init=False)
+    n_values_arr: np.ndarray = field(init=False)
+    in_average_arr: np.ndarray = field(init=False)
     uniq: list[np.ndarray | None] = field(init=False)  # sorted distinct values (numeric)
     uniq_count: list[np.ndarray | None] = field(init=False)
 
     def __post_init__(self) -> None:
         self.in_average = counts_in_rule(self.nominal, self.n_values, self.n_all)
+        n = len(self.y)
+        self.mat = (
+            np.ascontiguousarray(np.vstack([c.astype(np.float64) for c in self.cols]))
+            if self.cols
+            else np.zeros((0, n))
+        )
+        self.nominal_arr = np.asarray(self.nominal, dtype=np.bool_)
+        self.n_values_arr = np.asarray(self.n_values, dtype=np.int64)
+        self.in_average_arr = np.asarray(self.in_average, dtype=np.bool_)
         self.uniq = []
         self.uniq_count = []
         for col, nom in zip(self.cols, self.nominal, strict=True):
@@ -95,7 +101,7 @@ class Problem:
 
     def counts(self, idx: np.ndarray) -> tuple[float, ...]:
         """Class counts of rows ``idx`` as floats, in class order."""
-        return tuple(float(c) for c in np.bincount(self.y[idx], minlength=self.n_classes))
+        return tuple(map(float, np.bincount(self.y[idx], minlength=self.n_classes).tolist()))
 
 
 def partition(prob: Problem, attr: int, thr: float, idx: np.ndarray) -> list[np.ndarray]:
@@ -185,32 +191,13 @@ def stops(prob: Problem, counts: tuple[float, ...], total: float) -> bool:
 
 def select(prob: Problem, idx: np.ndarray) -> Split | None:
     """C45ModelSelection.selectModel on rows ``idx`` (None: make a leaf)."""
-    n_attr = len(prob.cols)
-    ok = [False] * n_attr
-    gain = [0.0] * n_attr
-    ratio = [0.0] * n_attr
-    cuts: list[tuple[int, float]] = [(0, 0.0)] * n_attr
-    y = prob.y[idx]
-    for a in range(n_attr):
-        col = prob.cols[a][idx]
-        if prob.nominal[a]:
-            nv = prob.n_values[a]
-            table = np.bincount(col * prob.n_classes + y, minlength=nv * prob.n_classes)
-            ok[a], gain[a], ratio[a] = nominal_split(
-                table.reshape(nv, prob.n_classes).astype(np.float64), prob.min_obj
-            )
-        else:
-            order = np.lexsort((y, col))
-            res = numeric_split(
-                col[order], y[order], -1, prob.n_classes, prob.min_obj, lnf_table(len(idx))
-            )
-            ok[a], gain[a], ratio[a] = res[0], res[1], res[2]
-            cuts[a] = (res[3], res[4])
-    best = choose(ok, gain, ratio, prob.in_average)
+    best, mid, n_left = select_rows(
+        prob.mat, prob.nominal_arr, prob.n_values_arr, prob.y, idx, prob.n_classes,
+        prob.min_obj, prob.in_average_arr, lnf_table(len(idx)),
+    )
     if best < 0:
         return None
-    n_left, mid = cuts[best]
-    return Split(best, mid, n_left)
+    return Split(int(best), float(mid), int(n_left))
 
 
 def grow(prob: Problem, idx: np.ndarray) -> GNode:
