@@ -11,7 +11,7 @@ import typer
 from ermtrace.errors import InputError
 
 MapOpt = Annotated[Path | None, typer.Option("--map", help="TOML mapping file (same keys as the options).")]
-RobotTopic = Annotated[str | None, typer.Option(help="Robot pose topic [default: /robot/pose].")]
+RobotTopic = Annotated[str | None, typer.Option(help="Robot pose topic (default /robot/pose).")]
 Objects = Annotated[
     list[str] | None,
     typer.Option(help="Object pose topics: a glob such as '/mocap/*/pose' or topic names; repeatable."),
@@ -19,45 +19,51 @@ Objects = Annotated[
 RobotFrame = Annotated[str | None, typer.Option(help="tf child frame of the robot (poses from /tf).")]
 ObjectFrames = Annotated[list[str] | None, typer.Option(help="tf child frames (globs) of the objects; repeatable.")]
 WorldFrame = Annotated[str | None, typer.Option(help="Keep only transforms whose parent is this frame.")]
-TfTopic = Annotated[list[str] | None, typer.Option(help="tf topics [default: /tf, /tf_static]; repeatable.")]
-ActionTopic = Annotated[str | None, typer.Option(help="std_msgs/String action topic [default: /robot/action].")]
+TfTopic = Annotated[list[str] | None, typer.Option(help="tf topics (default /tf, /tf_static); repeatable.")]
+ActionTopic = Annotated[str | None, typer.Option(help="std_msgs/String action topic (default /robot/action).")]
 CmdVelTopic = Annotated[str | None, typer.Option(help="Twist topic to discretise into actions instead.")]
-DeadBand = Annotated[float | None, typer.Option(help="|angular.z| (rad/s) at or below which cmd_vel is 'straight' [0.05].")]
+DeadBand = Annotated[float | None, typer.Option(help="|angular.z| (rad/s) at or below which cmd_vel is 'straight' (default 0.05).")]
 CmdVelSteps = Annotated[str | None, typer.Option(help="'change' (a step when the action changes) or 'message'.")]
 StepPeriod = Annotated[float | None, typer.Option(help="With cmd_vel: also start a step every this many seconds.")]
-BumperTopic = Annotated[str | None, typer.Option(help="std_msgs/Bool collision-avoidance topic [default: /robot/bumper].")]
+BumperTopic = Annotated[str | None, typer.Option(help="std_msgs/Bool collision-avoidance topic (default /robot/bumper).")]
 Rename = Annotated[list[str] | None, typer.Option(help="Rename an object: 'raw=new'; repeatable.")]
 Behaviours = Annotated[Path | None, typer.Option(help="Behaviour labels (object -> class): TOML, JSON or CSV.")]
-MaxAge = Annotated[float | None, typer.Option(help="Seconds: a sample farther than this from a step start is a gap [0.2].")]
+MaxAge = Annotated[float | None, typer.Option(help="Seconds: a sample farther than this from a step start is a gap (default 0.2).")]
 Stamp = Annotated[str | None, typer.Option(help="Pose time: 'header' stamps (default) or 'log' (recording) time.")]
 
 
-def _mapping(**kw: Any) -> Any:
+def _build(**kw: Any) -> Any:
+    """The Mapping from ``--map`` and the options given on the command line."""
     from ermtrace.ingest import build_mapping
 
     renames = None
-    if kw.pop("rename"):
+    if kw.get("rename"):
         renames = {}
-        for item in kw["_renames"]:
+        for item in kw["rename"]:
             raw, sep, new = item.partition("=")
             if not sep or not raw or not new:
                 raise InputError(None, f"--rename expects raw=new, got {item!r}")
             renames[raw] = new
-    kw.pop("_renames")
+    behaviours = kw.get("behaviours")
     return build_mapping(
-        kw.pop("map_file"),
+        kw.get("map_file"),
+        robot_topic=kw.get("robot_topic"),
+        objects=tuple(kw.get("objects") or ()) or None,
+        robot_frame=kw.get("robot_frame"),
+        object_frames=tuple(kw.get("object_frames") or ()) or None,
+        world_frame=kw.get("world_frame"),
+        tf_topics=tuple(kw.get("tf_topic") or ()) or None,
+        action_topic=kw.get("action_topic"),
+        cmd_vel_topic=kw.get("cmd_vel_topic"),
+        dead_band=kw.get("dead_band"),
+        cmd_vel_steps=kw.get("cmd_vel_steps"),
+        step_period=kw.get("step_period"),
+        bumper_topic=kw.get("bumper_topic"),
         renames=renames,
-        objects=tuple(kw.pop("objects") or ()) or None,
-        object_frames=tuple(kw.pop("object_frames") or ()) or None,
-        tf_topics=tuple(kw.pop("tf_topic") or ()) or None,
-        behaviours_file=str(b) if (b := kw.pop("behaviours")) else None,
-        **kw,
+        behaviours_file=str(behaviours) if behaviours else None,
+        max_age=kw.get("max_age"),
+        stamp=kw.get("stamp"),
     )
-
-
-def _build(**kw: Any) -> Any:
-    rename = kw.pop("rename")
-    return _mapping(rename=bool(rename), _renames=rename or [], **kw)
 
 
 def _summary(result: Any) -> dict[str, Any]:

@@ -119,16 +119,12 @@ def mapping_from_dict(data: dict[str, Any], source: str | Path | None = None) ->
 
 
 def _coerce(key: str, value: Any) -> Any:
-    if key == "objects":
-        if isinstance(value, str):
-            return tuple(s.strip() for s in value.split(",") if s.strip())
-        if isinstance(value, dict):
-            return {str(k): _str(v) for k, v in value.items()}
-        return tuple(_str(v) for v in value)
-    if key in _LIST_KEYS:
-        if isinstance(value, str):
-            return tuple(s.strip() for s in value.split(",") if s.strip())
-        return tuple(_str(v) for v in value)
+    if key == "objects" and isinstance(value, dict):
+        return {str(k): _str(v) for k, v in value.items()}
+    if key == "objects" or key in _LIST_KEYS:
+        items = [value] if isinstance(value, str) else list(value)
+        # "a,b" and ["a", "b"] alike (topic names and frames never contain commas)
+        return tuple(p.strip() for v in items for p in _str(v).split(",") if p.strip())
     if key in ("renames", "behaviours"):
         if not isinstance(value, dict):
             raise TypeError("expected a table of name = value")
