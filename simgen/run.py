@@ -22,7 +22,7 @@ from simgen.controller import ACTIONS, Controller
 from simgen.observe import dist_ang
 from simgen.scenarios import PLACEMENT_GAP, Scenario
 
-MAX_ACTIONS = 100_000
+MAX_ACTIONS = 20_000  # 4B8R at 30 Hz: ~8 million pose rows, a few hundred MB
 
 
 @dataclass

@@ -82,3 +82,15 @@ def test_malformed_scenario_files(case: str, tmp_path: Path) -> None:
 def test_missing_scenario_file(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="not found"):
         load_file(tmp_path / "nope.toml")
+
+
+def test_robot_table_takes_degrees(tmp_path: Path) -> None:
+    import math
+
+    path = tmp_path / "slow.toml"
+    path.write_text("[robot]\nspeed = 0.08\nturn_rate = 20\n[[objects]]\nkind = 'box'\ncount = 2\n")
+    s = load_file(path)
+    assert s.robot.speed == 0.08 and math.isclose(s.robot.turn_rate, math.radians(20))
+    run = simulate(s, actions=3, seed=0, testgrid=False)
+    assert math.isclose(run.metadata["robot"]["turn_rate"], 20.0)
+    assert run.metadata["scenario"] == "slow"
