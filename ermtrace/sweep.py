@@ -66,7 +66,6 @@ class SweepSpec:
             "n": self.n,
             "strategies": None if self.strategies is None else list(self.strategies),
             "exclude_interrupted": self.exclude_interrupted,
-            "learner_seed": self.seed,
         }
 
 
@@ -88,7 +87,9 @@ def tasks(spec: SweepSpec) -> list[dict[str, Any]]:
     out: list[dict[str, Any]] = []
     if spec.scenario is not None:
         for r in range(spec.repetitions):
-            out.append({**common, "repetition": r, "source": {
+            # A simgen repetition's learner seed is its run seed: the same seed is
+            # the same computation, whatever its position in the sweep.
+            out.append({**common, "repetition": r, "learner_seed": spec.seed + r, "source": {
                 "kind": "simgen", "scenario": spec.scenario, "seed": spec.seed + r,
                 "actions": spec.actions}})
     else:
@@ -96,9 +97,9 @@ def tasks(spec: SweepSpec) -> list[dict[str, Any]]:
 
         mapping_sha = sha256_file(Path(spec.mapping_file))[0] if spec.mapping_file else None
         for r, log in enumerate(spec.logs):
-            digest, _ = sha256_file(Path(log))
-            out.append({**common, "repetition": r, "source": {
-                "kind": "log", "path": str(log), "sha256": digest,
+            digest, size = sha256_file(Path(log))
+            out.append({**common, "repetition": r, "learner_seed": spec.seed, "source": {
+                "kind": "log", "path": str(log), "sha256": digest, "size_bytes": size,
                 "mapping": spec.mapping_file, "mapping_sha256": mapping_sha}})
     return out
 
@@ -119,14 +120,23 @@ def task_key(task: Mapping[str, Any]) -> str:
 
 
 def logs_in(folder: Path) -> list[str]:
-    """The supported logs directly inside ``folder`` (and ROS 2 bag folders), sorted."""
+    """The supported logs directly inside ``folder`` (and ROS 2 bag folders), sorted.
+
+    Sidecars (``run.testgrid.parquet``, ``run.poses.parquet``, ... beside ``run.bag``
+    or ``run.parquet``) belong to their log and are not repetitions of their own.
+    """
     folder = Path(folder)
     if not folder.is_dir():
         raise InputError(folder, "not a folder of logs")
+    entries = sorted(folder.iterdir())
+    stems = {e.name[: -len(e.suffix)] for e in entries if e.is_file() and e.suffix.lower() in LOG_SUFFIXES}
     found = []
-    for entry in sorted(folder.iterdir()):
+    for entry in entries:
         if entry.name.startswith("."):
             continue
+        head, dot, _ = entry.name[: -len(entry.suffix) or None].rpartition(".")
+        if entry.is_file() and dot and head in stems:
+            continue  # a sidecar of the log named ``head``
         is_log_file = entry.is_file() and entry.suffix.lower() in LOG_SUFFIXES
         is_bag_folder = entry.is_dir() and (entry / "metadata.yaml").exists()
         if is_log_file or is_bag_folder:
@@ -274,7 +284,7 @@ def dask_runner(address: str) -> Runner:
         try:
             futures = [client.submit(_with_task, task, key=f"ermtrace-rep-{task_key(task)}",
                                      pure=False) for task in todo]
-            for future in as_completed(futures):
+            for future in as_completed(futures, loop=client.loop):
                 yield future.result()
         finally:
             client.close()

@@ -255,8 +255,9 @@ def sweep(
         description = f"prequential: each slice's models predict each object's next {u} steps"
     else:
         description = "per log: its shipped test set, else prequential scoring"
-    inputs = [input_entry(p, "log", None, t["source"]["sha256"], _size(Path(p)))
-              for p, t in zip(log_files, outcome.tasks, strict=True)]
+    inputs = [input_entry(t["source"]["path"], "log", None, t["source"]["sha256"],
+                          t["source"]["size_bytes"])
+              for t in outcome.tasks if t["source"]["kind"] == "log"]
     if map_file is not None:
         inputs.append(input_entry(map_file, "mapping", "toml"))
     report = build_report(
@@ -313,12 +314,6 @@ def _safe(text: str) -> str:
 
 def _safe_stem(path: Path) -> str:
     return _safe(path.name.removesuffix(path.suffix) if path.is_file() else path.name)
-
-
-def _size(path: Path) -> int:
-    from ermtrace.report.build import sha256_file
-
-    return sha256_file(path)[1]
 
 
 def _int_or_none(value: Any) -> int | None:

@@ -1,0 +1,126 @@
+"""Sweeps: same numbers on every executor, cached repetitions, resume after interruption."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from ermtrace import sweep
+from ermtrace.report import schema
+
+SPEC = sweep.SweepSpec(learner="nbc", u=5, n=5, scenario="2B", actions=15, repetitions=3, seed=11)
+
+
+@pytest.fixture(scope="module")
+def uninterrupted() -> sweep.SweepOutcome:
+    """The reference: every repetition computed in this process, no cache."""
+    return sweep.run_sweep(SPEC, cache_dir=None, jobs=1, progress=False)
+
+
+def test_reference_shape(uninterrupted: sweep.SweepOutcome) -> None:
+    assert uninterrupted.computed == 3
+    rows = uninterrupted.runs_rows()
+    assert {r["repetition"] for r in rows} == {0, 1, 2}
+    assert {r["strategy"] for r in rows} == {"NoMerging", "MergeAll", "Oracle", "ERM"}
+    assert {r["actions"] for r in rows} == {5, 10, 15}
+    seeds = [t["source"]["seed"] for t in uninterrupted.tasks]
+    assert seeds == [11, 12, 13]
+    # Different seeds are different runs.
+    by_rep = [[r["ca"] for r in rows if r["repetition"] == k] for k in range(3)]
+    assert by_rep[0] != by_rep[1]
+
+
+def test_dask_local_cluster_gives_the_same_curves(uninterrupted: sweep.SweepOutcome) -> None:
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster:
+        outcome = sweep.run_sweep(SPEC, cache_dir=None, scheduler=cluster.scheduler_address,
+                                  progress=False)
+    assert outcome.runs_rows() == uninterrupted.runs_rows()
+    assert [r["final_groups"] for r in outcome.results] == [
+        r["final_groups"] for r in uninterrupted.results]
+
+
+def test_local_processes_give_the_same_curves(uninterrupted: sweep.SweepOutcome) -> None:
+    outcome = sweep.run_sweep(SPEC, cache_dir=None, jobs=2, progress=False)
+    assert outcome.runs_rows() == uninterrupted.runs_rows()
+
+
+def test_interrupted_sweep_resumes(tmp_path: Path, uninterrupted: sweep.SweepOutcome) -> None:
+    cache = tmp_path / "cache"
+
+    def stop_after_one(done: int, result: dict) -> None:
+        if done == 1:
+            raise KeyboardInterrupt  # as Ctrl-C after the first repetition
+
+    with pytest.raises(KeyboardInterrupt):
+        sweep.run_sweep(SPEC, cache_dir=cache, progress=False, on_result=stop_after_one)
+    entries = sorted(cache.rglob("*.json"))
+    assert len(entries) == 1
+    assert not list(cache.rglob("*.tmp"))  # atomic writes leave no partial file
+    resumed = sweep.run_sweep(SPEC, cache_dir=cache, progress=False)
+    assert resumed.computed == 2
+    assert resumed.runs_rows() == uninterrupted.runs_rows()
+    again = sweep.run_sweep(SPEC, cache_dir=cache, progress=False)
+    assert again.computed == 0 and again.runs_rows() == uninterrupted.runs_rows()
+
+
+def test_cache_is_content_addressed(tmp_path: Path) -> None:
+    base = sweep.tasks(SPEC)
+    other_u = sweep.tasks(sweep.SweepSpec(**{**SPEC.__dict__, "u": 3}))
+    other_learner = sweep.tasks(sweep.SweepSpec(**{**SPEC.__dict__, "learner": "c45"}))
+    keys = {sweep.task_key(t) for t in base}
+    assert len(keys) == 3
+    assert keys.isdisjoint(sweep.task_key(t) for t in other_u)
+    assert keys.isdisjoint(sweep.task_key(t) for t in other_learner)
+    # The repetition index is not part of the key: the same seed is the same work.
+    shifted = sweep.tasks(sweep.SweepSpec(**{**SPEC.__dict__, "seed": 12, "repetitions": 2}))
+    assert sweep.task_key(shifted[0]) == sweep.task_key(base[1])
+    # A damaged cache entry is ignored (recomputed), never trusted.
+    cache = sweep.Cache(tmp_path)
+    key = sweep.task_key(base[0])
+    cache.put(key, {"rows": []})
+    assert cache.get(key) == {"rows": [], "key": key}
+    cache.path(key).write_text("{not json")
+    assert cache.get(key) is None
+    cache.path(key).write_text(json.dumps({"rows": [], "key": "0" * 64}))
+    assert cache.get(key) is None
+
+
+def test_sweep_over_a_folder_of_logs(tmp_path: Path) -> None:
+    samples = Path(__file__).resolve().parents[2] / "sample_logs"
+    folder = tmp_path / "logs"
+    folder.mkdir()
+    for name in ("4b4r-parquet.parquet", "4b4r-parquet.poses.parquet",
+                 "4b4r-parquet.testgrid.parquet", "4b4r-parquet.actions.parquet",
+                 "4b4r-parquet.control.parquet"):
+        (folder / name).write_bytes((samples / name).read_bytes())
+    (folder / "4b4r-cdr.mcap").write_bytes((samples / "4b4r-cdr.mcap").read_bytes())
+    logs = sweep.logs_in(folder)
+    # Sidecars are not logs: only the two runs count.
+    assert [Path(p).name for p in logs] == ["4b4r-cdr.mcap", "4b4r-parquet.parquet"]
+    spec = sweep.SweepSpec(learner="nbc", u=15, logs=tuple(logs), strategies=("NoMerging", "ERM"))
+    outcome = sweep.run_sweep(spec, cache_dir=tmp_path / "c", progress=False)
+    assert outcome.computed == 2
+    assert {r["evaluation"] for r in outcome.results} == {"shipped"}
+
+
+def test_sweep_cli_report(tmp_path: Path) -> None:
+    from ermtrace.cli.main import main
+
+    out = tmp_path / "sw"
+    with pytest.raises(SystemExit) as stop:
+        main(["sweep", "--scenario", "2B", "--repetitions", "3", "--actions", "10", "--learner",
+              "nbc", "--u", "5", "--seed", "11", "--cache", str(tmp_path / "c"), "--out",
+              str(out), "--quiet"])
+    assert stop.value.code in (0, None)
+    report = json.loads((out / "report.json").read_text())
+    schema.validate(report)
+    assert report["command"] == "sweep" and len(report["repetitions"]) == 3
+    assert report["seeds"]["repetitions"] == [11, 12, 13]
+    assert all(c["repetitions"] == 3 for c in report["curves"])
+    assert all(c["ci_low"] is not None for c in report["curves"] if c["ca_sd"])
+    page = (out / "report.html").read_text()
+    assert "95% confidence interval" in page and "class='plot curves-plot'" in page
