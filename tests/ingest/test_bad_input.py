@@ -13,7 +13,8 @@ import pytest
 
 from ermtrace.errors import InputError
 from ermtrace.ingest import build_mapping, load, load_mapping_file
-from tests.ingest.synth import (
+
+from .synth import (
     NS,
     OBJECTS,
     Synth,

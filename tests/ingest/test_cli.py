@@ -10,7 +10,8 @@ import pytest
 from typer.testing import CliRunner
 
 from ermtrace.cli.main import _register_commands, app
-from tests.ingest.synth import Synth, synth_samples, write_pose_mcap, write_ros2_odom_bag
+
+from .synth import Synth, synth_samples, write_pose_mcap, write_ros2_odom_bag
 
 _register_commands()
 runner = CliRunner()

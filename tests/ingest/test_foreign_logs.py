@@ -13,7 +13,8 @@ from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from ermtrace.ingest import build_mapping, load, load_mapping_file
-from tests.ingest.synth import Synth, write_mcap_raw, write_ros1_tf_bag, write_ros2_odom_bag
+
+from .synth import Synth, write_mcap_raw, write_ros1_tf_bag, write_ros2_odom_bag
 
 
 def assert_matches(result, synth: Synth) -> None:

@@ -11,7 +11,8 @@ from ermtrace.ingest import build_mapping, load
 from ermtrace.ingest.mapping import read_behaviours_file
 from ermtrace.ingest.readers.base import TopicInfo
 from ermtrace.ingest.trace import _glob_regex, _name_from_topic, resolve
-from tests.ingest.synth import Synth, synth_samples, write_pose_mcap
+
+from .synth import Synth, synth_samples, write_pose_mcap
 
 POSE = "geometry_msgs/msg/PoseStamped"
 

@@ -10,7 +10,8 @@ import pytest
 
 from ermtrace.errors import InputError
 from ermtrace.ingest import build_mapping, load
-from tests.ingest.synth import OBJECTS, Synth
+
+from .synth import OBJECTS, Synth
 
 
 def poses_csv(s: Synth, path: Path) -> None:
