@@ -209,3 +209,19 @@ def test_rejects_bad_params() -> None:
     for bad in ({"C": 0}, {"degree": -1}, {"gamma": -1.0}, {"loo": "fast"}, {"probability_folds": 1}):
         with pytest.raises(ValueError):
             PaperSVM(**bad).fit(X, y)
+
+
+def test_empty_category_gets_zero_and_numpy_input_works() -> None:
+    X, y = robot(30, 9)
+    cat = pd.Categorical(y, categories=["+", "-", "?"])
+    model = PaperSVM().fit(X, cat)
+    assert list(model.classes_) == ["+", "-", "?"] and model.pairs_ == [(0, 1)]
+    proba = model.predict_proba(X)
+    assert np.all(proba[:, 2] == 0) and np.allclose(proba.sum(axis=1), 1.0)
+    plain = PaperSVM().fit(X, y)
+    assert np.array_equal(proba[:, :2], plain.predict_proba(X))
+    Z = X[["dist", "ang"]].to_numpy()
+    from_numpy = PaperSVM().fit(Z, y)
+    from_frame = PaperSVM().fit(pd.DataFrame(Z), y)
+    assert np.array_equal(from_numpy.predict_proba(Z), from_frame.predict_proba(pd.DataFrame(Z)))
+    assert from_numpy.n_columns_ == 2
