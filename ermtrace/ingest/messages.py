@@ -9,6 +9,7 @@ type names are both accepted.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import Any, NamedTuple
 
 
@@ -24,6 +25,7 @@ class PoseSample(NamedTuple):
     parent: str | None = None
 
 
+@lru_cache(maxsize=256)
 def normalise_type(msgtype: str) -> str:
     """``pkg/msg/Name`` and ``pkg/Name`` → ``pkg/Name``."""
     return msgtype.replace("/msg/", "/")

@@ -10,6 +10,7 @@ last one; each with a warning.
 
 from __future__ import annotations
 
+import fnmatch
 import math
 import re
 from collections import defaultdict
@@ -94,8 +95,6 @@ def _is_glob(s: str) -> bool:
 
 
 def _frame_match(patterns: tuple[str, ...], frame: str) -> bool:
-    import fnmatch
-
     f = frame.lstrip("/")
     return any(fnmatch.fnmatchcase(f, p.lstrip("/")) for p in patterns)
 
@@ -219,31 +218,36 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
     object_frames = mapping.object_frames or ("*",)
     robot_frame = mapping.robot_frame
 
-    wanted = set(plan.object_topics) | set(plan.tf_topics)
-    for t in (plan.robot_topic, plan.action_topic, plan.cmd_vel_topic, plan.bumper_topic):
+    # one dict lookup per message decides what it is
+    role: dict[str, str] = {t: "pose" for t in plan.object_topics}
+    role.update({t: "tf" for t in plan.tf_topics})
+    for r, t in (("pose", plan.robot_topic), ("action", plan.action_topic), ("cmd_vel", plan.cmd_vel_topic), ("bumper", plan.bumper_topic)):
         if t:
-            wanted.add(t)
-    for topic, msgtype, log_ns, msg in source.messages(wanted):
+            role[t] = r
+    names = {**plan.object_topics, **({plan.robot_topic: ROBOT} if plan.robot_topic else {})}
+    robot_leaf = robot_frame.lstrip("/") if robot_frame is not None else None
+    for topic, msgtype, log_ns, msg in source.messages(set(role)):
+        kind = role[topic]
         try:
-            if topic == plan.robot_topic or topic in plan.object_topics:
-                name = ROBOT if topic == plan.robot_topic else plan.object_topics[topic]
+            if kind == "pose":
+                rows = raw[names[topic]]
                 for s in m.pose_samples(msg, msgtype, log_ns, use_header):
-                    raw[name].append((s.t, s.x, s.y, s.yaw, s.quat_norm, log_ns))
-            elif topic in plan.tf_topics:
+                    rows.append((s.t, s.x, s.y, s.yaw, s.quat_norm, log_ns))
+            elif kind == "tf":
                 for s in m.pose_samples(msg, msgtype, log_ns, use_header, parent=tf_parent):
                     frame = (s.frame or "").lstrip("/")
-                    if robot_frame is not None and frame == robot_frame.lstrip("/"):
+                    if frame == robot_leaf:
                         name = ROBOT
                     elif _frame_match(object_frames, frame):
                         name = frame
                     else:
                         continue
                     tf_raw[(name, s.parent or "")].append((s.t, s.x, s.y, s.yaw, s.quat_norm, log_ns))
-            elif topic == plan.action_topic:
+            elif kind == "action":
                 action_msgs.append((log_ns, m.string_data(msg)))
-            elif topic == plan.cmd_vel_topic:
+            elif kind == "cmd_vel":
                 twists.append(m.twist_sample(msg, msgtype, log_ns, use_header))
-            elif topic == plan.bumper_topic:
+            else:
                 bumper.append((log_ns, m.bool_data(msg)))
         except (AttributeError, TypeError, ValueError) as exc:
             raise InputError(path, f"topic {topic}: message does not fit type {msgtype} ({exc})") from None
