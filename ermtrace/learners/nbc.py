@@ -19,7 +19,7 @@ from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
-from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.base import BaseEstimator, ClassifierMixin, clone
 from sklearn.utils.validation import check_is_fitted
 
 from ermtrace.learners._tabular import Encoded, Schema, encode, encode_labels, infer_schema
@@ -153,32 +153,33 @@ class LoessNaiveBayes(ClassifierMixin, BaseEstimator):
         continuous attribute's curve is evaluated only at the one or two evaluation
         points of the reduced data that bracket row i's value, over windows with row i
         skipped and the window size for n - 1 examples. Cost O(n * window) per
-        continuous attribute, against O(n^2) for n refits. Also fits ``self`` on
-        (X, y).
+        continuous attribute, against O(n^2) for n refits. Does not modify the
+        estimator.
         """
-        schema, enc, classes, codes = self._prepare(X, y)
-        self._fit_encoded(schema, enc, classes, codes)
+        full = clone(self)  # the estimator itself is left untouched (thread-safe)
+        schema, enc, classes, codes = full._prepare(X, y)
+        full._fit_encoded(schema, enc, classes, codes)
         n = enc.n_rows
         if n < 2:
             raise ValueError("leave-one-out needs at least 2 examples")
-        k = len(self.classes_)
+        k = len(full.classes_)
         own = np.zeros((n, k))
         own[np.arange(n), codes] = 1.0
-        counts = self.class_counts_[None, :] - own
+        counts = full.class_counts_[None, :] - own
         prior = counts / (n - 1)
         factors: list[np.ndarray] = []
-        for j in range(len(self.schema_.continuous)):
+        for j in range(len(full.schema_.continuous)):
             factors.append(
                 loo_curve_values(
                     enc.continuous[:, j],
                     codes,
                     k,
-                    float(self.window_proportion),
-                    int(self.n_points),
+                    float(full.window_proportion),
+                    int(full.n_points),
                 )
             )
-        for j, i in enumerate(self.schema_.nominal):
-            table = self.nominal_counts_[self.schema_.columns[i].name]
+        for j, i in enumerate(full.schema_.nominal):
+            table = full.nominal_counts_[full.schema_.columns[i].name]
             rows = table[enc.nominal[:, j]] - own
             size = rows.sum(axis=1)
             with np.errstate(invalid="ignore"):

@@ -392,10 +392,13 @@ class PaperSVM(ClassifierMixin, BaseEstimator):
         refit's up to libsvm's tolerance, as a non-support vector does not constrain
         the solution); both then use the full fit's Platt sigmoids instead of
         sigmoids re-fitted by a new internal cross-validation, which is the
-        approximation. Cost: about one SVC training per support vector. Also fits
-        ``self`` on (X, y).
+        approximation. Cost: about one SVC training per support vector. Does not
+        modify the estimator.
         """
-        self.fit(X, y)
+        return clone(self).fit(X, y)._loo_fitted(X, y)
+
+    def _loo_fitted(self, X: Any, y: Any) -> np.ndarray:
+        """:meth:`loo_proba` on an estimator already fitted to (X, y)."""
         enc = encode(X, self.schema_)
         _, codes = encode_labels(y, enc.n_rows)
         n = enc.n_rows
@@ -421,7 +424,7 @@ class PaperSVM(ClassifierMixin, BaseEstimator):
         if reuse.any():
             out[reuse] = self._proba_from_decisions(self._pairwise_decisions(Z[reuse]))
         full_svc = self.svc_
-        try:
+        try:  # self is loo_proba's private clone; svc_ is swapped per retrained row
             for i in np.flatnonzero(rest & support):
                 keep = np.delete(np.arange(n), i)
                 self.svc_ = self._svc().fit(Z[keep], codes[keep])

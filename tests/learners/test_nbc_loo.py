@@ -19,6 +19,7 @@ def test_loo_equals_refit_on_robot_data(data: tuple[pd.DataFrame, np.ndarray], p
     X, y = data
     est = LoessNaiveBayes(window_proportion=p)
     got = est.loo_proba(X, y)
+    assert not hasattr(est, "classes_")  # the estimator itself is not fitted
     assert got.shape == (len(y), len(np.unique(y)))
     assert np.allclose(got, literal_loo(est, X, y), rtol=0, atol=1e-12)
 

@@ -33,6 +33,8 @@ def test_reuse_sv_rows_are_probabilities_and_structural_rows_exact(
     X, y = data
     est = PaperSVM(loo="reuse_sv")
     got = est.loo_proba(X, y)
+    assert not hasattr(est, "classes_")  # loo_proba leaves the estimator unfitted
+    est.fit(X, y)
     assert np.allclose(got.sum(axis=1), 1.0)
     codes = np.searchsorted(est.classes_, y)
     structural = est._structural_rows(encode(X, est.schema_), codes)
@@ -44,6 +46,7 @@ def test_reuse_sv_semantics() -> None:
     X, y = robot(30, 11)
     est = PaperSVM(loo="reuse_sv")
     got = est.loo_proba(X, y)
+    est.fit(X, y)  # the full fit loo_proba reuses (same seed)
     codes = np.searchsorted(est.classes_, y)
     structural = est._structural_rows(encode(X, est.schema_), codes)
     support = np.zeros(30, dtype=bool)
