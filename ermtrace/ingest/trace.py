@@ -118,6 +118,8 @@ def resolve(mapping: Mapping, topics: list[TopicInfo], path: Path) -> _Plan:
     def need(topic: str, role: str, kinds: frozenset[str] | None) -> str:
         if topic not in by_topic:
             raise InputError(path, f"{role} topic {topic} is not in the log ({_topic_list(topics)})")
+        if kinds is not None and not by_topic[topic].msgtype:
+            raise InputError(path, f"{role} topic {topic} has no schema, so its message type is unknown")
         if kinds is not None and m.normalise_type(by_topic[topic].msgtype) not in kinds:
             raise InputError(
                 path, f"{role} topic {topic} has type {by_topic[topic].msgtype}, expected one of {', '.join(sorted(kinds))}"

@@ -242,14 +242,16 @@ def write_pose_mcap(
     encoding: str = "cdr",
     log_order: bool = False,
     foreign_channel: bool = False,
+    **writer_options: Any,
 ) -> None:
     """A simgen-named MCAP (cdr) from explicit samples ``(t_ns, x, y, yaw, quat_scale)``
     per body. ``log_order``: recording times follow the list order whatever the stamps
     say (so header stamps can go backwards). ``encoding`` other than cdr labels the pose
-    channels with it; ``foreign_channel`` adds an unmapped protobuf topic."""
+    channels with it; ``foreign_channel`` adds an unmapped protobuf topic;
+    ``writer_options`` go to ``mcap.writer.Writer`` (no chunks, no statistics, ...)."""
     m = Msgs(ros1=False)
     with path.open("wb") as f:
-        w = McapWriter(f)
+        w = McapWriter(f, **writer_options)
         w.start()
         sid = {}
         for typ in ("geometry_msgs/msg/PoseStamped", "std_msgs/msg/String"):

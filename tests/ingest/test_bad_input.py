@@ -119,6 +119,15 @@ def test_unknown_encoding_on_an_unmapped_topic_is_ignored(tmp_path: Path) -> Non
     np.testing.assert_allclose(result.observations["dist"], s.expected()["dist"], atol=1e-9)
 
 
+def test_mcap_without_chunks_or_statistics_is_scanned(tmp_path: Path) -> None:
+    s = Synth(seed=3, seconds=3)
+    path = tmp_path / "flat.mcap"
+    write_pose_mcap(path, synth_samples(s), s.actions, use_chunking=False, use_statistics=False)
+    result = load(path)
+    np.testing.assert_allclose(result.observations["dist"], s.expected()["dist"], atol=1e-9)
+    assert {t.topic: t.count for t in result.topics}["/robot/pose"] == len(s.sample_ns)
+
+
 # ---------------------------------------------------------------- mapping problems
 
 
