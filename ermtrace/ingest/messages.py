@@ -63,6 +63,10 @@ def stamp_ns(stamp: Any) -> int | None:
     """
     if stamp is None:
         return None
+    try:  # ROS 2 / rosbags field names: the common case, kept fast
+        return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+    except AttributeError:
+        pass
     sec = _first(stamp, ("sec", "secs"))
     nsec = _first(stamp, ("nanosec", "nsecs", "nsec"))
     if sec is None:
