@@ -46,10 +46,12 @@ from ermtrace.learners.c45.tree import (
     Problem,
     decide,
     distribution,
+    finish,
     fit_tree,
     grow,
     largest_branch,
     leaf_errors,
+    partition,
     pruned,
 )
 
@@ -144,11 +146,12 @@ class _Route:
 class _NodeInfo:
     """Per grown node: what removing each of its rows does to the split choice."""
 
-    __slots__ = ("branch", "mid", "pos", "routes", "status")
+    __slots__ = ("branch", "mid", "new_attr", "pos", "routes", "status")
 
     def __init__(self) -> None:
         self.status: np.ndarray
-        self.mid: np.ndarray
+        self.mid: np.ndarray  # the fold's midpoint (status _MID, or _CHANGED to numeric)
+        self.new_attr: np.ndarray  # the fold's attribute when _CHANGED (-1: a leaf)
         self.branch: np.ndarray  # son index of each row (split nodes)
         self.pos: dict[int, int]
         self.routes: dict[int, _Route] = {}
@@ -172,38 +175,58 @@ class FastLOO:
         self.keys: list[list[int]] = [[int(c)] for c in prob.y.tolist()]
         self._analyse(self.root)
         self.memo: dict[tuple, PNode] = {}
+        # Subtrees whose root test differs from the grown tree's for some folds, grown on
+        # all of the node's rows with that test; built once a second fold needs one.
+        self.alts: dict[tuple, GNode | None] = {}
+        self.shape_routes: dict[tuple, _Route] = {}
 
     # -- per-node analysis ---------------------------------------------------
 
     def _analyse(self, node: GNode) -> None:
-        info = _NodeInfo()
-        self.info[id(node)] = info
-        idx = node.idx
-        info.pos = {int(r): p for p, r in enumerate(idx)}
-        info.status, info.mid = self._choices(node)
-        rows = idx.tolist()
+        """Removal effects on the grown tree, recorded in the fold keys."""
+        info = self._info(node)
+        rows = node.idx.tolist()
         for r, st in zip(rows, info.status.tolist(), strict=True):
             self.keys[r].append(st)
         if node.is_leaf:
-            self.leaf_at[idx] = id(node)
+            self.leaf_at[node.idx] = id(node)
             for r in rows:
                 self.keys[r].append(id(node))
             return
+        for ch in node.children:
+            self._analyse(ch)
+        for b in sorted(info.routes):
+            leaf_of = info.routes[b].leaf_of[node.idx].tolist()
+            for r, leaf in zip(rows, leaf_of, strict=True):
+                self.keys[r].append(leaf)
+
+    def _info(self, node: GNode, choices: bool = True) -> _NodeInfo:
+        """What removing each of ``node``'s rows does there (computed once, on demand)."""
+        info = self.info.get(id(node))
+        if info is not None:
+            return info
+        info = _NodeInfo()
+        self.info[id(node)] = info
+        idx = node.idx
+        info.pos = {r: p for p, r in enumerate(idx.tolist())}
+        if choices:
+            info.status, info.mid, info.new_attr = self._choices(node)
+        if node.is_leaf:
+            return info
         info.branch = np.zeros(len(idx), np.int64)
         for k, ch in enumerate(node.children):
-            info.branch[[info.pos[int(r)] for r in ch.idx]] = k
-            self._analyse(ch)
+            info.branch[[info.pos[r] for r in ch.idx.tolist()]] = k
         if self.prob.raising:
             # Sons that can be the largest branch once one row is gone.
             sizes = [len(ch.idx) for ch in node.children]
             for b, size in enumerate(sizes):
                 if size >= max(sizes) - 1:
-                    leaf_of = self._route(node, b).leaf_of[idx].tolist()
-                    for r, leaf in zip(rows, leaf_of, strict=True):
-                        self.keys[r].append(leaf)
+                    info.routes[b] = _Route(self.prob, pruned(self.prob, node.children[b]), idx)
+        return info
 
-    def _choices(self, node: GNode) -> tuple[np.ndarray, np.ndarray]:
-        """Status (same / new midpoint / changed) and new midpoint per row removed."""
+    def _choices(self, node: GNode) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per row removed: status (same / new midpoint / changed), the fold's midpoint,
+        and the fold's attribute where it changes (-1: the node becomes a leaf)."""
         prob = self.prob
         idx = node.idx
         m = len(idx)
@@ -218,8 +241,9 @@ class FastLOO:
                 reduced[c] -= 1
                 stop_by_class[c] = _stops(prob, reduced)
         stop = stop_by_class[y]
+        new_attr = np.full(m, -1, np.int64)
         if node.is_leaf and stop.all():
-            return status, mids
+            return status, mids, new_attr
         n_attr = len(prob.cols)
         ok = np.zeros((n_attr, m), bool)
         gain = np.zeros((n_attr, m))
@@ -243,47 +267,84 @@ class FastLOO:
                 res = _numeric_removals(col, y, prob.n_classes, prob.min_obj)
                 ok[a], gain[a], ratio[a], n_left[a], mid[a] = res
         best = choose_each(ok, gain, ratio, prob.in_average)
+        best[stop] = -1
+        cols = np.arange(m)
         if node.is_leaf:
-            status[(~stop) & (best >= 0)] = _CHANGED
-            return status, mids
-        a = node.attr
-        changed = stop | (best != a)
-        if not prob.nominal[a]:
-            was_left = prob.cols[a][idx] - node.thr < TOL
-            changed |= n_left[a] != node.n_left - was_left
-            moved = (~changed) & (mid[a] != node.mid)
-            status[moved] = _MID
-            mids[moved] = mid[a][moved]
+            changed = best >= 0
+        else:
+            a = node.attr
+            changed = best != a
+            if not prob.nominal[a]:
+                was_left = prob.cols[a][idx] - node.thr < TOL
+                changed |= n_left[a] != node.n_left - was_left
+                moved = (~changed) & (mid[a] != node.mid)
+                status[moved] = _MID
+                mids[moved] = mid[a][moved]
         status[changed] = _CHANGED
-        return status, mids
+        new_attr[changed] = best[changed]
+        numeric_new = changed & (best >= 0)
+        numeric_new[numeric_new] &= ~prob.nominal_arr[best[numeric_new]]
+        mids[numeric_new] = mid[best[numeric_new], cols[numeric_new]]
+        return status, mids, new_attr
 
     # -- one fold ------------------------------------------------------------
 
-    def _route(self, node: GNode, b: int) -> _Route:
+    def _alternative(self, node: GNode, i: int) -> GNode | None:
+        """The subtree at ``node`` with the test fold i chooses there, grown on all the
+        node's rows; None when the fold should simply regrow the node's rows minus i."""
+        prob = self.prob
         info = self.info[id(node)]
-        route = info.routes.get(b)
-        if route is None:
-            route = _Route(self.prob, pruned(self.prob, node.children[b]), node.idx)
-            info.routes[b] = route
-        return route
+        p = info.pos[i]
+        a = int(info.new_attr[p])
+        if a < 0:
+            return None
+        if prob.nominal[a]:
+            mid, thr = 0.0, 0.0
+        else:
+            mid = float(info.mid[p])
+            thr = prob.threshold(a, mid)
+        key = (id(node), a, thr)
+        if key not in self.alts:
+            self.alts[key] = None  # first fold: regrowing is cheaper than analysing
+            return None
+        alt = self.alts[key]
+        if alt is None:
+            alt = GNode(node.idx, node.counts)
+            alt.attr, alt.mid, alt.thr = a, mid, thr
+            alt.children = [grow(prob, part) for part in partition(prob, a, thr, node.idx)]
+            finish(prob, alt)
+            self._info(alt, choices=False)
+            self.alts[key] = alt
+        return alt
 
     def _without(self, node: GNode, i: int) -> tuple[float, PNode, bool]:
         """(training errors, pruned subtree, reusable?) of ``node``'s rows minus row i.
 
-        ``reusable`` is False when the result depends on more than the fold's path,
-        class and cached routes (a regrown subtree, a new midpoint, or raising).
+        ``reusable`` is False when the result depends on more than the fold's key
+        (a changed test or midpoint on the path, or raising).
         """
         prob = self.prob
-        info = self.info[id(node)]
+        info = self._info(node)
         p = info.pos[i]
         st = int(info.status[p])
-        if st == _CHANGED:
-            sub = grow(prob, node.idx[node.idx != i])
-            return sub.train_err, pruned(prob, sub), False
         c = int(prob.y[i])
         counts = list(node.counts)
         counts[c] -= 1.0
         counts_t = tuple(counts)
+        mid, thr = node.mid, node.thr
+        if st == _MID:
+            mid = float(info.mid[p])
+            thr = prob.threshold(node.attr, mid)
+        elif st == _CHANGED:
+            if info.new_attr[p] < 0:
+                return num_incorrect(counts_t), PNode(counts_t, prob.cf), False
+            alt = self._alternative(node, i)
+            if alt is None:
+                sub = grow(prob, node.idx[node.idx != i])
+                return sub.train_err, pruned(prob, sub), False
+            mid, thr = float(info.mid[p]), alt.thr
+            node = alt
+            info = self._info(alt)
         if node.is_leaf:
             return num_incorrect(counts_t), PNode(counts_t, prob.cf), True
         k = int(info.branch[p])
@@ -296,17 +357,21 @@ class FastLOO:
             return train_err, PNode(counts_t, prob.cf), reusable
         sons = [child if j == k else pruned(prob, ch) for j, ch in enumerate(node.children)]
         sizes = [len(ch.idx) - (1 if j == k else 0) for j, ch in enumerate(node.children)]
-        mid, thr = node.mid, node.thr
-        if st == _MID:
-            mid = float(info.mid[p])
-            thr = prob.threshold(node.attr, mid)
         branch_err = None
         if prob.raising:
             b = largest_branch(sizes)
-            if st == _SAME and sons[b].shape == pruned(prob, node.children[b]).shape:
-                branch_err = self._route(node, b).errors_without(prob, i)
+            if sons[b].shape == pruned(prob, node.children[b]).shape:
+                route = info.routes[b]
             else:
                 reusable = False
+                # A branch with other tests: route the node's rows through it once per
+                # distinct shape (the shape fixes every row's leaf).
+                key = (id(node), sons[b].shape)
+                route = self.shape_routes.get(key)
+                if route is None:
+                    route = _Route(prob, sons[b], node.idx)
+                    self.shape_routes[key] = route
+            branch_err = route.errors_without(prob, i)
         rows = _Rows(node.idx, i)
         result = decide(prob, node.attr, mid, thr, sons, rows, counts_t, sizes, branch_err)
         if rows.used_for_raise:
