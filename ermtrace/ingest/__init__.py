@@ -92,6 +92,7 @@ def load(path: str | Path, mapping: Mapping | None = None) -> IngestResult:
         trace.metadata = src.metadata()
         trace.test_set = src.test_set()
         span = src.time_span()
+        trace.warnings[:0] = src.warnings
     time_span = None if span is None else (span[0] / 1e9, span[1] / 1e9)
     return _finish(trace, mapping, source, time_span)
 

@@ -257,16 +257,20 @@ def write_pose_mcap(
         for typ in ("geometry_msgs/msg/PoseStamped", "std_msgs/msg/String"):
             text, _ = m.store.generate_msgdef(typ, ros_version=2)
             sid[typ] = w.register_schema(typ, "ros2msg", text.encode())
+        events: list[tuple[int, int, bytes]] = []
         for body, samples in poses.items():
             topic = "/robot/pose" if body == "robot" else f"/objects/{body}/pose"
             ch = w.register_channel(topic, encoding, sid["geometry_msgs/msg/PoseStamped"])
             for i, (t, x, y, yaw, scale) in enumerate(samples):
                 msg = m.pose_stamped(t, x, y, yaw, scale)
                 log = i * NS // RATE if log_order else t
-                w.add_message(ch, log_time=log, data=m.ser(msg, "geometry_msgs/msg/PoseStamped"), publish_time=log)
+                events.append((log, ch, m.ser(msg, "geometry_msgs/msg/PoseStamped")))
         ch = w.register_channel("/robot/action", "cdr", sid["std_msgs/msg/String"])
         for t, a in actions:
-            w.add_message(ch, log_time=t, data=m.ser(m.string(a), "std_msgs/msg/String"), publish_time=t)
+            events.append((t, ch, m.ser(m.string(a), "std_msgs/msg/String")))
+        events.sort(key=lambda e: e[0])  # recorded in time order, as a recorder would
+        for log, ch, data in events:
+            w.add_message(ch, log_time=log, data=data, publish_time=log)
         if foreign_channel:
             pb = w.register_schema("foo.Bar", "protobuf", b"\x00")
             ch = w.register_channel("/weird", "protobuf", pb)

@@ -55,11 +55,26 @@ def expect_error(path: Path, mapping=None, match: str = "") -> InputError:
 # ---------------------------------------------------------------- damaged files
 
 
-@pytest.mark.parametrize("keep", [0.3, 0.6, 0.95])
-def test_truncated_mcap(good_mcap, keep: float) -> None:
-    path, _ = good_mcap
+@pytest.mark.parametrize("keep", [0.4, 0.7, 0.97])
+def test_truncated_mcap_is_read_up_to_its_last_complete_chunk(tmp_path: Path, keep: float) -> None:
+    s = Synth(seed=7, seconds=8)
+    path = tmp_path / "cut.mcap"
+    write_pose_mcap(path, synth_samples(s), s.actions, chunk_size=8192)
+    full = load(path).observations
     data = path.read_bytes()
     path.write_bytes(data[: int(len(data) * keep)])
+    result = load(path)
+    assert result.warnings[0].startswith("MCAP is truncated (no footer)")
+    got = result.observations
+    assert 0 < len(got) <= len(full)
+    kept = got.merge(full, on=["step", "object"], suffixes=("", "_full"))
+    assert len(kept) == len(got)
+    np.testing.assert_allclose(kept["dist"], kept["dist_full"], atol=1e-9)
+
+
+def test_mcap_cut_inside_its_header_is_an_error(good_mcap) -> None:
+    path, _ = good_mcap
+    path.write_bytes(path.read_bytes()[:40])
     expect_error(path, match="MCAP")
 
 
@@ -275,7 +290,9 @@ def test_other_encodings_through_the_same_checks(tmp_path: Path) -> None:
 
 def test_cli_bad_input_exits_2_with_one_line(tmp_path: Path, good_mcap) -> None:
     path, _ = good_mcap
-    path.write_bytes(path.read_bytes()[:500])
+    data = bytearray(path.read_bytes())
+    data[len(data) // 3 : len(data) // 3 + 16] = bytes(16)  # damaged chunk
+    path.write_bytes(bytes(data))
     out = tmp_path / "o" / "trace.parquet"
     out.parent.mkdir()
     proc = run_cli("convert", str(path), "-o", str(out))

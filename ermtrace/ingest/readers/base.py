@@ -30,6 +30,7 @@ class MessageSource(Protocol):
 
     path: Path
     format: str
+    warnings: list[str]  # problems of the container itself (e.g. a truncated file)
 
     def topics(self) -> list[TopicInfo]:
         """Every topic, without decoding any message."""

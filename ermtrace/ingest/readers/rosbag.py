@@ -23,6 +23,7 @@ class RosbagSource:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self.format = "ros2bag" if self.path.is_dir() else "ros1bag"
+        self.warnings: list[str] = []
         default = get_typestore(Stores.ROS2_HUMBLE if self.format == "ros2bag" else Stores.ROS1_NOETIC)
         try:
             self._reader = AnyReader([self.path], default_typestore=default)
