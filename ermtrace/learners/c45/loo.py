@@ -32,13 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ermtrace.learners.c45.split import (
-    choose_each,
-    lnf_table,
-    nominal_split,
-    numeric_split_each,
-    numeric_split_removals,
-)
+from ermtrace.learners.c45.split import lnf_table, removal_choices
 from ermtrace.learners.c45.stats import TOL, eq, max_class, num_incorrect, sm
 from ermtrace.learners.c45.tree import (
     GNode,
@@ -244,29 +238,10 @@ class FastLOO:
         new_attr = np.full(m, -1, np.int64)
         if node.is_leaf and stop.all():
             return status, mids, new_attr
-        n_attr = len(prob.cols)
-        ok = np.zeros((n_attr, m), bool)
-        gain = np.zeros((n_attr, m))
-        ratio = np.zeros((n_attr, m))
-        n_left = np.zeros((n_attr, m), np.int64)
-        mid = np.zeros((n_attr, m))
-        for a in range(n_attr):
-            col = prob.cols[a][idx]
-            if prob.nominal[a]:
-                nv = prob.n_values[a]
-                table = np.bincount(col * prob.n_classes + y, minlength=nv * prob.n_classes)
-                table = table.reshape(nv, prob.n_classes).astype(np.float64)
-                key = col * prob.n_classes + y
-                for kk in np.unique(key):
-                    reduced = table.copy()
-                    reduced[kk // prob.n_classes, kk % prob.n_classes] -= 1
-                    res = nominal_split(reduced, prob.min_obj)
-                    sel = key == kk
-                    ok[a, sel], gain[a, sel], ratio[a, sel] = res
-            else:
-                res = _numeric_removals(col, y, prob.n_classes, prob.min_obj)
-                ok[a], gain[a], ratio[a], n_left[a], mid[a] = res
-        best = choose_each(ok, gain, ratio, prob.in_average)
+        best, n_left, mid = removal_choices(
+            prob.mat, prob.nominal_arr, prob.n_values_arr, prob.y, idx, prob.n_classes,
+            prob.min_obj, prob.in_average_arr, lnf_table(m),
+        )
         best[stop] = -1
         cols = np.arange(m)
         if node.is_leaf:
@@ -432,36 +407,6 @@ class _Rows:
     def __call__(self) -> np.ndarray:
         self.used_for_raise = True
         return self.idx[self.idx != self.i]
-
-
-def _numeric_removals(
-    col: np.ndarray, y: np.ndarray, n_classes: int, min_obj: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Best cut on one numeric attribute of a node with each row removed in turn."""
-    m = len(col)
-    gvals, group = np.unique(col, return_inverse=True)
-    group = group.ravel()
-    lnf = lnf_table(m)
-    if len(gvals) > 1 and np.min(np.diff(gvals)) <= 1e-5:
-        # Distinct values closer than J48's 1e-5 merge into chains that one removal can
-        # break: scan the reduced rows directly.
-        order = np.lexsort((y, col))
-        vs, cs = col[order], y[order]
-        new_run = np.ones(m, bool)
-        new_run[1:] = (vs[1:] != vs[:-1]) | (cs[1:] != cs[:-1])
-        reps = np.flatnonzero(new_run)
-        res = numeric_split_each(vs, cs, reps, n_classes, min_obj, lnf)
-        at = np.empty(m, np.int64)
-        at[order] = np.cumsum(new_run) - 1
-        return tuple(r[at] for r in res)  # type: ignore[return-value]
-    gcounts = np.zeros((len(gvals), n_classes), np.int64)
-    np.add.at(gcounts, (group, y), 1)
-    kind = group * n_classes + y
-    kinds, at = np.unique(kind, return_inverse=True)
-    res = numeric_split_removals(
-        gvals, gcounts, kinds // n_classes, kinds % n_classes, min_obj, lnf
-    )
-    return tuple(r[at.ravel()] for r in res)  # type: ignore[return-value]
 
 
 def _stops(prob: Problem, counts: np.ndarray) -> bool:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ermtrace.learners.c45.stats import TOL, sm
+from ermtrace.learners.c45.stats import sm
 
 _LOG2 = math.log(2.0)
 
@@ -138,32 +138,6 @@ def numeric_split(
     if not (se < 1e-6 and -se < 1e-6):
         ratio = best / (se / total)
     return True, best, ratio, n_left, mid
-
-
-@njit(cache=True)
-def numeric_split_each(
-    vals: np.ndarray,
-    cls: np.ndarray,
-    reps: np.ndarray,
-    n_classes: int,
-    min_obj: int,
-    lnf: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``numeric_split`` with each position in ``reps`` left out in turn."""
-    m = reps.shape[0]
-    ok = np.zeros(m, np.bool_)
-    ig = np.zeros(m)
-    ratio = np.zeros(m)
-    n_left = np.zeros(m, np.int64)
-    mid = np.zeros(m)
-    for t in range(m):
-        a, b, c, d, e = numeric_split(vals, cls, reps[t], n_classes, min_obj, lnf)
-        ok[t] = a
-        ig[t] = b
-        ratio[t] = c
-        n_left[t] = d
-        mid[t] = e
-    return ok, ig, ratio, n_left, mid
 
 
 @njit(cache=True)
@@ -380,6 +354,140 @@ def nominal_split(counts: np.ndarray, min_obj: int) -> tuple[bool, float, float]
     return True, gain, ratio
 
 
+@njit(cache=True)
+def _choose_one(
+    ok: np.ndarray, gain: np.ndarray, ratio: np.ndarray, in_average: np.ndarray, t: int
+) -> int:
+    n_attr = ok.shape[0]
+    total = 0.0
+    valid = 0
+    for a in range(n_attr):
+        if ok[a, t] and in_average[a]:
+            total = total + gain[a, t]
+            valid += 1
+    if valid == 0:
+        return -1
+    average = total / valid
+    best = -1
+    best_ratio = 0.0
+    for a in range(n_attr):
+        if ok[a, t] and gain[a, t] >= average - 1e-3 and ratio[a, t] - best_ratio > 1e-6:
+            best = a
+            best_ratio = ratio[a, t]
+    if best_ratio < 1e-6 and -best_ratio < 1e-6:
+        return -1
+    return best
+
+
+@njit(cache=True)
+def removal_choices(
+    mat: np.ndarray,
+    nominal: np.ndarray,
+    n_values: np.ndarray,
+    y: np.ndarray,
+    idx: np.ndarray,
+    n_classes: int,
+    min_obj: int,
+    in_average: np.ndarray,
+    lnf: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``select_rows`` on rows ``idx`` without ``idx[t]``, for every t at once.
+
+    Returns per t the chosen attribute (-1: none) and, per attribute, the rows left
+    and the midpoint of its best cut (numeric attributes; (attributes, rows) arrays).
+    """
+    n_attr = mat.shape[0]
+    m = idx.shape[0]
+    ok = np.zeros((n_attr, m), np.bool_)
+    gain = np.zeros((n_attr, m))
+    ratio = np.zeros((n_attr, m))
+    n_left = np.zeros((n_attr, m), np.int64)
+    mid = np.zeros((n_attr, m))
+    yy = np.empty(m, np.int64)
+    for t in range(m):
+        yy[t] = y[idx[t]]
+    vals = np.empty(m)
+    for a in range(n_attr):
+        for t in range(m):
+            vals[t] = mat[a, idx[t]]
+        if nominal[a]:
+            nv = n_values[a]
+            table = np.zeros((nv, n_classes))
+            for t in range(m):
+                table[int(vals[t]), yy[t]] += 1.0
+            done = np.zeros((nv, n_classes), np.bool_)
+            res_ok = np.zeros((nv, n_classes), np.bool_)
+            res_gain = np.zeros((nv, n_classes))
+            res_ratio = np.zeros((nv, n_classes))
+            for t in range(m):
+                v = int(vals[t])
+                c = yy[t]
+                if not done[v, c]:
+                    table[v, c] -= 1.0
+                    res_ok[v, c], res_gain[v, c], res_ratio[v, c] = nominal_split(table, min_obj)
+                    table[v, c] += 1.0
+                    done[v, c] = True
+                ok[a, t] = res_ok[v, c]
+                gain[a, t] = res_gain[v, c]
+                ratio[a, t] = res_ratio[v, c]
+            continue
+        order = np.argsort(vals, kind="mergesort")
+        sv = vals[order]
+        chained = False
+        n_groups = 1
+        for t in range(1, m):
+            if sv[t] != sv[t - 1]:
+                n_groups += 1
+                if sv[t] - sv[t - 1] <= 1e-5:
+                    chained = True
+        if chained:
+            # Values closer than J48's 1e-5 form chains a removal can break: rescan.
+            cs = yy[order]
+            for t in range(m):
+                r = numeric_split(sv, cs, t, n_classes, min_obj, lnf)
+                u = order[t]
+                ok[a, u], gain[a, u], ratio[a, u], n_left[a, u], mid[a, u] = r
+            continue
+        gvals = np.empty(n_groups)
+        gcounts = np.zeros((n_groups, n_classes), np.int64)
+        group_of = np.empty(m, np.int64)
+        g = -1
+        for t in range(m):
+            if t == 0 or sv[t] != sv[t - 1]:
+                g += 1
+                gvals[g] = sv[t]
+            u = order[t]
+            group_of[u] = g
+            gcounts[g, yy[u]] += 1
+        kind_at = np.full(n_groups * n_classes, -1, np.int64)
+        n_kinds = 0
+        for t in range(m):
+            k = group_of[t] * n_classes + yy[t]
+            if kind_at[k] < 0:
+                kind_at[k] = n_kinds
+                n_kinds += 1
+        rem_group = np.empty(n_kinds, np.int64)
+        rem_class = np.empty(n_kinds, np.int64)
+        for k in range(n_groups * n_classes):
+            if kind_at[k] >= 0:
+                rem_group[kind_at[k]] = k // n_classes
+                rem_class[kind_at[k]] = k % n_classes
+        r_ok, r_gain, r_ratio, r_left, r_mid = numeric_split_removals(
+            gvals, gcounts, rem_group, rem_class, min_obj, lnf
+        )
+        for t in range(m):
+            k = kind_at[group_of[t] * n_classes + yy[t]]
+            ok[a, t] = r_ok[k]
+            gain[a, t] = r_gain[k]
+            ratio[a, t] = r_ratio[k]
+            n_left[a, t] = r_left[k]
+            mid[a, t] = r_mid[k]
+    best = np.empty(m, np.int64)
+    for t in range(m):
+        best[t] = _choose_one(ok, gain, ratio, in_average, t)
+    return best, n_left, mid
+
+
 @dataclass(frozen=True)
 class Split:
     """The chosen test at a node: attribute, and for numeric ones the cut."""
@@ -464,29 +572,3 @@ def select_rows(
     if best_ratio < 1e-6 and -best_ratio < 1e-6:
         return -1, 0.0, 0
     return best, mid[best], n_left[best]
-
-
-def choose_each(
-    ok: np.ndarray, gain: np.ndarray, ratio: np.ndarray, in_average: Sequence[bool]
-) -> np.ndarray:
-    """``select_rows``'s choice for many candidate row sets at once, from their per-attribute
-    (ok, gain, ratio) arrays of shape (attributes, cases)."""
-    n_attr, m = ok.shape
-    total = np.zeros(m)
-    valid = np.zeros(m, np.int64)
-    for a in range(n_attr):
-        if in_average[a]:
-            use = ok[a]
-            total = np.where(use, total + gain[a], total)
-            valid = valid + use
-    with np.errstate(invalid="ignore", divide="ignore"):
-        average = total / np.maximum(valid, 1)
-    best = np.full(m, -1, np.int64)
-    best_ratio = np.zeros(m)
-    for a in range(n_attr):
-        take = ok[a] & (gain[a] >= average - 1e-3) & (ratio[a] - best_ratio > TOL)
-        best = np.where(take, a, best)
-        best_ratio = np.where(take, ratio[a], best_ratio)
-    none = (valid == 0) | ((best_ratio < TOL) & (-best_ratio < TOL))
-    best[none] = -1
-    return best
