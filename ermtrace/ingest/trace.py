@@ -172,6 +172,16 @@ def resolve(mapping: Mapping, topics: list[TopicInfo], path: Path) -> _Plan:
             if hits == 0 and (mapping.objects is not None or not mapping.uses_tf):
                 raise InputError(path, f"no pose topic matches the object pattern {pattern} ({_topic_list(topics)})")
 
+    by_name: dict[str, str] = {}
+    for topic, name in plan.object_topics.items():
+        if name == ROBOT:
+            raise InputError(path, f"object topic {topic} is named {ROBOT!r}, the learner's name; rename it")
+        if name in by_name:
+            raise InputError(
+                path, f"topics {by_name[name]} and {topic} both name object {name!r}; list them as a table name = topic"
+            )
+        by_name[name] = topic
+
     if mapping.action_topic is not None:
         plan.action_topic = need(mapping.action_topic, "action", m.STRING_TYPES)
     elif mapping.cmd_vel_topic is not None:

@@ -79,3 +79,14 @@ def test_bad_behaviour_file(tmp_path: Path) -> None:
         read_behaviours_file(tmp_path / "b.csv")
     with pytest.raises(InputError, match="not found"):
         read_behaviours_file(tmp_path / "none.csv")
+
+
+def test_two_topics_naming_the_same_object_is_an_error() -> None:
+    m = build_mapping(robot_topic="/r", objects=("/a/*/pose", "/b/*/pose"))
+    with pytest.raises(InputError, match="both name object 'box'"):
+        resolve(m, topics("/r", "/a/box/pose", "/b/box/pose"), Path("x"))
+
+
+def test_an_object_called_robot_is_an_error() -> None:
+    with pytest.raises(InputError, match="learner's name"):
+        resolve(build_mapping(), topics("/robot/pose", "/objects/robot/pose"), Path("x"))
