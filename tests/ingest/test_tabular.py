@@ -100,3 +100,17 @@ def test_nan_observations_are_dropped_with_a_warning(tmp_path: Path) -> None:
     result = load(tmp_path / "o.csv")
     assert len(result.observations) == len(obs) - 1
     assert any("NaN/inf" in w for w in result.warnings)
+
+
+def test_interrupted_spellings(tmp_path: Path) -> None:
+    text = "step,object,dist,ang,action,interrupted\n0,a,1,0,left,true\n1,a,1,0,left,0\n2,a,1,0,left,\n3,a,1,0,left,True\n"
+    (tmp_path / "o.csv").write_text(text)
+    assert load(tmp_path / "o.csv").observations["interrupted"].tolist() == [True, False, False, True]
+    (tmp_path / "o.csv").write_text(text.replace("True", "maybe"))
+    with pytest.raises(InputError, match="'maybe'"):
+        load(tmp_path / "o.csv")
+
+
+def test_yaw_in_degrees_warns(tmp_path: Path) -> None:
+    (tmp_path / "p.csv").write_text("t,object,x,y,yaw,action\n0,robot,0,0,90,left\n0,a,1,0,0,\n1,robot,0,0,90,left\n1,a,1,0,0,\n")
+    assert any("radians" in w for w in load(tmp_path / "p.csv").warnings)

@@ -68,6 +68,21 @@ def table_shape(path: Path, df: pd.DataFrame) -> str:
     )
 
 
+_TRUE = {"true", "1", "yes", "t", "y"}
+_FALSE = {"false", "0", "no", "f", "n", "", "nan", "none", "<na>"}
+
+
+def _flags(path: Path, col: pd.Series) -> np.ndarray:
+    """A boolean column as CSV and Parquet spell it (True/true/1, empty = False)."""
+    if pd.api.types.is_bool_dtype(col.dtype) and not col.isna().any():
+        return col.to_numpy(bool)
+    text = col.astype(object).where(col.notna(), "").astype(str).str.strip().str.lower()
+    bad = ~text.isin(_TRUE | _FALSE)
+    if bad.any():
+        raise InputError(path, f"column 'interrupted' has {text[bad].iloc[0]!r}, not true/false")
+    return text.isin(_TRUE).to_numpy()
+
+
 def _numeric(path: Path, df: pd.DataFrame, cols: tuple[str, ...]) -> None:
     for c in cols:
         try:
@@ -92,9 +107,11 @@ def trace_from_poses_table(path: Path, df: pd.DataFrame, meta: dict[str, Any], m
     msgs = list(zip(acts["t_ns"].to_numpy().tolist(), acts["action"].astype(str).tolist(), strict=True))
     actions = actions_from_labels(msgs, path, warnings, source="action column")
     if "interrupted" in df.columns and not actions.empty:
-        flags = acts.assign(i=acts["interrupted"].fillna(False).astype(bool)).groupby("t_ns")["i"].any()
+        flags = acts.assign(i=_flags(path, acts["interrupted"])).groupby("t_ns")["i"].any()
         actions["interrupted"] = actions["t_ns"].map(flags).fillna(False).astype(bool).to_numpy()
     pose_rows = df[df["object"].notna() & (df["object"].astype(str) != "") & df["x"].notna()]
+    if (pose_rows["yaw"].abs() > 2 * np.pi + 1e-9).any():
+        warnings.append("yaw has values beyond ±2π: the poses shape expects radians")
     frames = []
     for name, g in pose_rows.groupby("object", sort=False):
         shown = ROBOT if name == ROBOT else mapping.display_name(str(name))
@@ -139,7 +156,7 @@ def _with_sibling_actions(path: Path, df: pd.DataFrame) -> pd.DataFrame:
         raise InputError(side, "actions table needs columns 't' and 'action'")
     rows = pd.DataFrame({"t": acts["t"], "object": None, "x": np.nan, "y": np.nan, "yaw": np.nan, "action": acts["action"]})
     if "interrupted" in acts.columns:
-        rows["interrupted"] = acts["interrupted"].astype(bool)
+        rows["interrupted"] = _flags(side, acts["interrupted"])
         df = df.assign(interrupted=None)
     return pd.concat([df.assign(action=None), rows], ignore_index=True)
 
@@ -196,7 +213,7 @@ def observations_from_table(path: Path, df: pd.DataFrame, mapping: Mapping) -> t
         w = np.mod(ang + 180.0, 360.0) - 180.0
         df["ang"] = np.where(w <= -180.0, 180.0, w)
     if "interrupted" in df.columns:
-        df["interrupted"] = df["interrupted"].fillna(False).astype(bool)
+        df["interrupted"] = _flags(path, df["interrupted"])
     else:
         df["interrupted"] = False
     cols = [*OBS_COLUMNS] + (["behaviour"] if "behaviour" in df.columns else []) + ["interrupted"]
