@@ -40,6 +40,7 @@ from ermtrace.learners.c45.tree import (
     Problem,
     decide,
     distribution,
+    distributions_without,
     finish,
     fit_tree,
     grow,
@@ -363,16 +364,15 @@ class FastLOO:
         """
         return tuple(self.keys[i])
 
-    def row(self, i: int) -> np.ndarray:
-        """Row i's prediction by the tree fitted without row i."""
+    def tree(self, i: int) -> PNode:
+        """The pruned tree fitted without row i."""
         key = self._key(i)
         tree = self.memo.get(key)
         if tree is None:
             _, tree, reusable = self._without(self.root, i)
             if reusable:
                 self.memo[key] = tree
-        row = np.array([c[i] for c in self.prob.cols], dtype=object)
-        return distribution(self.prob, tree, row, without=i)
+        return tree
 
     def all(self) -> np.ndarray:
         """Every row's prediction; exact duplicate rows (values and class) share one fold,
@@ -382,16 +382,18 @@ class FastLOO:
         counts = np.bincount(self.prob.y, minlength=self.prob.n_classes)
         signature = np.vstack([self.prob.mat, self.prob.y[None, :].astype(np.float64)])
         _, first, same_as = np.unique(signature.T, axis=0, return_index=True, return_inverse=True)
-        same_as = same_as.ravel()
-        for i in range(n):
-            j = int(first[same_as[i]])
-            if j < i:
-                out[i] = out[j]
-            elif not self.fixed_classes and counts[self.prob.y[i]] == 1:
+        first = first[same_as.ravel()]
+        by_tree: dict[int, tuple[PNode, list[int]]] = {}
+        for i in np.flatnonzero(first == np.arange(n)).tolist():
+            if not self.fixed_classes and counts[self.prob.y[i]] == 1:
                 out[i] = refit_row(self.full, i, self.fixed_classes)
-            else:
-                out[i] = self.row(i)
-        return out
+                continue
+            tree = self.tree(i)
+            by_tree.setdefault(id(tree), (tree, []))[1].append(i)
+        for tree, rows in by_tree.values():
+            at = np.asarray(rows)
+            out[at] = distributions_without(self.prob, tree, at)
+        return out[first]
 
 
 class _Rows:

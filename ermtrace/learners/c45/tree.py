@@ -60,6 +60,7 @@ class Problem:
     in_average_arr: np.ndarray = field(init=False)
     uniq: list[np.ndarray | None] = field(init=False)  # sorted distinct values (numeric)
     uniq_count: list[np.ndarray | None] = field(init=False)
+    uniq_row: list[np.ndarray | None] = field(init=False)  # the row of a value held once
 
     def __post_init__(self) -> None:
         self.in_average = counts_in_rule(self.nominal, self.n_values, self.n_all)
@@ -74,14 +75,17 @@ class Problem:
         self.in_average_arr = np.asarray(self.in_average, dtype=np.bool_)
         self.uniq = []
         self.uniq_count = []
+        self.uniq_row = []
         for col, nom in zip(self.cols, self.nominal, strict=True):
             if nom:
                 self.uniq.append(None)
                 self.uniq_count.append(None)
+                self.uniq_row.append(None)
             else:
-                u, c = np.unique(col, return_counts=True)
+                u, first, c = np.unique(col, return_index=True, return_counts=True)
                 self.uniq.append(u)
                 self.uniq_count.append(c)
+                self.uniq_row.append(np.where(c == 1, first, -1))
 
     def threshold(self, attr: int, mid: float, without: int = -1) -> float:
         """J48's ``setSplitPoint``: largest training value <= ``mid`` (within 1e-6).
@@ -344,6 +348,61 @@ def distribution(prob: Problem, node: PNode, row: np.ndarray, without: int = -1)
     if eq(total, 0.0):
         return np.zeros(len(node.counts))
     return np.asarray(node.counts) / total
+
+
+def holder(prob: Problem, attr: int, thr: float) -> int:
+    """The training row that alone holds value ``thr`` of ``attr`` (-1: none or several)."""
+    u = prob.uniq[attr]
+    rows = prob.uniq_row[attr]
+    assert u is not None and rows is not None
+    j = int(np.searchsorted(u, thr))
+    if j < len(u) and u[j] == thr:
+        return int(rows[j])
+    return -1
+
+
+def distributions_without(prob: Problem, node: PNode, rows: np.ndarray) -> np.ndarray:
+    """``distribution(prob, node, row i, without=i)`` for every training row i in ``rows``.
+
+    A numeric threshold of the training set minus row i differs from the full set's
+    only when row i alone holds the threshold value; that row is routed on its own.
+    """
+    out = np.zeros((len(rows), prob.n_classes))
+    _fill_without(prob, node, rows, np.arange(len(rows)), out)
+    return out
+
+
+def _fill_without(
+    prob: Problem, node: PNode, rows: np.ndarray, sel: np.ndarray, out: np.ndarray
+) -> None:
+    if len(sel) == 0:
+        return
+    if not node.is_leaf:
+        a = node.attr
+        col = prob.cols[a][rows[sel]]
+        if prob.nominal[a]:
+            branch = col.astype(np.int64)
+        else:
+            branch = np.where(col - node.thr < TOL, 0, 1)
+            h = holder(prob, a, node.thr)
+            if h >= 0:
+                mine = rows[sel] == h
+                if mine.any():
+                    thr = prob.threshold(a, node.mid, without=h)
+                    branch[mine] = 0 if prob.cols[a][h] - thr < TOL else 1
+        stay = branch < 0
+        for k, son in enumerate(node.children):
+            to_son = branch == k
+            if son.is_leaf and eq(son.total, 0.0):
+                stay |= to_son
+            else:
+                _fill_without(prob, son, rows, sel[to_son], out)
+        sel = sel[stay]
+        if len(sel) == 0:
+            return
+    total = node.total
+    if not eq(total, 0.0):
+        out[sel] = np.asarray(node.counts) / total
 
 
 def distributions(prob: Problem, node: PNode, cols: list[np.ndarray]) -> np.ndarray:
