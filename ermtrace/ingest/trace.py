@@ -13,6 +13,7 @@ from __future__ import annotations
 import fnmatch
 import math
 import re
+from array import array
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -97,6 +98,37 @@ def _is_glob(s: str) -> bool:
 def _frame_match(patterns: tuple[str, ...], frame: str) -> bool:
     f = frame.lstrip("/")
     return any(fnmatch.fnmatchcase(f, p.lstrip("/")) for p in patterns)
+
+
+class Samples:
+    """One body's pose samples as typed columns (8 bytes a value, not a Python tuple),
+    so what ingest holds is close to the size of the canonical trace itself."""
+
+    __slots__ = ("log", "norm", "t", "x", "y", "yaw")
+
+    def __init__(self) -> None:
+        self.t, self.log = array("q"), array("q")
+        self.x, self.y, self.yaw, self.norm = array("d"), array("d"), array("d"), array("d")
+
+    def add(self, s: m.PoseSample, log_ns: int) -> None:
+        self.t.append(s.t)
+        self.log.append(log_ns)
+        self.x.append(s.x)
+        self.y.append(s.y)
+        self.yaw.append(s.yaw)
+        self.norm.append(s.quat_norm)
+
+    def extend(self, other: Samples) -> None:
+        for name in self.__slots__:
+            getattr(self, name).extend(getattr(other, name))
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def column(self, name: str) -> np.ndarray:
+        a = getattr(self, name)
+        dtype = np.int64 if a.typecode == "q" else np.float64
+        return np.frombuffer(a, dtype=dtype).copy() if len(a) else np.empty(0, dtype)
 
 
 @dataclass
@@ -221,8 +253,8 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
     topics = source.topics()
     plan = resolve(mapping, topics, path)
     use_header = mapping.stamp == "header"
-    raw: dict[str, list[tuple[int, float, float, float, float, int]]] = defaultdict(list)
-    tf_raw: dict[tuple[str, str], list[tuple[int, float, float, float, float, int]]] = defaultdict(list)
+    raw: dict[str, Samples] = defaultdict(Samples)
+    tf_raw: dict[tuple[str, str], Samples] = defaultdict(Samples)
     action_msgs: list[tuple[int, str]] = []
     twists: list[tuple[int, float, float]] = []
     bumper: list[tuple[int, bool]] = []
@@ -244,7 +276,7 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
             if kind == "pose":
                 rows = raw[names[topic]]
                 for s in m.pose_samples(msg, msgtype, log_ns, use_header):
-                    rows.append((s.t, s.x, s.y, s.yaw, s.quat_norm, log_ns))
+                    rows.add(s, log_ns)
             elif kind == "tf":
                 for s in m.pose_samples(msg, msgtype, log_ns, use_header, parent=tf_parent):
                     frame = (s.frame or "").lstrip("/")
@@ -254,7 +286,7 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
                         name = frame
                     else:
                         continue
-                    tf_raw[(name, s.parent or "")].append((s.t, s.x, s.y, s.yaw, s.quat_norm, log_ns))
+                    tf_raw[(name, s.parent or "")].add(s, log_ns)
             elif kind == "action":
                 action_msgs.append((log_ns, m.string_data(msg)))
             elif kind == "cmd_vel":
@@ -301,8 +333,8 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
 
 
 def _merge_tf(
-    tf_raw: dict[tuple[str, str], list[tuple[int, float, float, float, float, int]]],
-    raw: dict[str, list[tuple[int, float, float, float, float, int]]],
+    tf_raw: dict[tuple[str, str], Samples],
+    raw: dict[str, Samples],
     world_frame: str | None,
     warnings: list[str],
 ) -> str | None:
@@ -338,12 +370,12 @@ def _merge_tf(
 
 
 def poses_frame(
-    raw: dict[str, list[tuple[int, float, float, float, float, int]]],
+    raw: dict[str, Samples],
     mapping: Mapping,
     path: Path,
     warnings: list[str],
 ) -> pd.DataFrame:
-    """Per-object samples ``(stamp, x, y, yaw, quat_norm, log_time)`` → the canonical pose
+    """Per-object samples (stamp, x, y, yaw, quaternion norm, recording time) → the canonical pose
     table, cleaned, with renames applied. A body whose header stamps are all zero (a
     driver that never sets them) is timed by the recording time instead."""
     frames = []
@@ -353,13 +385,13 @@ def poses_frame(
         if name in seen_names and seen_names[name] != raw_name:
             raise InputError(path, f"objects {seen_names[name]!r} and {raw_name!r} both map to {name!r}")
         seen_names[name] = raw_name
-        arr = np.array(rows, dtype=float) if rows else np.empty((0, 6))
-        t_ns = np.array([r[0] for r in rows], dtype=np.int64)
-        log_ns = np.array([r[5] for r in rows], dtype=np.int64)
+        t_ns, log_ns = rows.column("t"), rows.column("log")
         if len(t_ns) and not t_ns.any() and log_ns.any():
             warnings.append(f"{name}: header stamps are all zero; recording times used")
             t_ns = log_ns
-        frames.append(clean_samples(name, t_ns, arr[:, 1], arr[:, 2], arr[:, 3], arr[:, 4], warnings))
+        frames.append(
+            clean_samples(name, t_ns, rows.column("x"), rows.column("y"), rows.column("yaw"), rows.column("norm"), warnings)
+        )
     if not frames:
         return empty_poses()
     return pd.concat(frames, ignore_index=True)
