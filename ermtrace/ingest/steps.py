@@ -109,6 +109,13 @@ def observe(trace: Trace, max_age: float, behaviours: dict[str, str] | None = No
         )
 
     rx, ry, ryaw, rok = at_steps(groups[ROBOT])
+    robot_t = groups[ROBOT]["t_ns"].to_numpy(np.int64)
+    if not rok.any() and (at[-1] < robot_t[0] or at[0] > robot_t[-1]):
+        warnings.append(
+            f"action times ({at[0] / NS:.3f}..{at[-1] / NS:.3f} s) and robot pose times "
+            f"({robot_t[0] / NS:.3f}..{robot_t[-1] / NS:.3f} s) do not overlap: different clocks? "
+            "try stamp = 'log' (recording time for poses)"
+        )
     if (~rok).any():
         warnings.append(
             f"robot: pose missing at {int((~rok).sum())} of {n_steps} steps (no sample within {max_age:g} s); "

@@ -111,3 +111,10 @@ def test_bumper_marks_steps_it_is_active_in() -> None:
     acts["t_ns"] = (acts["t"] * NS).astype(np.int64)
     bumper = [(k * NS // 10, 10 <= k <= 12) for k in range(30)]
     assert mark_interrupted(acts, bumper)["interrupted"].tolist() == [False, True, False]
+
+
+def test_disjoint_clocks_get_a_hint() -> None:
+    tr = trace_of({"robot": [(1000.0, 0, 0, 0), (1001.0, 0, 0, 0)], "a": [(1000.0, 1, 0, 0)]}, [0.0, 1.0])
+    res = observe(tr, max_age=0.2)
+    assert res.observations.empty
+    assert any("do not overlap" in w and "stamp = 'log'" in w for w in res.warnings)
