@@ -63,10 +63,13 @@ def file_digest(path: Path) -> tuple[str, int]:
     for f in files:
         if path.is_dir():
             h.update(str(f.relative_to(path)).encode() + b"\0")
-        with f.open("rb") as fh:
-            while chunk := fh.read(1 << 20):
-                h.update(chunk)
-                size += len(chunk)
+        try:
+            with f.open("rb") as fh:
+                while chunk := fh.read(1 << 20):
+                    h.update(chunk)
+                    size += len(chunk)
+        except OSError as exc:
+            raise InputError(f, f"cannot read: {exc.strerror or exc}") from None
     return h.hexdigest(), size
 
 
