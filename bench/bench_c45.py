@@ -6,7 +6,10 @@ a moving object whose class is a coin flip; all moving), this prints the fast
 ``loo_proba`` time against n literal refits (clone, fit without row i, predict row i)
 and their ratio, plus the largest difference between the two on the rows refitted
 (it must be 0). At 1200 examples n refits take long, so a seeded sample of rows is
-refitted and the mean time per refit multiplied by n ("extrapolated from k").
+refitted and the mean time per refit multiplied by n ("extrapolated from k"). The
+literal refit includes what the generic leave-one-out pays besides fitting (slicing the
+DataFrame, cloning, predicting one row); "vs n x bare fit" compares with n times the
+best time of ``fit`` alone on the full set, a lower bound on any refitting approach.
 
 Fit time is printed next to scikit-learn's DecisionTreeClassifier on the same data
 (action one-hot encoded), best of several runs.
@@ -100,11 +103,11 @@ def main(quick: bool) -> None:
             total = refit_t * n / len(rows)
             note = "" if len(rows) == n else f" (extrapolated from {len(rows)} refits)"
             diff = float(np.abs(np.asarray(fast)[rows] - ref).max())
-            leaves = C45Classifier().fit(X, y).n_leaves_
+            fit_t, model = _timed(lambda X=X, y=y: C45Classifier().fit(X, y), repeat=5)
             print(
-                f"   {kind:<7} n={n:<5} leaves {leaves:<3} fast {fast_t * 1e3:8.1f} ms"
+                f"   {kind:<7} n={n:<5} leaves {model.n_leaves_:<3} fast {fast_t * 1e3:8.1f} ms"
                 f"   refit {total * 1e3:9.1f} ms{note}   ratio {total / fast_t:6.1f}x"
-                f"   max |diff| {diff:.1e}"
+                f"   (vs n x bare fit {fit_t * n / fast_t:5.1f}x)   max |diff| {diff:.1e}"
             )
     print(" fit time, c45 vs scikit-learn DecisionTreeClassifier on the same data:")
     for kind in ("static", "merged"):

@@ -143,7 +143,8 @@ class C45Classifier(ClassifierMixin, BaseEstimator):
         """Class distribution of the leaf each row reaches, columns in ``classes_`` order."""
         check_is_fitted(self, "tree_")
         cols = attribute_columns(X, self.schema_)
-        return distributions(self.problem_, self.tree_, cols)
+        n = len(cols[0]) if cols else len(X)
+        return distributions(self.problem_, self.tree_, cols, n)
 
     def predict(self, X: Any) -> np.ndarray:
         """The most probable class (first in ``classes_`` order on ties, as J48)."""

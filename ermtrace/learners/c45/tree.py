@@ -405,9 +405,8 @@ def _fill_without(
         out[sel] = np.asarray(node.counts) / total
 
 
-def distributions(prob: Problem, node: PNode, cols: list[np.ndarray]) -> np.ndarray:
-    """``distribution`` for every row of ``cols`` (per-attribute arrays), vectorised."""
-    n = len(cols[0]) if cols else 0
+def distributions(prob: Problem, node: PNode, cols: list[np.ndarray], n: int) -> np.ndarray:
+    """``distribution`` for each of ``n`` rows given as per-attribute arrays ``cols``."""
     out = np.zeros((n, prob.n_classes))
     _fill(prob, node, cols, np.arange(n), out)
     return out
