@@ -136,3 +136,25 @@ def test_str_has_j48_header_and_footer() -> None:
 def test_loo_needs_two_rows() -> None:
     with pytest.raises(ValueError, match="two rows"):
         C45Classifier().loo_proba(pd.DataFrame({"d": [1.0]}), ["+"])
+
+
+def test_no_attributes_gives_the_class_frequencies() -> None:
+    model = C45Classifier().fit(pd.DataFrame(index=range(4)), ["a", "b", "a", "a"])
+    np.testing.assert_allclose(model.predict_proba(pd.DataFrame(index=range(2))), [[0.75, 0.25]] * 2)
+
+
+def test_pickles_and_predicts_the_same() -> None:
+    import pickle
+
+    model, X = _action_tree()
+    again = pickle.loads(pickle.dumps(model))
+    np.testing.assert_array_equal(again.predict_proba(X), model.predict_proba(X))
+    assert str(again) == str(model)
+
+
+def test_loo_does_not_change_the_fitted_model() -> None:
+    model, X = _action_tree()
+    before = str(model)
+    y = np.array(["+"] * 6 + ["-"] * 5 + ["+"], dtype=object)
+    model.loo_proba(X.iloc[:6], y[:6])
+    assert str(model) == before
