@@ -92,50 +92,63 @@ def loo_proba_refit(prob: Problem, fixed_classes: bool) -> np.ndarray:
 
 
 class _Route:
-    """Where each row of a node goes in one son's pruned subtree (for raising errors)."""
+    """Where each row of a node goes in one son's pruned subtree (for raising errors).
 
-    __slots__ = ("leaf_counts", "leaf_err", "leaf_of", "tree")
+    Keeps every subtree's error sum as J48's recursion forms it, so removing one row
+    only re-adds the sums on the path from its leaf to the top.
+    """
+
+    __slots__ = ("kids", "leaf_counts", "leaf_node", "leaf_of", "parent", "sums")
 
     def __init__(self, prob: Problem, tree: PNode, idx: np.ndarray) -> None:
-        self.tree = tree
         self.leaf_of = np.full(len(prob.y), -1, np.int64)
-        self.leaf_counts: list[np.ndarray] = []
-        self._walk(prob, tree, idx)
-        self.leaf_err = [leaf_errors(tuple(map(float, c)), prob.cf) for c in self.leaf_counts]
+        self.leaf_counts: list[list[float]] = []
+        self.leaf_node: list[int] = []  # node number of each leaf
+        self.parent: list[int] = []
+        self.kids: list[list[int]] = []
+        self.sums: list[float] = []
+        self._walk(prob, tree, idx, -1)
 
-    def _walk(self, prob: Problem, node: PNode, idx: np.ndarray) -> None:
+    def _walk(self, prob: Problem, node: PNode, idx: np.ndarray, parent: int) -> float:
+        me = len(self.parent)
+        self.parent.append(parent)
+        self.kids.append([])
+        self.sums.append(0.0)
+        if parent >= 0:
+            self.kids[parent].append(me)
         if node.is_leaf:
             self.leaf_of[idx] = len(self.leaf_counts)
-            self.leaf_counts.append(np.bincount(prob.y[idx], minlength=prob.n_classes))
-            return
-        col = prob.cols[node.attr][idx]
-        if prob.nominal[node.attr]:
-            parts = [idx[col == v] for v in range(prob.n_values[node.attr])]
+            counts = list(map(float, np.bincount(prob.y[idx], minlength=prob.n_classes).tolist()))
+            self.leaf_counts.append(counts)
+            self.leaf_node.append(me)
+            total = leaf_errors(tuple(counts), prob.cf)
         else:
-            left = col - node.thr < TOL
-            parts = [idx[left], idx[~left]]
-        for son, part in zip(node.children, parts, strict=True):
-            self._walk(prob, son, part)
+            col = prob.cols[node.attr][idx]
+            if prob.nominal[node.attr]:
+                parts = [idx[col == v] for v in range(prob.n_values[node.attr])]
+            else:
+                left = col - node.thr < TOL
+                parts = [idx[left], idx[~left]]
+            total = 0.0
+            for son, part in zip(node.children, parts, strict=True):
+                total = total + self._walk(prob, son, part, me)
+        self.sums[me] = total
+        return total
 
     def errors_without(self, prob: Problem, row: int) -> float:
         """``getEstimatedErrorsForBranch`` on the node's rows minus ``row``."""
         leaf = int(self.leaf_of[row])
-        counts = self.leaf_counts[leaf].copy()
-        counts[prob.y[row]] -= 1
-        changed = leaf_errors(tuple(map(float, counts)), prob.cf)
-        pos = [0]
-
-        def total(node: PNode) -> float:
-            if node.is_leaf:
-                k = pos[0]
-                pos[0] += 1
-                return changed if k == leaf else self.leaf_err[k]
-            err = 0.0
-            for son in node.children:
-                err = err + total(son)
-            return err
-
-        return total(self.tree)
+        counts = list(self.leaf_counts[leaf])
+        counts[prob.y[row]] -= 1.0
+        node = self.leaf_node[leaf]
+        value = leaf_errors(tuple(counts), prob.cf)
+        up = self.parent[node]
+        while up >= 0:
+            total = 0.0
+            for kid in self.kids[up]:
+                total = total + (value if kid == node else self.sums[kid])
+            node, value, up = up, total, self.parent[up]
+        return value
 
 
 class _NodeInfo:
