@@ -166,8 +166,9 @@ def evaluation_entry(estimate: Any) -> dict[str, Any]:
 def merge_record_entry(record: Any, objects: Iterable[str]) -> dict[str, Any] | None:
     """A ``MergeRecord`` as report data: evaluations, merges with members, groups.
 
-    Each merge lists the original objects on both sides; these are tracked from the
-    merge order, not parsed from ``M(a,b)`` ids (object names may contain commas).
+    Each merge lists the original objects on both sides, as the engine's estimate
+    states them or else tracked from the merge order; never parsed from ``M(a,b)``
+    ids (object names may contain commas).
     """
     if record is None:
         return None
@@ -181,6 +182,9 @@ def merge_record_entry(record: Any, objects: Iterable[str]) -> dict[str, Any] | 
         a, b = (str(p) for p in pair)
         new_id = str(_get(merge, "merged", "new_id", "id"))
         sides = [members.get(a, [a]), members.get(b, [b])]
+        given = [_get(estimate, "members_i"), _get(estimate, "members_j")] if estimate else []
+        if all(g is not None for g in given) and given:
+            sides = [[str(m) for m in g] for g in given]
         members[new_id] = sides[0] + sides[1]
         source = estimate if estimate is not None else merge
         merges.append(

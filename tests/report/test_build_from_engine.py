@@ -1,0 +1,105 @@
+"""Report data built from real engine results (the LEARNING-LOOP on a sample log)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from ermtrace import analysis, evaluation
+from ermtrace.errors import InputError
+from ermtrace.ingest import load
+from ermtrace.learners import make
+from ermtrace.loop import replay
+from ermtrace.report import build, schema
+from ermtrace.report.curves import runs_table
+
+SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs" / "4b4r-parquet.parquet"
+
+
+@pytest.fixture(scope="module")
+def ingested():
+    return load(SAMPLE)
+
+
+@pytest.fixture(scope="module")
+def sets(ingested):
+    return analysis.learning_sets(ingested.observations, ingested.behaviours, False, None)
+
+
+def test_merge_record_entry_matches_the_engine(sets) -> None:
+    result = replay(sets, make("nbc"), ["ERM"], u=15, n=5, keep_models=False)
+    for sl in result.slices:
+        record = sl.record
+        entry = build.merge_record_entry(record, sets.ids)
+        assert entry is not None
+        assert len(entry["evaluations"]) == len(record.evaluations)
+        assert entry["groups"] == record.groups
+        assert [m["pair"] for m in entry["merges"]] == [list(m.pair) for m in record.merges]
+        assert [m["merged"] for m in entry["merges"]] == [m.new_id for m in record.merges]
+        for got, merge in zip(entry["merges"], record.merges, strict=True):
+            assert got["er"] == pytest.approx(merge.estimate.er)
+            assert got["p_i"] == pytest.approx(merge.estimate.p_i)
+            assert sorted(got["members"][0] + got["members"][1]) == sorted(merge.members)
+        for got, est in zip(entry["evaluations"], record.evaluations, strict=True):
+            assert got["passed"] == est.passed and got["failed"] == est.failed
+            assert got["sizes"] == [est.n_i, est.n_j]
+            assert set(got["errors"]) == {f"{a},{b}" for a, b in est.errors}
+
+
+def test_analysis_slices_follow_the_schema(ingested, sets) -> None:
+    ev = evaluation.shipped(ingested.test_set, str(SAMPLE))
+    result = analysis.analyse(sets, "nbc", {}, None, u=15, n=5, evaluation=ev)
+    assert result.strategies == ["NoMerging", "MergeAll", "Oracle", "ERM"]
+    assert result.scored == "static" and result.scored_objects == ["box1", "box2", "box3", "box4"]
+    report = build.build_report(
+        command="analyze", inputs=[], parameters={
+            "learner": "nbc", "learner_params": {}, "u": 15, "n": 5,
+            "strategies": result.strategies, "exclude_interrupted": False},
+        seeds={"analysis": 0, "log": 7},
+        evaluation=ev.report_entry(result.scored, result.scored_objects),
+        ground_truth=True, log=None, slices=result.slices, runs=runs_table(result.runs))
+    assert schema.errors(report) == []
+    nomerging = [s for s in report["slices"] if s["strategy"] == "NoMerging"]
+    assert all(s["purity"] == 1.0 for s in nomerging)
+    mergeall = [s for s in report["slices"] if s["strategy"] == "MergeAll"]
+    assert all(s["purity"] == 0.5 for s in mergeall)  # 4 boxes + 4 robots in one group
+    for s in report["slices"]:
+        boxes = [s["ca"][b] for b in result.scored_objects]
+        assert s["box_average"] == pytest.approx(sum(boxes) / len(boxes))
+
+
+def test_test_file_from_a_log_uses_its_static_objects(tmp_path: Path) -> None:
+    ev = evaluation.load_test_file(SAMPLE)
+    assert ev.source == "file"
+    assert ev.test is not None and len(ev.test) == 4 * 30  # 4 boxes, 30 examples each
+    assert "static objects" in ev.description
+    assert ev.input_entry is not None and ev.input_entry["role"] == "test"
+
+
+def test_test_table_is_checked(tmp_path: Path) -> None:
+    bad = tmp_path / "t.csv"
+    bad.write_text("dist,ang,action,label\n1.0,10,left,+\n1.0,10,jump,-\n")
+    with pytest.raises(InputError, match="unknown action"):
+        evaluation.load_test_file(bad)
+    bad.write_text("dist,ang,action,label\n1.0,10,left,yes\n")
+    with pytest.raises(InputError, match="labels"):
+        evaluation.load_test_file(bad)
+    bad.write_text("dist,ang,action,label\nnan,10,left,+\n")
+    with pytest.raises(InputError, match="non-finite"):
+        evaluation.load_test_file(bad)
+    good = tmp_path / "g.csv"
+    good.write_text("dist,ang,action,label\n1.0,10,left,+\n0.5,-170,right,-\n")
+    ev = evaluation.load_test_file(good)
+    assert len(ev.test) == 2 and ev.input_entry["sha256"]
+    with pytest.raises(InputError, match="not found"):
+        evaluation.load_test_file(tmp_path / "missing.csv")
+
+
+def test_purity() -> None:
+    beh = {"a": "static", "b": "static", "c": "moving"}
+    assert build.purity([["a", "b"], ["c"]], beh) == 1.0
+    assert build.purity([["a", "b", "c"]], beh) == pytest.approx(2 / 3)
+    assert build.purity([["a"], ["b", "c"]], beh) == pytest.approx(2 / 3)
+    assert build.purity([["a", "x"]], beh) is None
+    assert build.purity([["a"]], None) is None
