@@ -12,23 +12,27 @@ test rows, can fall in between, and we route the held-out row with thresholds
 recomputed on the training set without it.)
 
 Removing row i changes the rows of exactly the nodes on i's path in the tree grown
-on all rows. Walking that path from the root: at each node the split choice is
-re-evaluated on the node's rows minus i (for all i at once per node, with numba
-kernels); where it is unchanged (same attribute, same partition of the remaining
-rows) every sibling subtree receives the same rows as before, so its grown,
-collapsed and pruned forms are reused as they are; at the first node where it
-changes, that subtree is regrown from scratch on its rows minus i. Then the
-collapse and prune decisions are redone bottom-up along the path, with the reused
-siblings and the recomputed child; the error of a raised branch is read from the
-rows' cached routes through it (minus i) when its tests are unchanged. Rows whose
-removal leads through the same path with the same class, no change of split, and
-the same cached routes produce the same pruned tree, which is computed once.
+on all rows. At every node the split choice on the node's rows minus i is computed
+for all i at once (one numba kernel per node). Walking i's path from the root: where
+the choice is unchanged (same attribute, same partition of the remaining rows) every
+sibling subtree receives the same rows as before, so its grown, collapsed and pruned
+forms are reused as they are; where it changes, the subtree is regrown on its rows
+minus i (or, once a second fold needs the same new test there, grown once on all the
+node's rows with that test and then treated like the original, row i's branch
+recomputed). Collapse and prune decisions are then redone bottom-up along the path
+with the reused siblings and the recomputed child; the error of a raised branch is
+read from cached routes of the node's rows through it, minus row i, re-adding only
+the sums on row i's leaf path. Folds with the same path, class of the removed row,
+unchanged choices and leaves in the cached routes produce the same pruned tree, which
+is computed once; exact duplicate rows share their fold outright.
 
 A class held by a single row (when the classes come from ``np.unique(y)``, so the
 fold has one class fewer and J48's ``minSplit`` changes) is handled by a literal refit.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -84,11 +88,6 @@ def refit_row(prob: Problem, i: int, fixed_classes: bool) -> np.ndarray:
     out = np.zeros(prob.n_classes)
     out[present] = distribution(fold, tree, row)
     return out
-
-
-def loo_proba_refit(prob: Problem, fixed_classes: bool) -> np.ndarray:
-    """Leave-one-out by n literal refits (the reference the fast path must equal)."""
-    return np.array([refit_row(prob, i, fixed_classes) for i in range(len(prob.y))])
 
 
 class _Route:
@@ -173,9 +172,7 @@ class FastLOO:
         self.full = prob
         n = len(prob.y)
         # Every fold is a fit on n - 1 rows with the same classes.
-        self.prob = fold_problem(prob, np.arange(n), prob.n_classes, prob.y)
-        self.prob.n_all = n - 1
-        self.prob.__post_init__()
+        self.prob = replace(prob, n_all=n - 1)
         self.root = grow(self.prob, np.arange(n))
         self.info: dict[int, _NodeInfo] = {}
         self.leaf_at = np.zeros(n, np.int64)
