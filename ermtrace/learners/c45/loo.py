@@ -43,6 +43,7 @@ from ermtrace.learners.c45.tree import (
     PNode,
     Problem,
     decide,
+    deep_recursion,
     distribution,
     distributions_without,
     finish,
@@ -434,4 +435,5 @@ def loo_proba(prob: Problem, fixed_classes: bool = True) -> np.ndarray:
     """
     if len(prob.y) < 2:
         raise ValueError("leave-one-out needs at least two rows")
-    return FastLOO(prob, fixed_classes).all()
+    with deep_recursion(len(prob.y)):
+        return FastLOO(prob, fixed_classes).all()

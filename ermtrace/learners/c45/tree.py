@@ -18,7 +18,9 @@ Grown nodes are ``GNode``; the pruned result is an immutable tree of ``PNode``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -316,10 +318,23 @@ def branch_errors(prob: Problem, node: PNode, idx: np.ndarray) -> float:
     return err
 
 
+@contextmanager
+def deep_recursion(n_rows: int) -> Iterator[None]:
+    """Allow recursion as deep as a tree on ``n_rows`` rows can be (one row per level in
+    the worst case); the tree code recurses once or twice per level."""
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, 4 * n_rows + 1000))
+    try:
+        yield
+    finally:
+        sys.setrecursionlimit(old)
+
+
 def fit_tree(prob: Problem) -> PNode:
     """The tree J48 builds on the whole of ``prob``."""
-    root = grow(prob, np.arange(len(prob.y)))
-    return pruned(prob, root)
+    with deep_recursion(len(prob.y)):
+        root = grow(prob, np.arange(len(prob.y)))
+        return pruned(prob, root)
 
 
 def distribution(prob: Problem, node: PNode, row: np.ndarray, without: int = -1) -> np.ndarray:
