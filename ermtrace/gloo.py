@@ -97,6 +97,12 @@ class KFoldCV:
         return f"{self.k}-fold (seed {self.seed})"
 
 
+def _fast_sklearn():
+    import sklearn
+
+    return sklearn.config_context(assume_finite=True, skip_parameter_validation=True)
+
+
 def take_rows(Z: Any, rows: np.ndarray) -> Any:
     return Z.iloc[rows] if isinstance(Z, pd.DataFrame) else Z[rows]
 
@@ -219,12 +225,19 @@ class Runtime:
         order = np.argsort(folds, kind="stable")
         bounds = np.flatnonzero(np.diff(folds[order])) + 1
         all_rows = np.arange(n)
-        for rows in np.split(order, bounds):
+        for k, rows in enumerate(np.split(order, bounds)):
             keep = np.ones(n, dtype=bool)
             keep[rows] = False
             train = all_rows[keep]
-            model = self.fit(take_rows(Z, train), y[train], yi[train])
-            e[rows] = self.errors(model, take_rows(Z, rows), yi[rows])
+            if k == 0:
+                # the first fit and prediction validate parameters and every row ...
+                model = self.fit(take_rows(Z, train), y[train], yi[train])
+                e[rows] = self.errors(model, take_rows(Z, rows), yi[rows])
+                continue
+            # ... so the other refits skip scikit-learn's repeated checks (same numbers)
+            with _fast_sklearn():
+                model = self.fit(take_rows(Z, train), y[train], yi[train])
+                e[rows] = self.errors(model, take_rows(Z, rows), yi[rows])
         return e
 
 
