@@ -13,8 +13,9 @@ import typer
 from ermtrace.errors import InputError
 
 
-def read_table(path: Path):
-    """A CSV or Parquet table (by suffix; else sniffed: Parquet magic, else CSV)."""
+def read_table(path: Path, object_column: str = "object"):
+    """A CSV or Parquet table (by suffix; else sniffed: Parquet magic, else CSV).
+    The object column of a CSV is read as text (ids like ``007`` stay as written)."""
     import pandas as pd
 
     if not path.exists():
@@ -30,7 +31,7 @@ def read_table(path: Path):
     try:
         if suffix in (".parquet", ".pq") or magic == b"PAR1":
             return pd.read_parquet(path)
-        return pd.read_csv(path, dtype={"object": str})
+        return pd.read_csv(path, dtype={object_column: str})
     except Exception as exc:
         kind = "Parquet" if (suffix in (".parquet", ".pq") or magic == b"PAR1") else "CSV"
         raise InputError(path, f"cannot read as {kind}: {exc}") from None
@@ -78,7 +79,7 @@ def run_merge(
         raise InputError(None, f"--n must be >= 0, got {n}")
     if gloo_folds is not None and gloo_folds < 2:
         raise InputError(None, f"--gloo-folds must be >= 2, got {gloo_folds}")
-    table = read_table(sets_path)
+    table = read_table(sets_path, object_column)
     try:
         sets = LearningSets.from_table(table, object_column=object_column, label_column=label_column)
     except ValueError as exc:
