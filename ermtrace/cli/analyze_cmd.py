@@ -165,6 +165,7 @@ def _run_log_command(
         runs=runs,
     )
     curves = mean_curves(runs)
+    _check_report(report)
     write_report_folder(out, report, curves, runs, render_html(report), force=force)
     if not quiet:
         typer.echo(f"{log}: {len(sets)} objects, {sets.n_actions()} steps, learner {learner}; "
@@ -282,6 +283,7 @@ def sweep(
         runs=runs,
         repetitions=repetitions_data,
     )
+    _check_report(report)
     write_report_folder(out, report, mean_curves(runs), runs, render_html(report), force=force)
     if not quiet:
         typer.echo(f"{outcome.computed} repetitions computed, "
@@ -324,8 +326,20 @@ def _int_or_none(value: Any) -> int | None:
 
 
 def _jsonable(value: Any) -> Any:
-    """Metadata as strict JSON data (unknown types become strings)."""
-    return json.loads(json.dumps(value, default=str, allow_nan=True).replace("NaN", "null"))
+    """Metadata as JSON data: unknown types (numpy scalars, paths...) become strings;
+    NaN and infinities become null when the report is written."""
+    return json.loads(json.dumps(value, default=str))
+
+
+def _check_report(report: dict[str, Any]) -> None:
+    """Refuse to write a report that breaks its own schema (a bug, not bad input)."""
+    from ermtrace.errors import AnalysisError
+    from ermtrace.report import schema
+    from ermtrace.report.writer import dumps_json
+
+    problems = schema.errors(json.loads(dumps_json(report)))
+    if problems:
+        raise AnalysisError(f"internal error: the report breaks its schema: {problems[0]}")
 
 
 def _mapping_dict(mapping: Any) -> dict[str, Any]:

@@ -64,3 +64,18 @@ def test_screenshot_shows_the_curves(tmp_path: Path) -> None:
         target = np.array(rgb) / 255.0
         close = np.all(np.abs(pixels - target) < 0.04, axis=-1).sum()
         assert close > 50, f"no plotted pixels of colour {rgb}"
+
+
+def test_real_analysis_report_opens(tmp_path: Path) -> None:
+    from ermtrace.cli.analyze_cmd import analyze
+
+    sample = Path(__file__).resolve().parents[2] / "sample_logs" / "4b4r-parquet.parquet"
+    out = tmp_path / "rep"
+    analyze(log=sample, learner="nbc", learner_param=None, u=15, n=5, strategy=None,
+            map_file=None, test=None, out=out, force=False, jobs=1, seed=0,
+            exclude_interrupted=False, quiet=True, json_out=False)
+    done = chromium(tmp_path, out / "report.html", "--dump-dom")
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert 'class="plot curves-plot"' in done.stdout
+    assert done.stdout.count('class="plot merge-tree"') == 2
+    assert [line for line in done.stderr.splitlines() if ":CONSOLE" in line] == []
