@@ -109,6 +109,8 @@ def curves_svg(curve_records: Sequence[Mapping[str, Any]], title: str, salt: str
         if len(band):
             ax.fill_between(band["actions"], band["ci_low"], band["ci_high"], color=colour,
                             alpha=0.18, linewidth=0)
+    low, high = ax.get_ylim()  # accuracy lives in [0, 1]; a t band may poke out
+    ax.set_ylim(max(low, -0.01), min(high, 1.01))
     ax.set_xlabel("actions")
     ax.set_ylabel("classification accuracy")
     ax.set_title(_plain(title), fontsize=11)
@@ -387,10 +389,11 @@ def _curves_section(report: Mapping[str, Any]) -> str:
                                num=True))
         rows.append(row)
     table = _table(["actions", *strategies], rows, css="curves-table")
+    open_attr = " open" if report["command"] in ("compare", "sweep") else ""
     return (
         f"<section id='curves'><h2>Learning curves</h2><p class='note'>{note} "
         f"Evaluation: {esc(report['evaluation']['description'])}</p>{svg}"
-        f"<details><summary>Table of the curves</summary>{table}</details></section>"
+        f"<details{open_attr}><summary>Table of the curves</summary>{table}</details></section>"
     )
 
 
