@@ -9,7 +9,7 @@ import pandas as pd
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.validation import check_is_fitted
 
-from ermtrace.learners._tabular import Schema, encode, encode_labels, infer_schema
+from ermtrace.learners._tabular import Column, Schema, encode, encode_labels, infer_schema
 from ermtrace.learners.c45 import render
 from ermtrace.learners.c45.stats import java_float
 from ermtrace.learners.c45.tree import PNode, Problem, distributions, fit_tree
@@ -60,6 +60,32 @@ def _fast_columns(X: Any, schema: Schema) -> list[np.ndarray] | None:
     return cols
 
 
+def _read_training_frame(X: Any) -> tuple[Schema, list[np.ndarray]] | None:
+    """Schema and columns of a training frame of float and Categorical columns in one
+    pass (what ``infer_schema`` + ``attribute_columns`` give); None for anything else."""
+    if not isinstance(X, pd.DataFrame) or X.shape[0] == 0 or not X.columns.is_unique:
+        return None
+    columns: list[Column] = []
+    cols: list[np.ndarray] = []
+    for name, series in X.items():
+        dtype = series.dtype
+        if isinstance(dtype, pd.CategoricalDtype):
+            codes = series.cat.codes.to_numpy()
+            if (codes < 0).any():
+                return None
+            columns.append(Column(name, "nominal", tuple(dtype.categories)))
+            cols.append(codes.astype(np.int64))
+        elif dtype.kind in "fiu":
+            values = series.to_numpy(dtype=np.float64)
+            if not np.isfinite(values).all():
+                return None
+            columns.append(Column(name, "continuous"))
+            cols.append(np.ascontiguousarray(values))
+        else:
+            return None
+    return Schema(tuple(columns), True), cols
+
+
 def _is_categorical(y: Any) -> bool:
     """Whether y's class list is declared (Categorical) rather than read from its values."""
     return isinstance(getattr(y, "dtype", None), pd.CategoricalDtype)
@@ -105,8 +131,12 @@ class C45Classifier(ClassifierMixin, BaseEstimator):
     def _problem(self, X: Any, y: Any) -> tuple[Schema, np.ndarray, Problem]:
         """Validate the training set and turn it into arrays."""
         self._check_params()
-        schema = infer_schema(X)
-        cols = attribute_columns(X, schema)
+        read = _read_training_frame(X)
+        if read is None:
+            schema = infer_schema(X)
+            cols = attribute_columns(X, schema)
+        else:
+            schema, cols = read
         n = len(cols[0]) if cols else int(np.asarray(X).shape[0])
         classes, codes = encode_labels(y, n)
         prob = Problem(
