@@ -134,6 +134,12 @@ class LoopResult:
         }
 
 
+def _cost(strategy: Strategy, actions: int) -> float:
+    """Rough relative cost of a task, only to schedule the heavy ones first."""
+    heavy = getattr(strategy, "name", "") == "ERM"
+    return float(actions) ** 2 * (100.0 if heavy else 1.0)
+
+
 def run_slice(
     sets: LearningSets,
     actions: int,
@@ -219,10 +225,16 @@ def replay(
     else:
         from joblib import Parallel, delayed
 
-        results = Parallel(n_jobs=n_jobs, backend="loky")(
-            delayed(run_slice)(cut, a, st, learner, n, table, nxt, keep_models, label_column)
-            for cut, a, st, nxt in tasks
+        # heaviest first (ERM's cost grows with the square of the set sizes), one task
+        # per dispatch, then back to task order: the results do not depend on it
+        order = sorted(range(len(tasks)), key=lambda k: -_cost(tasks[k][2], tasks[k][1]))
+        done = Parallel(n_jobs=n_jobs, backend="loky", batch_size=1)(
+            delayed(run_slice)(tasks[k][0], tasks[k][1], tasks[k][2], learner, n, table, tasks[k][3], keep_models, label_column)
+            for k in order
         )
+        results = [None] * len(tasks)
+        for k, r in zip(order, done, strict=True):
+            results[k] = r
     gloo = KFoldCV(gloo_folds, seed).describe() if gloo_folds else "leave-one-out"
     return LoopResult(
         u=u,
