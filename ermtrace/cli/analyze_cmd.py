@@ -118,6 +118,8 @@ def _run_log_command(
     out = out or Path(f"{_safe_stem(log)}-{'report' if command == 'analyze' else 'compare'}")
     check_target(out, force)
     params = _learner_params(learner_param)
+    _check_learner(learner, params)
+    analysis.applicable_strategies(strategy, ground_truth=True)  # names, before any work
     mapping = build_mapping(map_file) if map_file else None
     ingested = load(log, mapping)
     sets = analysis.learning_sets(ingested.observations, ingested.behaviours,
@@ -128,7 +130,7 @@ def _run_log_command(
         ev = evaluation.shipped(ingested.test_set, str(log))
     else:
         ev = evaluation.prequential(u)
-    behaviours = ingested.behaviours
+    behaviours = {o: b for o, b in sets.behaviours().items() if b is not None}
     result = analysis.analyse(sets, learner, params, strategy, u, n, ev, seed=seed,
                               n_jobs=jobs)
     runs = runs_table(result.runs)
@@ -140,7 +142,7 @@ def _run_log_command(
         inputs.append(input_entry(map_file, "mapping", "toml"))
     if ev.input_entry is not None:
         inputs.append(ev.input_entry)
-    ground_truth = bool(behaviours) and all(behaviours.get(o) for o in sets.ids)
+    ground_truth = all(behaviours.get(o) for o in sets.ids)
     report = build_report(
         command=command,
         inputs=inputs,
@@ -214,6 +216,11 @@ def sweep(
     if (scenario is None) == (logs is None):
         raise InputError(None, "give either --scenario or --logs FOLDER")
     params = _learner_params(learner_param)
+    _check_learner(learner, params)
+    if strategy:
+        from ermtrace.analysis import applicable_strategies
+
+        applicable_strategies(strategy, ground_truth=True)
     if scenario is not None:
         _check_scenario(scenario)
     log_files = sweep_mod.logs_in(logs) if logs is not None else []
@@ -300,6 +307,16 @@ def _learner_params(items: list[str] | None) -> dict[str, Any]:
     try:
         return parse_params(items or [])
     except LearnerError as exc:
+        raise InputError(None, str(exc)) from None
+
+
+def _check_learner(name: str, params: dict[str, Any]) -> None:
+    """An unknown learner or parameter is bad input, found before reading any log."""
+    from ermtrace.learners import make
+
+    try:
+        make(name, **params)
+    except ValueError as exc:
         raise InputError(None, str(exc)) from None
 
 

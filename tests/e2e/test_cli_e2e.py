@@ -207,6 +207,13 @@ def test_bad_input_exits_2_with_one_line(tmp_path: Path) -> None:
                     "--out", tmp_path / "r3")
     assert done.returncode == 2 and "Bogus" in done.stderr
 
+    done = ermtrace("analyze", SAMPLES / SAMPLE_LOGS["csv"], "--learner", "bogus",
+                    "--out", tmp_path / "r5")
+    assert done.returncode == 2 and "unknown learner" in done.stderr
+    done = ermtrace("analyze", SAMPLES / SAMPLE_LOGS["csv"], "--u", "500", "--out", tmp_path / "r6")
+    assert done.returncode == 2 and "fewer than u = 500" in done.stderr
+    assert not any((tmp_path / f"r{k}").exists() for k in range(2, 7))
+
     done = ermtrace("sweep", "--scenario", "9Z", "--out", tmp_path / "r4")
     assert done.returncode == 2 and done.stderr.count("\n") == 1
 
