@@ -56,6 +56,50 @@ def test_loo_equals_refit_on_larger_sets(data: tuple[pd.DataFrame, np.ndarray]) 
     _check(C45Classifier(), X, y)
 
 
+@st.composite
+def mixed_sets(draw: st.DrawFn) -> tuple[pd.DataFrame, np.ndarray]:
+    """1-3 numeric attributes (often from small value pools), 0-2 nominal ones with 2-5
+    declared values (sometimes one unused), 2-3 classes."""
+    n = draw(st.integers(3, 70))
+    cols: dict[str, object] = {}
+    for a in range(draw(st.integers(1, 3))):
+        pool = draw(st.sampled_from([0, 3, 8]))
+        if pool:
+            values = draw(st.lists(st.integers(-50, 50), min_size=pool, max_size=pool))
+            cols[f"x{a}"] = [values[draw(st.integers(0, pool - 1))] / 10 for _ in range(n)]
+        else:
+            cols[f"x{a}"] = draw(st.lists(st.integers(-500, 500), min_size=n, max_size=n))
+            cols[f"x{a}"] = [v / 100 for v in cols[f"x{a}"]]
+    for a in range(draw(st.integers(0, 2))):
+        declared = [f"v{j}" for j in range(draw(st.integers(2, 5)))]
+        used = declared[: draw(st.integers(1, len(declared)))]
+        picks = draw(st.lists(st.sampled_from(used), min_size=n, max_size=n))
+        cols[f"n{a}"] = pd.Categorical(picks, categories=declared)
+    X = pd.DataFrame(cols)
+    classes = ["a", "b", "c"][: draw(st.integers(2, 3))]
+    noise = draw(st.lists(st.sampled_from(classes), min_size=n, max_size=n))
+    # Mostly a learnable rule (so trees have structure), with some rows drawn at random.
+    x0 = X["x0"].to_numpy()
+    rule = (x0 > np.median(x0)).astype(int)
+    if "n0" in X:
+        rule = rule + X["n0"].cat.codes.to_numpy()
+    keep = draw(st.lists(st.booleans(), min_size=n, max_size=n))
+    y = np.array(
+        [classes[r % len(classes)] if k else z for r, k, z in zip(rule, keep, noise, strict=True)],
+        dtype=object,
+    )
+    return X, y
+
+
+@settings(max_examples=40)
+@given(mixed_sets(), _options)
+def test_loo_equals_refit_on_mixed_attributes(
+    data: tuple[pd.DataFrame, np.ndarray], options: dict
+) -> None:
+    X, y = data
+    _check(C45Classifier(**options), X, y)
+
+
 def _robot(n: int, seed: int, noise: float) -> tuple[pd.DataFrame, np.ndarray]:
     rng = np.random.default_rng(seed)
     ang = np.round(rng.uniform(-179.99, 180.0, n), 2)
