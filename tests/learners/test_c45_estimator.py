@@ -158,3 +158,18 @@ def test_loo_does_not_change_the_fitted_model() -> None:
     y = np.array(["+"] * 6 + ["-"] * 5 + ["+"], dtype=object)
     model.loo_proba(X.iloc[:6], y[:6])
     assert str(model) == before
+
+
+def test_add_errs_cases() -> None:
+    from ermtrace.learners.c45.stats import add_errs
+
+    assert add_errs(6.0, 0.0, 0.25) == pytest.approx(6 * (1 - 0.25 ** (1 / 6)), abs=1e-15)
+    base = 6 * (1 - 0.25 ** (1 / 6))
+    assert add_errs(6.0, 0.5, 0.25) == pytest.approx(base + 0.5 * (add_errs(6.0, 1.0, 0.25) - base))
+    assert add_errs(2.0, 1.6, 0.25) == pytest.approx(0.4)  # e + 0.5 >= N: N - e
+    z = 0.6744897501960817  # Phi^-1(0.75)
+    n, e = 20.0, 3.0
+    f = (e + 0.5) / n
+    r = (f + z * z / (2 * n) + z * np.sqrt(f / n - f * f / n + z * z / (4 * n * n))) / (1 + z * z / n)
+    assert add_errs(n, e, 0.25) == pytest.approx(r * n - e, abs=1e-12)
+    assert add_errs(20.0, 3.0, 0.6) == 0.0  # CF above 0.5: no correction, as Weka

@@ -16,17 +16,11 @@ import numpy as np
 from scipy.special import ndtri
 
 TOL = 1e-6  # weka.core.Utils.SMALL
-LOG2 = math.log(2.0)
 
 
 def eq(a: float, b: float) -> bool:
     """``Utils.eq``: equal within 1e-6."""
     return a - b < TOL and b - a < TOL
-
-
-def gr(a: float, b: float) -> bool:
-    """``Utils.gr``: greater by more than 1e-6."""
-    return a - b > TOL
 
 
 def sm(a: float, b: float) -> bool:
@@ -37,11 +31,6 @@ def sm(a: float, b: float) -> bool:
 def sm_or_eq(a: float, b: float) -> bool:
     """``Utils.smOrEq``."""
     return a - b < TOL
-
-
-def gr_or_eq(a: float, b: float) -> bool:
-    """``Utils.grOrEq``."""
-    return b - a < TOL
 
 
 def java_float(x: float) -> float:
@@ -90,12 +79,3 @@ def num_incorrect(counts: list[float] | np.ndarray) -> float:
     """Training errors of a leaf predicting its majority class."""
     total = float(sum(counts))
     return total - float(counts[max_class(counts)])
-
-
-def estimated_errors(counts: list[float] | np.ndarray, cf: float) -> float:
-    """``getEstimatedErrorsForDistribution``: pessimistic error count of a leaf."""
-    total = float(sum(counts))
-    if eq(total, 0.0):
-        return 0.0
-    wrong = total - float(counts[max_class(counts)])
-    return wrong + add_errs(total, wrong, cf)
