@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib import image
-from report_helpers import HOSTILE, sample_report
+from .report_helpers import HOSTILE, sample_report
 
 from ermtrace.report import html
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from report_helpers import HOSTILE, sample_report
+from .report_helpers import HOSTILE, sample_report
 from scipy import stats
 
 from ermtrace.errors import InputError
