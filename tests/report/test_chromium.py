@@ -10,9 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib import image
-from .report_helpers import HOSTILE, sample_report
 
 from ermtrace.report import html
+
+from .report_helpers import HOSTILE, sample_report
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 pytestmark = pytest.mark.skipif(

@@ -10,12 +10,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from .report_helpers import HOSTILE, sample_report
 from scipy import stats
 
 from ermtrace.errors import InputError
 from ermtrace.report import html, schema, writer
 from ermtrace.report.curves import mean_curves, runs_table, t_interval
+
+from .report_helpers import HOSTILE, sample_report
 
 
 def test_sample_report_follows_schema() -> None:
