@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -32,11 +33,12 @@ but errors; `--json` prints a machine-readable summary on stdout (`report`,
 """
 
 
-def _click(app: typer.Typer):  # noqa: ANN202 - a click Group
+def _click(app: typer.Typer) -> Any:
+    """The click Group typer builds for ``app``."""
     return typer.main.get_command(app)
 
 
-def _param_rows(command) -> list[str]:  # noqa: ANN001
+def _param_rows(command: Any) -> list[str]:
     rows = []
     for param in command.params:
         if param.name == "help":
@@ -49,10 +51,7 @@ def _param_rows(command) -> list[str]:  # noqa: ANN001
             kind = "flag" if getattr(param, "is_flag", False) else "option"
         default = param.default
         empty = default is None or default is False or default in ((), [])
-        if callable(default) or empty or kind == "argument":
-            shown = ""
-        else:
-            shown = f"`{default}`"
+        shown = "" if callable(default) or empty or kind == "argument" else f"`{default}`"
         if getattr(param, "multiple", False):
             kind += ", repeatable"
         text = " ".join((getattr(param, "help", None) or "").split()).replace("|", "\\|")
@@ -60,7 +59,7 @@ def _param_rows(command) -> list[str]:  # noqa: ANN001
     return rows
 
 
-def _section(tool: str, name: str | None, command) -> list[str]:  # noqa: ANN001
+def _section(tool: str, name: str | None, command: Any) -> list[str]:
     title = f"{tool} {name}" if name else tool
     out = [f"### `{title}`", ""]
     doc = (command.help or "").strip()
