@@ -124,3 +124,42 @@ def test_sweep_cli_report(tmp_path: Path) -> None:
     assert all(c["ci_low"] is not None for c in report["curves"] if c["ca_sd"])
     page = (out / "report.html").read_text()
     assert "95% confidence interval" in page and "class='plot curves-plot'" in page
+
+
+def test_killed_sweep_process_resumes(tmp_path: Path) -> None:
+    """A real `ermtrace sweep` killed (SIGKILL) after its first repetition is cached,
+    then run again: it computes only the rest and ends with the uninterrupted result."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cache, out = tmp_path / "cache", tmp_path / "sw"
+    args = [sys.executable, "-m", "ermtrace.cli.main", "sweep", "--scenario", "4B4R",
+            "--repetitions", "4", "--actions", "20", "--learner", "nbc", "--u", "5",
+            "--seed", "40", "--cache", str(cache), "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 300
+    while not list(cache.rglob("*.json")) and proc.poll() is None:
+        assert time.monotonic() < deadline, "the sweep never cached a repetition"
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    cached = list(cache.rglob("*.json"))
+    assert 1 <= len(cached) < 4, "the sweep finished before it could be killed"
+    assert not out.exists()  # no report from a killed sweep
+    for entry in cached:  # whatever was cached is complete JSON
+        assert json.loads(entry.read_text())["key"] == entry.stem
+    done = subprocess.run([*args[:-1], "--json"], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    resumed = json.loads((out / "report.json").read_text())
+    spec = sweep.SweepSpec(learner="nbc", u=5, scenario="4B4R", actions=20, repetitions=4,
+                           seed=40)
+    reference = sweep.run_sweep(spec, cache_dir=None, progress=False)
+    from ermtrace.report.curves import curves_records, mean_curves, runs_table
+
+    assert resumed["curves"] == curves_records(mean_curves(runs_table(reference.runs_rows())))
+    assert [r["final_groups"] for r in resumed["repetitions"]] == [
+        r["final_groups"] for r in reference.results]
+    assert len(list(cache.rglob("*.json"))) == 4
