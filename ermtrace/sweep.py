@@ -32,6 +32,22 @@ CACHE_FORMAT = 1
 LOG_SUFFIXES = (".mcap", ".bag", ".db3", ".csv", ".parquet")
 
 
+def scenario_from_name(name: str) -> Any:
+    """A simgen scenario: the paper's (``4B8R``...) or any ``<boxes>B[<robots>R]`` mix."""
+    import re
+
+    from simgen.scenarios import PAPER_SCENARIOS, builtin, from_counts
+
+    key = name.strip().upper()
+    if key in PAPER_SCENARIOS:
+        return builtin(key)
+    match = re.fullmatch(r"(\d+)B(?:(\d+)R)?", key)
+    if match is None:
+        raise InputError(None, f"unknown scenario {name!r}: use {', '.join(PAPER_SCENARIOS)} "
+                               "or <boxes>B<robots>R such as 3B6R")
+    return from_counts(int(match.group(1)), int(match.group(2) or 0))
+
+
 def default_cache_dir() -> Path:
     """``$XDG_CACHE_HOME/ermtrace/sweep`` (``~/.cache/ermtrace/sweep`` by default)."""
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
@@ -199,9 +215,8 @@ def run_repetition(task: Mapping[str, Any]) -> dict[str, Any]:
     source = task["source"]
     if source["kind"] == "simgen":
         from simgen.run import simulate
-        from simgen.scenarios import builtin
 
-        run = simulate(builtin(source["scenario"]), actions=int(source["actions"]),
+        run = simulate(scenario_from_name(source["scenario"]), actions=int(source["actions"]),
                        seed=int(source["seed"]), pose_rate_hz=None, testgrid=True)
         behaviours = dict(run.metadata.get("behaviours") or {}) or None
         sets = analysis.learning_sets(run.observations, behaviours, task["exclude_interrupted"],

@@ -179,7 +179,7 @@ def _run_log_command(
 
 
 def sweep(
-    scenario: Annotated[str | None, typer.Option("--scenario", help="simgen scenario (1B, 2B, 4B, 4B4R, 4B8R).")] = None,
+    scenario: Annotated[str | None, typer.Option("--scenario", help="simgen scenario: the paper's 1B, 2B, 4B, 4B4R, 4B8R, or any <boxes>B<robots>R such as 3B6R.")] = None,
     repetitions: Annotated[int, typer.Option("--repetitions", "-r", min=1, help="simgen runs (seeds seed, seed+1, ...).")] = 100,
     actions: Annotated[int, typer.Option("--actions", min=1, help="Actions per simgen run.")] = 100,
     logs: Annotated[Path | None, typer.Option("--logs", help="A folder of logs instead of simgen runs (one repetition per log).")] = None,
@@ -321,9 +321,9 @@ def _check_learner(name: str, params: dict[str, Any]) -> None:
 
 
 def _check_scenario(name: str) -> None:
-    from simgen.scenarios import builtin
+    from ermtrace.sweep import scenario_from_name
 
-    builtin(name)  # raises InputError for an unknown scenario
+    scenario_from_name(name)  # raises InputError for an unknown scenario or one that cannot fit
 
 
 def _safe(text: str) -> str:
