@@ -410,10 +410,29 @@ def _print_summary(report: dict[str, Any], out: Path, quiet: bool, json_out: boo
                 row.append("–" if p is None else f"{p:.2f}")
             table.add_row(*row)
         console.print(table)
+    repetitions = report.get("repetitions") or []
+    if repetitions:
+        table = Table(title=f"final groups over {len(repetitions)} repetitions")
+        table.add_column("strategy")
+        table.add_column("mean groups", justify="right")
+        table.add_column("mean purity", justify="right")
+        from ermtrace.report.curves import strategy_sort_key
+
+        names = sorted({k for r in repetitions for k in r["final_groups"]}, key=strategy_sort_key)
+        for strategy in names:
+            counts = [len(r["final_groups"][strategy]) for r in repetitions
+                      if strategy in r["final_groups"]]
+            purities = [p for r in repetitions
+                        if (p := (r.get("final_purity") or {}).get(strategy)) is not None]
+            table.add_row(strategy, f"{sum(counts) / len(counts):.2f}",
+                          f"{sum(purities) / len(purities):.3f}" if purities else "–")
+        console.print(table)
     curves = report["curves"]
     if curves:
         strategies = list(dict.fromkeys(c["strategy"] for c in curves))
-        table = Table(title=f"CA per slice ({report['evaluation']['source']})")
+        spread = (", mean ± 95% CI half-width"
+                  if any(c["ci_low"] is not None for c in curves) else "")
+        table = Table(title=f"CA per slice ({report['evaluation']['source']}{spread})")
         table.add_column("actions", justify="right")
         for strategy in strategies:
             table.add_column(strategy, justify="right")

@@ -474,6 +474,21 @@ def _merge_trees_section(report: Mapping[str, Any]) -> str:
                    css="merge-table")
             if rows else "<p class='note'>No pair passed the criteria: no merge.</p>"
         )
+        pair_rows = [
+            [_td(name(e["pair"][0])), _td(name(e["pair"][1])),
+             _td(f"{e['sizes'][0]} + {e['sizes'][1]}", num=True), _td(fmt(e["er"]), num=True),
+             _td(fmt(e["p_i"]), num=True), _td(fmt(e["p_j"]), num=True),
+             _td("candidate" if e["passed"] else f"failed {esc(e['failed'])}")]
+            for e in evaluations
+        ]
+        if pair_rows:
+            table += (
+                f"<details class='pairs'><summary>All {len(pair_rows)} evaluated pairs, in "
+                "order</summary>"
+                + _table(["object i", "object j", "examples", "ER", "p_i", "p_j", "result"],
+                         pair_rows, css="pairs-table")
+                + "</details>"
+            )
         open_attr = " open" if s["actions"] == last_actions else ""
         parts.append(
             f"<details class='slice'{open_attr}><summary>{esc(s['strategy'])}, after "
