@@ -297,8 +297,11 @@ def dask_runner(address: str) -> Runner:
         except (OSError, TimeoutError) as exc:
             raise InputError(None, f"cannot reach Dask scheduler {address}: {exc}") from None
         try:
-            futures = [client.submit(_with_task, task, key=f"ermtrace-rep-{task_key(task)}",
-                                     pure=False) for task in todo]
+            # The repetition is in the Dask key too: two identical logs in one folder are
+            # two repetitions, not one task.
+            futures = [client.submit(_with_task, task, pure=False,
+                                     key=f"ermtrace-rep{task['repetition']}-{task_key(task)}")
+                       for task in todo]
             for future in as_completed(futures, loop=client.loop):
                 yield future.result()
         finally:
