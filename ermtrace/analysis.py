@@ -2,8 +2,8 @@
 
 Shared by ``analyze``, ``compare`` and each repetition of ``sweep``, so all three
 compute the same numbers the same way. It replays the LEARNING-LOOP
-(``ermtrace.loop.replay``), then turns each slice into report data; with
-prequential evaluation it scores each slice's models on the next u steps itself.
+(``ermtrace.loop.replay``, which also scores: a test set, or prequentially the
+next u steps), then turns each slice into report data.
 """
 
 from __future__ import annotations
@@ -135,5 +135,5 @@ def _seed_learner(estimator: Any, given: Mapping[str, Any], seed: int) -> None:
     except (AttributeError, TypeError):
         return
     for key in ("random_state", "seed", "estimator__random_state"):
-        if key in params and key.rsplit("__", 1)[-1] not in given and params[key] is None:
+        if key in params and key.rsplit("__", 1)[-1] not in given:
             estimator.set_params(**{key: seed})
