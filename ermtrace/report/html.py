@@ -85,6 +85,7 @@ def fmt(value: object, digits: int = 4) -> str:
 
 
 def strategy_colour(strategy: str, index: int) -> str:
+    """The paper's strategies keep their colour in every plot; others take the next free one."""
     return COLOURS.get(strategy, EXTRA_COLOURS[index % len(EXTRA_COLOURS)])
 
 
@@ -306,8 +307,9 @@ def render_html(report: Mapping[str, Any]) -> str:
 
 
 def _table(headers: Iterable[str], rows: Iterable[Iterable[str]], css: str = "") -> str:
+    """A table: ``headers`` are escaped here; ``rows`` are ready-made ``<td>`` cells."""
     head = "".join(f"<th>{esc(h)}</th>" for h in headers)
-    body = "".join("<tr>" + "".join(rows_cell for rows_cell in row) + "</tr>" for row in rows)
+    body = "".join("<tr>" + "".join(row) + "</tr>" for row in rows)
     cls = f" class='{esc(css)}'" if css else ""
     return f"<table{cls}><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
