@@ -8,7 +8,7 @@ next u steps), then turns each slice into report data.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -78,15 +78,19 @@ def analyse(
     repetition: int = 0,
     seed: int = 0,
     n_jobs: int = 1,
+    progress: Callable[[int, int], None] | None = None,
 ) -> AnalysisResult:
     """Replay the LEARNING-LOOP over ``sets`` and score each slice per ``evaluation``.
 
     Ground truth comes from the sets' behaviour labels (give them to
     ``LearningSets.from_observations``); scoring is the engine's
     (:mod:`ermtrace.scoring`): box average over static objects, else over all.
+    ``progress(done, total)`` is called after each slice when ``n_jobs == 1`` (the
+    slices are then replayed one by one, which gives the same results: they are
+    independent); with several workers, once at the end.
     """
     from ermtrace.learners import make
-    from ermtrace.loop import replay
+    from ermtrace.loop import replay, slice_points
 
     if not len(sets) or sets.n_actions() == 0 or not any(len(s) for s in sets.sets):
         raise InputError(None, "the log gives no examples (no object is observed at two "
@@ -104,9 +108,19 @@ def analyse(
     if sets.n_actions() < u:
         raise InputError(None, f"the log has {sets.n_actions()} action steps, fewer than "
                                f"u = {u}: no slice to analyse")
+    points = slice_points(sets.n_actions(), u)
+    done: list[Any] = []
     try:
-        result = replay(sets, estimator, names, u=u, n=n, test=test, n_jobs=n_jobs, seed=seed,
-                        keep_models=False)
+        if n_jobs == 1 and progress is not None:
+            for k, a in enumerate(points, start=1):
+                done += replay(sets, estimator, names, u=u, n=n, test=test, n_jobs=1,
+                               actions=[a], seed=seed, keep_models=False).slices
+                progress(k, len(points))
+        else:
+            done = replay(sets, estimator, names, u=u, n=n, test=test, n_jobs=n_jobs,
+                          seed=seed, keep_models=False).slices
+            if progress is not None:
+                progress(len(points), len(points))
     except (InputError, AnalysisError):
         raise
     except ValueError as exc:
@@ -114,7 +128,7 @@ def analyse(
     slices: list[dict[str, Any]] = []
     runs: list[dict[str, Any]] = []
     scored, boxes = scored_objects(behaviours, sets.ids)
-    for sl in result.slices:
+    for sl in done:
         score = sl.prequential if prequential else sl.score
         ca = None if score is None else score.ca
         box = None if score is None else score.box_average
@@ -124,7 +138,7 @@ def analyse(
                                   behaviours if ground_truth else None, sets.ids))
         runs.append({"repetition": repetition, "strategy": sl.strategy, "actions": sl.actions,
                      "ca": box})
-    last = max(sl.actions for sl in result.slices) if result.slices else 0
+    last = max(sl.actions for sl in done) if done else 0
     return AnalysisResult(slices, runs, names, sets.ids, scored, boxes, last)
 
 

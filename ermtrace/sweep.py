@@ -385,10 +385,13 @@ class _progress:
             TimeRemainingColumn,
         )
 
+        console = Console(stderr=True)
+        if not console.is_terminal:  # no bar in logs and pipes
+            return lambda: None
         self._bar = Progress(
             TextColumn("repetitions"), BarColumn(), MofNCompleteColumn(),
             TextColumn("elapsed"), TimeElapsedColumn(), TextColumn("left"),
-            TimeRemainingColumn(), console=Console(stderr=True),
+            TimeRemainingColumn(), console=console,
         )
         self._bar.start()
         task = self._bar.add_task("sweep", total=self.total, completed=self.done)

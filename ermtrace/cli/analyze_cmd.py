@@ -131,8 +131,9 @@ def _run_log_command(
     else:
         ev = evaluation.prequential(u)
     behaviours = {o: b for o, b in sets.behaviours().items() if b is not None}
-    result = analysis.analyse(sets, learner, params, strategy, u, n, ev, seed=seed,
-                              n_jobs=jobs)
+    with _SliceProgress(not quiet) as progress:
+        result = analysis.analyse(sets, learner, params, strategy, u, n, ev, seed=seed,
+                                  n_jobs=jobs, progress=progress)
     runs = runs_table(result.runs)
     if not len(runs) and ev.source == "prequential":
         ev = evaluation.none()
@@ -299,6 +300,43 @@ def sweep(
 
 
 # --------------------------------------------------------------------------- helpers
+
+
+class _SliceProgress:
+    """A transient progress bar over the slices on a terminal's stderr (else nothing)."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self._bar: Any = None
+        self._task: Any = None
+
+    def __enter__(self) -> Any:
+        if not self.enabled:
+            return None
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+        )
+
+        console = Console(stderr=True)
+        if not console.is_terminal:  # logs and pipes get the summary only
+            return None
+        self._bar = Progress(TextColumn("slices"), BarColumn(), MofNCompleteColumn(),
+                             TimeElapsedColumn(), console=console, transient=True)
+        self._bar.start()
+        self._task = self._bar.add_task("replay", total=None)
+        return self.update
+
+    def update(self, done: int, total: int) -> None:
+        self._bar.update(self._task, completed=done, total=total)
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.stop()
 
 
 def _learner_params(items: list[str] | None) -> dict[str, Any]:
