@@ -103,3 +103,13 @@ def test_purity() -> None:
     assert build.purity([["a"], ["b", "c"]], beh) == pytest.approx(2 / 3)
     assert build.purity([["a", "x"]], beh) is None
     assert build.purity([["a"]], None) is None
+
+
+def test_progress_replays_slice_by_slice_with_the_same_result(ingested, sets) -> None:
+    ev = evaluation.shipped(ingested.test_set, str(SAMPLE))
+    calls: list[tuple[int, int]] = []
+    stepwise = analysis.analyse(sets, "nbc", {}, ["NoMerging", "ERM"], u=10, n=5,
+                                evaluation=ev, progress=lambda k, total: calls.append((k, total)))
+    at_once = analysis.analyse(sets, "nbc", {}, ["NoMerging", "ERM"], u=10, n=5, evaluation=ev)
+    assert calls == [(1, 3), (2, 3), (3, 3)]
+    assert stepwise.slices == at_once.slices and stepwise.runs == at_once.runs
