@@ -8,8 +8,9 @@ import pytest
 
 from ermtrace import analysis, evaluation
 from ermtrace.errors import InputError
-from ermtrace.ingest import load
+from ermtrace.ingest import IngestResult, load
 from ermtrace.learners import make
+from ermtrace.learningsets import LearningSets
 from ermtrace.loop import replay
 from ermtrace.report import build, schema
 from ermtrace.report.curves import runs_table
@@ -18,16 +19,16 @@ SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs" / "4b4r-parquet.par
 
 
 @pytest.fixture(scope="module")
-def ingested():
+def ingested() -> IngestResult:
     return load(SAMPLE)
 
 
 @pytest.fixture(scope="module")
-def sets(ingested):
+def sets(ingested: IngestResult) -> LearningSets:
     return analysis.learning_sets(ingested.observations, ingested.behaviours, False, None)
 
 
-def test_merge_record_entry_matches_the_engine(sets) -> None:
+def test_merge_record_entry_matches_the_engine(sets: LearningSets) -> None:
     result = replay(sets, make("nbc"), ["ERM"], u=15, n=5, keep_models=False)
     for sl in result.slices:
         record = sl.record
@@ -47,7 +48,7 @@ def test_merge_record_entry_matches_the_engine(sets) -> None:
             assert set(got["errors"]) == {f"{a},{b}" for a, b in est.errors}
 
 
-def test_analysis_slices_follow_the_schema(ingested, sets) -> None:
+def test_analysis_slices_follow_the_schema(ingested: IngestResult, sets: LearningSets) -> None:
     ev = evaluation.shipped(ingested.test_set, str(SAMPLE))
     result = analysis.analyse(sets, "nbc", {}, None, u=15, n=5, evaluation=ev)
     assert result.strategies == ["NoMerging", "MergeAll", "Oracle", "ERM"]
@@ -105,7 +106,9 @@ def test_purity() -> None:
     assert build.purity([["a"]], None) is None
 
 
-def test_progress_replays_slice_by_slice_with_the_same_result(ingested, sets) -> None:
+def test_progress_replays_slice_by_slice_with_the_same_result(
+    ingested: IngestResult, sets: LearningSets
+) -> None:
     ev = evaluation.shipped(ingested.test_set, str(SAMPLE))
     calls: list[tuple[int, int]] = []
     stepwise = analysis.analyse(sets, "nbc", {}, ["NoMerging", "ERM"], u=10, n=5,
