@@ -48,6 +48,20 @@ def scenario_from_name(name: str) -> Any:
     return from_counts(int(match.group(1)), int(match.group(2) or 0))
 
 
+def _scenario_of(source: Mapping[str, Any]) -> Any:
+    """The task's scenario: by name, or from the scenario file's text it carries."""
+    text = source.get("scenario_toml")
+    if text is None:
+        return scenario_from_name(source["scenario"])
+    from simgen.scenarios import load_file
+
+    with tempfile.TemporaryDirectory(prefix="ermtrace-scenario-") as tmp:
+        # Named after the scenario, which is also the name a file without one gets.
+        path = Path(tmp) / f"{source['scenario']}.toml"
+        path.write_text(text, encoding="utf-8")
+        return load_file(path)
+
+
 def default_cache_dir() -> Path:
     """``$XDG_CACHE_HOME/ermtrace/sweep`` (``~/.cache/ermtrace/sweep`` by default)."""
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
@@ -66,6 +80,7 @@ class SweepSpec:
     exclude_interrupted: bool = False
     # simgen repetitions
     scenario: str | None = None
+    scenario_toml: str | None = None  # a scenario file's text (its name is ``scenario``)
     actions: int = 100
     seed: int = 0
     repetitions: int = 0
@@ -105,9 +120,12 @@ def tasks(spec: SweepSpec) -> list[dict[str, Any]]:
         for r in range(spec.repetitions):
             # A simgen repetition's learner seed is its run seed: the same seed is
             # the same computation, whatever its position in the sweep.
-            out.append({**common, "repetition": r, "learner_seed": spec.seed + r, "source": {
-                "kind": "simgen", "scenario": spec.scenario, "seed": spec.seed + r,
-                "actions": spec.actions}})
+            source = {"kind": "simgen", "scenario": spec.scenario, "seed": spec.seed + r,
+                      "actions": spec.actions}
+            if spec.scenario_toml is not None:
+                source["scenario_toml"] = spec.scenario_toml  # content, so workers need no file
+            out.append({**common, "repetition": r, "learner_seed": spec.seed + r,
+                        "source": source})
     else:
         from ermtrace.report.build import sha256_file
 
@@ -216,7 +234,7 @@ def run_repetition(task: Mapping[str, Any]) -> dict[str, Any]:
     if source["kind"] == "simgen":
         from simgen.run import simulate
 
-        run = simulate(scenario_from_name(source["scenario"]), actions=int(source["actions"]),
+        run = simulate(_scenario_of(source), actions=int(source["actions"]),
                        seed=int(source["seed"]), pose_rate_hz=None, testgrid=True)
         behaviours = dict(run.metadata.get("behaviours") or {}) or None
         sets = analysis.learning_sets(run.observations, behaviours, task["exclude_interrupted"],

@@ -181,6 +181,7 @@ def _run_log_command(
 
 def sweep(
     scenario: Annotated[str | None, typer.Option("--scenario", help="simgen scenario: the paper's 1B, 2B, 4B, 4B4R, 4B8R, or any <boxes>B<robots>R such as 3B6R.")] = None,
+    scenario_file: Annotated[Path | None, typer.Option("--scenario-file", help="simgen TOML scenario file (docs/simgen.md) instead of --scenario.")] = None,
     repetitions: Annotated[int, typer.Option("--repetitions", "-r", min=1, help="simgen runs (seeds seed, seed+1, ...).")] = 100,
     actions: Annotated[int, typer.Option("--actions", min=1, help="Actions per simgen run.")] = 100,
     logs: Annotated[Path | None, typer.Option("--logs", help="A folder of logs instead of simgen runs (one repetition per log).")] = None,
@@ -214,15 +215,21 @@ def sweep(
     from ermtrace.report.html import render_html
     from ermtrace.report.writer import check_target, write_report_folder
 
-    if (scenario is None) == (logs is None):
-        raise InputError(None, "give either --scenario or --logs FOLDER")
+    if sum(x is not None for x in (scenario, scenario_file, logs)) != 1:
+        raise InputError(None, "give one of --scenario, --scenario-file or --logs FOLDER")
+    scenario_toml = None
+    if scenario_file is not None:
+        from simgen.scenarios import load_file
+
+        scenario = load_file(scenario_file).name  # validates the file (InputError)
+        scenario_toml = scenario_file.read_text(encoding="utf-8")
     params = _learner_params(learner_param)
     _check_learner(learner, params)
     if strategy:
         from ermtrace.analysis import applicable_strategies
 
         applicable_strategies(strategy, ground_truth=True)
-    if scenario is not None:
+    if scenario is not None and scenario_toml is None:
         _check_scenario(scenario)
     log_files = sweep_mod.logs_in(logs) if logs is not None else []
     if map_file is not None and not map_file.is_file():
@@ -233,7 +240,8 @@ def sweep(
     spec = sweep_mod.SweepSpec(
         learner=learner, learner_params=params, u=u, n=n,
         strategies=tuple(strategy) if strategy else None,
-        exclude_interrupted=exclude_interrupted, scenario=scenario, actions=actions,
+        exclude_interrupted=exclude_interrupted, scenario=scenario,
+        scenario_toml=scenario_toml, actions=actions,
         seed=seed, repetitions=repetitions if scenario is not None else 0,
         logs=tuple(log_files), mapping_file=str(map_file) if map_file else None,
     )
@@ -269,6 +277,8 @@ def sweep(
               for t in outcome.tasks if t["source"]["kind"] == "log"]
     if map_file is not None:
         inputs.append(input_entry(map_file, "mapping", "toml"))
+    if scenario_file is not None:
+        inputs.append(input_entry(scenario_file, "scenario", "toml"))
     report = build_report(
         command="sweep",
         inputs=inputs,

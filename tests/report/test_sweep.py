@@ -163,3 +163,17 @@ def test_killed_sweep_process_resumes(tmp_path: Path) -> None:
     assert [r["final_groups"] for r in resumed["repetitions"]] == [
         r["final_groups"] for r in reference.results]
     assert len(list(cache.rglob("*.json"))) == 4
+
+
+def test_sweep_of_a_scenario_file_carries_its_content(tmp_path: Path) -> None:
+    text = '[[objects]]\nkind = "box"\ncount = 2\n\n[[objects]]\nkind = "ball"\ncount = 1\n'
+    spec = sweep.SweepSpec(learner="nbc", u=5, scenario="two-boxes-ball", scenario_toml=text,
+                           actions=10, repetitions=1, strategies=("NoMerging", "Oracle"))
+    (task,) = sweep.tasks(spec)
+    changed = sweep.tasks(sweep.SweepSpec(**{**spec.__dict__,
+                                             "scenario_toml": text.replace("2", "3")}))
+    assert sweep.task_key(task) != sweep.task_key(changed[0])
+    result = sweep.run_repetition(task)  # no file needed where it runs
+    assert sorted(m for g in result["final_groups"]["NoMerging"] for m in g) == [
+        "ball1", "box1", "box2"]
+    assert len(result["final_groups"]["Oracle"]) == 2  # static boxes, the rolling ball
