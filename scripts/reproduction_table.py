@@ -1,0 +1,69 @@
+"""Markdown tables of sweep learning curves for docs/reproduction.md.
+
+Usage: ``python scripts/reproduction_table.py FOLDER...`` where each FOLDER is a sweep
+output folder (with ``curves.csv`` and ``report.json``) or a folder of them. Prints,
+per sweep, mean classification accuracy ± 95% CI half-width at the paper's reading
+points, one column per strategy.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+POINTS: tuple[int, ...] = (5, 10, 15, 20, 25, 30, 40, 50, 75, 100)
+ORDER: tuple[str, ...] = ("NoMerging", "MergeAll", "Oracle", "ERM")
+
+
+def sweep_folders(paths: list[Path]) -> list[Path]:
+    """The sweep folders among `paths` and their direct subfolders, sorted by name."""
+    found: list[Path] = []
+    for path in paths:
+        if (path / "curves.csv").is_file():
+            found.append(path)
+        else:
+            found.extend(sorted(p for p in path.iterdir() if (p / "curves.csv").is_file()))
+    return found
+
+
+def title(folder: Path) -> str:
+    """One line naming the sweep's scenario, learner, parameters and repetitions."""
+    params = json.loads((folder / "report.json").read_text())["parameters"]
+    scenario = params.get("scenario") or folder.name
+    extra = ", ".join(f"{k}={v}" for k, v in params["learner_params"].items())
+    learner = params["learner"] + (f" ({extra})" if extra else "")
+    return f"{folder.name}: {scenario}, {learner}, {params['repetitions']} repetitions × {params['actions']} actions"
+
+
+def table(folder: Path) -> str:
+    """The markdown table of one sweep's curves at POINTS."""
+    curves = pd.read_csv(folder / "curves.csv")
+    strategies = [s for s in ORDER if s in set(curves["strategy"])]
+    actions = [a for a in POINTS if a in set(curves["actions"])]
+    lines = ["| actions | " + " | ".join(strategies) + " |", "|---:|" + "---:|" * len(strategies)]
+    for a in actions:
+        cells = []
+        for s in strategies:
+            row = curves[(curves["strategy"] == s) & (curves["actions"] == a)].iloc[0]
+            half = (row["ci_high"] - row["ci_low"]) / 2
+            cells.append(f"{row['ca_mean']:.3f} ± {half:.3f}")
+        lines.append(f"| {a} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str]) -> int:
+    """Print every sweep's title and table; exit 2 when no sweep folder is given."""
+    folders = sweep_folders([Path(a) for a in argv])
+    if not folders:
+        print("usage: reproduction_table.py SWEEP_FOLDER...", file=sys.stderr)
+        return 2
+    for folder in folders:
+        print(f"**{title(folder)}**\n\n{table(folder)}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
