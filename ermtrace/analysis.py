@@ -79,6 +79,7 @@ def analyse(
     seed: int = 0,
     n_jobs: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    gloo_folds: int | None = None,
 ) -> AnalysisResult:
     """Replay the LEARNING-LOOP over ``sets`` and score each slice per ``evaluation``.
 
@@ -87,7 +88,9 @@ def analyse(
     (:mod:`ermtrace.scoring`): box average over static objects, else over all.
     ``progress(done, total)`` is called after each slice when ``n_jobs == 1`` (the
     slices are then replayed one by one, which gives the same results: they are
-    independent); with several workers, once at the end.
+    independent); with several workers, once at the end. ``gloo_folds``: ERM's GLOO
+    by generalized K-fold CV seeded with ``seed`` (an approximation); None is exact
+    leave-one-out.
     """
     from ermtrace.learners import make
     from ermtrace.loop import replay, slice_points
@@ -114,11 +117,12 @@ def analyse(
         if n_jobs == 1 and progress is not None:
             for k, a in enumerate(points, start=1):
                 done += replay(sets, estimator, names, u=u, n=n, test=test, n_jobs=1,
-                               actions=[a], seed=seed, keep_models=False).slices
+                               actions=[a], seed=seed, keep_models=False,
+                               gloo_folds=gloo_folds).slices
                 progress(k, len(points))
         else:
             done = replay(sets, estimator, names, u=u, n=n, test=test, n_jobs=n_jobs,
-                          seed=seed, keep_models=False).slices
+                          seed=seed, keep_models=False, gloo_folds=gloo_folds).slices
             if progress is not None:
                 progress(len(points), len(points))
     except (InputError, AnalysisError):

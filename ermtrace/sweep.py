@@ -78,6 +78,7 @@ class SweepSpec:
     n: int = 5
     strategies: tuple[str, ...] | None = None  # None: every applicable strategy
     exclude_interrupted: bool = False
+    gloo_folds: int | None = None  # ERM's GLOO by K-fold CV (None: exact leave-one-out)
     # simgen repetitions
     scenario: str | None = None
     scenario_toml: str | None = None  # a scenario file's text (its name is ``scenario``)
@@ -89,8 +90,12 @@ class SweepSpec:
     mapping_file: str | None = None
 
     def parameters(self) -> dict[str, Any]:
-        """The analysis parameters as they enter the cache key and the report."""
-        return {
+        """The analysis parameters as they enter the cache key and the report.
+
+        ``gloo_folds`` enters only when set, so exact-GLOO keys (and the caches
+        filled before the option existed) stay as they were.
+        """
+        out: dict[str, Any] = {
             "learner": self.learner,
             "learner_params": dict(sorted(self.learner_params.items())),
             "u": self.u,
@@ -98,6 +103,9 @@ class SweepSpec:
             "strategies": None if self.strategies is None else list(self.strategies),
             "exclude_interrupted": self.exclude_interrupted,
         }
+        if self.gloo_folds is not None:
+            out["gloo_folds"] = self.gloo_folds
+        return out
 
 
 def _versions() -> dict[str, str]:
@@ -259,6 +267,7 @@ def run_repetition(task: Mapping[str, Any]) -> dict[str, Any]:
         evaluation=ev,
         repetition=int(task["repetition"]),
         seed=int(task.get("learner_seed", 0)),
+        gloo_folds=task.get("gloo_folds"),
     )
     final: dict[str, list[list[str]]] = {}
     purity: dict[str, float | None] = {}

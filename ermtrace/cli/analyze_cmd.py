@@ -29,6 +29,7 @@ SeedOpt = Annotated[int, typer.Option("--seed", min=0, help="Seed for every rand
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing but errors (and --json).")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print a machine-readable summary on stdout.")]
 ExclOpt = Annotated[bool, typer.Option("--exclude-interrupted", help="Drop steps cut short by collision avoidance.")]
+GlooFoldsOpt = Annotated[int | None, typer.Option("--gloo-folds", metavar="K", help="Approximate GLOO by generalized K-fold CV with K folds, seeded by --seed (default: exact leave-one-out; see the user guide on run time).")]
 
 
 def register(app: typer.Typer) -> None:
@@ -55,6 +56,7 @@ def analyze(
     jobs: JobsOpt = 1,
     seed: SeedOpt = 0,
     exclude_interrupted: ExclOpt = False,
+    gloo_folds: GlooFoldsOpt = None,
     quiet: QuietOpt = False,
     json_out: JsonOpt = False,
 ) -> None:
@@ -64,7 +66,7 @@ def analyze(
     report.html (learning curves, final groups, one merge tree per slice).
     """
     _run_log_command("analyze", log, learner, learner_param, u, n, strategy, map_file, test,
-                     out, force, jobs, seed, exclude_interrupted, quiet, json_out)
+                     out, force, jobs, seed, exclude_interrupted, gloo_folds, quiet, json_out)
 
 
 def compare(
@@ -80,12 +82,13 @@ def compare(
     jobs: JobsOpt = 1,
     seed: SeedOpt = 0,
     exclude_interrupted: ExclOpt = False,
+    gloo_folds: GlooFoldsOpt = None,
     quiet: QuietOpt = False,
     json_out: JsonOpt = False,
 ) -> None:
     """All strategies on one log: one plot, one table (Oracle only with ground truth)."""
     _run_log_command("compare", log, learner, learner_param, u, n, None, map_file, test, out,
-                     force, jobs, seed, exclude_interrupted, quiet, json_out)
+                     force, jobs, seed, exclude_interrupted, gloo_folds, quiet, json_out)
 
 
 def _run_log_command(
@@ -103,6 +106,7 @@ def _run_log_command(
     jobs: int,
     seed: int,
     exclude_interrupted: bool,
+    gloo_folds: int | None,
     quiet: bool,
     json_out: bool,
 ) -> None:
@@ -119,6 +123,7 @@ def _run_log_command(
     check_target(out, force)
     params = _learner_params(learner_param)
     _check_learner(learner, params)
+    _check_gloo_folds(gloo_folds)
     analysis.applicable_strategies(strategy, ground_truth=True)  # names, before any work
     mapping = build_mapping(map_file) if map_file else None
     ingested = load(log, mapping)
@@ -133,7 +138,7 @@ def _run_log_command(
     behaviours = {o: b for o, b in sets.behaviours().items() if b is not None}
     with _SliceProgress(not quiet) as progress:
         result = analysis.analyse(sets, learner, params, strategy, u, n, ev, seed=seed,
-                                  n_jobs=jobs, progress=progress)
+                                  n_jobs=jobs, progress=progress, gloo_folds=gloo_folds)
     runs = runs_table(result.runs)
     if not len(runs) and ev.source == "prequential":
         ev = evaluation.none()
@@ -150,6 +155,7 @@ def _run_log_command(
         parameters={
             "learner": learner, "learner_params": params, "u": u, "n": n,
             "strategies": result.strategies, "exclude_interrupted": exclude_interrupted,
+            "gloo_folds": gloo_folds,
             "jobs": jobs, "mapping": None if mapping is None else _jsonable(_mapping_dict(mapping)),
         },
         seeds={"analysis": seed, "log": _int_or_none(ingested.metadata.get("seed"))},
@@ -199,6 +205,7 @@ def sweep(
     force: ForceOpt = False,
     seed: SeedOpt = 0,
     exclude_interrupted: ExclOpt = False,
+    gloo_folds: GlooFoldsOpt = None,
     quiet: QuietOpt = False,
     json_out: JsonOpt = False,
 ) -> None:
@@ -225,6 +232,7 @@ def sweep(
         scenario_toml = scenario_file.read_text(encoding="utf-8")
     params = _learner_params(learner_param)
     _check_learner(learner, params)
+    _check_gloo_folds(gloo_folds)
     if strategy:
         from ermtrace.analysis import applicable_strategies
 
@@ -240,7 +248,7 @@ def sweep(
     spec = sweep_mod.SweepSpec(
         learner=learner, learner_params=params, u=u, n=n,
         strategies=tuple(strategy) if strategy else None,
-        exclude_interrupted=exclude_interrupted, scenario=scenario,
+        exclude_interrupted=exclude_interrupted, gloo_folds=gloo_folds, scenario=scenario,
         scenario_toml=scenario_toml, actions=actions,
         seed=seed, repetitions=repetitions if scenario is not None else 0,
         logs=tuple(log_files), mapping_file=str(map_file) if map_file else None,
@@ -285,6 +293,7 @@ def sweep(
         parameters={
             "learner": learner, "learner_params": params, "u": u, "n": n,
             "strategies": strategies, "exclude_interrupted": exclude_interrupted,
+            "gloo_folds": gloo_folds,
             "jobs": jobs, "scenario": scenario, "actions": actions if scenario else None,
             "repetitions": len(outcome.tasks), "scheduler": scheduler,
         },
@@ -366,6 +375,12 @@ def _check_learner(name: str, params: dict[str, Any]) -> None:
         make(name, **params)
     except ValueError as exc:
         raise InputError(None, str(exc)) from None
+
+
+def _check_gloo_folds(k: int | None) -> None:
+    """K-fold GLOO needs at least two folds (as ``ermtrace merge --gloo-folds``)."""
+    if k is not None and k < 2:
+        raise InputError(None, f"--gloo-folds must be >= 2, got {k}")
 
 
 def _check_scenario(name: str) -> None:

@@ -318,6 +318,17 @@ def _td(text: str, num: bool = False) -> str:
     return f"<td class='num'>{text}</td>" if num else f"<td>{text}</td>"
 
 
+def _gloo_text(report: Mapping[str, Any]) -> str:
+    """How ERM estimated its errors: exact GLOO, or the K-fold approximation and its seed."""
+    k = report["parameters"].get("gloo_folds")
+    if not k:
+        return "exact leave-one-out"
+    seeds = report["seeds"]
+    seed = ("each repetition's seed" if seeds.get("repetitions")
+            else f"seed {seeds.get('analysis')}")
+    return f"generalized {k}-fold CV (approximation), {seed}"
+
+
 def _summary(report: Mapping[str, Any]) -> str:
     params = report["parameters"]
     evaluation = report["evaluation"]
@@ -329,6 +340,7 @@ def _summary(report: Mapping[str, Any]) -> str:
         ("n (minimum examples per set)", fmt(params["n"])),
         ("strategies", esc(", ".join(params["strategies"]))),
         ("interrupted steps", "excluded" if params.get("exclude_interrupted") else "kept"),
+        ("GLOO", esc(_gloo_text(report))),
         ("evaluation", esc(evaluation["description"])),
         ("scored objects", esc(
             "static objects (boxes), each weighing the same" if evaluation["scored"] == "static"

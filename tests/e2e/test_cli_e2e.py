@@ -218,6 +218,27 @@ def test_bad_input_exits_2_with_one_line(tmp_path: Path) -> None:
     assert done.returncode == 2 and done.stderr.count("\n") == 1
 
 
+def test_analyze_with_k_fold_gloo(tmp_path: Path, reference: dict) -> None:
+    """--gloo-folds 3 runs, is recorded and stated; exact GLOO is the default."""
+    out = tmp_path / "rep"
+    done = ermtrace("analyze", SAMPLES / SAMPLE_LOGS["mcap-cdr"], "--learner", "nbc", "--u", "15",
+                    "--strategy", "ERM", "--gloo-folds", "3", "--seed", "4", "--out", out,
+                    "--quiet")
+    assert done.returncode == 0, done.stderr
+    report = read_report(out)
+    assert report["parameters"]["gloo_folds"] == 3 and report["seeds"]["analysis"] == 4
+    assert {s["actions"] for s in report["slices"]} == {15, 30}
+    assert all(s["merge_record"] is not None for s in report["slices"])
+    page = (out / "report.html").read_text("utf-8")
+    assert "generalized 3-fold CV (approximation), seed 4" in page
+    assert "exact leave-one-out" not in page
+    assert reference["parameters"]["gloo_folds"] is None
+    done = ermtrace("analyze", SAMPLES / SAMPLE_LOGS["csv"], "--gloo-folds", "1",
+                    "--out", tmp_path / "bad")
+    assert done.returncode == 2 and done.stderr.count("\n") == 1 and "--gloo-folds" in done.stderr
+    assert not (tmp_path / "bad").exists()
+
+
 def test_force_replaces_a_report(tmp_path: Path) -> None:
     out = tmp_path / "rep"
     out.mkdir()

@@ -75,6 +75,13 @@ def test_cache_is_content_addressed(tmp_path: Path) -> None:
     assert len(keys) == 3
     assert keys.isdisjoint(sweep.task_key(t) for t in other_u)
     assert keys.isdisjoint(sweep.task_key(t) for t in other_learner)
+    # K-fold GLOO is another computation (and another K another one again); the
+    # default (exact GLOO) keeps the key it had before the option existed.
+    kfold3 = sweep.tasks(sweep.SweepSpec(**{**SPEC.__dict__, "gloo_folds": 3}))
+    kfold10 = sweep.tasks(sweep.SweepSpec(**{**SPEC.__dict__, "gloo_folds": 10}))
+    assert keys.isdisjoint(sweep.task_key(t) for t in kfold3)
+    assert {sweep.task_key(t) for t in kfold3}.isdisjoint(sweep.task_key(t) for t in kfold10)
+    assert "gloo_folds" not in base[0] and kfold3[0]["gloo_folds"] == 3
     # The repetition index is not part of the key: the same seed is the same work.
     shifted = sweep.tasks(sweep.SweepSpec(**{**SPEC.__dict__, "seed": 12, "repetitions": 2}))
     assert sweep.task_key(shifted[0]) == sweep.task_key(base[1])
@@ -124,6 +131,30 @@ def test_sweep_cli_report(tmp_path: Path) -> None:
     assert all(c["ci_low"] is not None for c in report["curves"] if c["ca_sd"])
     page = (out / "report.html").read_text()
     assert "95% confidence interval" in page and "class='plot curves-plot'" in page
+    assert report["parameters"]["gloo_folds"] is None and "exact leave-one-out" in page
+
+
+def test_sweep_cli_gloo_folds(tmp_path: Path) -> None:
+    """--gloo-folds reaches every repetition and the report, and is its own cache entry."""
+    from ermtrace.cli.main import main
+
+    def run(out: Path, *extra: str) -> dict:
+        with pytest.raises(SystemExit) as stop:
+            main(["sweep", "--scenario", "2B", "--repetitions", "2", "--actions", "10",
+                  "--learner", "nbc", "--u", "5", "--seed", "11", "--strategy", "ERM",
+                  "--cache", str(tmp_path / "c"), "--out", str(out), "--quiet", *extra])
+        assert stop.value.code in (0, None)
+        return json.loads((out / "report.json").read_text())
+
+    exact = run(tmp_path / "exact")
+    kfold = run(tmp_path / "kfold", "--gloo-folds", "3")
+    schema.validate(kfold)
+    assert kfold["parameters"]["gloo_folds"] == 3
+    exact_keys = {r["cache_key"] for r in exact["repetitions"]}
+    assert exact_keys.isdisjoint(r["cache_key"] for r in kfold["repetitions"])
+    assert len(list((tmp_path / "c").rglob("*.json"))) == 4  # nothing reused across the two
+    page = (tmp_path / "kfold" / "report.html").read_text()
+    assert "generalized 3-fold CV (approximation), each repetition&#x27;s seed" in page
 
 
 def test_killed_sweep_process_resumes(tmp_path: Path) -> None:
