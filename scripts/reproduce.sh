@@ -61,5 +61,5 @@ sweep 4B8R-c45 "$C45_REPS" "$ACTIONS" --scenario 4B8R -l c45
 sweep 4B8R-fast6-nbc "$REPS" "$ACTIONS" --scenario-file scripts/reproduce_4B8R_fast6.toml -l nbc
 sweep 4B8R-svm "$SVM_REPS" "$SVM_ACTIONS" --scenario 4B8R -l svm -p "loo=$SVM_LOO"
 
-"$PY" scripts/reproduction_table.py "$OUT" > "$OUT/tables.md"
+"$PY" scripts/reproduction_table.py --paired "$OUT" > "$OUT/tables.md"
 echo "tables: $OUT/tables.md"

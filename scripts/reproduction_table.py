@@ -3,7 +3,9 @@
 Usage: ``python scripts/reproduction_table.py FOLDER...`` where each FOLDER is a sweep
 output folder (with ``curves.csv`` and ``report.json``) or a folder of them. Prints,
 per sweep, mean classification accuracy ± 95% CI half-width at the paper's reading
-points, one column per strategy.
+points, one column per strategy; with ``--paired``, also the per-repetition paired
+differences between strategies (same seed, same world), mean ± 95% t half-width, which
+separate strategies that the overlapping per-strategy intervals cannot.
 """
 
 from __future__ import annotations
@@ -12,10 +14,19 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
+from scipy import stats
 
 POINTS: tuple[int, ...] = (5, 10, 15, 20, 25, 30, 40, 50, 75, 100)
 ORDER: tuple[str, ...] = ("NoMerging", "MergeAll", "Oracle", "ERM")
+PAIRS: tuple[tuple[str, str], ...] = (
+    ("ERM", "NoMerging"),
+    ("ERM", "Oracle"),
+    ("MergeAll", "ERM"),
+    ("MergeAll", "NoMerging"),
+    ("MergeAll", "Oracle"),
+)
 
 
 def sweep_folders(paths: list[Path]) -> list[Path]:
@@ -54,14 +65,40 @@ def table(folder: Path) -> str:
     return "\n".join(lines)
 
 
+def paired_table(folder: Path) -> str:
+    """Paired differences A − B per repetition at POINTS (from ``runs.csv``); pairs of
+    strategies that are identical in every repetition are left out."""
+    runs = pd.read_csv(folder / "runs.csv")
+    wide = runs.pivot_table(index=["actions", "repetition"], columns="strategy", values="ca")
+    pairs = [(a, b) for a, b in PAIRS if a in wide.columns and b in wide.columns
+             and not np.allclose(wide[a], wide[b])]
+    if not pairs:
+        return ""
+    lines = ["| actions | " + " | ".join(f"{a} − {b}" for a, b in pairs) + " |",
+             "|---:|" + "---:|" * len(pairs)]
+    present = set(wide.index.get_level_values("actions"))
+    for a in (p for p in POINTS if p in present):
+        block = wide.loc[a]
+        cells = []
+        for x, y in pairs:
+            d = (block[x] - block[y]).to_numpy()
+            half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / np.sqrt(len(d)) if len(d) > 1 else float("nan")
+            cells.append(f"{d.mean():+.3f} ± {half:.3f}")
+        lines.append(f"| {a} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str]) -> int:
-    """Print every sweep's title and table; exit 2 when no sweep folder is given."""
-    folders = sweep_folders([Path(a) for a in argv])
+    """Print every sweep's title and table(s); exit 2 when no sweep folder is given."""
+    paired = "--paired" in argv
+    folders = sweep_folders([Path(a) for a in argv if a != "--paired"])
     if not folders:
-        print("usage: reproduction_table.py SWEEP_FOLDER...", file=sys.stderr)
+        print("usage: reproduction_table.py [--paired] SWEEP_FOLDER...", file=sys.stderr)
         return 2
     for folder in folders:
         print(f"**{title(folder)}**\n\n{table(folder)}\n")
+        if paired and (diffs := paired_table(folder)):
+            print(f"Paired differences (per repetition):\n\n{diffs}\n")
     return 0
 
 
