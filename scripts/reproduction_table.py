@@ -88,6 +88,22 @@ def paired_table(folder: Path) -> str:
     return "\n".join(lines)
 
 
+def erm_groups(folder: Path) -> str:
+    """How often ERM's final grouping (after the last slice) equals Oracle's, and its
+    mean purity, from the report's per-repetition records."""
+    reps = json.loads((folder / "report.json").read_text())["repetitions"]
+    done = [r for r in reps if "ERM" in r.get("final_groups", {})]
+    if not done:
+        return ""
+    canon = [[sorted(g) for g in r["final_groups"][k]] for r in done for k in ("ERM", "Oracle")]
+    same = sum(sorted(canon[2 * i]) == sorted(canon[2 * i + 1]) for i in range(len(done)))
+    purity = sum(r["final_purity"]["ERM"] for r in done) / len(done)
+    n_erm = sum(len(r["final_groups"]["ERM"]) for r in done) / len(done)
+    n_oracle = sum(len(r["final_groups"]["Oracle"]) for r in done) / len(done)
+    return (f"ERM's final groups equal Oracle's in {same} of {len(done)} repetitions "
+            f"(mean {n_erm:.1f} groups vs Oracle's {n_oracle:.0f}); mean final ERM purity {purity:.3f}.")
+
+
 def main(argv: list[str]) -> int:
     """Print every sweep's title and table(s); exit 2 when no sweep folder is given."""
     paired = "--paired" in argv
@@ -97,6 +113,8 @@ def main(argv: list[str]) -> int:
         return 2
     for folder in folders:
         print(f"**{title(folder)}**\n\n{table(folder)}\n")
+        if groups := erm_groups(folder):
+            print(f"{groups}\n")
         if paired and (diffs := paired_table(folder)):
             print(f"Paired differences (per repetition):\n\n{diffs}\n")
     return 0
