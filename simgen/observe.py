@@ -4,32 +4,17 @@
 robot's heading, degrees in (-180, 180], counter-clockwise positive (REP-103: an
 object on the robot's left has positive `ang`). The label of an example is "+" when
 the distance grows or stays (`dist[t+1] >= dist[t]`), "-" when it shrinks.
+`dist_ang` itself is ``ermtrace.geometry``'s, the one ingest uses, so a log's
+observations are the same whether simgen or ingest computes them.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ermtrace.geometry import dist_ang, wrap_degrees
 
-def wrap_degrees(a: np.ndarray) -> np.ndarray:
-    """Wrap degrees to (-180, 180]."""
-    w = np.mod(np.asarray(a, dtype=float) + 180.0, 360.0) - 180.0
-    return np.where(w == -180.0, 180.0, w)
-
-
-def dist_ang(
-    robot_x: np.ndarray,
-    robot_y: np.ndarray,
-    robot_yaw: np.ndarray,
-    obj_x: np.ndarray,
-    obj_y: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Distance (m) and REP-103 bearing (deg) of objects seen from the robot; broadcasts."""
-    dx = np.asarray(obj_x) - robot_x
-    dy = np.asarray(obj_y) - robot_y
-    dist = np.hypot(dx, dy)
-    ang = wrap_degrees(np.degrees(np.arctan2(dy, dx) - robot_yaw))
-    return dist, ang
+__all__ = ["dist_ang", "label", "three_rule_model", "wrap_degrees"]
 
 
 def label(dist_now: np.ndarray, dist_next: np.ndarray) -> np.ndarray:

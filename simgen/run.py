@@ -15,11 +15,11 @@ import numpy as np
 import pandas as pd
 
 from ermtrace.errors import InputError
+from ermtrace.geometry import canonical_yaw, dist_ang
 from simgen import __version__
-from simgen.arena import Arena, place, wrap_angle
+from simgen.arena import Arena, place
 from simgen.bodies import footprint_radius
 from simgen.controller import ACTIONS, Controller
-from simgen.observe import dist_ang
 from simgen.scenarios import PLACEMENT_GAP, Scenario
 
 MAX_ACTIONS = 20_000  # 4B8R at 30 Hz: ~8 million pose rows, a few hundred MB
@@ -160,7 +160,7 @@ def simulate(
         "interrupted": np.asarray(act_cut, dtype=bool),
     })
     states = np.stack(step_state)  # (steps, bodies, 3)
-    states[:, :, 2] = wrap_angle(states[:, :, 2])
+    states[:, :, 2] = canonical_yaw(states[:, :, 2])  # the yaw every log format gives back
     dist, ang = dist_ang(states[:, :1, 0], states[:, :1, 1], states[:, :1, 2],
                          states[:, 1:, 0], states[:, 1:, 1])
     k = n_bodies - 1
@@ -197,7 +197,7 @@ def _pose_frame(times: list[float], states: list[np.ndarray], names: list[str]) 
                              "x": pd.Series([], dtype=float), "y": pd.Series([], dtype=float),
                              "yaw": pd.Series([], dtype=float)})
     arr = np.stack(states)  # (samples, bodies, 3)
-    arr[:, :, 2] = wrap_angle(arr[:, :, 2])
+    arr[:, :, 2] = canonical_yaw(arr[:, :, 2])
     n, b = arr.shape[:2]
     return pd.DataFrame({
         "t": np.repeat(np.asarray(times, dtype=float), b),

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from ermtrace.geometry import canonical_yaw, dist_ang, wrap_radians
 from ermtrace.ingest.mapping import ROBOT
 from ermtrace.ingest.trace import NS, Trace
 
@@ -27,22 +28,15 @@ class StepResult:
     examples: dict[str, int]
 
 
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Radians → (-π, π]."""
-    w = np.mod(a + np.pi, 2 * np.pi) - np.pi
-    return np.where(w <= -np.pi, np.pi, w)
-
-
-def wrap_degrees(a: np.ndarray) -> np.ndarray:
-    """Degrees → (-180, 180]."""
-    w = np.mod(a + 180.0, 360.0) - 180.0
-    return np.where(w <= -180.0, 180.0, w)
-
-
 def poses_at(
     t_ns: np.ndarray, x: np.ndarray, y: np.ndarray, yaw: np.ndarray, at_ns: np.ndarray, max_age_ns: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(x, y, yaw, ok)`` at each time in ``at_ns`` from samples sorted by ``t_ns``."""
+    """``(x, y, yaw, ok)`` at each time in ``at_ns`` from samples sorted by ``t_ns``.
+
+    A time equal to a sample's stamp gets that sample's values as they are (no
+    ``a + 0 * (b - a)`` rounding), so logs sampled at the action starts give the
+    poses themselves.
+    """
     n = len(at_ns)
     if len(t_ns) == 0:
         nan = np.full(n, np.nan)
@@ -67,7 +61,7 @@ def poses_at(
         w = (at_ns[both] - t_ns[a]) / (t_ns[b] - t_ns[a])
         ox[both] = x[a] + w * (x[b] - x[a])
         oy[both] = y[a] + w * (y[b] - y[a])
-        oyaw[both] = wrap_angle(yaw[a] + w * wrap_angle(yaw[b] - yaw[a]))
+        oyaw[both] = canonical_yaw(yaw[a] + w * wrap_radians(yaw[b] - yaw[a]))
     ox[~ok] = np.nan
     oy[~ok] = np.nan
     oyaw[~ok] = np.nan
@@ -138,9 +132,7 @@ def observe(trace: Trace, max_age: float, behaviours: dict[str, str] | None = No
                 f"{name}: missing at {miss} of {n_steps} steps (no sample within {max_age:g} s; "
                 f"seen {first:.3f}..{last:.3f} s)"
             )
-        dx, dy = ox - rx, oy - ry
-        dist = np.hypot(dx, dy)
-        ang = wrap_degrees(np.degrees(wrap_angle(np.arctan2(dy, dx) - ryaw)))
+        dist, ang = dist_ang(rx, ry, ryaw, ox, oy)
         examples[name] = int((ok[:-1] & ok[1:]).sum()) if n_steps > 1 else 0
         parts.append(
             pd.DataFrame(

@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from ermtrace.errors import InputError
+from ermtrace.geometry import canonical_yaw
 from ermtrace.ingest import messages as m
 from ermtrace.ingest.mapping import (
     DEFAULT_ACTION_TOPIC,
@@ -452,7 +453,7 @@ def clean_samples(
             "object": pd.Series([name] * len(t_ns), dtype=str),
             "x": x,
             "y": y,
-            "yaw": np.arctan2(np.sin(yaw), np.cos(yaw)) if len(yaw) else yaw,
+            "yaw": canonical_yaw(yaw),
             "t_ns": t_ns,
         }
     )

@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -84,23 +85,37 @@ def test_analyze_every_sample_log(fmt: str, tmp_path: Path, reference: dict) -> 
     for s in report["slices"]:
         assert (s["merge_record"] is not None) == (s["strategy"] == "ERM")
         assert sorted(m for g in s["groups"] for m in g) == sorted(BOXES + MOBILES)
-    # The same run in another container gives the same analysis. Parquet carries
-    # simgen's own observations, whose angles differ from the ones ingest derives
-    # from the pose stream by ~1e-13 degrees, which can move a prediction on the
-    # test grid; everything else must match exactly.
+    # The same run in another container gives the same analysis, exactly: the
+    # observations are bit-identical across formats (see test_observations_are_bit_identical).
     ref_slices = [(s["strategy"], s["actions"], s["groups"]) for s in reference["slices"]]
     assert [(s["strategy"], s["actions"], s["groups"]) for s in report["slices"]] == ref_slices
-    ours, theirs = curve_values(report), curve_values(reference)
-    assert ours.keys() == theirs.keys()
-    tolerance = 0.005 if fmt == "parquet" else 0.0
-    for key, value in theirs.items():
-        assert ours[key] == pytest.approx(value, abs=tolerance), key
+    assert curve_values(report) == curve_values(reference)
     curves = pd.read_csv(out / "curves.csv")
     assert list(curves.columns) == ["strategy", "actions", "repetitions", "ca_mean", "ca_sd",
                                     "ci_low", "ci_high"]
     assert len(curves) == 8 and (curves["repetitions"] == 1).all()
     page = (out / "report.html").read_text("utf-8")
     assert "class='plot curves-plot'" in page and page.count("class='plot merge-tree'") == 2
+
+
+def test_observations_are_bit_identical() -> None:
+    """Every format gives the same observations table, to the last bit.
+
+    Parquet ships simgen's own observations; the others are derived by ingest from
+    the pose stream (quaternions in MCAP and bags, text in CSV). One dist/ang
+    definition (ermtrace.geometry) and canonical yaws make them agree exactly.
+    """
+    from ermtrace.ingest import load
+
+    columns = ["step", "object", "dist", "ang", "action", "behaviour", "interrupted"]
+    tables = {fmt: load(SAMPLES / name).observations for fmt, name in SAMPLE_LOGS.items()}
+    ref = tables["parquet"]
+    assert len(ref) == 8 * 31
+    for fmt, obs in tables.items():
+        assert list(obs.columns) == columns, fmt
+        for column in columns:
+            a, b = obs[column].to_numpy(), ref[column].to_numpy()
+            assert a.dtype == b.dtype and np.array_equal(a, b), (fmt, column)
 
 
 def test_compare_shows_all_strategies(tmp_path: Path) -> None:

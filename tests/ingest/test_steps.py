@@ -9,8 +9,9 @@ import pandas as pd
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from ermtrace.geometry import wrap_degrees
 from ermtrace.ingest.mapping import Mapping
-from ermtrace.ingest.steps import observe, poses_at, wrap_degrees
+from ermtrace.ingest.steps import observe, poses_at
 from ermtrace.ingest.trace import Trace, actions_from_cmd_vel, discretise, mark_interrupted
 
 NS = 1_000_000_000

@@ -1,0 +1,61 @@
+"""Planar geometry shared by simgen and ingest: one definition of `dist`/`ang`.
+
+Both simgen (which writes the Parquet sample's observations itself) and ingest
+(which derives them from a log's pose stream) call these functions, so the same
+poses give bit-identical observations whichever way they travel.
+
+Headings are *canonical yaws*: radians in (-π, π] rounded to a multiple of
+:data:`YAW_RESOLUTION` (2⁻⁴⁰ rad, about 1e-12 rad). The rounding is what makes the
+formats agree: a yaw written as a quaternion (MCAP, ROS bags) comes back through
+``atan2`` up to a few ulps (~1e-16 rad) off, and no floating-point yaw is a fixed
+point of that round trip in general; rounded to a grid 1000 times coarser than
+that error, a canonical yaw is recovered exactly from any format.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Grid of canonical yaws (radians); a power of two, so rounding to it is exact.
+YAW_RESOLUTION = 2.0**-40
+_YAW_MAX = np.floor(np.pi / YAW_RESOLUTION) * YAW_RESOLUTION  # largest grid yaw <= π
+
+
+def wrap_radians(a: np.ndarray) -> np.ndarray:
+    """Radians → (-π, π]."""
+    w = np.mod(np.asarray(a, dtype=float) + np.pi, 2 * np.pi) - np.pi
+    return np.where(w <= -np.pi, np.pi, w)
+
+
+def wrap_degrees(a: np.ndarray) -> np.ndarray:
+    """Degrees → (-180, 180]."""
+    w = np.mod(np.asarray(a, dtype=float) + 180.0, 360.0) - 180.0
+    return np.where(w <= -180.0, 180.0, w)
+
+
+def canonical_yaw(yaw: np.ndarray) -> np.ndarray:
+    """``yaw`` (radians, any range) wrapped and rounded to the canonical grid.
+
+    Idempotent, and exact for a canonical yaw that went through a quaternion and back.
+    """
+    q = np.round(wrap_radians(yaw) / YAW_RESOLUTION) * YAW_RESOLUTION
+    return np.clip(q, -_YAW_MAX, _YAW_MAX)
+
+
+def dist_ang(
+    robot_x: np.ndarray,
+    robot_y: np.ndarray,
+    robot_yaw: np.ndarray,
+    obj_x: np.ndarray,
+    obj_y: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distance (m, centre to centre) and REP-103 bearing of objects seen from the robot.
+
+    The bearing is degrees in (-180, 180], counter-clockwise positive (an object on
+    the robot's left has a positive angle). Pure numpy; broadcasts.
+    """
+    dx = np.asarray(obj_x, dtype=float) - robot_x
+    dy = np.asarray(obj_y, dtype=float) - robot_y
+    dist = np.hypot(dx, dy)
+    ang = wrap_degrees(np.degrees(wrap_radians(np.arctan2(dy, dx) - robot_yaw)))
+    return dist, ang
