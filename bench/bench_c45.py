@@ -19,17 +19,13 @@ Run: ``.venv/bin/python -m bench c45 [--quick]`` (``--quick``: fewer sampled ref
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
-
 import numpy as np
 import pandas as pd
-from sklearn.base import clone
 from sklearn.tree import DecisionTreeClassifier
 
+from bench._robot_data import learning_set, one_hot, refit_loo, repeated_poses, static_rule, timed
 from ermtrace.learners.c45 import C45Classifier
 
-ACTIONS = ["left", "straight", "right"]
 SIZES = (50, 200, 1200)
 KINDS = ("static", "merged", "moving")
 
@@ -42,49 +38,14 @@ def robot_set(n: int, kind: str, seed: int = 0) -> tuple[pd.DataFrame, np.ndarra
     About a fifth of the rows repeat an earlier pose (a robot sees the same view).
     """
     rng = np.random.default_rng(seed)
-    base = max(2, int(n * 0.8))
-    dist = np.round(rng.uniform(0.05, 2.8, base), 3)
-    ang = np.round(rng.uniform(-179.99, 180.0, base), 2)
-    act = rng.choice(ACTIONS, base)
-    pick = np.concatenate([np.arange(base), rng.integers(0, base, n - base)])[:n]
-    dist, ang, act = dist[pick], ang[pick], act[pick]
-    turn = np.where(act == "left", 17.8, np.where(act == "right", -19.5, 0.0))
-    plus = np.abs(((ang - turn) + 180.0) % 360.0 - 180.0) > 90.0
-    plus ^= rng.random(n) < 0.05
+    dist, ang, act = repeated_poses(rng, n, -179.99, 2)
+    plus = static_rule(rng, ang, act, 17.8, -19.5)
     coin = rng.random(n) < 0.5
     if kind == "moving":
         plus = coin
     elif kind == "merged":
         plus = np.where(np.arange(n) < n // 2, plus, coin)
-    X = pd.DataFrame({"dist": dist, "ang": ang, "action": pd.Categorical(act, categories=ACTIONS)})
-    return X, np.where(plus, "+", "-").astype(object)
-
-
-def _timed(fn: Callable[[], object], repeat: int = 1) -> tuple[float, object]:
-    best = float("inf")
-    result: object = None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = fn()
-        best = min(best, time.perf_counter() - start)
-    return best, result
-
-
-def _refit_loo(est: C45Classifier, X: pd.DataFrame, y: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    classes = np.unique(y)
-    out = np.zeros((len(rows), len(classes)))
-    n = len(y)
-    for r, i in enumerate(rows):
-        keep = np.delete(np.arange(n), i)
-        model = clone(est).fit(X.iloc[keep], y[keep])
-        out[r, np.searchsorted(classes, model.classes_)] = model.predict_proba(X.iloc[[i]])[0]
-    return out
-
-
-def _one_hot(X: pd.DataFrame) -> np.ndarray:
-    return np.column_stack(
-        [X["dist"], X["ang"]] + [(X["action"] == a).to_numpy(float) for a in ACTIONS]
-    )
+    return learning_set(dist, ang, act, plus)
 
 
 def main(quick: bool) -> None:
@@ -94,16 +55,16 @@ def main(quick: bool) -> None:
         for n in SIZES:
             X, y = robot_set(n, kind)
             est = C45Classifier()
-            fast_t, fast = _timed(lambda est=est, X=X, y=y: est.loo_proba(X, y), repeat=3)
+            fast_t, fast = timed(lambda est=est, X=X, y=y: est.loo_proba(X, y), repeat=3)
             rows = np.arange(n)
             sample = n if n <= 200 else (30 if quick else 120)
             if sample < n:
                 rows = np.sort(np.random.default_rng(1).choice(n, sample, replace=False))
-            refit_t, ref = _timed(lambda est=est, X=X, y=y, rows=rows: _refit_loo(est, X, y, rows))
+            refit_t, ref = timed(lambda est=est, X=X, y=y, rows=rows: refit_loo(est, X, y, rows))
             total = refit_t * n / len(rows)
             note = "" if len(rows) == n else f" (extrapolated from {len(rows)} refits)"
             diff = float(np.abs(np.asarray(fast)[rows] - ref).max())
-            fit_t, model = _timed(lambda X=X, y=y: C45Classifier().fit(X, y), repeat=5)
+            fit_t, model = timed(lambda X=X, y=y: C45Classifier().fit(X, y), repeat=5)
             print(
                 f"   {kind:<7} n={n:<5} leaves {model.n_leaves_:<3} fast {fast_t * 1e3:8.1f} ms"
                 f"   refit {total * 1e3:9.1f} ms{note}   ratio {total / fast_t:6.1f}x"
@@ -113,9 +74,9 @@ def main(quick: bool) -> None:
     for kind in ("static", "merged"):
         for n in SIZES:
             X, y = robot_set(n, kind)
-            Z = _one_hot(X)
-            c45_t, _ = _timed(lambda X=X, y=y: C45Classifier().fit(X, y), repeat=7)
-            dt_t, _ = _timed(
+            Z = one_hot(X)
+            c45_t, _ = timed(lambda X=X, y=y: C45Classifier().fit(X, y), repeat=7)
+            dt_t, _ = timed(
                 lambda Z=Z, y=y: DecisionTreeClassifier(random_state=0).fit(Z, y), repeat=7
             )
             print(

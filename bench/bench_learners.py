@@ -16,58 +16,22 @@ fewer refits and skips the svm reuse_sv path at 1200 examples).
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
-
 import numpy as np
 import pandas as pd
-from sklearn.base import clone
 from sklearn.naive_bayes import GaussianNB
 
+from bench._robot_data import learning_set, one_hot, refit_loo, repeated_poses, static_rule, timed
 from ermtrace.learners.nbc import LoessNaiveBayes
 from ermtrace.learners.svm import PaperSVM
 
-ACTIONS = ["left", "straight", "right"]
 SIZES = (50, 200, 1200)
 
 
 def robot_set(n: int, seed: int = 0) -> tuple[pd.DataFrame, np.ndarray]:
     """A merged robot-domain learning set: repeated poses (ties), 5 % label noise."""
     rng = np.random.default_rng(seed)
-    base = max(2, int(n * 0.8))
-    dist = np.round(rng.uniform(0.05, 2.8, base), 3)
-    ang = np.round(rng.uniform(-179.9, 180.0, base), 1)
-    act = rng.choice(ACTIONS, base)
-    pick = np.concatenate([np.arange(base), rng.integers(0, base, n - base)])[:n]
-    dist, ang, act = dist[pick], ang[pick], act[pick]
-    turn = np.where(act == "left", 20.0, np.where(act == "right", -20.0, 0.0))
-    plus = np.abs(((ang - turn) + 180.0) % 360.0 - 180.0) > 90.0
-    plus ^= rng.random(n) < 0.05
-    X = pd.DataFrame(
-        {"dist": dist, "ang": ang, "action": pd.Categorical(act, categories=ACTIONS)}
-    )
-    return X, np.where(plus, "+", "-").astype(object)
-
-
-def _timed(fn: Callable[[], object], repeat: int = 1) -> tuple[float, object]:
-    best = float("inf")
-    result: object = None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = fn()
-        best = min(best, time.perf_counter() - start)
-    return best, result
-
-
-def _refit_loo(est: object, X: pd.DataFrame, y: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    classes = np.unique(y)
-    out = np.zeros((len(rows), len(classes)))
-    n = len(y)
-    for r, i in enumerate(rows):
-        keep = np.delete(np.arange(n), i)
-        model = clone(est).fit(X.iloc[keep], y[keep])
-        out[r, np.searchsorted(classes, model.classes_)] = model.predict_proba(X.iloc[[i]])[0]
-    return out
+    dist, ang, act = repeated_poses(rng, n, -179.9, 1)
+    return learning_set(dist, ang, act, static_rule(rng, ang, act, 20.0, -20.0))
 
 
 def _refit_baseline(
@@ -78,7 +42,7 @@ def _refit_baseline(
     rows = np.arange(n)
     if sample < n:
         rows = np.sort(np.random.default_rng(1).choice(n, sample, replace=False))
-    refit_t, ref = _timed(lambda: _refit_loo(est, X, y, rows))
+    refit_t, ref = timed(lambda: refit_loo(est, X, y, rows))
     note = "" if len(rows) == n else f" (extrapolated from {len(rows)} refits)"
     return refit_t * n / len(rows), rows, np.asarray(ref), note
 
@@ -93,17 +57,11 @@ def _loo_line(
 ) -> None:
     n = len(y)
     total, rows, ref, note = baseline
-    fast_t, fast = _timed(lambda: est.loo_proba(X, y), repeat=repeat)
+    fast_t, fast = timed(lambda: est.loo_proba(X, y), repeat=repeat)
     diff = float(np.abs(np.asarray(fast)[rows] - ref).max())
     print(
         f"   {name:<14} n={n:<5} fast {fast_t * 1e3:9.1f} ms   refit {total * 1e3:10.1f} ms"
         f"{note}   ratio {total / fast_t:7.1f}x   max |diff| {diff:.1e}"
-    )
-
-
-def _one_hot(X: pd.DataFrame) -> np.ndarray:
-    return np.column_stack(
-        [X["dist"], X["ang"]] + [(X["action"] == a).to_numpy(float) for a in ACTIONS]
     )
 
 
@@ -133,10 +91,10 @@ def main(quick: bool) -> None:
     print(" fit time, nbc vs scikit-learn GaussianNB on the same data (one-hot action):")
     for n in SIZES:
         X, y = robot_set(n)
-        Z = _one_hot(X)
-        nbc_t, _ = _timed(lambda X=X, y=y: LoessNaiveBayes().fit(X, y), repeat=5)
-        gnb_t, _ = _timed(lambda Z=Z, y=y: GaussianNB().fit(Z, y), repeat=5)
-        svm_t, _ = _timed(lambda X=X, y=y: PaperSVM().fit(X, y), repeat=3)
+        Z = one_hot(X)
+        nbc_t, _ = timed(lambda X=X, y=y: LoessNaiveBayes().fit(X, y), repeat=5)
+        gnb_t, _ = timed(lambda Z=Z, y=y: GaussianNB().fit(Z, y), repeat=5)
+        svm_t, _ = timed(lambda X=X, y=y: PaperSVM().fit(X, y), repeat=3)
         print(
             f"   n={n:<5} nbc {nbc_t * 1e3:7.2f} ms   GaussianNB {gnb_t * 1e3:7.2f} ms"
             f"   nbc/GaussianNB {nbc_t / gnb_t:6.1f}x   (svm fit {svm_t * 1e3:7.1f} ms)"
