@@ -14,6 +14,7 @@ from typing import Annotated, Any
 
 import typer
 
+from ermtrace.cli.options import with_options
 from ermtrace.errors import InputError
 
 LearnerOpt = Annotated[str, typer.Option("--learner", "-l", help="c45, nbc, svm or sklearn:<module>.<Class> (see `ermtrace learners`).")]
@@ -42,66 +43,69 @@ def register(app: typer.Typer) -> None:
 # --------------------------------------------------------------------------- analyze / compare
 
 
-def analyze(
-    log: Annotated[Path, typer.Argument(help="The log: MCAP, ROS 1 bag, ROS 2 bag folder, CSV or Parquet.")],
+LogArg = Annotated[Path, typer.Argument(help="The log: MCAP, ROS 1 bag, ROS 2 bag folder, CSV or Parquet.")]
+
+
+def _log_options(
     learner: LearnerOpt = "c45",
     learner_param: LearnerParamOpt = None,
     u: UOpt = 5,
     n: NOpt = 5,
-    strategy: StrategyOpt = None,
     map_file: MapOpt = None,
     test: TestOpt = None,
-    out: Annotated[Path | None, typer.Option("--out", "-o", help="Report folder (default: <log name>-report).")] = None,
-    force: ForceOpt = False,
     jobs: JobsOpt = 1,
+) -> None:
+    """The options of analyze and compare (template for ``with_options``)."""
+
+
+def _run_options(
+    force: ForceOpt = False,
     seed: SeedOpt = 0,
     exclude_interrupted: ExclOpt = False,
     gloo_folds: GlooFoldsOpt = None,
     quiet: QuietOpt = False,
     json_out: JsonOpt = False,
+) -> None:
+    """The options of every report-writing command (template for ``with_options``)."""
+
+
+@with_options(_log_options, _run_options)
+def analyze(
+    log: LogArg,
+    strategy: StrategyOpt = None,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Report folder (default: <log name>-report).")] = None,
+    **options: Any,
 ) -> None:
     """Replay the LEARNING-LOOP over a log and write a report folder.
 
     The folder holds report.json, curves.csv/.parquet, runs.csv and a self-contained
     report.html (learning curves, final groups, one merge tree per slice).
     """
-    _run_log_command("analyze", log, learner, learner_param, u, n, strategy, map_file, test,
-                     out, force, jobs, seed, exclude_interrupted, gloo_folds, quiet, json_out)
+    _run_log_command("analyze", log, strategy, out, **options)
 
 
+@with_options(_log_options, _run_options)
 def compare(
-    log: Annotated[Path, typer.Argument(help="The log: MCAP, ROS 1 bag, ROS 2 bag folder, CSV or Parquet.")],
-    learner: LearnerOpt = "c45",
-    learner_param: LearnerParamOpt = None,
-    u: UOpt = 5,
-    n: NOpt = 5,
-    map_file: MapOpt = None,
-    test: TestOpt = None,
+    log: LogArg,
     out: Annotated[Path | None, typer.Option("--out", "-o", help="Report folder (default: <log name>-compare).")] = None,
-    force: ForceOpt = False,
-    jobs: JobsOpt = 1,
-    seed: SeedOpt = 0,
-    exclude_interrupted: ExclOpt = False,
-    gloo_folds: GlooFoldsOpt = None,
-    quiet: QuietOpt = False,
-    json_out: JsonOpt = False,
+    **options: Any,
 ) -> None:
     """All strategies on one log: one plot, one table (Oracle only with ground truth)."""
-    _run_log_command("compare", log, learner, learner_param, u, n, None, map_file, test, out,
-                     force, jobs, seed, exclude_interrupted, gloo_folds, quiet, json_out)
+    _run_log_command("compare", log, None, out, **options)
 
 
 def _run_log_command(
     command: str,
     log: Path,
+    strategy: list[str] | None,
+    out: Path | None,
+    *,
     learner: str,
     learner_param: list[str] | None,
     u: int,
     n: int,
-    strategy: list[str] | None,
     map_file: Path | None,
     test: Path | None,
-    out: Path | None,
     force: bool,
     jobs: int,
     seed: int,
@@ -185,6 +189,7 @@ def _run_log_command(
 # --------------------------------------------------------------------------- sweep
 
 
+@with_options(_run_options)
 def sweep(
     scenario: Annotated[str | None, typer.Option("--scenario", help="simgen scenario: the paper's 1B, 2B, 4B, 4B4R, 4B8R, or any <boxes>B<robots>R such as 3B6R.")] = None,
     scenario_file: Annotated[Path | None, typer.Option("--scenario-file", help="simgen TOML scenario file (docs/simgen.md) instead of --scenario.")] = None,
@@ -202,12 +207,7 @@ def sweep(
     cache: Annotated[Path | None, typer.Option("--cache", help="Cache folder of finished repetitions (default ~/.cache/ermtrace/sweep).")] = None,
     no_cache: Annotated[bool, typer.Option("--no-cache", help="Compute every repetition; cache nothing.")] = False,
     out: Annotated[Path | None, typer.Option("--out", "-o", help="Report folder (default: sweep-<scenario or folder>-<learner>).")] = None,
-    force: ForceOpt = False,
-    seed: SeedOpt = 0,
-    exclude_interrupted: ExclOpt = False,
-    gloo_folds: GlooFoldsOpt = None,
-    quiet: QuietOpt = False,
-    json_out: JsonOpt = False,
+    **run_options: Any,
 ) -> None:
     """Mean learning curves with 95% confidence intervals over many runs.
 
@@ -215,6 +215,12 @@ def sweep(
     strategies by default. Finished repetitions are cached, so an interrupted sweep
     picks up where it stopped.
     """
+    force: bool = run_options["force"]
+    seed: int = run_options["seed"]
+    exclude_interrupted: bool = run_options["exclude_interrupted"]
+    gloo_folds: int | None = run_options["gloo_folds"]
+    quiet: bool = run_options["quiet"]
+    json_out: bool = run_options["json_out"]
     from ermtrace import sweep as sweep_mod
     from ermtrace.analysis import ALL_STRATEGIES
     from ermtrace.report.build import build_report, input_entry

@@ -8,6 +8,7 @@ from typing import Annotated, Any
 
 import typer
 
+from ermtrace.cli.options import with_options
 from ermtrace.errors import InputError
 
 MapOpt = Annotated[Path | None, typer.Option("--map", help="TOML mapping file (same keys as the options).")]
@@ -125,9 +126,7 @@ def _print_summary(s: dict[str, Any]) -> None:
         typer.echo(f"warning: {w}")
 
 
-def inspect_cmd(
-    log: Annotated[Path, typer.Argument(help="MCAP, ROS 1 .bag, ROS 2 bag directory, CSV or Parquet.")],
-    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
+def _mapping_options(
     map_file: MapOpt = None,
     robot_topic: RobotTopic = None,
     objects: Objects = None,
@@ -146,14 +145,20 @@ def inspect_cmd(
     max_age: MaxAge = None,
     stamp: Stamp = None,
 ) -> None:
+    """The mapping options of inspect and convert (template for ``with_options``)."""
+
+
+@with_options(_mapping_options)
+def inspect_cmd(
+    log: Annotated[Path, typer.Argument(help="MCAP, ROS 1 .bag, ROS 2 bag directory, CSV or Parquet.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
+    **mapping: Any,
+) -> None:
     """Topics, types, counts, time span, what the mapping resolved to, steps and examples per
     object, and warnings (gaps, time going backwards, objects never seen)."""
-    kw = dict(locals())
     from ermtrace.ingest import inspect
 
-    kw.pop("log")
-    kw.pop("as_json")
-    result = inspect(log, _build(**kw))
+    result = inspect(log, _build(**mapping))
     summary = _summary(result)
     if as_json:
         typer.echo(json.dumps(summary, indent=2, default=str))
@@ -161,40 +166,22 @@ def inspect_cmd(
         _print_summary(summary)
 
 
+@with_options(_mapping_options)
 def convert_cmd(
     log: Annotated[Path, typer.Argument(help="MCAP, ROS 1 .bag, ROS 2 bag directory, CSV or Parquet.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Output file, e.g. trace.parquet.")],
-    map_file: MapOpt = None,
-    robot_topic: RobotTopic = None,
-    objects: Objects = None,
-    robot_frame: RobotFrame = None,
-    object_frames: ObjectFrames = None,
-    world_frame: WorldFrame = None,
-    tf_topic: TfTopic = None,
-    action_topic: ActionTopic = None,
-    cmd_vel_topic: CmdVelTopic = None,
-    dead_band: DeadBand = None,
-    cmd_vel_steps: CmdVelSteps = None,
-    step_period: StepPeriod = None,
-    bumper_topic: BumperTopic = None,
-    rename: Rename = None,
-    behaviours: Behaviours = None,
-    max_age: MaxAge = None,
-    stamp: Stamp = None,
+    **mapping: Any,
 ) -> None:
     """Any supported log to the canonical Parquet: observations in OUTPUT, poses in
     OUTPUT's ``.poses.parquet`` sibling, the test set in ``.testgrid.parquet``."""
-    kw = dict(locals())
     from ermtrace.ingest import load
     from ermtrace.ingest.canonical import write_canonical
 
-    kw.pop("log")
-    kw.pop("output")
     if output.suffix != ".parquet":
         raise InputError(output, "output must end in .parquet")
     if output.exists() and output.resolve() == log.resolve():
         raise InputError(output, "output would overwrite the input")
-    result = load(log, _build(**kw))
+    result = load(log, _build(**mapping))
     written = write_canonical(result, output)
     for w in result.warnings:
         typer.echo(f"warning: {w}", err=True)
