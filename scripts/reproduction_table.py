@@ -46,6 +46,8 @@ def title(folder: Path) -> str:
     scenario = params.get("scenario") or folder.name
     extra = ", ".join(f"{k}={v}" for k, v in params["learner_params"].items())
     learner = params["learner"] + (f" ({extra})" if extra else "")
+    if params.get("gloo_folds"):
+        learner += f", GLOO by {params['gloo_folds']}-fold CV"
     return f"{folder.name}: {scenario}, {learner}, {params['repetitions']} repetitions × {params['actions']} actions"
 
 
