@@ -3,6 +3,7 @@ in the DOM, and the screenshot shows them (not a blank page)."""
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -16,8 +17,11 @@ from ermtrace.report import html
 from .report_helpers import HOSTILE, sample_report
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+# On a developer's machine without Chromium these tests skip; in CI (CI=true), where
+# scripts/test.sh installs it, a missing browser is a failure, not a silent skip.
 pytestmark = pytest.mark.skipif(
-    CHROMIUM is None, reason="chromium not installed (scripts/test.sh installs it as root)"
+    CHROMIUM is None and os.environ.get("CI", "").lower() not in ("1", "true"),
+    reason="chromium not installed (scripts/test.sh installs it as root)",
 )
 
 
