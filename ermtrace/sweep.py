@@ -26,8 +26,10 @@ from typing import Any
 
 from ermtrace.errors import AnalysisError, InputError
 
-CACHE_FORMAT = 1
-"""Bump when the cached result layout changes (old entries are then ignored)."""
+CACHE_FORMAT = 2
+"""Bump when the cached result layout or simgen's numbers change (old entries are then
+ignored). 2: simgen writes canonical yaws (ermtrace.geometry), which can move a run's
+observations by about 1e-12 rad."""
 
 LOG_SUFFIXES = (".mcap", ".bag", ".db3", ".csv", ".parquet")
 
