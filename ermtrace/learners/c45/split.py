@@ -127,6 +127,16 @@ def numeric_split(
     if mid == v[split_index + 1]:
         mid = v[split_index]
     n_left = split_index + 1
+    return True, best, _binary_gain_ratio(lnf, n, n_left, total, best), n_left, mid
+
+
+@njit(cache=True)
+def _binary_gain_ratio(lnf: np.ndarray, n: int, n_left: int, total: float, gain: float) -> float:
+    """J48's gain ratio of a two-way split with ``n_left`` of ``n`` rows on the left.
+
+    The operations keep Weka's order (including its empty missing-values term), so the
+    result is the same double as J48's.
+    """
     se = 0.0
     if total > 1e-6:
         se -= lnf[n_left]
@@ -134,10 +144,9 @@ def numeric_split(
         se -= 0.0
         se += lnf[n]
     se = se / _LOG2
-    ratio = 0.0
-    if not (se < 1e-6 and -se < 1e-6):
-        ratio = best / (se / total)
-    return True, best, ratio, n_left, mid
+    if se < 1e-6 and -se < 1e-6:
+        return 0.0
+    return gain / (se / total)
 
 
 @njit(cache=True)
@@ -292,19 +301,9 @@ def numeric_split_removals(
             if mid == hi:
                 mid = lo
             n_left = cum_n[best_j] - (1 if best_j >= g0 else 0)
-            se = 0.0
-            if total > 1e-6:
-                se -= lnf[n_left]
-                se -= lnf[n - n_left]
-                se -= 0.0
-                se += lnf[n]
-            se = se / _LOG2
-            rt = 0.0
-            if not (se < 1e-6 and -se < 1e-6):
-                rt = best / (se / total)
             ok[t] = True
             ig[t] = best
-            ratio[t] = rt
+            ratio[t] = _binary_gain_ratio(lnf, n, n_left, total, best)
             n_left_out[t] = n_left
             mid_out[t] = mid
     return ok, ig, ratio, n_left_out, mid_out
