@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 
 class InputError(Exception):
@@ -23,3 +24,21 @@ class InputError(Exception):
 
 class AnalysisError(Exception):
     """The input was fine but the analysis could not be carried out (exit code 1)."""
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """Parse the TOML file ``path`` (a ``what``, e.g. "mapping file"), or raise InputError.
+
+    One place for the messages a user sees for a missing, unreadable or malformed file.
+    """
+    import tomllib
+
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(p, f"{what} not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(p, f"cannot read {what}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(p, f"malformed TOML: {exc}") from None

@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from ermtrace.errors import InputError
+from ermtrace.errors import InputError, read_toml
 from simgen.arena import ArenaParams
 from simgen.bodies import OBJECT_KINDS, OBJECT_PARAMS, RobotParams, footprint_radius
 
@@ -141,14 +140,7 @@ def _robot_params(path: Path, table: Any) -> RobotParams:
 def load_file(path: str | Path) -> Scenario:
     """Read and validate a TOML scenario file (format in docs/simgen.md)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(path, "scenario file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(path, f"cannot read scenario file: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(path, f"malformed TOML: {exc}") from None
+    data = read_toml(path, "scenario file")
     _check_keys(path, "top level", data, {"name", "robot", "objects"})
     name = data.get("name", path.stem)
     if not isinstance(name, str) or not _BEHAVIOUR.match(name):

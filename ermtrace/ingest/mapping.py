@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from ermtrace.errors import InputError
+from ermtrace.errors import InputError, read_toml
 
 ROBOT = "robot"
 DEFAULT_ROBOT_TOPIC = "/robot/pose"
@@ -147,15 +147,7 @@ def _str(v: Any) -> str:
 def load_mapping_file(path: str | Path) -> Mapping:
     """Read ``--map FILE`` (TOML)."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(p, "mapping file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(p, f"cannot read mapping file: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(p, f"invalid TOML: {exc}") from None
-    return mapping_from_dict(data, p)
+    return mapping_from_dict(read_toml(p, "mapping file"), p)
 
 
 def build_mapping(map_file: str | Path | None = None, **options: Any) -> Mapping:

@@ -170,7 +170,7 @@ def test_bad_mapping_files(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="max_age"):
         load_mapping_file(bad)
     bad.write_text("robot_topic = \n")
-    with pytest.raises(InputError, match="invalid TOML"):
+    with pytest.raises(InputError, match="malformed TOML"):
         load_mapping_file(bad)
 
 
