@@ -8,19 +8,29 @@ STAMP := $(VENV)/.installed
 
 .PHONY: venv demo test test-min lint bench fuzz clean reproduce
 
+# numba keys its cache on each source file's modification time, so a checkout, merge
+# or edit that touches a file with kernels makes the next run recompile all of that
+# file's kernels (tens of seconds for c45). WARM re-runs the warm-up whenever one of
+# those files is newer than the last warm-up.
+KERNEL_SOURCES := $(wildcard ermtrace/learners/*.py ermtrace/learners/c45/*.py)
+WARM := $(VENV)/.warm
+
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
-	$(BIN)/python -m ermtrace.warmup
 	touch $(STAMP)
 
-venv: $(STAMP)
+$(WARM): $(STAMP) $(KERNEL_SOURCES)
+	$(BIN)/python -m ermtrace.warmup
+	touch $(WARM)
 
-demo: $(STAMP)
+venv: $(WARM)
+
+demo: $(WARM)
 	bash scripts/demo.sh
 
-test: $(STAMP)
+test: $(WARM)
 	bash scripts/test.sh
 
 # The suite against the lowest supported dependency versions (constraints/minimum.txt),
@@ -28,22 +38,22 @@ test: $(STAMP)
 test-min:
 	bash scripts/test-min.sh
 
-lint: $(STAMP)
+lint: $(WARM)
 	$(BIN)/ruff check ermtrace simgen tests bench
 	$(BIN)/ruff format --check ermtrace simgen tests bench scripts
 	$(BIN)/mypy
 
-bench: $(STAMP)
+bench: $(WARM)
 	$(BIN)/python -m bench
 
 # The whole hostile-input corpus (600+ cases x inspect/analyze/convert, ~30-60 min on 2 cores);
 # `make test` runs a quick subset of it in-process.
-fuzz: $(STAMP)
+fuzz: $(WARM)
 	$(BIN)/python -m tests.fuzz.run --out fuzz_out
 
 clean:
 	rm -rf $(VENV) .venv-min build *.egg-info demo_out
 
 # The paper's section 6 at full size (hours; resumable): scripts/reproduce.sh, docs/reproduction.md.
-reproduce: $(STAMP)
+reproduce: $(WARM)
 	bash scripts/reproduce.sh

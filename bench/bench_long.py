@@ -39,8 +39,7 @@ def problem(actions: int):
 
 def per_slice(sets, test, learner: str, points: list[int]) -> list[tuple[int, int, float, float]]:
     """``[(actions, mean examples per object, ERM s, all strategies s)]``."""
-    from ermtrace.loop import replay
-
+    from ermtrace.engine.loop import replay
     from ermtrace.learners import make
 
     out = []
@@ -56,8 +55,7 @@ def per_slice(sets, test, learner: str, points: list[int]) -> list[tuple[int, in
 
 
 def main(quick: bool = False) -> None:
-    from ermtrace.loop import replay
-
+    from ermtrace.engine.loop import replay
     from ermtrace.learners import make
 
     logs = (100, 400) if quick else (100, 400, 1600)
