@@ -9,8 +9,11 @@ the end values outside. Orange 2's toolkit is the reference; docs/learners.md
 lists where this departs from Orange 2's code.
 
 The window kernel (:func:`loess_at`) takes the index of one sorted example to leave
-out, so leave-one-out (:mod:`ermtrace.learners.nbc`) evaluates the reduced data's curve
-with exactly the arithmetic a refit performs, in the same order.
+out, the arithmetic a refit performs. Leave-one-out (:func:`loo_curve_values`, used
+by :mod:`ermtrace.learners.nbc`) needs the curve of every reduced data set at one or
+two points only; the points are distinct values, few whatever n is, so it computes
+each point's window sums once and removes one example's term per row (falling back
+to :func:`loess_at` where that subtraction would lose precision).
 """
 
 from __future__ import annotations
@@ -240,14 +243,181 @@ def fit_loess(
 
 
 @numba.njit(cache=True)
+def _window_bounds(xs: np.ndarray, point: float, k: int) -> tuple[float, int, int]:
+    """``(h, lo, hi)`` of :func:`loess_at`'s window with nothing skipped: h is the k-th
+    smallest distance to ``point``, ``xs[lo:hi]`` every example at distance <= h."""
+    n = xs.shape[0]
+    r = int(np.searchsorted(xs, point))
+    left = r - 1
+    h = 0.0
+    for _ in range(k):
+        dl = abs(xs[left] - point) if left >= 0 else np.inf
+        dr = abs(xs[r] - point) if r < n else np.inf
+        if dl <= dr:
+            h = dl
+            left -= 1
+        else:
+            h = dr
+            r += 1
+    while left >= 0 and abs(xs[left] - point) <= h:
+        left -= 1
+    while r < n and abs(xs[r] - point) <= h:
+        r += 1
+    return h, left + 1, r
+
+
+@numba.njit(cache=True)
+def _tricube(d: float, h: float) -> float:
+    """:func:`loess_at`'s weight of an example at distance ``d`` (0 at and beyond h)."""
+    u = d / h
+    if u >= 1.0:
+        return 0.0
+    t = 1.0 - u * u * u
+    return t * t * t
+
+
+#: Rows in a point's table of window sums (:func:`_point_sums`), per point.
+_FAR, _H, _SW, _MEAN, _Q1, _Q2 = 0, 1, 2, 3, 4, 5
+
+
+@numba.njit(cache=True)
+def _point_sums(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    n_classes: int,
+    point: float,
+    k: int,
+    t: int,
+    far: np.ndarray,
+    scalars: np.ndarray,
+    wc: np.ndarray,
+    rc: np.ndarray,
+) -> None:
+    """What every leave-one-out evaluation of the curve at ``point`` shares, into
+    row ``t`` of the tables ``far``, ``scalars``, ``wc`` and ``rc``.
+
+    With D_k and D_k+1 the k-th and (k+1)-th smallest distances to ``point`` over
+    all n examples, the window of the n - 1 examples without s is the k nearest of
+    the full data when s is farther than D_k (``far``: :func:`loess_at`'s result
+    with nothing skipped, bit for bit), and otherwise the k + 1 nearest without s,
+    with bandwidth D_k+1 whatever s is. For the latter this stores the sums over the
+    k + 1 window (total weight, weighted mean m0, first and second weighted moments
+    about m0; per class the weight and first moment) from which :func:`_without`
+    removes s's term.
+    """
+    loess_at(xs, ys, n_classes, point, k, -1, far[t])
+    scalars[t, _FAR], _, _ = _window_bounds(xs, point, k)
+    h, lo, hi = _window_bounds(xs, point, k + 1)
+    scalars[t, _H] = h
+    for c in range(n_classes):
+        wc[t, c] = 0.0
+        rc[t, c] = 0.0
+    if h == 0.0:  # one distinct value: class counts
+        for j in range(lo, hi):
+            wc[t, ys[j]] += 1.0
+        scalars[t, _SW] = hi - lo
+        return
+    sw = 0.0
+    swx = 0.0
+    for j in range(lo, hi):
+        w = _tricube(abs(xs[j] - point), h)
+        sw += w
+        swx += w * xs[j]
+    m0 = swx / sw
+    q1 = 0.0
+    q2 = 0.0
+    for j in range(lo, hi):
+        w = _tricube(abs(xs[j] - point), h)
+        if w == 0.0:
+            continue
+        d = xs[j] - m0
+        q1 += w * d
+        q2 += w * d * d
+        wc[t, ys[j]] += w
+        rc[t, ys[j]] += w * d
+    scalars[t, _SW] = sw
+    scalars[t, _MEAN] = m0
+    scalars[t, _Q1] = q1
+    scalars[t, _Q2] = q2
+
+
+@numba.njit(cache=True)
+def _without(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    n_classes: int,
+    point: float,
+    k: int,
+    s: int,
+    t: int,
+    far: np.ndarray,
+    scalars: np.ndarray,
+    wc: np.ndarray,
+    rc: np.ndarray,
+    out: np.ndarray,
+    row: int,
+) -> None:
+    """``loess_at(xs, ys, n_classes, point, k, s, out[row])`` from row ``t`` of the
+    tables of :func:`_point_sums`: the same local linear fit, O(n_classes) instead of
+    O(k). (Rows are passed as indices: views cost more than this arithmetic.)
+
+    Removing s's term from sums that contain it is exact to rounding as long as the
+    term is not most of a sum; when it is (tiny windows), or when the variance lies
+    near the low-variance threshold (so the branch taken could depend on rounding),
+    the window is summed directly with :func:`loess_at`.
+    """
+    d_s = abs(xs[s] - point)
+    if d_s > scalars[t, _FAR]:
+        for c in range(n_classes):
+            out[row, c] = far[t, c]
+        return
+    h = scalars[t, _H]
+    own = ys[s]
+    if h == 0.0:  # class frequencies of the others at distance 0 (exact counts)
+        count = scalars[t, _SW] - 1.0
+        for c in range(n_classes):
+            out[row, c] = (wc[t, c] - (1.0 if c == own else 0.0)) / count
+    else:
+        w_s = _tricube(d_s, h)
+        dd = xs[s] - scalars[t, _MEAN]
+        if not (2.0 * w_s < scalars[t, _SW] and 2.0 * w_s * dd * dd <= scalars[t, _Q2]):
+            loess_at(xs, ys, n_classes, point, k, s, out[row])
+            return
+        sw = scalars[t, _SW] - w_s
+        q2 = scalars[t, _Q2] - w_s * dd * dd
+        q1 = scalars[t, _Q1] - w_s * dd
+        delta = q1 / sw  # the reduced window's mean, minus m0
+        sxx = q2 - delta * q1
+        ratio = sxx / sw
+        if abs(ratio - VARIANCE_FLOOR) <= 1e-6 * VARIANCE_FLOOR:
+            loess_at(xs, ys, n_classes, point, k, s, out[row])
+            return
+        slope_at = point - (scalars[t, _MEAN] + delta)
+        for c in range(n_classes):
+            w_c = wc[t, c] - (w_s if c == own else 0.0)
+            value = w_c / sw
+            if ratio >= VARIANCE_FLOOR:
+                r_c = rc[t, c] - (w_s * dd if c == own else 0.0)
+                value += (r_c - delta * w_c) / sxx * slope_at
+            out[row, c] = value
+    total = 0.0
+    for c in range(n_classes):
+        out[row, c] = squash(out[row, c])
+        total += out[row, c]
+    for c in range(n_classes):
+        out[row, c] = out[row, c] / total
+
+
+@numba.njit(cache=True)
 def _reduced_point(
     distinct: np.ndarray, j: int, q: int, removed: bool, m_red: int, n_points: int
-) -> float:
-    """Evaluation point j of the data without one example of value distinct[q]."""
+) -> int:
+    """Rank in ``distinct`` of evaluation point j of the data without one example of
+    value distinct[q]."""
     rank = selected_rank(j, m_red, n_points)
     if removed and rank >= q:
         rank += 1
-    return distinct[rank]
+    return rank
 
 
 @numba.njit(cache=True)
@@ -264,41 +434,73 @@ def _loo_kernel(
     v1: np.ndarray,
     v2: np.ndarray,
 ) -> None:
+    """For every sorted example s: the one or two evaluation points of the data
+    without s that bracket xs[s] (x1, x2) and the reduced curve's values there (v1,
+    v2). Every point is a distinct value; the window sums of each point used are
+    computed once (:func:`_point_sums`) and each s removes its own term
+    (:func:`_without`), so the cost is O(points x window + n) instead of O(n x window).
+    """
     n = xs.shape[0]
     m = distinct.shape[0]
+    slot = np.full(m, -1, dtype=np.int64)
+    far = np.empty((m, n_classes))
+    scalars = np.zeros((m, 6))
+    wc = np.empty((m, n_classes))
+    rc = np.empty((m, n_classes))
+    used = 0
+    # The reduced data's points are distinct[R_j], R_j = sel(j) for the m (or, when
+    # s's value occurs once, m - 1) distinct values, shifted past s's rank q in the
+    # latter case; point j <= xs[s] iff sel(j) <= q (or < q). As s runs through the
+    # sorted values, q only grows, so the last such j is found by two pointers.
+    count_full = min(m, n_points)
+    count_red = min(m - 1, n_points)
+    sel_full = np.empty(count_full, dtype=np.int64)
+    for j in range(count_full):
+        sel_full[j] = selected_rank(j, m, n_points)
+    sel_red = np.empty(max(count_red, 0), dtype=np.int64)
+    for j in range(count_red):
+        sel_red[j] = selected_rank(j, m - 1, n_points)
+    q = 0
+    j_full = 0
+    j_red = 0
     for s in range(n):
         x = xs[s]
-        q = np.searchsorted(distinct, x)
+        while distinct[q] != x:
+            q += 1
         removed = counts[q] == 1
-        m_red = m - 1 if removed else m
-        count = min(m_red, n_points)
-
-        # binary search: the largest j whose point is <= x (j = -1: x is left of all points)
-        lo, hi = 0, count
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if _reduced_point(distinct, mid, q, removed, m_red, n_points) <= x:
-                lo = mid + 1
-            else:
-                hi = mid
-        j = lo - 1
-        if j < 0:
-            p1 = _reduced_point(distinct, 0, q, removed, m_red, n_points)
-            x1[s] = p1
-            x2[s] = p1
-            loess_at(xs, ys, n_classes, p1, k, s, v1[s])
-            v2[s, :] = v1[s, :]
-            continue
-        p1 = _reduced_point(distinct, j, q, removed, m_red, n_points)
-        x1[s] = p1
-        loess_at(xs, ys, n_classes, p1, k, s, v1[s])
-        if p1 == x or j == count - 1:
-            x2[s] = p1
-            v2[s, :] = v1[s, :]
+        if removed:
+            while j_red < count_red and sel_red[j_red] < q:
+                j_red += 1
+            j = j_red - 1
+            count = count_red
         else:
-            p2 = _reduced_point(distinct, j + 1, q, removed, m_red, n_points)
-            x2[s] = p2
-            loess_at(xs, ys, n_classes, p2, k, s, v2[s])
+            while j_full < count_full and sel_full[j_full] <= q:
+                j_full += 1
+            j = j_full - 1
+            count = count_full
+        # x left of every point: the first point's value; else interpolate unless x is
+        # a point or beyond the last
+        r1 = _reduced_point(distinct, max(j, 0), q, removed, m - 1 if removed else m, n_points)
+        r2 = -1
+        if j >= 0 and not (r1 == q or j == count - 1):
+            r2 = _reduced_point(distinct, j + 1, q, removed, m - 1 if removed else m, n_points)
+        if slot[r1] < 0:
+            slot[r1] = used
+            _point_sums(xs, ys, n_classes, distinct[r1], k, used, far, scalars, wc, rc)
+            used += 1
+        x1[s] = distinct[r1]
+        _without(xs, ys, n_classes, x1[s], k, s, slot[r1], far, scalars, wc, rc, v1, s)
+        if r2 < 0:
+            x2[s] = x1[s]
+            for c in range(n_classes):
+                v2[s, c] = v1[s, c]
+            continue
+        if slot[r2] < 0:
+            slot[r2] = used
+            _point_sums(xs, ys, n_classes, distinct[r2], k, used, far, scalars, wc, rc)
+            used += 1
+        x2[s] = distinct[r2]
+        _without(xs, ys, n_classes, x2[s], k, s, slot[r2], far, scalars, wc, rc, v2, s)
 
 
 def loo_curve_values(
@@ -310,12 +512,13 @@ def loo_curve_values(
 ) -> np.ndarray:
     """Row i: the curve fitted without example i, evaluated at x[i]. Shape (n, n_classes).
 
-    Equal (to rounding of the final interpolation) to
+    Equal (to rounding, about 1e-14) to
     ``fit_loess(delete(x, i), delete(y, i), ...)(x[i:i+1])``: the reduced data's
     evaluation points and window size are derived exactly (removing a value that
     occurs once drops it from the distinct values, which can move every selected
-    rank), and only the one or two points bracketing x[i] are evaluated, each over
-    its window with example i skipped. Cost O(n * window) instead of O(n^2).
+    rank), and only the one or two points bracketing x[i] are evaluated, from window
+    sums shared by every example minus example i's term (:func:`_point_sums`,
+    :func:`_without`). Cost O(points x window + n), linear in n, instead of O(n^2).
     """
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.int64)

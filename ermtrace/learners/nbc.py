@@ -9,7 +9,7 @@ P(c | a_i) / P(c) (a zero prior divides by 1), normalised; if that product is ze
 every class the posterior is uniform over the classes seen in training.
 
 :meth:`LoessNaiveBayes.loo_proba` gives leave-one-out predictions equal (to 1e-12) to
-refitting without each example, at a fraction of the cost.
+refitting without each example, in time linear in the number of examples.
 
 The engine's encoded path (:mod:`ermtrace.learners.encoded`): ``fit_encoded``,
 ``predict_proba_encoded`` and ``loo_proba_encoded`` run the same arithmetic on arrays,
@@ -207,10 +207,10 @@ class LoessNaiveBayes(ClassifierMixin, BaseEstimator):
         .predict_proba(row i)`` with columns on the ``classes_`` of the full fit (0 for
         a class absent once row i is gone). Counts lose row i's contribution; each
         continuous attribute's curve is evaluated only at the one or two evaluation
-        points of the reduced data that bracket row i's value, over windows with row i
-        skipped and the window size for n - 1 examples. Cost O(n * window) per
-        continuous attribute, against O(n^2) for n refits. Does not modify the
-        estimator.
+        points of the reduced data that bracket row i's value, from window sums shared
+        by all rows minus row i's term (:func:`ermtrace.learners.loess.loo_curve_values`)
+        with the window size for n - 1 examples. Cost linear in n per continuous
+        attribute, against O(n^2) for n refits. Does not modify the estimator.
         """
         data, classes, codes = clone(self)._prepare(X, y)  # the clone takes n_features_in_
         if len(data) < 2:

@@ -211,3 +211,17 @@ def test_leave_one_out_equals_refit(
     for i in range(len(x)):
         ref = fit_loess(np.delete(x, i), np.delete(y, i), 3, proportion, n_points)(x[i : i + 1])
         assert np.allclose(got[i], ref[0], rtol=0, atol=1e-12), i
+
+
+@pytest.mark.parametrize("proportion", [0.1, 0.5])
+def test_leave_one_out_equals_refit_on_large_sets(proportion: float) -> None:
+    """Hundreds of rows, ties and a block of equal values: the shared window sums
+    minus each row's term (and the direct fallback) give what a refit gives."""
+    rng = np.random.default_rng(3)
+    x = np.concatenate([np.round(rng.normal(2.0, 1.0, 340), 2), np.full(60, 1.5)])
+    y = rng.integers(0, 3, len(x))
+    y[x > 3.0] = 2  # a region of one class: squashed values near 0 and 1
+    got = loo_curve_values(x, y, 3, proportion, 50)
+    for i in [*rng.choice(len(x), 50, replace=False), int(np.argmin(x)), int(np.argmax(x))]:
+        ref = fit_loess(np.delete(x, i), np.delete(y, i), 3, proportion, 50)(x[i : i + 1])
+        assert np.allclose(got[i], ref[0], rtol=0, atol=1e-12), i
