@@ -65,7 +65,7 @@ def test_truncated_mcap_is_read_up_to_its_last_complete_chunk(tmp_path: Path, ke
     data = path.read_bytes()
     path.write_bytes(data[: int(len(data) * keep)])
     result = load(path)
-    assert result.warnings[0].startswith("MCAP is truncated (no footer)")
+    assert result.warnings[0].startswith("MCAP is cut short (no footer): read front to back ")
     got = result.observations
     assert 0 < len(got) <= len(full)
     kept = got.merge(full, on=["step", "object"], suffixes=("", "_full"))

@@ -9,12 +9,19 @@ in memory at a time, no time-ordered merge), for :mod:`ermtrace.ingest.bulk`;
 A file cut short (a recorder that crashed, a copy that stopped) has no footer or
 summary. It is read front to back up to the last complete record and a warning says
 where it ends; a damaged record (CRC mismatch, impossible length) is still an error.
+
+Record headers are untrusted: before any chunk is read, each chunk the summary indexes
+is checked against its index and the file's size (its record length, compressed and
+uncompressed sizes), and no chunk may claim more than :data:`MAX_CHUNK_BYTES`
+uncompressed, so a damaged size field is an error naming the chunk, never an allocation
+of what it claims.
 """
 
 from __future__ import annotations
 
 import io
 import json
+import os
 import struct
 import zlib
 from collections import defaultdict
@@ -27,10 +34,10 @@ import numpy as np
 import pandas as pd
 from mcap.data_stream import ReadDataStream
 from mcap.decoder import DecoderFactory
-from mcap.exceptions import EndOfFile, McapError, UnsupportedCompressionError
+from mcap.exceptions import McapError, UnsupportedCompressionError
 from mcap.reader import McapReader, make_reader
-from mcap.records import Channel, Chunk, ChunkIndex, Message, Schema
-from mcap.stream_reader import CRCValidationError, StreamReader
+from mcap.records import Attachment, Channel, Chunk, ChunkIndex, Message, Metadata, Schema
+from mcap.stream_reader import CRCValidationError, breakup_chunk
 from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
@@ -50,6 +57,27 @@ _MESSAGE_DATA = 9 + 2 + 4 + 8 + 8  # record header, channel, sequence, log and p
 _OPCODE_MESSAGE = 0x05
 _OPCODE_MESSAGE_INDEX = 0x07
 _STREAM_BATCH = 65536  # messages per batch when reading without chunk indexes
+_OPCODE_CHUNK = 0x06
+_OPCODE_FOOTER = 0x02
+_OPCODE_DATA_END = 0x0F
+_OPCODE_METADATA = 0x0C
+_OPCODE_ATTACHMENT = 0x09
+_MAGIC = b"\x89MCAP0\r\n"
+_FAILURES = {
+    "EndOfFile": "a record ends before its fields do",
+    "MemoryError": "a record claims more memory than there is",
+}
+_STREAM_PARSERS: dict[int, Callable[[ReadDataStream, int], Any]] = {
+    0x03: lambda stream, _: Schema.read(stream),
+    0x04: lambda stream, _: Channel.read(stream),
+    0x05: Message.read,
+    _OPCODE_CHUNK: lambda stream, _: Chunk.read(stream),
+    _OPCODE_METADATA: lambda stream, _: Metadata.read(stream),
+    _OPCODE_ATTACHMENT: lambda stream, _: Attachment.read(stream),
+}
+_CHUNK_HEAD = struct.Struct("<BQQQQII")  # opcode, length, start, end, uncompressed, crc, len
+MAX_CHUNK_BYTES = 1 << 30
+"""Largest uncompressed chunk read (1 GiB; recorders write chunks of a few MiB)."""
 
 
 class JsonDecoderFactory(DecoderFactory):
@@ -75,7 +103,7 @@ class McapSource:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self._file: IO[bytes] = self.path.open("rb")
+        self._file: IO[bytes] = _BoundedReads(self.path.open("rb"))  # type: ignore[assignment]
         self._factories: list[DecoderFactory] = [
             Ros2DecoderFactory(),
             Ros1DecoderFactory(),
@@ -90,8 +118,12 @@ class McapSource:
         )
         self._topics: list[TopicInfo] | None = None
         self._span: tuple[int, int] | None = None
+        self._size = os.fstat(self._file.fileno()).st_size
         self._truncated = False
         self._end_error: Exception | None = None
+        self._cut_at: int | None = None
+        self._walked_metadata: list[Metadata] = []
+        self._walked_attachments: list[Attachment] = []
         self.warnings: list[str] = []
 
     def close(self) -> None:
@@ -103,8 +135,19 @@ class McapSource:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    def _end_problem(self) -> str:
+        """Why the summary could not be used: the file ends early, or its end is damaged."""
+        self._file.seek(max(0, self._size - len(_MAGIC)))
+        if self._size > 2 * len(_MAGIC) and self._file.read(len(_MAGIC)) == _MAGIC:
+            return f"summary is damaged ({type(self._end_error).__name__}: {self._end_error})"
+        return "is cut short (no footer)"
+
     def _fail(self, exc: Exception) -> InputError:
-        return InputError(self.path, f"corrupt or truncated MCAP ({type(exc).__name__}: {exc})")
+        what = str(exc) or _FAILURES.get(type(exc).__name__, "")
+        return InputError(
+            self.path,
+            f"corrupt or truncated MCAP ({type(exc).__name__}{': ' if what else ''}{what})",
+        )
 
     def topics(self) -> list[TopicInfo]:
         if self._topics is not None:
@@ -119,6 +162,8 @@ class McapSource:
         if summary is None or summary.statistics is None:
             self._topics = self._scan_topics()
             return self._topics
+        self._check_header()
+        self._check_chunk_headers(summary.chunk_indexes)
         counts = summary.statistics.channel_message_counts
         out = []
         for cid, ch in sorted(summary.channels.items()):
@@ -134,30 +179,132 @@ class McapSource:
         self._topics = out
         return out
 
+    def _check_header(self) -> None:
+        """The header record (read only by a front-to-back walk) has a length that fits."""
+        self._file.seek(len(_MAGIC))
+        head = self._file.read(_RECORD.size)
+        opcode, length = _RECORD.unpack(head) if len(head) == _RECORD.size else (None, 0)
+        if opcode != 0x01 or length > self._size - len(_MAGIC) - _RECORD.size:
+            raise InputError(
+                self.path,
+                f"damaged MCAP header record: opcode {opcode}, length {length:,} "
+                f"in a file of {self._size:,} bytes (record at byte {len(_MAGIC)})",
+            )
+
+    def _check_chunk_headers(self, indexes: list[ChunkIndex]) -> None:
+        """Each indexed chunk's record header agrees with its index and fits in the file."""
+        size = self._size
+        for ci in indexes:
+            where = f"chunk at byte {ci.chunk_start_offset:,}"
+            if ci.chunk_start_offset < 0 or ci.chunk_start_offset + ci.chunk_length > size:
+                raise InputError(
+                    self.path,
+                    f"damaged MCAP summary: the chunk index points past the end of the "
+                    f"file ({ci.chunk_length:,} bytes at byte {ci.chunk_start_offset:,}, "
+                    f"file of {size:,})",
+                )
+            self._file.seek(ci.chunk_start_offset)
+            head = self._file.read(_CHUNK_HEAD.size)
+            if len(head) < _CHUNK_HEAD.size:
+                raise InputError(self.path, f"damaged MCAP: {where} is cut short")
+            opcode, length, _, _, uncompressed, _, name_len = _CHUNK_HEAD.unpack(head)
+            rest = self._file.read(min(name_len, 64) + 8)
+            compressed = (
+                struct.unpack_from("<Q", rest, name_len)[0] if len(rest) == name_len + 8 else None
+            )
+            problem = None
+            if opcode != _OPCODE_CHUNK:
+                problem = f"the chunk index points at a record of opcode {opcode:#04x}"
+            elif length != ci.chunk_length - 9:
+                problem = (
+                    f"the record claims a length of {length:,} bytes, "
+                    f"its index {ci.chunk_length - 9:,}"
+                )
+            elif uncompressed != ci.uncompressed_size:
+                problem = (
+                    f"it claims {uncompressed:,} bytes uncompressed, "
+                    f"its index {ci.uncompressed_size:,}"
+                )
+            elif uncompressed > MAX_CHUNK_BYTES:
+                problem = (
+                    f"it claims {uncompressed:,} bytes uncompressed "
+                    f"(at most {MAX_CHUNK_BYTES:,} are read)"
+                )
+            elif compressed is None:
+                problem = f"its compression name claims {name_len:,} bytes"
+            elif compressed != ci.compressed_size:
+                problem = (
+                    f"it claims {compressed:,} bytes of compressed records, "
+                    f"its index {ci.compressed_size:,}"
+                )
+            if problem is not None:
+                raise InputError(self.path, f"damaged MCAP chunk: {problem} ({where})")
+
     def _records(self) -> Iterator[tuple[Schema | None, Channel, Message]]:
-        """Messages front to back with a stream reader (no summary needed). Stops quietly
-        at the end of a truncated file; a damaged record raises."""
+        """Messages front to back without the summary. Stops quietly where a cut-short
+        file ends (recording where in :attr:`_cut_at`); a damaged record raises."""
         schemas: dict[int, Schema] = {}
         channels: dict[int, Channel] = {}
-        self._file.seek(0)
-        reader = StreamReader(self._file, validate_crcs=True)
-        try:
-            for rec in reader.records:
-                if isinstance(rec, Schema):
-                    schemas[rec.id] = rec
-                elif isinstance(rec, Channel):
-                    channels[rec.id] = rec
-                elif isinstance(rec, Message):
-                    ch = channels.get(rec.channel_id)
-                    if ch is None:
-                        raise McapError(f"message on unknown channel {rec.channel_id}")
-                    yield schemas.get(ch.schema_id), ch, rec
-        except (EndOfFile, struct.error):  # a record cut short
-            if not self._truncated:
-                raise
-        except McapError as exc:
-            if not (self._truncated and _looks_cut(exc)):
-                raise
+        for rec in self._stream_records():
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                channels[rec.id] = rec
+            elif isinstance(rec, Message):
+                ch = channels.get(rec.channel_id)
+                if ch is None:
+                    raise McapError(f"message on unknown channel {rec.channel_id}")
+                yield schemas.get(ch.schema_id), ch, rec
+
+    def _stream_records(self) -> Iterator[Schema | Channel | Message]:
+        """The data section's schema, channel and message records (metadata and
+        attachments are kept aside for :meth:`metadata` and :meth:`test_set`; chunks opened with
+        :func:`chunk_records`' limits), each record parsed inside the length it claims,
+        so a damaged field inside a record reads short instead of running on; the data
+        section's CRC is checked at its end. A record running past the end of the file
+        ends the walk when the file has no readable footer (``_truncated``), and is an
+        error otherwise."""
+        f, size = self._file, self._size
+        f.seek(0)
+        crc = zlib.crc32(f.read(len(_MAGIC)))
+        pos = len(_MAGIC)
+        self._cut_at = None
+        self._walked_metadata, self._walked_attachments = [], []
+        while True:
+            head = f.read(_RECORD.size)
+            opcode, length = _RECORD.unpack(head) if len(head) == _RECORD.size else (None, 0)
+            if opcode is None or length > size - pos - _RECORD.size:
+                if self._truncated:
+                    self._cut_at = pos
+                    return
+                raise McapError(
+                    f"the record at byte {pos:,} claims {length:,} bytes, past the end of "
+                    f"the file ({size:,} bytes)"
+                )
+            body = f.read(length)
+            if opcode == _OPCODE_DATA_END:
+                (expected,) = struct.unpack_from("<I", body) if length >= 4 else (0,)
+                if expected and expected != crc:
+                    raise McapError(
+                        f"data section CRC mismatch (expected {expected:#010x}, "
+                        f"calculated {crc:#010x})"
+                    )
+                return
+            if opcode == _OPCODE_FOOTER:
+                return
+            crc = zlib.crc32(body, zlib.crc32(head, crc))
+            parse = _STREAM_PARSERS.get(opcode)
+            if parse is not None:
+                stream = ReadDataStream(io.BytesIO(body))
+                if opcode == _OPCODE_CHUNK:
+                    yield from _chunk_contents(Chunk.read(stream))
+                elif opcode == _OPCODE_METADATA:
+                    self._walked_metadata.append(Metadata.read(stream))
+                elif opcode == _OPCODE_ATTACHMENT:
+                    self._walked_attachments.append(Attachment.read(stream))
+                else:
+                    yield parse(stream, length)
+            pos += _RECORD.size + length
 
     def _scan_topics(self) -> list[TopicInfo]:
         """Files without a summary section: one pass over the records, nothing decoded."""
@@ -182,10 +329,17 @@ class McapSource:
         if self._truncated:
             if not found:
                 raise InputError(
-                    self.path, f"truncated MCAP with no complete message ({self._end_error})"
+                    self.path,
+                    f"MCAP {self._end_problem()}, and no complete message before byte "
+                    f"{self._cut_at or 0:,}",
                 )
+            read = (
+                "the whole data section"
+                if self._cut_at is None
+                else f"up to byte {self._cut_at:,} of {self._size:,}"
+            )
             self.warnings.append(
-                f"MCAP is truncated (no footer); read up to the last complete chunk, "
+                f"MCAP {self._end_problem()}: read front to back {read}, "
                 f"{sum(v[2] for v in found.values())} messages to t={hi / 1e9:.3f} s"
             )
         if lo is not None and hi is not None:
@@ -380,24 +534,7 @@ class McapSource:
     def _chunk_data(self, ci: ChunkIndex) -> bytes:
         """A chunk's records, decompressed and CRC-checked as the library does."""
         self._file.seek(ci.chunk_start_offset + 1 + 8, io.SEEK_SET)
-        chunk = Chunk.read(ReadDataStream(self._file))
-        if chunk.compression == "zstd":
-            import zstandard
-
-            data = zstandard.decompress(chunk.data, chunk.uncompressed_size)
-        elif chunk.compression == "lz4":
-            import lz4.frame
-
-            data = lz4.frame.decompress(chunk.data)
-        elif chunk.compression == "":
-            data = chunk.data
-        else:
-            raise UnsupportedCompressionError(chunk.compression)
-        if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
-            raise CRCValidationError(
-                expected=chunk.uncompressed_crc, actual=zlib.crc32(data), record=chunk
-            )
-        return data
+        return chunk_records(Chunk.read(ReadDataStream(self._file)))
 
     def _stream_batches(self, wanted: set[str]) -> Iterator[RawBatch]:
         """Files without chunk indexes (or cut short): the stream reader's records, in batches."""
@@ -474,15 +611,15 @@ class McapSource:
             raise self._fail(exc) from None
 
     def metadata(self) -> dict[str, Any]:
-        """Metadata records. simgen's ``simgen`` record holds the whole metadata as JSON
+        """Metadata records (of a file without a usable summary: those before the cut). simgen's ``simgen`` record holds the whole metadata as JSON
         under ``json`` and its ``behaviours`` record the labels; a lone record of another
         writer is returned flattened, several are kept under ``records``."""
         raw: dict[str, dict[str, str]] = {}
         self.topics()
-        if self._truncated:
-            return {}  # metadata records sit after the data, and are gone with the end
         try:
-            for rec in self._reader.iter_metadata():
+            # without the summary: the records the front-to-back walk met before the cut
+            found = self._walked_metadata if self._truncated else self._reader.iter_metadata()
+            for rec in found:
                 raw[rec.name] = dict(rec.metadata)
         except Exception as exc:
             raise self._fail(exc) from None
@@ -500,10 +637,12 @@ class McapSource:
 
     def test_set(self) -> pd.DataFrame | None:
         self.topics()
-        if self._truncated:
-            return None
         try:
-            attachments = list(self._reader.iter_attachments())
+            attachments = (
+                self._walked_attachments
+                if self._truncated
+                else list(self._reader.iter_attachments())
+            )
         except Exception as exc:
             raise self._fail(exc) from None
         for att in attachments:
@@ -511,6 +650,71 @@ class McapSource:
             if "testgrid" in name or "test_set" in name or "testset" in name:
                 return read_table_bytes(self.path, att.name, bytes(att.data))
         return None
+
+
+def chunk_records(chunk: Chunk) -> bytes:
+    """A chunk's records decompressed (at most :data:`MAX_CHUNK_BYTES`, exactly the size
+    its header claims) and CRC-checked."""
+    if chunk.uncompressed_size > MAX_CHUNK_BYTES:
+        raise McapError(
+            f"a chunk claims {chunk.uncompressed_size:,} bytes uncompressed "
+            f"(at most {MAX_CHUNK_BYTES:,} are read)"
+        )
+    if chunk.compression == "zstd":
+        import zstandard
+
+        try:
+            framed = zstandard.frame_content_size(chunk.data)
+            if framed not in (-1, chunk.uncompressed_size):  # -1: the frame does not say
+                raise McapError(
+                    f"a zstd chunk's frame claims {framed:,} bytes, "
+                    f"its header {chunk.uncompressed_size:,}"
+                )
+            data = zstandard.decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+        except zstandard.ZstdError as exc:
+            raise McapError(f"a zstd chunk does not decompress: {exc}") from None
+    elif chunk.compression == "lz4":
+        import lz4.frame
+
+        try:
+            framed = lz4.frame.get_frame_info(chunk.data).get("content_size", 0)
+            if framed not in (0, chunk.uncompressed_size):  # 0: the frame does not say
+                raise McapError(
+                    f"an lz4 chunk's frame claims {framed:,} bytes, "
+                    f"its header {chunk.uncompressed_size:,}"
+                )
+            data = lz4.frame.decompress(chunk.data)
+        except RuntimeError as exc:
+            raise McapError(f"an lz4 chunk does not decompress: {exc}") from None
+    elif chunk.compression == "":
+        data = chunk.data
+    else:
+        raise UnsupportedCompressionError(chunk.compression)
+    if len(data) != chunk.uncompressed_size:
+        raise McapError(
+            f"a chunk claims {chunk.uncompressed_size:,} bytes uncompressed and holds {len(data):,}"
+        )
+    if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise CRCValidationError(
+            expected=chunk.uncompressed_crc, actual=zlib.crc32(data), record=chunk
+        )
+    return data
+
+
+def _chunk_contents(chunk: Chunk) -> list[Any]:
+    """The schema, channel and message records inside a chunk, decompressed with
+    :func:`chunk_records`' limits (the library would allocate whatever size a damaged
+    chunk header claims)."""
+    data = chunk_records(chunk)
+    plain = Chunk(
+        compression="",
+        data=data,
+        message_start_time=chunk.message_start_time,
+        message_end_time=chunk.message_end_time,
+        uncompressed_crc=0,
+        uncompressed_size=len(data),
+    )
+    return breakup_chunk(plain, validate_crc=False)
 
 
 def _scan_messages(
@@ -540,11 +744,43 @@ def _scan_messages(
     return found
 
 
+class _BoundedReads:
+    """A binary file whose ``read(n)`` never asks for more than the file holds.
+
+    The mcap library reads ``n`` bytes for whatever length a record field claims, and
+    Python allocates ``n`` bytes before reading: a damaged length of 2**40 would be a
+    1 TiB allocation (MemoryError at best). Capped at the file's size, a damaged
+    length reads short, and the short record is then reported as damaged.
+    """
+
+    def __init__(self, file: IO[bytes]) -> None:
+        self._f = file
+        self._size = os.fstat(file.fileno()).st_size
+
+    def read(self, n: int | None = -1) -> bytes:
+        if n is None or n < 0 or n > self._size:
+            n = self._size
+        return self._f.read(n)
+
+    def seek(self, offset: int, whence: int = io.SEEK_SET) -> int:
+        return self._f.seek(offset, whence)
+
+    def tell(self) -> int:
+        return self._f.tell()
+
+    def seekable(self) -> bool:
+        return True
+
+    def readable(self) -> bool:
+        return True
+
+    def fileno(self) -> int:
+        return self._f.fileno()
+
+    def close(self) -> None:
+        self._f.close()
+
+
 class _Everything:
     def __contains__(self, item: object) -> bool:
         return True
-
-
-def _looks_cut(exc: McapError) -> bool:
-    """A record length running past the end of a cut file reads as a huge length."""
-    return type(exc).__name__ == "RecordLengthLimitExceeded"
