@@ -13,7 +13,8 @@ Then the 1,600-action log with nbc at every 100th action (``--slices 100,...,160
 the default analysis (a slice every u = 5 actions, 320 slices) estimated from those
 slices' times (interpolated by size). ``--quick`` skips it.
 
-Run: ``.venv/bin/python -m bench long [--quick]``.
+Run: ``.venv/bin/python -m bench long [--quick] [--learner=nbc|c45]`` (both learners
+unless one is named).
 """
 
 from __future__ import annotations
@@ -54,15 +55,28 @@ def per_slice(sets, test, learner: str, points: list[int]) -> list[tuple[int, in
     return out
 
 
-def main(quick: bool = False) -> None:
+def chosen_learners(argv: list[str]) -> tuple[str, ...]:
+    """The learners of ``--learner=a,b`` among ``argv``, else both."""
+    for arg in argv:
+        if arg.startswith("--learner="):
+            return tuple(arg.split("=", 1)[1].split(","))
+    return LEARNERS
+
+
+def main(quick: bool = False, learners: tuple[str, ...] | None = None) -> None:
+    import sys
+
     from ermtrace.engine.loop import replay
     from ermtrace.learners import make
+
+    if learners is None:
+        learners = chosen_learners(sys.argv[1:])
 
     logs = (100, 400) if quick else (100, 400, 1600)
     problems = {a: problem(a) for a in logs}
     # first use: numba's cache, imports, the test grid's encoding
     small, grid = problems[100]
-    for learner in LEARNERS:
+    for learner in learners:
         replay(small, make(learner), STRATEGIES, u=5, test=grid, actions=[10])
     print(
         "time per slice against learning-set size (4B8R, seed 5, exact GLOO, u = 5, "
@@ -74,7 +88,7 @@ def main(quick: bool = False) -> None:
         "all four strategies s | ERM s per 1000 examples per object |"
     )
     print("| --- | --- | --- | --- | --- | --- | --- |")
-    for learner in LEARNERS:
+    for learner in learners:
         for total in logs:
             sets, test = problems[total]
             points = sorted({p for p in (50, 100, 200, 400, 800, 1600) if p <= total} | {total})
@@ -84,7 +98,7 @@ def main(quick: bool = False) -> None:
                     f"{1000 * erm / max(size, 1):.3f} |",
                     flush=True,
                 )
-    if quick:
+    if quick or "nbc" not in learners:
         return
     sets, test = problems[1600]
     points = list(range(100, 1601, 100))

@@ -276,6 +276,29 @@ def frame_schema(X: pd.DataFrame) -> Schema:
     return Schema(tuple(columns), True)
 
 
+_PARAM_NAMES: dict[type, tuple[str, ...] | None] = {}
+
+
+def learner_key(learner: Any) -> str:
+    """The learner's class and parameter values as text: what its models depend on.
+
+    The same information as a scikit-learn estimator's ``repr`` (which pretty-prints
+    through ``get_params`` and ``inspect.signature``, about a millisecond per call,
+    once per fit in a replay), read directly: the parameter names once per class,
+    then ``getattr`` per call (by scikit-learn's convention a parameter is stored as
+    the attribute of that name). Objects without ``get_params`` use ``repr``.
+    """
+    klass = type(learner)
+    if klass not in _PARAM_NAMES:
+        get_params = getattr(learner, "get_params", None)
+        _PARAM_NAMES[klass] = tuple(get_params(deep=False)) if callable(get_params) else None
+    names = _PARAM_NAMES[klass]
+    if names is None:
+        return repr(learner)
+    values = ", ".join(f"{n}={getattr(learner, n, None)!r}" for n in names)
+    return f"{klass.__module__}.{klass.__qualname__}({values})"
+
+
 class LearningSets(Mapping[str, LearningSet]):
     """Ordered mapping ``object_id -> LearningSet`` with the problem's classes.
 
@@ -363,7 +386,7 @@ class LearningSets(Mapping[str, LearningSet]):
         identity and parameters, so a changed learner never gets a stale model."""
         if self._memo is None:
             return fit()
-        key = ("fit", id(learner), repr(learner), tuple(members))
+        key = ("fit", id(learner), learner_key(learner), tuple(members))
         model = self._memo.get(key)
         if model is None:
             model = fit()

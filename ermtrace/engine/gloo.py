@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from sklearn.base import clone
+from sklearn.base import BaseEstimator, clone
 
 from ermtrace.learners.encoded import EncodedData, supports_encoded
 from ermtrace.learners.sklearn_adapter import (
@@ -126,6 +126,24 @@ class KFoldCV:
         return f"{self.k}-fold (seed {self.seed})"
 
 
+_PLAIN_VALUES = (bool, int, float, str, type(None))
+
+
+def _fresh_copier(estimator: Any) -> Any:
+    """A function returning what ``clone(estimator)`` returns, without its per-call
+    parameter introspection (two ``inspect.signature`` calls, 20-200 us: as much as
+    a small fit), for the engine's thousands of fits. Only for estimators whose
+    parameters are plain values (clone deep-copies those: the same values) and
+    that keep scikit-learn's own cloning; None otherwise (use ``clone``)."""
+    if getattr(type(estimator), "__sklearn_clone__", None) is not BaseEstimator.__sklearn_clone__:
+        return None
+    params = estimator.get_params(deep=False)
+    if not all(type(v) in _PLAIN_VALUES for v in params.values()):
+        return None
+    klass = type(estimator)
+    return lambda: klass(**params)
+
+
 def _fast_sklearn():
     import sklearn
 
@@ -170,6 +188,7 @@ class Runtime:
         self._adapter = isinstance(estimator, SklearnAdapter)
         self.native = supports_encoded(estimator)
         """The learner has the encoded path (``fit_encoded`` and friends)."""
+        self._fresh = _fresh_copier(estimator) if self.native else None
         self.fits = 0  # number of real (non-constant) fits, for benchmarks and tests
         self.fast_loo_calls = 0
 
@@ -221,7 +240,8 @@ class Runtime:
             return ConstantModel([y[0]], [1.0])
         self.fits += 1
         if isinstance(Z, EncodedData):
-            fitted = clone(self.estimator).fit_encoded(Z, yi, len(self.classes))
+            fresh = self._fresh() if self._fresh is not None else clone(self.estimator)
+            fitted = fresh.fit_encoded(Z, yi, len(self.classes))
             return EncodedModel(fitted, Z.schema, self.classes)
         return clone(self._target(Z)).fit(Z, y)
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, Protocol, Self, runtime_checkable
 
 import numpy as np
@@ -50,6 +51,25 @@ class EncodedData:
 
     def __len__(self) -> int:
         return int(self.continuous.shape[0])
+
+    @cached_property
+    def continuous_distinct(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(values, lengths, index)``: each continuous column's distinct values (row j
+        of ``values``, padded; ``lengths[j]`` of them) and each row's position among
+        them (``index[r, j]``). A shared test set (a grid of positions times actions)
+        repeats its values, so a model evaluates each value once; computed on first
+        use and kept with the data."""
+        n, n_cont = self.continuous.shape
+        columns = [np.unique(self.continuous[:, j], return_inverse=True) for j in range(n_cont)]
+        width = max((len(u) for u, _ in columns), default=0)
+        values = np.zeros((n_cont, width))
+        lengths = np.zeros(n_cont, dtype=np.int64)
+        index = np.zeros((n, n_cont), dtype=np.int64)
+        for j, (u, inverse) in enumerate(columns):
+            values[j, : len(u)] = u
+            lengths[j] = len(u)
+            index[:, j] = inverse.reshape(-1)
+        return values, lengths, index
 
     @property
     def stable(self) -> bool:

@@ -243,14 +243,16 @@ def fit_loess(
 
 
 @numba.njit(cache=True)
-def _window_bounds(xs: np.ndarray, point: float, k: int) -> tuple[float, int, int]:
-    """``(h, lo, hi)`` of :func:`loess_at`'s window with nothing skipped: h is the k-th
-    smallest distance to ``point``, ``xs[lo:hi]`` every example at distance <= h."""
+def _two_windows(xs: np.ndarray, point: float, k: int) -> tuple[float, float, int, int]:
+    """``(D_k, D_k+1, lo, hi)``: the k-th and (k+1)-th smallest distances to ``point``
+    (taken in :func:`loess_at`'s order) and the positions ``xs[lo:hi]`` of every
+    example at distance <= D_k+1. Needs k + 1 <= n."""
     n = xs.shape[0]
     r = int(np.searchsorted(xs, point))
     left = r - 1
     h = 0.0
-    for _ in range(k):
+    h_k = 0.0
+    for taken in range(k + 1):
         dl = abs(xs[left] - point) if left >= 0 else np.inf
         dr = abs(xs[r] - point) if r < n else np.inf
         if dl <= dr:
@@ -259,11 +261,13 @@ def _window_bounds(xs: np.ndarray, point: float, k: int) -> tuple[float, int, in
         else:
             h = dr
             r += 1
+        if taken == k - 1:
+            h_k = h
     while left >= 0 and abs(xs[left] - point) <= h:
         left -= 1
     while r < n and abs(xs[r] - point) <= h:
         r += 1
-    return h, left + 1, r
+    return h_k, h, left + 1, r
 
 
 @numba.njit(cache=True)
@@ -276,8 +280,10 @@ def _tricube(d: float, h: float) -> float:
     return t * t * t
 
 
-#: Rows in a point's table of window sums (:func:`_point_sums`), per point.
-_FAR, _H, _SW, _MEAN, _Q1, _Q2 = 0, 1, 2, 3, 4, 5
+#: Columns of the per-point table of :func:`_point_sums`: D_k, D_k+1, total weight
+#: (or count), weighted mean m0, first and second moments about m0, and whether the
+#: far value (``loess_at`` with nothing skipped) has been computed.
+_DK, _H, _SW, _MEAN, _Q1, _Q2, _FAR_DONE = 0, 1, 2, 3, 4, 5, 6
 
 
 @numba.njit(cache=True)
@@ -288,27 +294,28 @@ def _point_sums(
     point: float,
     k: int,
     t: int,
-    far: np.ndarray,
     scalars: np.ndarray,
     wc: np.ndarray,
     rc: np.ndarray,
+    weights: np.ndarray,
 ) -> None:
     """What every leave-one-out evaluation of the curve at ``point`` shares, into
-    row ``t`` of the tables ``far``, ``scalars``, ``wc`` and ``rc``.
+    row ``t`` of the tables ``scalars``, ``wc`` and ``rc`` (``weights``: scratch of
+    length n).
 
     With D_k and D_k+1 the k-th and (k+1)-th smallest distances to ``point`` over
     all n examples, the window of the n - 1 examples without s is the k nearest of
-    the full data when s is farther than D_k (``far``: :func:`loess_at`'s result
-    with nothing skipped, bit for bit), and otherwise the k + 1 nearest without s,
-    with bandwidth D_k+1 whatever s is. For the latter this stores the sums over the
-    k + 1 window (total weight, weighted mean m0, first and second weighted moments
-    about m0; per class the weight and first moment) from which :func:`_without`
-    removes s's term.
+    the full data when s is farther than D_k (so the value is the full data's own,
+    :func:`loess_at` with nothing skipped, bit for bit; computed when first needed),
+    and otherwise the k + 1 nearest without s, with bandwidth D_k+1 whatever s is.
+    For the latter this stores the sums over the k + 1 window (total weight,
+    weighted mean m0, first and second weighted moments about m0; per class the
+    weight and first moment) from which :func:`_without` removes s's term.
     """
-    loess_at(xs, ys, n_classes, point, k, -1, far[t])
-    scalars[t, _FAR], _, _ = _window_bounds(xs, point, k)
-    h, lo, hi = _window_bounds(xs, point, k + 1)
+    h_k, h, lo, hi = _two_windows(xs, point, k)
+    scalars[t, _DK] = h_k
     scalars[t, _H] = h
+    scalars[t, _FAR_DONE] = 0.0
     for c in range(n_classes):
         wc[t, c] = 0.0
         rc[t, c] = 0.0
@@ -321,13 +328,14 @@ def _point_sums(
     swx = 0.0
     for j in range(lo, hi):
         w = _tricube(abs(xs[j] - point), h)
+        weights[j] = w
         sw += w
         swx += w * xs[j]
     m0 = swx / sw
     q1 = 0.0
     q2 = 0.0
     for j in range(lo, hi):
-        w = _tricube(abs(xs[j] - point), h)
+        w = weights[j]
         if w == 0.0:
             continue
         d = xs[j] - m0
@@ -367,7 +375,10 @@ def _without(
     the window is summed directly with :func:`loess_at`.
     """
     d_s = abs(xs[s] - point)
-    if d_s > scalars[t, _FAR]:
+    if d_s > scalars[t, _DK]:
+        if scalars[t, _FAR_DONE] == 0.0:
+            loess_at(xs, ys, n_classes, point, k, -1, far[t])
+            scalars[t, _FAR_DONE] = 1.0
         for c in range(n_classes):
             out[row, c] = far[t, c]
         return
@@ -420,6 +431,11 @@ def _reduced_point(
     return rank
 
 
+#: A point used by more rows than this gets shared window sums (:func:`_point_sums`,
+#: about two windows' work); the others sum each row's window directly.
+_SHARED_FROM = 2
+
+
 @numba.njit(cache=True)
 def _loo_kernel(
     xs: np.ndarray,
@@ -436,18 +452,13 @@ def _loo_kernel(
 ) -> None:
     """For every sorted example s: the one or two evaluation points of the data
     without s that bracket xs[s] (x1, x2) and the reduced curve's values there (v1,
-    v2). Every point is a distinct value; the window sums of each point used are
-    computed once (:func:`_point_sums`) and each s removes its own term
-    (:func:`_without`), so the cost is O(points x window + n) instead of O(n x window).
+    v2). Every point is a distinct value, at most about 3 x n_points of them are
+    used whatever n is; a point used by several rows has its window sums computed
+    once (:func:`_point_sums`) and each row removes its own term (:func:`_without`),
+    so the cost is O(points x window + n) instead of O(n x window).
     """
     n = xs.shape[0]
     m = distinct.shape[0]
-    slot = np.full(m, -1, dtype=np.int64)
-    far = np.empty((m, n_classes))
-    scalars = np.zeros((m, 6))
-    wc = np.empty((m, n_classes))
-    rc = np.empty((m, n_classes))
-    used = 0
     # The reduced data's points are distinct[R_j], R_j = sel(j) for the m (or, when
     # s's value occurs once, m - 1) distinct values, shifted past s's rank q in the
     # latter case; point j <= xs[s] iff sel(j) <= q (or < q). As s runs through the
@@ -460,6 +471,9 @@ def _loo_kernel(
     sel_red = np.empty(max(count_red, 0), dtype=np.int64)
     for j in range(count_red):
         sel_red[j] = selected_rank(j, m - 1, n_points)
+    rank1 = np.empty(n, dtype=np.int64)
+    rank2 = np.empty(n, dtype=np.int64)
+    uses = np.zeros(m, dtype=np.int64)
     q = 0
     j_full = 0
     j_red = 0
@@ -468,6 +482,7 @@ def _loo_kernel(
         while distinct[q] != x:
             q += 1
         removed = counts[q] == 1
+        m_red = m - 1 if removed else m
         if removed:
             while j_red < count_red and sel_red[j_red] < q:
                 j_red += 1
@@ -480,27 +495,50 @@ def _loo_kernel(
             count = count_full
         # x left of every point: the first point's value; else interpolate unless x is
         # a point or beyond the last
-        r1 = _reduced_point(distinct, max(j, 0), q, removed, m - 1 if removed else m, n_points)
+        r1 = _reduced_point(distinct, max(j, 0), q, removed, m_red, n_points)
         r2 = -1
         if j >= 0 and not (r1 == q or j == count - 1):
-            r2 = _reduced_point(distinct, j + 1, q, removed, m - 1 if removed else m, n_points)
-        if slot[r1] < 0:
-            slot[r1] = used
-            _point_sums(xs, ys, n_classes, distinct[r1], k, used, far, scalars, wc, rc)
-            used += 1
-        x1[s] = distinct[r1]
-        _without(xs, ys, n_classes, x1[s], k, s, slot[r1], far, scalars, wc, rc, v1, s)
-        if r2 < 0:
-            x2[s] = x1[s]
-            for c in range(n_classes):
-                v2[s, c] = v1[s, c]
-            continue
-        if slot[r2] < 0:
-            slot[r2] = used
-            _point_sums(xs, ys, n_classes, distinct[r2], k, used, far, scalars, wc, rc)
-            used += 1
-        x2[s] = distinct[r2]
-        _without(xs, ys, n_classes, x2[s], k, s, slot[r2], far, scalars, wc, rc, v2, s)
+            r2 = _reduced_point(distinct, j + 1, q, removed, m_red, n_points)
+        rank1[s] = r1
+        rank2[s] = r2
+        uses[r1] += 1
+        if r2 >= 0:
+            uses[r2] += 1
+
+    slot = np.full(m, -1, dtype=np.int64)
+    shared = 0
+    for r in range(m):
+        if uses[r] > _SHARED_FROM:
+            slot[r] = shared
+            shared += 1
+    far = np.empty((shared, n_classes))
+    scalars = np.zeros((shared, 7))
+    wc = np.empty((shared, n_classes))
+    rc = np.empty((shared, n_classes))
+    weights = np.empty(n)
+    done = np.zeros(shared, dtype=np.bool_)
+    for s in range(n):
+        for which in range(2):
+            r = rank1[s] if which == 0 else rank2[s]
+            if r < 0:
+                x2[s] = x1[s]
+                for c in range(n_classes):
+                    v2[s, c] = v1[s, c]
+                continue
+            point = distinct[r]
+            v = v1 if which == 0 else v2
+            if which == 0:
+                x1[s] = point
+            else:
+                x2[s] = point
+            t = slot[r]
+            if t < 0:
+                loess_at(xs, ys, n_classes, point, k, s, v[s])
+                continue
+            if not done[t]:
+                _point_sums(xs, ys, n_classes, point, k, t, scalars, wc, rc, weights)
+                done[t] = True
+            _without(xs, ys, n_classes, point, k, s, t, far, scalars, wc, rc, v, s)
 
 
 def loo_curve_values(

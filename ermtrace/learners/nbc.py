@@ -171,7 +171,24 @@ class LoessNaiveBayes(ClassifierMixin, BaseEstimator):
     # -- prediction --------------------------------------------------------------
 
     def _model_proba(self, data: EncodedData) -> np.ndarray:
-        """Posteriors over ``model_classes_`` for encoded rows."""
+        """Posteriors over ``model_classes_`` for encoded rows.
+
+        Large row sets (a shared test set) evaluate each continuous column's curve once
+        per distinct value (the same numbers: a curve's value depends on x alone)."""
+        if len(data) >= _DISTINCT_FROM and data.continuous.shape[1]:
+            values, lengths, index = data.continuous_distinct
+            return _predict_distinct_kernel(
+                self.class_counts_,
+                self.prior_,
+                self._curve_points,
+                self._curve_values,
+                self._curve_lengths,
+                self._tables,
+                values,
+                lengths,
+                index,
+                data.nominal,
+            )
         return _predict_kernel(
             self.class_counts_,
             self.prior_,
@@ -238,6 +255,10 @@ class LoessNaiveBayes(ClassifierMixin, BaseEstimator):
             window,
             int(self.n_points),
         )
+
+
+#: Rows from which a prediction evaluates the curves on distinct values only.
+_DISTINCT_FROM = 1000
 
 
 def _n_values(schema: Schema) -> np.ndarray:
@@ -307,6 +328,34 @@ def _fit_kernel(
 
 
 @numba.njit(cache=True)
+def _nominal_and_posterior(
+    tables: np.ndarray,
+    nom_row: np.ndarray,
+    product: np.ndarray,
+    factor: np.ndarray,
+    denom: np.ndarray,
+    present: np.ndarray,
+    out: np.ndarray,
+    r: int,
+) -> None:
+    """The nominal attributes' factors of one row, then its posterior into out[r]."""
+    k = product.shape[0]
+    for j in range(nom_row.shape[0]):
+        code = nom_row[j]
+        if code < 0 or code >= tables.shape[1]:
+            continue  # a value outside the list: skipped
+        size = 0.0
+        for c in range(k):
+            size += tables[j, code, c]
+        if size == 0.0:
+            continue  # never seen in training: skipped
+        for c in range(k):
+            factor[c] = tables[j, code, c] / size
+        _times_factor(product, factor, denom)
+    _posterior_into(product, present, out[r])
+
+
+@numba.njit(cache=True)
 def _predict_kernel(
     counts: np.ndarray,
     prior: np.ndarray,
@@ -333,19 +382,46 @@ def _predict_kernel(
         for j in range(cont.shape[1]):
             curve_at(points[j], values[j], lengths[j], cont[r, j], factor)
             _times_factor(product, factor, denom)
-        for j in range(nom.shape[1]):
-            code = nom[r, j]
-            if code < 0 or code >= tables.shape[1]:
-                continue  # a value outside the list: skipped
-            size = 0.0
+        _nominal_and_posterior(tables, nom[r], product, factor, denom, present, out, r)
+    return out
+
+
+@numba.njit(cache=True)
+def _predict_distinct_kernel(
+    counts: np.ndarray,
+    prior: np.ndarray,
+    points: np.ndarray,
+    values: np.ndarray,
+    lengths: np.ndarray,
+    tables: np.ndarray,
+    distinct: np.ndarray,
+    n_distinct: np.ndarray,
+    index: np.ndarray,
+    nom: np.ndarray,
+) -> np.ndarray:
+    """:func:`_predict_kernel` with each column's curve evaluated once per distinct
+    value (``EncodedData.continuous_distinct``), the same operations per row."""
+    n, n_cont = index.shape
+    k = counts.shape[0]
+    at = np.empty((n_cont, distinct.shape[1], k))
+    for j in range(n_cont):
+        for u in range(n_distinct[j]):
+            curve_at(points[j], values[j], lengths[j], distinct[j, u], at[j, u])
+    out = np.empty((n, k))
+    present = counts > 0
+    denom = np.empty(k)
+    for c in range(k):
+        denom[c] = prior[c] if prior[c] > 0 else 1.0
+    product = np.empty(k)
+    factor = np.empty(k)
+    for r in range(n):
+        for c in range(k):
+            product[c] = prior[c]
+        for j in range(n_cont):
+            u = index[r, j]
             for c in range(k):
-                size += tables[j, code, c]
-            if size == 0.0:
-                continue  # never seen in training: skipped
-            for c in range(k):
-                factor[c] = tables[j, code, c] / size
-            _times_factor(product, factor, denom)
-        _posterior_into(product, present, out[r])
+                product[c] = product[c] * (at[j, u, c] / denom[c])
+        _nominal_and_posterior(tables, nom[r], product, factor, denom, present, out, r)
     return out
 
 
@@ -417,6 +493,8 @@ def warm_up() -> None:
     X_nom = EncodedData(_WARM_SCHEMA, cont, nom)
     model = LoessNaiveBayes(window_proportion=0.5).fit_encoded(X_nom, codes, 2)
     model.predict_proba_encoded(X_nom)
+    many = np.zeros(_DISTINCT_FROM, dtype=np.int64)  # a shared test set's size
+    model.predict_proba_encoded(X_nom.take(many))
     LoessNaiveBayes(window_proportion=0.5).loo_proba_encoded(X_nom, codes, 2)
     only_cont = EncodedData(
         Schema(_WARM_SCHEMA.columns[:2], False), cont, np.zeros((4, 0), dtype=np.int64)

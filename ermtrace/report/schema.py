@@ -13,7 +13,8 @@ from functools import cache
 from importlib import resources
 from typing import Any
 
-import jsonschema
+# jsonschema is imported by the functions that validate: a run does not validate its
+# own report (the tests do), so the analyze path does not pay its import.
 
 SCHEMA_NAME = "ermtrace-report"
 SCHEMA_VERSION = 1
@@ -28,6 +29,8 @@ def load_schema() -> dict[str, Any]:
 
 def validate(report: dict[str, Any]) -> None:
     """Raise ``jsonschema.ValidationError`` if ``report`` does not follow the schema."""
+    import jsonschema
+
     schema = load_schema()
     validator = jsonschema.Draft202012Validator(
         schema, format_checker=jsonschema.Draft202012Validator.FORMAT_CHECKER
@@ -37,6 +40,8 @@ def validate(report: dict[str, Any]) -> None:
 
 def errors(report: dict[str, Any]) -> list[str]:
     """Every schema violation in ``report``, one line each (empty when valid)."""
+    import jsonschema
+
     validator = jsonschema.Draft202012Validator(load_schema())
     return [
         f"{'/'.join(str(p) for p in err.absolute_path) or '<root>'}: {err.message}"

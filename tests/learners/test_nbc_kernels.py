@@ -97,6 +97,23 @@ def test_kernels_equal_the_array_formulation(
     )
 
 
+@settings(max_examples=15, deadline=None)
+@given(encoded_problems(max_size=40), st.sampled_from([0.1, 1.0]), st.integers(0, 2**32 - 1))
+def test_a_large_test_set_is_predicted_on_its_distinct_values(
+    problem: tuple[EncodedData, np.ndarray, int, EncodedData], p: float, seed: int
+) -> None:
+    """From 1000 rows the curves are evaluated once per distinct value: same numbers."""
+    D, y, k, T = problem
+    rows = np.random.default_rng(seed).integers(0, len(T), 1500)
+    big = T.take(rows)  # many repeats of each value, as in a test grid
+    model = LoessNaiveBayes(window_proportion=p).fit_encoded(D, y, k)
+    present = np.unique(y)
+    local = np.searchsorted(present, y)
+    got = model.predict_proba_encoded(big)[:, present]
+    assert np.array_equal(got, reference_proba(D, local, len(present), big, p, 50))
+    assert np.array_equal(got, model.predict_proba_encoded(T)[:, present][rows])
+
+
 def test_nominal_only_and_continuous_only_rows() -> None:
     rng = np.random.default_rng(4)
     X = pd.DataFrame(
