@@ -10,8 +10,10 @@ STAMP := $(VENV)/.installed
 
 # numba keys its cache on each source file's modification time, so a checkout, merge
 # or edit that touches a file with kernels makes the next run recompile all of that
-# file's kernels (tens of seconds for c45). WARM re-runs the warm-up whenever one of
-# those files is newer than the last warm-up.
+# file's kernels (tens of seconds for c45), and it does not notice when a kernel it
+# calls from another file changed (it would keep running the old callee). WARM re-runs
+# the warm-up whenever one of those files is newer than the last warm-up, after
+# dropping the cache of every folder holding a changed file.
 KERNEL_SOURCES := $(wildcard ermtrace/learners/*.py ermtrace/learners/c45/*.py)
 WARM := $(VENV)/.warm
 
@@ -22,6 +24,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 $(WARM): $(STAMP) $(KERNEL_SOURCES)
+	rm -f $(foreach d,$(sort $(dir $(filter %.py,$?))),$(d)__pycache__/*.nbi $(d)__pycache__/*.nbc)
 	$(BIN)/python -m ermtrace.warmup
 	touch $(WARM)
 

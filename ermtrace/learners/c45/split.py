@@ -274,47 +274,104 @@ def numeric_split_removals(
         pre_best[n_gaps] = best
         pre_j[n_gaps] = best_j
         pre_count[n_gaps] = count
+        # Removal t scans the cuts right of its row (``valid_b``/``gain_b`` from
+        # ``s_scan`` on) starting from the prefix's state. J48's first-maximum scan
+        # takes a cut when ``gain - best > 1e-6``, and from the first cut it takes the
+        # rest of the scan no longer depends on where it started: ``final[j]`` is the
+        # cut a scan ends on when it takes j. The first cut taken from ``s_scan`` with
+        # ``best = B`` is the nearest cut beyond ``s_scan`` with ``gain - B > 1e-6``;
+        # such a cut is a strict running maximum of the gains from ``s_scan`` on (the
+        # test is monotone in the gain), so it is found by bisecting the stack of
+        # those maxima (``stack``: positions, nearest on top, gains increasing
+        # downwards), built right to left. Same comparisons, O((gaps + rows) log gaps)
+        # instead of O(gaps x rows).
+        suf_count = np.zeros(n_gaps + 2, np.int64)
+        for j in range(n_gaps - 1, -1, -1):
+            suf_count[j] = suf_count[j + 1] + (1 if valid_b[j] else 0)
+        scan_at = np.empty(m, np.int64)
+        n_at = np.zeros(n_gaps + 2, np.int64)
         for t in range(m):
             if rem_class[t] != c0:
                 continue
             g0 = rem_group[t]
-            vanish = size[g0] == 1
-            skip = -1
-            start = g0
-            if vanish:
-                if g0 < n_groups - 1:
-                    skip = g0
-                else:
-                    start = g0 - 1  # the last cut disappears with the last group
-            best = pre_best[start]
-            best_j = pre_j[start]
-            index = pre_count[start]
-            for j in range(g0, n_gaps):
-                if j == skip or not valid_b[j]:
-                    continue
-                if gain_b[j] - best > 1e-6:
-                    best = gain_b[j]
-                    best_j = j
-                index += 1
-            if index == 0:
-                continue
-            best = best - (math.log(index) / _LOG2) / total
-            if best < 1e-6:
-                continue
-            lo = gvals[best_j]
-            hi = gvals[best_j + 1]
-            if vanish and best_j == g0 - 1:
-                hi = gvals[g0 + 1]
-            mid = (hi + lo) / 2
-            if mid == hi:
-                mid = lo
-            n_left = cum_n[best_j] - (1 if best_j >= g0 else 0)
-            ok[t] = True
-            ig[t] = best
-            ratio[t] = _binary_gain_ratio(lnf, n, n_left, total, best)
-            n_left_out[t] = n_left
-            mid_out[t] = mid
+            s_scan = g0 + 1 if (size[g0] == 1 and g0 < n_groups - 1) else g0
+            scan_at[t] = s_scan
+            n_at[s_scan] += 1
+        # removals bucketed by scan start
+        first_at = np.zeros(n_gaps + 3, np.int64)
+        for p in range(n_gaps + 2):
+            first_at[p + 1] = first_at[p] + n_at[p]
+        fill = first_at.copy()
+        bucket = np.empty(max(first_at[n_gaps + 2], 1), np.int64)
+        for t in range(m):
+            if rem_class[t] == c0:
+                bucket[fill[scan_at[t]]] = t
+                fill[scan_at[t]] += 1
+        final = np.empty(n_gaps + 1, np.int64)
+        stack = np.empty(n_gaps + 1, np.int64)
+        top = 0  # stack[0:top]; stack[top - 1] is the nearest
+        for p in range(n_gaps + 1, -1, -1):
+            if p <= n_gaps:
+                # the stack holds the running maxima of the cuts p .. n_gaps - 1
+                for q in range(first_at[p], first_at[p + 1]):
+                    t = bucket[q]
+                    g0 = rem_group[t]
+                    start = g0
+                    if size[g0] == 1 and g0 == n_groups - 1:
+                        start = g0 - 1  # the last cut disappears with the last group
+                    best = pre_best[start]
+                    best_j = pre_j[start]
+                    index = pre_count[start] + suf_count[p]
+                    taken = _first_above(stack, top, gain_b, best)
+                    if taken >= 0:
+                        best_j = final[taken]
+                        best = gain_b[best_j]
+                    if index == 0:
+                        continue
+                    best = best - (math.log(index) / _LOG2) / total
+                    if best < 1e-6:
+                        continue
+                    vanish = size[g0] == 1
+                    lo = gvals[best_j]
+                    hi = gvals[best_j + 1]
+                    if vanish and best_j == g0 - 1:
+                        hi = gvals[g0 + 1]
+                    mid = (hi + lo) / 2
+                    if mid == hi:
+                        mid = lo
+                    n_left = cum_n[best_j] - (1 if best_j >= g0 else 0)
+                    ok[t] = True
+                    ig[t] = best
+                    ratio[t] = _binary_gain_ratio(lnf, n, n_left, total, best)
+                    n_left_out[t] = n_left
+                    mid_out[t] = mid
+            j = p - 1
+            if 0 <= j < n_gaps and valid_b[j]:
+                nxt = _first_above(stack, top, gain_b, gain_b[j])
+                final[j] = j if nxt < 0 else final[nxt]
+                while top > 0 and gain_b[stack[top - 1]] <= gain_b[j]:
+                    top -= 1
+                stack[top] = j
+                top += 1
     return ok, ig, ratio, n_left_out, mid_out
+
+
+@njit(cache=True)
+def _first_above(stack: np.ndarray, top: int, gain: np.ndarray, best: float) -> int:
+    """The nearest cut on the stack of running maxima with ``gain - best > 1e-6``
+    (-1: none). Gains grow from the top (``stack[top - 1]``) down, and the test is
+    monotone in the gain, so the cuts passing it are a bottom part of the stack."""
+    if top == 0 or not gain[stack[0]] - best > 1e-6:
+        return -1
+    lo = 0  # passes
+    hi = top - 1
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if gain[stack[mid]] - best > 1e-6:
+            lo = mid
+        else:
+            hi = mid - 1
+    return stack[lo]
 
 
 @njit(cache=True)
