@@ -40,9 +40,7 @@ def test_every_removal_equals_the_rescan_without_it(seed: int) -> None:
         got = numeric_split_removals(gvals, counts, rem_group, rem_class, min_obj, lnf)
         for t, (g, c) in enumerate(kinds):
             skip = int(np.flatnonzero((vals == gvals[g]) & (cls == c))[0])
-            ok, gain, ratio, n_left, mid = numeric_split(
-                vals, cls, skip, n_classes, min_obj, lnf
-            )
+            ok, gain, ratio, n_left, mid = numeric_split(vals, cls, skip, n_classes, min_obj, lnf)
             assert bool(got[0][t]) == ok, (seed, g, c)
             if ok:
                 assert (got[1][t], got[2][t], got[3][t], got[4][t]) == (gain, ratio, n_left, mid)
