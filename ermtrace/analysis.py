@@ -179,7 +179,7 @@ def analyse(
         raise
     except ValueError as exc:
         raise AnalysisError(f"the analysis failed: {exc}") from exc
-    slices: list[dict[str, Any]] = []
+    entries: list[dict[str, Any]] = []
     runs: list[dict[str, Any]] = []
     scored, boxes = scored_objects(behaviours, sets.ids)
     for sl in done:
@@ -188,7 +188,7 @@ def analyse(
         box = None if score is None else score.box_average
         if score is not None:
             scored, boxes = score.averaged_over, list(score.scored)
-        slices.append(
+        entries.append(
             slice_entry(
                 sl.strategy,
                 sl.actions,
@@ -204,7 +204,7 @@ def analyse(
             {"repetition": repetition, "strategy": sl.strategy, "actions": sl.actions, "ca": box}
         )
     last = max(sl.actions for sl in done) if done else 0
-    return AnalysisResult(slices, runs, names, sets.ids, scored, boxes, last, list(points), chosen)
+    return AnalysisResult(entries, runs, names, sets.ids, scored, boxes, last, list(points), chosen)
 
 
 def parse_slices(text: str | None) -> list[int] | None:

@@ -559,9 +559,9 @@ class LearningSets(Mapping[str, LearningSet]):
         has_beh = behaviour_column is not None and behaviour_column in df.columns
         if attributes is None:
             skip = {object_column, label_column}
-            if has_step:
+            if step_column is not None and has_step:
                 skip.add(step_column)
-            if has_beh:
+            if behaviour_column is not None and has_beh:
                 skip.add(behaviour_column)
             attributes = [c for c in df.columns if c not in skip]
         else:
@@ -634,14 +634,15 @@ def concat_sets(parts: Sequence[LearningSet], object_id: str) -> LearningSet:
     steps = np.concatenate([p.steps for p in parts]).astype(np.int64)
     behs = {p.behaviour for p in parts}
     beh = behs.pop() if len(behs) == 1 else None
-    datas = [p.data for p in parts]
+    datas = [p.data for p in parts if p.data is not None]
     codes = None
-    keys = {p._codes[0] if p._codes is not None else None for p in parts}
-    if len(keys) == 1 and None not in keys:
-        codes = (keys.pop(), np.concatenate([p._codes[1] for p in parts]))  # type: ignore[index]
-    if all(d is not None for d in datas) and all(p._frame_from_data for p in parts):
+    part_codes = [p._codes for p in parts if p._codes is not None]
+    keys = {c[0] for c in part_codes}
+    if len(part_codes) == len(parts) and len(keys) == 1:
+        codes = (keys.pop(), np.concatenate([c[1] for c in part_codes]))
+    if len(datas) == len(parts) and all(p._frame_from_data for p in parts):
         return LearningSet(
             object_id, None, y, steps, beh, data=EncodedData.concat(datas), codes=codes
-        )  # type: ignore[arg-type]
+        )
     X = pd.concat([p.X for p in parts], ignore_index=True)
     return LearningSet(object_id, X, y, steps, beh, codes=codes)

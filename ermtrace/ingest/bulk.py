@@ -294,8 +294,14 @@ def _tf_message(c: _Cursor) -> Poses:
         msgs.append(active)
     c.finish()
     if not parts:
+        empty = np.zeros(0)
         return Poses(
-            *(np.zeros(0, dtype=t) for t in (np.int64, np.int64, float, float, float, float)),
+            np.zeros(0, np.int64),
+            np.zeros(0, np.int64),
+            empty,
+            empty.copy(),
+            empty.copy(),
+            empty.copy(),
             child=np.zeros(0, np.int64),
             parent=np.zeros(0, np.int64),
             frames=[],
@@ -389,19 +395,21 @@ def _merge(parts: list[Poses]) -> Poses:
                 p.child, p.parent = remap[p.child], remap[p.parent]
     frames = list(index)
 
-    def cat(name: str) -> np.ndarray | None:
-        vals = [getattr(p, name) for p in parts]
-        return None if vals[0] is None else np.concatenate(vals)
+    def cat(name: str) -> np.ndarray:
+        return np.concatenate([getattr(p, name) for p in parts])
+
+    def cat_optional(name: str) -> np.ndarray | None:
+        return None if getattr(parts[0], name) is None else cat(name)
 
     merged = Poses(
         cat("msg"),
-        cat("stamp_ns"),
+        cat_optional("stamp_ns"),
         cat("x"),
         cat("y"),
         cat("yaw"),
         cat("norm"),
-        cat("child"),
-        cat("parent"),
+        cat_optional("child"),
+        cat_optional("parent"),
         frames if parts[0].frames is not None else None,
     )
     return _reorder(merged, np.argsort(merged.msg, kind="stable"))
@@ -438,8 +446,11 @@ def _agrees(batch: RawBatch, p: Poses) -> bool:
             return False
         if not same_value((p.yaw[i], p.norm[i]), (s.yaw, s.quat_norm)):
             return False
-        if p.frames is not None and (
-            p.frames[p.child[i]] != s.frame or p.frames[p.parent[i]].lstrip("/") != s.parent
+        if (
+            p.frames is not None
+            and p.child is not None
+            and p.parent is not None
+            and (p.frames[p.child[i]] != s.frame or p.frames[p.parent[i]].lstrip("/") != s.parent)
         ):
             return False
     return True

@@ -30,7 +30,7 @@ from ermtrace.ingest.mapping import (
     Mapping,
 )
 from ermtrace.ingest.readers.base import MessageSource, TopicInfo
-from ermtrace.ingest.trace import POSE_LEAVES, _name_from_topic, glob_name
+from ermtrace.ingest.topics import POSE_LEAVES, _name_from_topic, glob_name
 
 NS = 1_000_000_000
 ROBOT_HINTS = (

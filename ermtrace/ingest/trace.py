@@ -1,8 +1,8 @@
 """The canonical trace: planar poses per object and the robot's action starts.
 
 Readers of message logs hand a :class:`~ermtrace.ingest.readers.base.MessageSource`
-to :func:`trace_from_source`, which resolves the mapping against the log's topics,
-decodes only the mapped topics, and cleans what it gets (documented in
+to :func:`trace_from_source`, which resolves the mapping against the log's topics
+(:mod:`ermtrace.ingest.topics`), decodes only the mapped topics, and cleans what it gets (documented in
 ``docs/ingest.md``): non-finite poses dropped, quaternions renormalised (zero ones
 dropped), samples sorted when time goes backwards, duplicate stamps collapsed to the
 last one; each with a warning.
@@ -25,24 +25,13 @@ from ermtrace.errors import InputError
 from ermtrace.geometry import canonical_yaw
 from ermtrace.ingest import bulk, tf
 from ermtrace.ingest import messages as m
+from ermtrace.ingest.cmdvel import Segmentation, segment
 from ermtrace.ingest.cmdvel import (
     discretise as discretise,  # re-exported for callers of the old home
 )
-from ermtrace.ingest.cmdvel import segment
-from ermtrace.ingest.mapping import (
-    ACTIONS,
-    DEFAULT_ACTION_TOPIC,
-    DEFAULT_BUMPER_TOPIC,
-    DEFAULT_CMD_VEL_TOPIC,
-    DEFAULT_OBJECTS,
-    DEFAULT_ROBOT_TOPIC,
-    DEFAULT_TF_TOPICS,
-    METADATA_TOPIC,
-    ROBOT,
-    Mapping,
-    MappingError,
-)
+from ermtrace.ingest.mapping import ACTIONS, ROBOT, Mapping, MappingError
 from ermtrace.ingest.readers.base import MessageSource, RawBatch, TopicInfo
+from ermtrace.ingest.topics import TopicPlan, is_glob, resolve
 
 QUAT_TOLERANCE = 1e-3
 NS = 1_000_000_000
@@ -69,76 +58,7 @@ class Trace:
     static_objects: set[str] = field(default_factory=set)
 
 
-# ---------------------------------------------------------------- mapping resolution
-
-
-def _glob_regex(pattern: str) -> re.Pattern[str]:
-    """``*`` matches within one topic segment, ``**`` across segments."""
-    out = []
-    i = 0
-    while i < len(pattern):
-        if pattern.startswith("**", i):
-            out.append("(.+)")
-            i += 2
-        elif pattern[i] == "*":
-            out.append("([^/]*)")
-            i += 1
-        elif pattern[i] == "?":
-            out.append("([^/])")
-            i += 1
-        else:
-            out.append(re.escape(pattern[i]))
-            i += 1
-    return re.compile("".join(out) + r"\Z")
-
-
-POSE_LEAVES = ("pose", "pose2d", "odom", "odometry", "ground_truth")
-
-
-def glob_name(pattern: str, topic: str) -> str | None:
-    """The object a glob names in ``topic``: the whole topic segments its wildcards touch
-    (``/mocap/crate_*/pose`` → ``crate_a``), a repeated segment once
-    (``/vicon/*/*`` on ``/vicon/crate_a/crate_a`` → ``crate_a``), a trailing ``pose`` /
-    ``odom`` / ... dropped when other segments remain. ``None`` if it does not match."""
-    mt = _glob_regex(pattern).match(topic)
-    if mt is None:
-        return None
-    # the segments (between '/') that any wildcard's match overlaps, whole
-    segs, pos = [], 0
-    for seg in topic.split("/"):
-        segs.append((pos, pos + len(seg), seg))
-        pos += len(seg) + 1
-    spans = [mt.span(g) for g in range(1, (mt.lastindex or 0) + 1)]
-    touched = [
-        i
-        for i, (lo, hi, seg) in enumerate(segs)
-        if seg and any(_touches(gs, ge, lo, hi) for gs, ge in spans)
-    ]
-    picked = [segs[i][2] for i in touched]
-    names: list[str] = []
-    for seg in picked:
-        if not names or names[-1] != seg:
-            names.append(seg)
-    if len(names) > 1 and names[-1] in POSE_LEAVES:
-        names.pop()
-    return "/".join(names) if names else _name_from_topic(topic)
-
-
-def _touches(gs: int, ge: int, lo: int, hi: int) -> bool:
-    """Does a match ``[gs, ge)`` (possibly empty) fall in the segment ``[lo, hi)``?"""
-    return gs < hi and ge > lo if ge > gs else lo <= gs <= hi
-
-
-def _name_from_topic(topic: str) -> str:
-    """Object name for a literal topic: ``/mocap/box1/pose`` → ``box1``, ``/box1`` → ``box1``."""
-    parts = [p for p in topic.split("/") if p]
-    if len(parts) >= 2 and parts[-1] in POSE_LEAVES:
-        return parts[-2]
-    return parts[-1] if parts else topic
-
-
-def _is_glob(s: str) -> bool:
-    return any(ch in s for ch in "*?[")
+# ---------------------------------------------------------------- samples
 
 
 class Samples:
@@ -218,189 +138,6 @@ class Samples:
         return np.frombuffer(a, dtype=dtype).copy() if len(a) else np.empty(0, dtype)
 
 
-@dataclass
-class _Plan:
-    robot_topic: str | None = None
-    object_topics: dict[str, str] = field(default_factory=dict)  # topic -> raw name
-    tf_topics: list[str] = field(default_factory=list)
-    action_topic: str | None = None
-    cmd_vel_topic: str | None = None
-    bumper_topic: str | None = None
-    warnings: list[str] = field(default_factory=list)
-    problems: list[str] = field(default_factory=list)
-
-
-def _typed(topics: list[TopicInfo], kinds: frozenset[str]) -> list[TopicInfo]:
-    return [t for t in topics if t.msgtype and m.normalise_type(t.msgtype) in kinds]
-
-
-def plan_topics(mapping: Mapping, topics: list[TopicInfo]) -> _Plan:
-    """Match the mapping against the log's topics, collecting every problem (an
-    explicitly named topic that is missing or of the wrong type, a glob that matches
-    nothing, two topics naming one object, ...) in ``problems`` instead of stopping
-    at the first."""
-    by_topic = {t.topic: t for t in topics}
-    plan = _Plan(problems=list(mapping.problems))
-    problems = plan.problems
-
-    def need(topic: str, role: str, kinds: frozenset[str] | None) -> str | None:
-        if topic not in by_topic:
-            cands = _typed(topics, kinds) if kinds else topics
-            problems.append(
-                f"{role} topic {topic} is not in the log ({_topic_list(cands, _kind_name(kinds))})"
-            )
-            return None
-        if kinds is not None and not by_topic[topic].msgtype:
-            problems.append(f"{role} topic {topic} has no schema, so its message type is unknown")
-            return None
-        if kinds is not None and m.normalise_type(by_topic[topic].msgtype) not in kinds:
-            problems.append(
-                f"{role} topic {topic} has type {by_topic[topic].msgtype}, expected one of {', '.join(sorted(kinds))}"
-            )
-            return None
-        return topic
-
-    if mapping.uses_tf:
-        wanted_tf = mapping.tf_topics or DEFAULT_TF_TOPICS
-        plan.tf_topics = [t for t in wanted_tf if t in by_topic]
-        if mapping.tf_topics:
-            for t in mapping.tf_topics:
-                need(t, "tf", m.TF_CARRIERS)
-        if not plan.tf_topics and not mapping.tf_topics:
-            problems.append(
-                f"frames were mapped but the log has no tf topic ({_topic_list(topics)})"
-            )
-    if mapping.robot_frame is None:
-        if mapping.robot_topic is not None:
-            plan.robot_topic = need(mapping.robot_topic, "robot pose", m.TOPIC_POSE_TYPES)
-        elif DEFAULT_ROBOT_TOPIC in by_topic:
-            plan.robot_topic = need(DEFAULT_ROBOT_TOPIC, "robot pose", m.TOPIC_POSE_TYPES)
-        else:
-            tf = _typed(topics, m.TF_TYPES)
-            hint = (
-                f"; tf topics {', '.join(t.topic for t in tf)} carry frames (ermtrace inspect lists them)"
-                if tf
-                else ""
-            )
-            problems.append(
-                f"no robot pose: {DEFAULT_ROBOT_TOPIC} is not in the log; name it with --robot-topic "
-                f"or --robot-frame ({_topic_list(_typed(topics, m.TOPIC_POSE_TYPES), 'pose topics')}){hint}"
-            )
-
-    objects = mapping.objects
-    if objects is None and not mapping.uses_tf:
-        objects = DEFAULT_OBJECTS
-    pose_kinds = m.TOPIC_POSE_TYPES
-    if isinstance(objects, dict):
-        for name, topic in objects.items():
-            got = need(topic, f"object {name!r} pose", pose_kinds)
-            if got:
-                plan.object_topics[got] = name
-    elif objects:
-        for pattern in objects:
-            if not _is_glob(pattern):
-                got = need(pattern, "object pose", pose_kinds)
-                if got:
-                    plan.object_topics[got] = _name_from_topic(pattern)
-                continue
-            hits = 0
-            for t in topics:
-                name = glob_name(pattern, t.topic)
-                if name is None or t.topic == plan.robot_topic or not m.is_pose_type(t.msgtype):
-                    continue
-                if m.normalise_type(t.msgtype) in m.TF_TYPES or t.topic in plan.tf_topics:
-                    continue
-                plan.object_topics[t.topic] = name
-                hits += 1
-            if hits == 0 and (mapping.objects is not None or not mapping.uses_tf):
-                problems.append(
-                    f"no pose topic matches the object pattern {pattern} "
-                    f"({_topic_list(_typed(topics, pose_kinds), 'pose topics')})"
-                )
-
-    by_name: dict[str, str] = {}
-    for topic, name in plan.object_topics.items():
-        if name == ROBOT:
-            problems.append(
-                f"object topic {topic} is named {ROBOT!r}, the learner's name; rename it"
-            )
-        elif name in by_name:
-            problems.append(
-                f"topics {by_name[name]} and {topic} both name object {name!r}; list them as a table name = topic"
-            )
-        by_name[name] = topic
-
-    strings, twists = _typed(topics, m.STRING_TYPES), _typed(topics, m.TWIST_TYPES)
-    if mapping.action_topic is not None:
-        plan.action_topic = need(mapping.action_topic, "action", m.STRING_TYPES)
-    elif mapping.cmd_vel_topic is not None:
-        plan.cmd_vel_topic = need(mapping.cmd_vel_topic, "cmd_vel", m.TWIST_TYPES)
-    elif DEFAULT_ACTION_TOPIC in by_topic:
-        plan.action_topic = need(DEFAULT_ACTION_TOPIC, "action", m.STRING_TYPES)
-    elif DEFAULT_CMD_VEL_TOPIC in by_topic:
-        plan.cmd_vel_topic = need(DEFAULT_CMD_VEL_TOPIC, "cmd_vel", m.TWIST_TYPES)
-        plan.warnings.append(
-            f"no {DEFAULT_ACTION_TOPIC}: actions discretised from {DEFAULT_CMD_VEL_TOPIC}"
-        )
-    else:
-        cands = [t.topic for t in strings if t.topic != METADATA_TOPIC] + [t.topic for t in twists]
-        problems.append(
-            f"no actions: neither {DEFAULT_ACTION_TOPIC} nor {DEFAULT_CMD_VEL_TOPIC} is in the log; "
-            "name one with --action-topic (String labels) or --cmd-vel-topic (Twist) "
-            f"(candidates: {', '.join(cands) if cands else 'none: the log has no String or Twist topic'})"
-        )
-    bools = [t.topic for t in _typed(topics, m.BOOL_TYPES)]
-    if mapping.bumper_topic is not None:
-        if mapping.bumper_topic not in by_topic:
-            plan.warnings.append(
-                f"bumper topic {mapping.bumper_topic} is not in the log: no step is marked interrupted "
-                f"({'Bool topics: ' + ', '.join(bools) if bools else 'the log has no Bool topic'})"
-            )
-        else:
-            plan.bumper_topic = need(mapping.bumper_topic, "bumper", m.BOOL_TYPES)
-    elif (
-        DEFAULT_BUMPER_TOPIC in by_topic
-        and m.normalise_type(by_topic[DEFAULT_BUMPER_TOPIC].msgtype) in m.BOOL_TYPES
-    ):
-        plan.bumper_topic = DEFAULT_BUMPER_TOPIC
-    elif bools:
-        plan.warnings.append(
-            f"no bumper: {DEFAULT_BUMPER_TOPIC} is not in the log, so no step is marked interrupted; "
-            f"Bool topics that could be one: {', '.join(bools)} (set bumper_topic)"
-        )
-    return plan
-
-
-def resolve(mapping: Mapping, topics: list[TopicInfo], path: Path) -> _Plan:
-    """:func:`plan_topics`, raising one :class:`InputError` that lists every problem."""
-    plan = plan_topics(mapping, topics)
-    if plan.problems:
-        raise MappingError(path, plan.problems)
-    return plan
-
-
-def _kind_name(kinds: frozenset[str] | None) -> str:
-    if kinds is None:
-        return "topics"
-    if kinds <= m.STRING_TYPES:
-        return "String topics"
-    if kinds <= m.TWIST_TYPES:
-        return "Twist topics"
-    if kinds <= m.BOOL_TYPES:
-        return "Bool topics"
-    if kinds <= m.TF_CARRIERS:
-        return "tf topics"
-    return "pose topics"
-
-
-def _topic_list(topics: list[TopicInfo], what: str = "topics", limit: int = 12) -> str:
-    names = [t.topic for t in topics]
-    if not names:
-        return f"it has no {what}"
-    more = f", ... {len(names) - limit} more" if len(names) > limit else ""
-    return f"{what}: " + ", ".join(names[:limit]) + more
-
-
 # ---------------------------------------------------------------- reading
 
 
@@ -409,13 +146,48 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
     path = source.path
     topics = source.topics()
     plan = resolve(mapping, topics, path)
-    use_header = mapping.stamp == "header"
-    raw: dict[str, Samples] = defaultdict(Samples)
-    # tf edges as read: (child frame, parent frame) -> samples, static topics apart
-    tf_raw: dict[tuple[str, str], Samples] = defaultdict(Samples)
-    tf_static_raw: dict[tuple[str, str], Samples] = defaultdict(Samples)
+    msgs = _read_messages(source, plan, mapping.stamp == "header")
+    tree = _tf_tree(msgs)
+    warnings = list(plan.warnings)
+    frames = _tf_bodies(tree, mapping, msgs.poses, warnings) if plan.tf_topics else None
+    static = frames.static if frames is not None else set()
+    poses = poses_frame(msgs.poses, mapping, path, warnings, static)
+    problems = []  # what the mapping got wrong that only the messages show, reported together
+    if ROBOT not in set(poses["object"].unique()):
+        problems.append(_no_robot_pose(plan, mapping, tree, frames))
+    actions, seg = _actions(plan, mapping, msgs, path, warnings, problems)
+    if problems:
+        raise MappingError(path, problems)
+    actions = mark_interrupted(actions, msgs.bumper)
+    return Trace(
+        poses=poses,
+        actions=actions,
+        topics=topics,
+        resolved=_resolved(plan, mapping, seg, frames, poses),
+        warnings=warnings,
+        expected_objects=_expected_objects(plan, mapping),
+        static_objects=static,
+    )
 
-    # one dict lookup per message decides what it is
+
+@dataclass
+class _Messages:
+    """What the mapped topics hold, each in log-time order: pose samples per raw object
+    name, tf edges ``(child frame, parent frame)`` (static topics apart), action labels
+    ``(t_ns, label)``, velocity commands ``(t_ns, linear, angular)`` and bumper states
+    ``(t_ns, pressed)``."""
+
+    poses: dict[str, Samples]
+    tf_edges: dict[tuple[str, str], Samples]
+    tf_static_edges: dict[tuple[str, str], Samples]
+    actions: list[tuple[int, str]]
+    twists: list[tuple[int, float, float]]
+    bumper: list[tuple[int, bool]]
+
+
+def _roles(plan: TopicPlan) -> dict[str, str]:
+    """``{topic: "pose" | "tf" | "action" | "cmd_vel" | "bumper"}``: one dict lookup per
+    message decides what it is."""
     role: dict[str, str] = {t: "pose" for t in plan.object_topics}
     role.update({t: "tf" for t in plan.tf_topics})
     for r, t in (
@@ -426,53 +198,85 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
     ):
         if t:
             role[t] = r
+    return role
+
+
+def _tf_body_name(frame: str) -> str | None:
+    return frame.lstrip("/")  # every edge is kept: the tree resolves chains afterwards
+
+
+def _read_messages(source: MessageSource, plan: TopicPlan, use_header: bool) -> _Messages:
+    """Decode the planned topics, in bulk where :mod:`ermtrace.ingest.bulk` can."""
+    role = _roles(plan)
     static_topics = {t for t in plan.tf_topics if tf.is_static_topic(t)}
     names = {**plan.object_topics, **({plan.robot_topic: ROBOT} if plan.robot_topic else {})}
-
-    def tf_name(frame: str) -> str | None:
-        return frame.lstrip("/")  # every edge is kept: the tree resolves chains afterwards
-
+    raw: dict[str, Samples] = defaultdict(Samples)
+    tf_raw: dict[tuple[str, str], Samples] = defaultdict(Samples)
+    tf_static_raw: dict[tuple[str, str], Samples] = defaultdict(Samples)
     # batches come in file order; (log time, read order) keys restore the time order
     timed: dict[str, list[tuple[int, int, Any]]] = {"action": [], "cmd_vel": [], "bumper": []}
     for batch in source.batches(set(role)):
-        topic, msgtype, kind = batch.topic, batch.msgtype, role[batch.topic]
-        edges = tf_static_raw if topic in static_topics else tf_raw
-        if _bulk_batch(batch, kind, names.get(topic), raw, edges, timed, use_header, None, tf_name):
-            continue
-        for log_ns, order, msg in zip(
-            batch.log_ns.tolist(), batch.order.tolist(), batch.decoded(), strict=True
-        ):
-            try:
-                if kind == "pose":
-                    rows = raw[names[topic]]
-                    for s in m.pose_samples(msg, msgtype, log_ns, use_header):
-                        rows.add(s, log_ns, order)
-                elif kind == "tf":
-                    for s in m.pose_samples(msg, msgtype, log_ns, use_header):
-                        edges[((s.frame or "").lstrip("/"), (s.parent or "").lstrip("/"))].add(
-                            s, log_ns, order
-                        )
-                elif kind == "action":
-                    timed[kind].append((log_ns, order, m.string_data(msg)))
-                elif kind == "cmd_vel":
-                    timed[kind].append(
-                        (log_ns, order, m.twist_sample(msg, msgtype, log_ns, use_header))
-                    )
-                else:
-                    timed[kind].append((log_ns, order, (log_ns, m.bool_data(msg))))
-            except (AttributeError, TypeError, ValueError) as exc:
-                raise InputError(
-                    path, f"topic {topic}: message does not fit type {msgtype} ({exc})"
-                ) from None
+        kind, name = role[batch.topic], names.get(batch.topic)
+        edges = tf_static_raw if batch.topic in static_topics else tf_raw
+        if not _bulk_batch(batch, kind, name, raw, edges, timed, use_header, None, _tf_body_name):
+            _decode_batch(batch, kind, name, raw, edges, timed, use_header, source.path)
     for rows in (*raw.values(), *tf_raw.values(), *tf_static_raw.values()):
         rows.sort()
     for items in timed.values():
         items.sort(key=lambda r: (r[0], r[1]))
-    action_msgs: list[tuple[int, str]] = [(t, v) for t, _, v in timed["action"]]
-    twists: list[tuple[int, float, float]] = [v for _, _, v in timed["cmd_vel"]]
-    bumper: list[tuple[int, bool]] = [v for _, _, v in timed["bumper"]]
+    return _Messages(
+        raw,
+        tf_raw,
+        tf_static_raw,
+        [(t, v) for t, _, v in timed["action"]],
+        [v for _, _, v in timed["cmd_vel"]],
+        [v for _, _, v in timed["bumper"]],
+    )
+
+
+def _decode_batch(
+    batch: RawBatch,
+    kind: str,
+    name: str | None,
+    raw: dict[str, Samples],
+    edges: dict[tuple[str, str], Samples],
+    timed: dict[str, list[tuple[int, int, Any]]],
+    use_header: bool,
+    path: Path,
+) -> None:
+    """A batch message by message through the library decoder (what bulk cannot read)."""
+    topic, msgtype = batch.topic, batch.msgtype
+    for log_ns, order, msg in zip(
+        batch.log_ns.tolist(), batch.order.tolist(), batch.decoded(), strict=True
+    ):
+        try:
+            if kind == "pose":
+                rows = raw[name or ""]
+                for s in m.pose_samples(msg, msgtype, log_ns, use_header):
+                    rows.add(s, log_ns, order)
+            elif kind == "tf":
+                for s in m.pose_samples(msg, msgtype, log_ns, use_header):
+                    edges[((s.frame or "").lstrip("/"), (s.parent or "").lstrip("/"))].add(
+                        s, log_ns, order
+                    )
+            elif kind == "action":
+                timed[kind].append((log_ns, order, m.string_data(msg)))
+            elif kind == "cmd_vel":
+                timed[kind].append(
+                    (log_ns, order, m.twist_sample(msg, msgtype, log_ns, use_header))
+                )
+            else:
+                timed[kind].append((log_ns, order, (log_ns, m.bool_data(msg))))
+        except (AttributeError, TypeError, ValueError) as exc:
+            raise InputError(
+                path, f"topic {topic}: message does not fit type {msgtype} ({exc})"
+            ) from None
+
+
+def _tf_tree(msgs: _Messages) -> tf.Tree:
+    """Every tf edge read, as the tree :func:`ermtrace.ingest.tf.resolve_tree` composes."""
     tree = tf.Tree()
-    for store, is_static in ((tf_raw, False), (tf_static_raw, True)):
+    for store, is_static in ((msgs.tf_edges, False), (msgs.tf_static_edges, True)):
         for (child, parent), rows in store.items():
             tree.add_arrays(
                 parent,
@@ -480,52 +284,89 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
                 is_static,
                 *(rows.column(c) for c in ("t", "log", "x", "y", "yaw", "norm")),
             )
+    return tree
 
-    warnings = list(plan.warnings)
-    world = None
+
+@dataclass
+class _TfBodies:
+    """What the tf tree gave: its world frame, each body's chain of frames, and the
+    display names of the bodies whose poses come from static transforms."""
+
+    world: str | None
+    chains: dict[str, str]
+    static: set[str]
+
+
+def _tf_bodies(
+    tree: tf.Tree, mapping: Mapping, raw: dict[str, Samples], warnings: list[str]
+) -> _TfBodies:
+    """Compose the mapped frames into world poses and add them to ``raw``."""
+    frames = tf.resolve_tree(
+        tree,
+        mapping.robot_frame,
+        mapping.object_frames,
+        mapping.world_frame,
+        round(mapping.max_age * NS),
+        ROBOT,
+    )
+    warnings += frames.warnings
     static: set[str] = set()
-    chains: dict[str, str] = {}
-    if plan.tf_topics:
-        frames = tf.resolve_tree(
-            tree,
-            mapping.robot_frame,
-            mapping.object_frames,
-            mapping.world_frame,
-            round(mapping.max_age * NS),
-            ROBOT,
+    for name, body in frames.bodies.items():
+        raw[name].extend(_samples_of(body))
+        if body.static:
+            static.add(mapping.display_name(name) if name != ROBOT else ROBOT)
+    return _TfBodies(frames.world, frames.chains, static)
+
+
+def _no_robot_pose(
+    plan: TopicPlan, mapping: Mapping, tree: tf.Tree, frames: _TfBodies | None
+) -> str:
+    if plan.robot_topic:
+        return f"the robot ({plan.robot_topic}) has no valid pose in the log"
+    world = frames.world if frames is not None else None
+    return _no_robot_frame(mapping.robot_frame or "", tree, world)
+
+
+def _actions(
+    plan: TopicPlan,
+    mapping: Mapping,
+    msgs: _Messages,
+    path: Path,
+    warnings: list[str],
+    problems: list[str],
+) -> tuple[pd.DataFrame, Segmentation | None]:
+    """The action steps, from labels or from velocity commands (then with their
+    segmentation); a label problem joins ``problems``."""
+    if not plan.action_topic:
+        seg = segment(msgs.twists, mapping)
+        warnings += seg.warnings
+        return _actions_frame(seg.starts_ns, seg.labels), seg
+    try:
+        actions = actions_from_labels(
+            msgs.actions, path, warnings, source=plan.action_topic, mapping=mapping
         )
-        warnings += frames.warnings
-        world, chains = frames.world, frames.chains
-        for name, body in frames.bodies.items():
-            raw[name].extend(_samples_of(body))
-            if body.static:
-                static.add(mapping.display_name(name) if name != ROBOT else ROBOT)
+    except InputError as exc:
+        problems.append(exc.message)
+        actions = _empty_actions()
+    return actions, None
+
+
+def _expected_objects(plan: TopicPlan, mapping: Mapping) -> list[str]:
+    """The bodies the mapping asks for by name (globs excepted), robot first."""
     expected = [ROBOT, *plan.object_topics.values()]
     if mapping.object_frames:
-        expected += [f.lstrip("/") for f in mapping.object_frames if not _is_glob(f)]
-    poses = poses_frame(raw, mapping, path, warnings, static)
-    problems = []  # what the mapping got wrong that only the messages show, reported together
-    if ROBOT not in set(poses["object"].unique()):
-        if plan.robot_topic:
-            problems.append(f"the robot ({plan.robot_topic}) has no valid pose in the log")
-        else:
-            problems.append(_no_robot_frame(mapping.robot_frame or "", tree, world))
-    seg = None
-    if plan.action_topic:
-        try:
-            actions = actions_from_labels(
-                action_msgs, path, warnings, source=plan.action_topic, mapping=mapping
-            )
-        except InputError as exc:
-            problems.append(exc.message)
-            actions = _empty_actions()
-    else:
-        seg = segment(twists, mapping)
-        warnings += seg.warnings
-        actions = _actions_frame(seg.starts_ns, seg.labels)
-    if problems:
-        raise MappingError(path, problems)
-    actions = mark_interrupted(actions, bumper)
+        expected += [f.lstrip("/") for f in mapping.object_frames if not is_glob(f)]
+    return list(dict.fromkeys(mapping.display_name(e) for e in expected))
+
+
+def _resolved(
+    plan: TopicPlan,
+    mapping: Mapping,
+    seg: Segmentation | None,
+    frames: _TfBodies | None,
+    poses: pd.DataFrame,
+) -> dict[str, Any]:
+    """What the mapping resolved to, as reports and ``ermtrace inspect`` show it."""
     resolved: dict[str, Any] = {
         "robot": plan.robot_topic
         or f"tf frame {mapping.robot_frame} on {', '.join(plan.tf_topics)}",
@@ -547,26 +388,18 @@ def trace_from_source(source: MessageSource, mapping: Mapping) -> Trace:
             "merged_steps": seg.merged,
             "suggested_step_period_s": seg.suggested_period_s,
         }
-    if plan.tf_topics:
-        resolved["world_frame"] = world
+    if frames is not None:
+        resolved["world_frame"] = frames.world
         resolved["tf_objects"] = sorted(
             set(poses["object"].unique()) - {ROBOT} - set(resolved["objects"])
         )
         resolved["tf_chains"] = {
             (k if k == ROBOT else mapping.display_name(k)): v
-            for k, v in chains.items()
+            for k, v in frames.chains.items()
             if v.count("->") > 1
         }
-        resolved["static"] = sorted(static)
-    return Trace(
-        poses=poses,
-        actions=actions,
-        topics=topics,
-        resolved=resolved,
-        warnings=warnings,
-        expected_objects=list(dict.fromkeys(mapping.display_name(e) for e in expected)),
-        static_objects=static,
-    )
+        resolved["static"] = sorted(frames.static)
+    return resolved
 
 
 def _bulk_batch(
@@ -582,63 +415,80 @@ def _bulk_batch(
 ) -> bool:
     """Take a batch through :mod:`ermtrace.ingest.bulk`; False when it must be decoded
     message by message instead (same results, see the bulk module)."""
-    log, order = batch.log_ns, batch.order
     if kind == "pose":
-        p = bulk.poses(batch)
-        if p is None:
-            return False
-        raw[name or ""].add_arrays(
-            p.times(log, use_header), log[p.msg], order[p.msg], p.x, p.y, p.yaw, p.norm
-        )
-        return True
+        return _bulk_poses(batch, raw, name or "", use_header)
     if kind == "tf":
-        p = bulk.poses(batch)
-        if p is None or p.frames is None or p.child is None or p.parent is None:
-            return False
-        parents = [f.lstrip("/") for f in p.frames]
-        want = None if tf_parent is None else tf_parent.lstrip("/")
-        keys: dict[tuple[str, str], int] = {}
-        pair_key: dict[tuple[int, int], int] = {}
-        code = np.empty(len(p.msg), dtype=np.int64)
-        for i, (c, q) in enumerate(zip(p.child.tolist(), p.parent.tolist(), strict=True)):
-            k = pair_key.get((c, q))
-            if k is None:
-                body = tf_name(p.frames[c]) if want is None or parents[q] == want else None
-                k = -1 if body is None else keys.setdefault((body, parents[q]), len(keys))
-                pair_key[(c, q)] = k
-            code[i] = k
-        t = p.times(log, use_header)
-        for key, k in keys.items():
-            sel = code == k
-            msg = p.msg[sel]
-            tf_raw[key].add_arrays(
-                t[sel], log[msg], order[msg], p.x[sel], p.y[sel], p.yaw[sel], p.norm[sel]
-            )
-        return True
+        return _bulk_tf(batch, tf_raw, use_header, tf_parent, tf_name)
+    return _bulk_timed(batch, kind, timed[kind], use_header)
+
+
+def _bulk_poses(batch: RawBatch, raw: dict[str, Samples], name: str, use_header: bool) -> bool:
+    p = bulk.poses(batch)
+    if p is None:
+        return False
+    log, order = batch.log_ns, batch.order
+    raw[name].add_arrays(
+        p.times(log, use_header), log[p.msg], order[p.msg], p.x, p.y, p.yaw, p.norm
+    )
+    return True
+
+
+def _bulk_tf(
+    batch: RawBatch,
+    tf_raw: dict[tuple[str, str], Samples],
+    use_header: bool,
+    tf_parent: str | None,
+    tf_name: Callable[[str], str | None],
+) -> bool:
+    """Transforms, grouped by edge ``(body, parent frame)``; with ``tf_parent`` only the
+    edges from that frame."""
+    p = bulk.poses(batch)
+    if p is None or p.frames is None or p.child is None or p.parent is None:
+        return False
+    parents = [f.lstrip("/") for f in p.frames]
+    want = None if tf_parent is None else tf_parent.lstrip("/")
+    keys: dict[tuple[str, str], int] = {}
+    pair_key: dict[tuple[int, int], int] = {}
+    code = np.empty(len(p.msg), dtype=np.int64)
+    for i, (c, q) in enumerate(zip(p.child.tolist(), p.parent.tolist(), strict=True)):
+        k = pair_key.get((c, q))
+        if k is None:
+            body = tf_name(p.frames[c]) if want is None or parents[q] == want else None
+            k = -1 if body is None else keys.setdefault((body, parents[q]), len(keys))
+            pair_key[(c, q)] = k
+        code[i] = k
+    log, order = batch.log_ns, batch.order
+    t = p.times(log, use_header)
+    for key, k in keys.items():
+        sel = code == k
+        msg = p.msg[sel]
+        tf_raw[key].add_arrays(
+            t[sel], log[msg], order[msg], p.x[sel], p.y[sel], p.yaw[sel], p.norm[sel]
+        )
+    return True
+
+
+def _bulk_timed(
+    batch: RawBatch, kind: str, out: list[tuple[int, int, Any]], use_header: bool
+) -> bool:
+    """Action labels, velocity commands or bumper states as ``(log, order, value)``."""
+    log, order = batch.log_ns.tolist(), batch.order.tolist()
     if kind == "action":
         labels = bulk.texts(batch)
         if labels is None:
             return False
-        timed[kind].extend(zip(log.tolist(), order.tolist(), labels, strict=True))
+        out.extend(zip(log, order, labels, strict=True))
         return True
     if kind == "cmd_vel":
         tw = bulk.twists(batch, use_header)
         if tw is None:
             return False
-        timed[kind].extend(
-            zip(
-                log.tolist(),
-                order.tolist(),
-                zip(*(a.tolist() for a in tw), strict=True),
-                strict=True,
-            )
-        )
+        out.extend(zip(log, order, zip(*(a.tolist() for a in tw), strict=True), strict=True))
         return True
     values = bulk.flags(batch)
     if values is None:
         return False
-    lt = log.tolist()
-    timed[kind].extend(zip(lt, order.tolist(), zip(lt, values.tolist(), strict=True), strict=True))
+    out.extend(zip(log, order, zip(log, values.tolist(), strict=True), strict=True))
     return True
 
 

@@ -47,7 +47,7 @@ def _categories(col: pd.Series) -> list[Any]:
 
 def encoding_spec(X: pd.DataFrame) -> list[tuple[str, list[Any] | None]]:
     """``[(column, categories or None for numeric)]`` as :func:`encode` uses it."""
-    spec = []
+    spec: list[tuple[str, list[Any] | None]] = []
     for name in X.columns:
         col = X[name]
         if isinstance(col.dtype, pd.CategoricalDtype) or not pd.api.types.is_numeric_dtype(
@@ -149,14 +149,9 @@ class SklearnAdapter(ClassifierMixin, BaseEstimator):
             raise ValueError("SklearnAdapter needs an estimator")
         return self.estimator
 
-    def _encode(self, X: Any) -> np.ndarray:
-        if isinstance(X, pd.DataFrame):
-            return encode(X, self.encoding_)
-        return np.asarray(X)
-
     def fit(self, X: Any, y: Any) -> SklearnAdapter:
         self.encoding_ = encoding_spec(X) if isinstance(X, pd.DataFrame) else None
-        Z = self._encode(X) if self.encoding_ is not None else np.asarray(X)
+        Z = self._z(X)
         self.estimator_ = clone(self._base()).fit(Z, y)
         self.classes_ = self.estimator_.classes_
         self.feature_names_out_ = (

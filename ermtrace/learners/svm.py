@@ -115,8 +115,9 @@ def sigmoid_train(dec: np.ndarray, labels: np.ndarray) -> tuple[float, float]:
     return a, b
 
 
-def sigmoid_predict(dec: np.ndarray, a: float, b: float) -> np.ndarray:
-    """P(+1 | f) under the fitted sigmoid, computed without overflow."""
+def sigmoid_predict(dec: np.ndarray, a: float | np.ndarray, b: float | np.ndarray) -> np.ndarray:
+    """P(+1 | f) under the fitted sigmoid, computed without overflow (``a``, ``b``: one
+    sigmoid, or one per column of ``dec``)."""
     f = np.asarray(dec, dtype=np.float64) * a + b
     e = np.exp(-np.abs(f))
     return np.where(f >= 0, e / (1.0 + e), 1.0 / (1.0 + e))
@@ -349,6 +350,7 @@ class PaperSVM(ClassifierMixin, BaseEstimator):
 
     def _pairwise_decisions(self, Z: np.ndarray) -> np.ndarray:
         """(n, n_pairs) decision values, positive favouring the pair's first class."""
+        assert self.svc_ is not None, "a one-class model has no pairwise decisions"
         dec = self.svc_.decision_function(Z)
         if dec.ndim == 1:  # binary: scikit-learn's sign favours the second class
             return -dec[:, None]

@@ -10,7 +10,7 @@ from ermtrace.errors import InputError
 from ermtrace.ingest import build_mapping, load
 from ermtrace.ingest.mapping import read_behaviours_file
 from ermtrace.ingest.readers.base import TopicInfo
-from ermtrace.ingest.trace import _glob_regex, _name_from_topic, resolve
+from ermtrace.ingest.topics import _glob_regex, _name_from_topic, resolve
 
 from .synth import Synth, synth_samples, write_pose_mcap
 

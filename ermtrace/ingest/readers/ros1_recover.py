@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import bz2
 import contextlib
+import functools
 import mmap
 import struct
 from collections.abc import Collection, Iterator
@@ -162,8 +163,7 @@ class RecoveredRos1Bag:
 
     def close(self) -> None:
         if getattr(self, "_map", None) is not None:
-            self._map.close()
-            self._map = None
+            self._map.close()  # idempotent: a second close() is a no-op
         self._file.close()
 
     def __enter__(self) -> RecoveredRos1Bag:
@@ -246,7 +246,7 @@ class RecoveredRos1Bag:
                 data,
                 starts,
                 ends,
-                lambda raw, topic=topic, typ=typ: self._decode(raw, topic, typ),
+                functools.partial(self._decode, topic=topic, typ=typ),
                 ros1_signed_sec=True,
             )
 

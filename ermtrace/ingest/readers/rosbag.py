@@ -8,6 +8,7 @@ rosbags deserialize each message.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Collection, Iterator
 from pathlib import Path
 from typing import Any
@@ -127,7 +128,7 @@ class RosbagSource:
                 data,
                 starts,
                 ends,
-                lambda raw, t=conn.msgtype: self._deserialize(raw, t),
+                functools.partial(self._deserialize, msgtype=conn.msgtype),
                 ros1_signed_sec=True,
             )
 
