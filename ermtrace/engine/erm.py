@@ -102,11 +102,11 @@ class ERMResult:
 
 def select(candidates: Sequence[PairEstimate]) -> PairEstimate:
     """The next pair to merge (the spec's rule with the p-tie tolerance)."""
-    best_max = min(max(c.p_i, c.p_j) for c in candidates)
-    pool = [c for c in candidates if max(c.p_i, c.p_j) <= best_max + P_TIE]
-    best_min = min(min(c.p_i, c.p_j) for c in pool)
-    pool = [c for c in pool if min(c.p_i, c.p_j) <= best_min + P_TIE]
-    return min(pool, key=lambda c: c.members_key())
+    keys = [c.rank_key() for c in candidates]  # (max(p_i, p_j), min(p_i, p_j))
+    best_max = min(k[0] for k in keys)
+    pool = [(c, k) for c, k in zip(candidates, keys, strict=True) if k[0] <= best_max + P_TIE]
+    best_min = min(k[1] for _, k in pool)
+    return min((c for c, k in pool if k[1] <= best_min + P_TIE), key=lambda c: c.members_key())
 
 
 def canonical_groups(

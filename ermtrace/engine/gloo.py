@@ -62,7 +62,9 @@ class ConstantModel:
     the problem's classes) training sets.
     """
 
-    def __init__(self, classes: Sequence[Any], proba: Sequence[float]) -> None:
+    def __init__(
+        self, classes: Sequence[Any] | np.ndarray, proba: Sequence[float] | np.ndarray
+    ) -> None:
         self.classes_ = np.asarray(list(classes), dtype=object)
         self.proba_ = np.asarray(proba, dtype=np.float64)
 
@@ -87,7 +89,7 @@ class EncodedModel:
     problem's classes.
     """
 
-    def __init__(self, model: Any, schema: Any, classes: Sequence[Any]) -> None:
+    def __init__(self, model: Any, schema: Any, classes: Sequence[Any] | np.ndarray) -> None:
         self.model = model
         self.schema = schema
         self.classes_ = np.asarray(list(classes), dtype=object)

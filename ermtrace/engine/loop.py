@@ -256,9 +256,8 @@ def replay(
             )
             for k in order
         )
-        results = [None] * len(tasks)
-        for k, r in zip(order, done, strict=True):
-            results[k] = r
+        by_task = dict(zip(order, done, strict=True))
+        results = [by_task[k] for k in range(len(tasks))]
     gloo = KFoldCV(gloo_folds, seed).describe() if gloo_folds else "leave-one-out"
     return LoopResult(
         u=u,

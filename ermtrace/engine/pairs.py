@@ -91,8 +91,15 @@ class PairEstimate:
     def merged_id(self) -> str:
         return f"M({self.i},{self.j})"
 
+    def p_values(self) -> tuple[float, float]:
+        """``(p_i, p_j)`` of a pair that passed criterion 1 (the only ones ranked)."""
+        if self.p_i is None or self.p_j is None:
+            raise ValueError(f"pair ({self.i}, {self.j}) has no p-values: {self.failed}")
+        return self.p_i, self.p_j
+
     def rank_key(self) -> tuple[float, float]:
-        return (max(self.p_i, self.p_j), min(self.p_i, self.p_j))
+        p_i, p_j = self.p_values()
+        return (max(p_i, p_j), min(p_i, p_j))
 
     def members_key(self) -> list[list[str]]:
         return sorted([sorted(self.members_i), sorted(self.members_j)])

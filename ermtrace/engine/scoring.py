@@ -101,10 +101,10 @@ def predict(model: Any, X: Any, classes: Sequence[Any]) -> np.ndarray:
 
 def accuracy(model: Any, X: Any, y: Sequence[Any], classes: Sequence[Any]) -> float | None:
     """Fraction of ``y`` predicted right (None for no example)."""
-    y = np.asarray(y, dtype=object)
-    if len(y) == 0:
+    truth = np.asarray(y, dtype=object)
+    if len(truth) == 0:
         return None
-    return float(np.mean(predict(model, X, classes) == y))
+    return float(np.mean(predict(model, X, classes) == truth))
 
 
 @dataclass
@@ -144,7 +144,7 @@ def _average(
             if not sets.has_behaviours()
             else "no object is static: averaged over all objects"
         )
-    vals = [ca[o] for o in boxes if ca.get(o) is not None]
+    vals = [v for v in (ca.get(o) for o in boxes) if v is not None]
     avg = float(np.mean(vals)) if vals else None
     return avg, over, boxes, note
 

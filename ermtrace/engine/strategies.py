@@ -44,9 +44,9 @@ class Grouping:
     def from_groups(
         cls, groups: Sequence[Sequence[str]], group_ids: Sequence[str] | None = None
     ) -> Grouping:
-        groups = [list(g) for g in groups if len(g)]
-        ids = list(group_ids) if group_ids is not None else [default_group_id(g) for g in groups]
-        return cls(groups, ids)
+        members = [list(g) for g in groups if len(g)]
+        ids = list(group_ids) if group_ids is not None else [default_group_id(g) for g in members]
+        return cls(members, ids)
 
     def group_of(self) -> dict[str, str]:
         """Original object id -> id of its group."""
