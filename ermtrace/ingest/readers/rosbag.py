@@ -181,8 +181,7 @@ class RosbagSource:
         """ROS 2 ``custom_data`` (JSON under ``simgen``), else a ``/simgen/metadata`` String
         topic, else a ``<bag>.meta.json`` sidecar."""
         if self.format == "ros2bag":
-            storage = getattr(self._reader.readers[0], "storage", None)
-            custom = getattr(getattr(storage, "metadata", None), "custom", None) or {}
+            custom = _custom_data(self._reader.readers[0])
             if "simgen" in custom:
                 data = loads_json(custom["simgen"], self.path, "custom_data 'simgen'")
                 if isinstance(data, dict):
@@ -202,3 +201,13 @@ class RosbagSource:
 
     def test_set(self) -> pd.DataFrame | None:
         return sidecar_test_set(self.path)
+
+
+def _custom_data(reader: Any) -> dict[str, Any]:
+    """The ``custom_data`` of a ROS 2 bag's metadata.yaml: rosbags 0.11 keeps it on the
+    storage's metadata (``.custom``), rosbags 0.10 on the reader (``.custom_data``)."""
+    storage = getattr(reader, "storage", None)
+    custom = getattr(getattr(storage, "metadata", None), "custom", None)
+    if custom is None:
+        custom = getattr(reader, "custom_data", None)
+    return custom if isinstance(custom, dict) else {}
