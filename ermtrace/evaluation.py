@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from ermtrace.errors import InputError
+from ermtrace.files import read_csv
 from ermtrace.learningsets import ROBOT_ATTRIBUTES, LearningSets
 
 TEST_COLUMNS = (*ROBOT_ATTRIBUTES, "label")
@@ -149,10 +150,10 @@ def _read_labelled_table(path: Path) -> pd.DataFrame | None:
     suffix = path.suffix.lower()
     try:
         if suffix == ".csv":
-            head = pd.read_csv(path, nrows=0)
+            head = read_csv(path, nrows=0)
             if "label" not in head.columns:
                 return None
-            return pd.read_csv(path, dtype={"label": str, "action": str})
+            return read_csv(path, dtype={"label": str, "action": str})
         if suffix in (".parquet", ".pq"):
             import pyarrow.parquet as pq
 

@@ -1,4 +1,4 @@
-"""Files: atomic output, content digests and TOML input, one implementation each.
+"""Files: atomic output, content digests, TOML and CSV input, one implementation each.
 
 Atomic output: each file or folder is written under a temporary name in its
 target's folder (same file system, so the rename is atomic), flushed to disk, and
@@ -21,9 +21,12 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import IO, TYPE_CHECKING, Any
 
 from ermtrace.errors import InputError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 @contextmanager
@@ -185,6 +188,19 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- helpers
+
+
+def read_csv(source: str | Path | IO[bytes], **options: Any) -> pd.DataFrame:
+    """``pandas.read_csv`` with every float parsed exactly (correctly rounded).
+
+    Before pandas 3 the default parser can be one unit off in the last bit, so a CSV
+    log would not give the observations of the same run in another format bit for
+    bit; pandas 3 always parses exactly (and deprecates the option)."""
+    import pandas as pd
+
+    if int(pd.__version__.split(".")[0]) < 3:
+        options.setdefault("float_precision", "round_trip")
+    return pd.read_csv(source, **options)
 
 
 def _parent(target: Path, create: bool) -> Path:

@@ -20,7 +20,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-import pandas as pd
+
+from ermtrace.files import read_csv  # exact floats on every pandas
 
 FIGURES: dict[str, tuple[str, tuple[tuple[str, str], ...]]] = {
     "fig13": (
@@ -60,7 +61,7 @@ def draw(run: Path, stem: str, out: Path) -> Path | None:
         1, len(present), figsize=(4.6 * len(present), 3.8), sharey=True, squeeze=False
     )
     for ax, (name, label) in zip(axes[0], present, strict=True):
-        curves = pd.read_csv(run / name / "curves.csv")
+        curves = read_csv(run / name / "curves.csv")
         for strategy, (colour, marker) in STYLE.items():
             c = curves[curves["strategy"] == strategy].sort_values("actions")
             if c.empty:

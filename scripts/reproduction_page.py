@@ -30,6 +30,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from ermtrace.files import read_csv  # exact floats on every pandas
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import reproduction_figures
 import reproduction_table
@@ -93,11 +95,11 @@ class Data:
         return json.loads((self.root / sweep / "summary.json").read_text())
 
     def curves(self, sweep: str) -> pd.DataFrame:
-        return pd.read_csv(self.root / sweep / "curves.csv")
+        return read_csv(self.root / sweep / "curves.csv")
 
     def runs(self, sweep: str) -> pd.DataFrame:
         if sweep not in self._runs:
-            self._runs[sweep] = pd.read_csv(self.root / sweep / "runs.csv.gz")
+            self._runs[sweep] = read_csv(self.root / sweep / "runs.csv.gz")
         return self._runs[sweep]
 
     def points(self, sweep: str) -> list[int]:

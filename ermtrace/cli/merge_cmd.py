@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from ermtrace.errors import InputError
+from ermtrace.files import read_csv
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -32,7 +33,7 @@ def read_table(path: Path, object_column: str = "object") -> pd.DataFrame:
     try:
         if suffix in (".parquet", ".pq") or magic == b"PAR1":
             return pd.read_parquet(path)
-        return pd.read_csv(path, dtype={object_column: str})
+        return read_csv(path, dtype={object_column: str})
     except Exception as exc:
         kind = "Parquet" if (suffix in (".parquet", ".pq") or magic == b"PAR1") else "CSV"
         raise InputError(path, f"cannot read as {kind}: {exc}") from None

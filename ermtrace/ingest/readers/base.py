@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 from ermtrace.errors import InputError
+from ermtrace.files import read_csv
 from ermtrace.parsing import MAX_TEXT_BYTES, loads_json, read_text
 
 
@@ -129,7 +130,7 @@ def read_table_bytes(path: Path, name: str, data: bytes) -> pd.DataFrame:
             return pd.read_parquet(io.BytesIO(data))
         if name.endswith(".json"):
             return pd.DataFrame(loads_json(data, path, f"test set attachment {name!r}"))
-        return pd.read_csv(io.BytesIO(data))
+        return read_csv(io.BytesIO(data))
     except InputError:
         raise
     except Exception as exc:  # any parse failure of an embedded table is bad input

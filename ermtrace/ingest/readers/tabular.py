@@ -21,6 +21,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from ermtrace.errors import InputError, printable
+from ermtrace.files import read_csv
 from ermtrace.ingest.mapping import ROBOT, Mapping
 from ermtrace.ingest.readers.base import sidecar_metadata, sidecar_test_set
 from ermtrace.ingest.trace import NS, Trace, actions_from_labels, clean_samples, empty_poses
@@ -48,7 +49,7 @@ def read_table(path: Path, fmt: str) -> tuple[pd.DataFrame, dict[str, Any]]:
                     break
             df = pf.read().to_pandas()
         else:
-            df = pd.read_csv(
+            df = read_csv(
                 path, dtype={"object": str, "action": str, "behaviour": str}, keep_default_na=True
             )
     except InputError:
