@@ -23,6 +23,11 @@ ALL_STRATEGIES = ("NoMerging", "MergeAll", "Oracle", "ERM", "Split")
 #: reports and sweep caches mean what they meant before Split existed); compare runs all.
 PAPER_STRATEGIES = ("NoMerging", "MergeAll", "Oracle", "ERM")
 NEEDS_GROUND_TRUTH = frozenset({"Oracle"})
+PAIR_SEARCH = frozenset({"ERM", "Split"})
+MAX_OBJECTS = 200
+"""Default limit on the objects entering ERM's (or Split's) pair search: those with at
+least n examples at the last slice. Above it the analysis is refused before it starts
+(``max_objects`` / ``--max-objects`` raise it); the cost is in docs/engine.md."""
 
 
 @dataclass
@@ -69,6 +74,24 @@ def applicable_strategies(
     return out
 
 
+def check_pair_search(sets: LearningSets, n: int, actions: int, max_objects: int | None) -> None:
+    """Refuse a pair search over more than ``max_objects`` objects: one with k objects
+    of at least n examples evaluates k(k-1)/2 pairs, and more after each merge, each
+    a leave-one-out over the pair's merged examples (objects below n never enter it)."""
+    if max_objects is None:
+        return
+    searched = sum(size >= max(n, 1) for size in sets.upto(actions).sizes().values())
+    if searched > max_objects:
+        raise InputError(
+            None,
+            f"{searched:,} objects have at least n = {n} examples by action {actions}: "
+            f"ERM's pair search would evaluate at least {searched * (searched - 1) // 2:,} "
+            f"pairs per slice (limit: {max_objects:,} objects; raise it with "
+            f"--max-objects {searched} at the cost of a long run, see docs/engine.md, "
+            f"or raise n)",
+        )
+
+
 def learning_sets(
     observations: Any,
     behaviours: Mapping[str, str] | None,
@@ -99,6 +122,7 @@ def analyse(
     gloo_folds: int | None = None,
     slices: Sequence[int] | None = None,
     every: bool = False,
+    max_objects: int | None = MAX_OBJECTS,
 ) -> AnalysisResult:
     """Replay the LEARNING-LOOP over ``sets`` and score each slice per ``evaluation``.
 
@@ -113,7 +137,8 @@ def analyse(
     (each between 1 and the log's action steps) instead of every u actions; the
     prequential scores still predict the next u steps.
     ``strategies=None`` runs the paper's four, or with ``every`` all strategies
-    (Split too).
+    (Split too). ``max_objects``: refuse (InputError) when more objects than this
+    enter the pair search (None: no limit).
     """
     from ermtrace.engine.loop import replay, slice_points
     from ermtrace.learners import make
@@ -141,6 +166,8 @@ def analyse(
     points = (
         chosen_slices(slices, sets.n_actions()) if slices else slice_points(sets.n_actions(), u)
     )
+    if PAIR_SEARCH & set(names):
+        check_pair_search(sets, n, max(points), max_objects)
     done: list[Any] = []
     try:
         if n_jobs == 1 and progress is not None:

@@ -31,6 +31,15 @@ def printable(text: str, limit: int = MAX_MESSAGE) -> str:
     return out
 
 
+def describe(exc: BaseException) -> str:
+    """``Type: message`` of a library's exception, for the parenthesis of an error line;
+    one raised without a message (a bare ``assert`` in a reader) says where it came from."""
+    text = str(exc).strip()
+    if not text:
+        return f"{type(exc).__name__} raised by the reading library, without a message"
+    return f"{type(exc).__name__}: {text}"
+
+
 class ErmtraceError(Exception):
     """Base of every error ermtrace raises on purpose."""
 

@@ -276,6 +276,7 @@ def analyze(
     progress: Callable[[int, int], None] | None = None,
     on_warning: Callable[[str], None] | None = None,
     strict: bool = False,
+    max_objects: int | None = 200,  # ermtrace.analysis.MAX_OBJECTS (a test checks)
 ) -> Analysis:
     """Replay the LEARNING-LOOP over one log; what ``ermtrace analyze`` computes.
 
@@ -295,6 +296,9 @@ def analyze(
     - ``on_warning(message)`` is called for each warning about the log (data lost to a
       cut-short file, gaps, objects dropped, ...; all are in the report too);
       ``strict``: a warning is an :class:`~ermtrace.errors.InputError` instead.
+    - ``max_objects``: refuse when more objects than this (default
+      :data:`ermtrace.analysis.MAX_OBJECTS`) have at least n examples, so would enter
+      ERM's pair search (cost: docs/engine.md); None for no limit.
     """
     return _analyze_log(
         "analyze",
@@ -314,6 +318,7 @@ def analyze(
         progress=progress,
         on_warning=on_warning,
         strict=strict,
+        max_objects=max_objects,
     )
 
 
@@ -350,6 +355,7 @@ def _analyze_log(
     progress: Callable[[int, int], None] | None = None,
     on_warning: Callable[[str], None] | None = None,
     strict: bool = False,
+    max_objects: int | None = 200,  # ermtrace.analysis.MAX_OBJECTS (a test checks)
 ) -> Analysis:
     from ermtrace import analysis, evaluation
     from ermtrace.report.build import build_report, input_entry
@@ -396,6 +402,7 @@ def _analyze_log(
             gloo_folds=gloo_folds,
             slices=slices,
             every=command == "compare",
+            max_objects=max_objects,
         )
     except InputError as exc:
         if exc.path is not None:

@@ -86,6 +86,15 @@ StrictOpt = Annotated[
         help="Treat every warning about the log (data lost, gaps, objects dropped) as an error: exit 2, nothing written.",
     ),
 ]
+MaxObjectsOpt = Annotated[
+    int,
+    typer.Option(
+        "--max-objects",
+        min=2,
+        metavar="K",
+        help="Refuse to run ERM's pair search over more than K objects with at least n examples (default 200; its cost grows with the square of the objects, see docs/engine.md).",
+    ),
+]
 GlooFoldsOpt = Annotated[
     int | None,
     typer.Option(
@@ -120,6 +129,7 @@ def _log_options(
     test: TestOpt = None,
     jobs: JobsOpt = 1,
     strict: StrictOpt = False,
+    max_objects: MaxObjectsOpt = 200,
 ) -> None:
     """The options of analyze and compare (template for ``with_options``)."""
 
@@ -185,6 +195,7 @@ def _run_log_command(
     gloo_folds: int | None,
     slices: str | None,
     strict: bool,
+    max_objects: int,
     quiet: bool,
     json_out: bool,
 ) -> None:
@@ -206,6 +217,7 @@ def _run_log_command(
         "gloo_folds": gloo_folds,
         "slices": parse_slices(slices),
         "strict": strict,
+        "max_objects": max_objects,
         "on_warning": None if quiet else lambda w: echo_warning(log, w),
     }
     with _SliceProgress(not quiet) as progress:

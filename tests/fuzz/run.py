@@ -254,6 +254,18 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--jobs", type=int, default=2, help="runs at once")
     parser.add_argument("--only", default=None, help="only cases whose name contains this")
+    parser.add_argument(
+        "--rerun",
+        type=Path,
+        default=None,
+        help="only the (case, command) runs that failed in this earlier results.json",
+    )
+    parser.add_argument(
+        "--inprocess",
+        action="store_true",
+        help="run every command in this interpreter (no start-up per run: about twice as "
+        "fast; a hang is an alarm, a crash ends the whole run)",
+    )
     args = parser.parse_args(argv)
     from concurrent.futures import ThreadPoolExecutor
 
@@ -270,10 +282,34 @@ def main(argv: list[str] | None = None) -> int:
             cases = [c for c in cases if args.only in c.name]
         print(f"{len(cases)} cases x {len(COMMANDS)} commands", file=sys.stderr)
         jobs = [(c, cmd) for c in cases for cmd in c.commands]
-        with ThreadPoolExecutor(args.jobs) as pool:
-            outcomes = list(
-                pool.map(lambda job: run_subprocess(job[0], job[1], args.timeout), jobs)
-            )
+        if args.rerun is not None:
+            failed = {
+                (o["case"], o["command"])
+                for o in json.loads(args.rerun.read_text())
+                if o["verdict"] not in ("ok", "clear") or o["problems"]
+            }
+            jobs = [(c, cmd) for c, cmd in jobs if (c.name, cmd) in failed]
+        progress = None
+        if args.out:
+            args.out.mkdir(parents=True, exist_ok=True)
+            progress = (args.out / "progress.jsonl").open("w")
+
+        def one(job: tuple[Case, str], k: int) -> Outcome:
+            case, cmd = job
+            if args.inprocess:
+                o = run_inprocess(case, cmd, args.timeout, Path(tmp) / "work" / f"{k}")
+            else:
+                o = run_subprocess(case, cmd, args.timeout)
+            if progress is not None:  # a long run can be watched (and survives a crash)
+                progress.write(json.dumps(asdict(o)) + "\n")
+                progress.flush()
+            return o
+
+        if args.inprocess:
+            outcomes = [one(job, k) for k, job in enumerate(jobs)]
+        else:
+            with ThreadPoolExecutor(args.jobs) as pool:
+                outcomes = list(pool.map(one, jobs, range(len(jobs))))
     text = table(outcomes)
     print(text)
     for o in outcomes:

@@ -2,7 +2,11 @@
 
 Every case here must end with exit 0 or one clear ``error: <file>: ...`` line, with
 nothing written outside the output, no partial output, inputs unmodified and no raw
-control characters on the terminal.
+control characters on the terminal. Besides the option-file, sidecar and special-file
+kinds (all their quick cases), a representative subset of the damaged logs: a few
+cases spread over each log format's damage (cuts at and inside records, flips, zeroed
+ranges, broken metadata), the absurd MCAP sizes and the named regressions; a cut-short
+log that is read must say so on the console.
 """
 
 from __future__ import annotations
@@ -31,12 +35,35 @@ QUICK = (
 )
 
 
+LOG_KINDS = ("mcap", "ros1bag", "ros2bag", "csv", "parquet")
+LOG_PER_KIND = 5
+LOG_ALWAYS = (
+    "mcap-chunk-claims-1tib",
+    "mcap-record-length-2^63",
+    "mcap-json-stamp-1e30",
+    "mcap-json-stamp-past-int64",
+    "bag-2kib-zeroed-middle",
+    "csv-object-robot-twice",
+    "csv-x-nan",
+)
+
+
+def _spread(items: list[Case], k: int) -> list[Case]:
+    if len(items) <= k:
+        return items
+    step = (len(items) - 1) / (k - 1)
+    return [items[round(i * step)] for i in range(k)]
+
+
 @cache
 def _cases() -> tuple[Case, ...]:
     root = Path(tempfile.mkdtemp(prefix="ermtrace-fuzz-"))
     atexit.register(shutil.rmtree, root, True)
     cases = build_corpus(root / "corpus", Sources.from_folder(REPO / "sample_logs"), quick=True)
-    return tuple(c for c in cases if c.name.startswith(QUICK))
+    chosen = [c for c in cases if c.name.startswith(QUICK) or c.name in LOG_ALWAYS]
+    for kind in LOG_KINDS:
+        chosen += _spread([c for c in cases if c.kind == kind and c not in chosen], LOG_PER_KIND)
+    return tuple(chosen)
 
 
 def _ids() -> list[str]:
@@ -55,4 +82,7 @@ def test_case_is_handled(name: str, tmp_path: Path) -> None:
 
 def test_quick_subset_covers_every_kind() -> None:
     kinds = {c.kind for c in _cases()}
-    assert {"special", "mapping", "sidecar", "behaviours", "testset"} <= kinds
+    assert {"special", "mapping", "sidecar", "behaviours", "testset", *LOG_KINDS} <= kinds
+    names = {c.name for c in _cases()}
+    assert set(LOG_ALWAYS) <= names
+    assert any(c.expect_warning for c in _cases())  # some cut-short log is among them

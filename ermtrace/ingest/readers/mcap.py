@@ -41,7 +41,7 @@ from mcap.stream_reader import CRCValidationError, breakup_chunk
 from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
-from ermtrace.errors import InputError
+from ermtrace.errors import InputError, describe
 from ermtrace.ingest.readers.base import (
     RawBatch,
     TopicInfo,
@@ -143,11 +143,9 @@ class McapSource:
         return "is cut short (no footer)"
 
     def _fail(self, exc: Exception) -> InputError:
-        what = str(exc) or _FAILURES.get(type(exc).__name__, "")
-        return InputError(
-            self.path,
-            f"corrupt or truncated MCAP ({type(exc).__name__}{': ' if what else ''}{what})",
-        )
+        what = _FAILURES.get(type(exc).__name__) if not str(exc).strip() else None
+        detail = f"{type(exc).__name__}: {what}" if what else describe(exc)
+        return InputError(self.path, f"corrupt or truncated MCAP ({detail})")
 
     def topics(self) -> list[TopicInfo]:
         if self._topics is not None:

@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from ermtrace.errors import InputError
+from ermtrace.errors import InputError, describe
 from ermtrace.ingest.readers.base import (
     RawBatch,
     TopicInfo,
@@ -71,16 +71,41 @@ def _records(buf: Any, pos: int = 0) -> Iterator[tuple[dict[str, bytes], int, in
         pos = start + dlen
 
 
+MAX_CHUNK_BYTES = 1 << 30
+"""Largest uncompressed chunk read (recorders write chunks of a few hundred KiB)."""
+
+
 def _decompress(kind: str, data: bytes, size: int) -> bytes:
+    """A chunk's records: exactly the ``size`` bytes its header claims (at most
+    :data:`MAX_CHUNK_BYTES`), or ValueError; never more output than claimed."""
+    if size > MAX_CHUNK_BYTES:
+        raise ValueError(
+            f"a chunk claims {size:,} bytes uncompressed (at most {MAX_CHUNK_BYTES:,})"
+        )
     if kind == "none":
-        return bytes(data)
-    if kind == "bz2":
-        return bz2.decompress(data)
-    if kind == "lz4":
+        out = bytes(data)
+    elif kind == "bz2":
+        try:
+            out = bz2.BZ2Decompressor().decompress(data, max_length=size)
+        except OSError as exc:
+            raise ValueError(f"a bz2 chunk does not decompress ({exc})") from None
+    elif kind == "lz4":
         import lz4.frame  # rosbags depends on lz4
 
-        return lz4.frame.decompress(data)
-    raise ValueError(f"unknown chunk compression {kind!r}")
+        try:
+            framed = lz4.frame.get_frame_info(data).get("content_size", 0)
+            if framed not in (0, size):
+                raise ValueError(
+                    f"an lz4 chunk's frame claims {framed:,} bytes, its header {size:,}"
+                )
+            out = lz4.frame.decompress(data)
+        except RuntimeError as exc:
+            raise ValueError(f"an lz4 chunk does not decompress ({exc})") from None
+    else:
+        raise ValueError(f"unknown chunk compression {kind!r}")
+    if len(out) != size:
+        raise ValueError(f"a chunk claims {size:,} bytes uncompressed and holds {len(out):,}")
+    return out
 
 
 class RecoveredRos1Bag:
@@ -118,7 +143,7 @@ class RecoveredRos1Bag:
                     self._connection(header, self._map[start:stop])
         except (ValueError, KeyError, struct.error, OSError, EOFError) as exc:
             self.close()
-            raise InputError(path, f"corrupt ROS 1 bag ({type(exc).__name__}: {exc})") from None
+            raise InputError(path, f"corrupt ROS 1 bag ({describe(exc)})") from None
         if not self.index:
             self.close()
             raise InputError(
@@ -210,9 +235,7 @@ class RecoveredRos1Bag:
                             picked.append((_time(header), rank, cid, body))
                         rank += 1
         except (ValueError, KeyError, struct.error, OSError, EOFError) as exc:
-            raise InputError(
-                self.path, f"corrupt ROS 1 bag ({type(exc).__name__}: {exc})"
-            ) from None
+            raise InputError(self.path, f"corrupt ROS 1 bag ({describe(exc)})") from None
         return picked
 
     def _decode(self, raw: bytes, topic: str, typ: str) -> Any:
@@ -220,7 +243,7 @@ class RecoveredRos1Bag:
             return self.store.deserialize_ros1(raw, typ)
         except Exception as exc:  # a type rosbags could not register, or a damaged message
             raise InputError(
-                self.path, f"topic {topic}: cannot decode {typ} ({type(exc).__name__}: {exc})"
+                self.path, f"topic {topic}: cannot decode {typ} ({describe(exc)})"
             ) from None
 
     def messages(self, topics: Collection[str]) -> Iterator[tuple[str, str, int, Any]]:

@@ -18,7 +18,7 @@ import pandas as pd
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from ermtrace.errors import InputError
+from ermtrace.errors import InputError, describe
 from ermtrace.ingest.mapping import METADATA_TOPIC
 from ermtrace.ingest.readers.base import (
     RawBatch,
@@ -50,7 +50,7 @@ class RosbagSource:
 
     def _fail(self, exc: Exception) -> InputError:
         kind = "ROS 2 bag" if self.format == "ros2bag" else "ROS 1 bag"
-        return InputError(self.path, f"corrupt or unreadable {kind} ({type(exc).__name__}: {exc})")
+        return InputError(self.path, f"corrupt or unreadable {kind} ({describe(exc)})")
 
     def close(self) -> None:
         self._reader.close()

@@ -20,12 +20,15 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
-from ermtrace.errors import InputError, printable
+from ermtrace.errors import InputError, describe, printable
 from ermtrace.files import read_csv
 from ermtrace.ingest.mapping import ROBOT, Mapping
 from ermtrace.ingest.readers.base import sidecar_metadata, sidecar_test_set
 from ermtrace.ingest.trace import NS, Trace, actions_from_labels, clean_samples, empty_poses
 from ermtrace.parsing import loads_json
+
+MAX_SECONDS = 9.2e9
+"""Largest |t| (s) that int64 nanoseconds hold (2^63 ns is about 9.22e9 s)."""
 
 POSE_COLUMNS = ("t", "object", "x", "y", "yaw")
 OBS_COLUMNS = ("step", "object", "dist", "ang", "action")
@@ -55,7 +58,7 @@ def read_table(path: Path, fmt: str) -> tuple[pd.DataFrame, dict[str, Any]]:
     except InputError:
         raise
     except Exception as exc:  # pyarrow/pandas raise many types for damaged files
-        raise InputError(path, f"unreadable {fmt.upper()} ({type(exc).__name__}: {exc})") from None
+        raise InputError(path, f"unreadable {fmt.upper()} ({describe(exc)})") from None
     if not meta:
         meta = sidecar_metadata(path)
     if isinstance(meta.get("metadata"), dict):
@@ -119,6 +122,13 @@ def trace_from_poses_table(
     if not np.isfinite(df["t"]).all():
         raise InputError(path, "column 't' has missing or non-finite times")
     if not stamps:
+        if (np.abs(df["t"].to_numpy()) >= MAX_SECONDS).any():
+            worst = float(df["t"].abs().max())
+            raise InputError(
+                path,
+                f"column 't' has times nanosecond stamps cannot hold (|t| up to {worst:.3g} s; "
+                f"at most {MAX_SECONDS:.3g} s, the year 2262)",
+            )
         t_ns = np.round(df["t"].to_numpy() * NS).astype(np.int64)
     df["t_ns"] = t_ns
     act_mask = df["action"].notna() & (df["action"].astype(str).str.strip() != "")

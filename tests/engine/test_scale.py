@@ -1,0 +1,86 @@
+"""Scale guards of ERM's pair search: objects below n never reach an estimation, and a
+search over more than ``max_objects`` objects is refused before it starts."""
+
+from __future__ import annotations
+
+import inspect
+from pathlib import Path
+
+import pytest
+
+from bench._scale import observations, write_csv
+from ermtrace import analysis, pipeline
+from ermtrace.engine import erm
+from ermtrace.engine.pairs import FAILED_MIN_EXAMPLES, PairEstimator
+from ermtrace.errors import InputError
+from ermtrace.learners import make
+from ermtrace.learningsets import LearningSets
+
+from ..cli import run
+
+
+def _sets(objects: int, actions: int) -> LearningSets:
+    return LearningSets.from_observations(observations(objects, actions, seed=2))
+
+
+def test_objects_below_n_never_reach_an_estimation(monkeypatch: pytest.MonkeyPatch) -> None:
+    sets = _sets(8, 30)
+    few = sets.ids[:3]
+    cut = sets.upto(30)
+    small = cut.subset(few).upto(4)  # 4 examples each, below n = 5
+    mixed = LearningSets([*small.sets, *cut.subset(sets.ids[3:]).sets])
+    estimated: list[tuple[str, ...]] = []
+    vectors = PairEstimator.vectors
+
+    def spy(self, a, b):  # type: ignore[no-untyped-def]
+        estimated.append(a.members + b.members)
+        return vectors(self, a, b)
+
+    monkeypatch.setattr(PairEstimator, "vectors", spy)
+    record = erm.merge(mixed, make("nbc"), n=5, fit_models=False).record
+    assert estimated and not any(set(m) & set(few) for m in estimated)
+    with_few = [e for e in record.evaluations if {e.i, e.j} & set(few)]
+    assert with_few and all(e.failed == FAILED_MIN_EXAMPLES and not e.errors for e in with_few)
+    assert all([o] in record.groups for o in few)
+
+
+def test_pair_search_over_too_many_objects_is_refused() -> None:
+    sets = _sets(12, 10)
+    with pytest.raises(InputError, match=r"12 objects have at least n = 5 examples by action 10"):
+        analysis.check_pair_search(sets, 5, 10, 11)
+    analysis.check_pair_search(sets, 5, 10, 12)
+    analysis.check_pair_search(sets, 5, 10, None)
+    # objects below n do not count: by action 4 every set has 4 examples
+    analysis.check_pair_search(sets, 5, 4, 1)
+
+
+def test_pipeline_default_is_the_documented_limit() -> None:
+    for fn in (pipeline.analyze, pipeline.compare):
+        default = inspect.signature(fn).parameters.get("max_objects")
+        if default is not None:
+            assert default.default == analysis.MAX_OBJECTS
+    assert inspect.signature(pipeline._analyze_log).parameters["max_objects"].default == (
+        analysis.MAX_OBJECTS
+    )
+
+
+def test_cli_refuses_and_names_the_log(tmp_path: Path) -> None:
+    log = write_csv(tmp_path / "many.csv", objects=12, actions=10)
+    done = run(
+        "analyze", str(log), "--learner", "nbc", "--max-objects", "5", "-o", str(tmp_path / "r")
+    )
+    assert done.returncode == 2
+    assert done.stderr.startswith(f"error: {log}: 12 objects have at least n = 5 examples")
+    assert "--max-objects 12" in done.stderr and not (tmp_path / "r").exists()
+    done = run(
+        "analyze",
+        str(log),
+        "--learner",
+        "nbc",
+        "--max-objects",
+        "12",
+        "-q",
+        "-o",
+        str(tmp_path / "r"),
+    )
+    assert done.returncode == 0, done.stderr
