@@ -266,6 +266,13 @@ def main(argv: list[str] | None = None) -> int:
         help="run every command in this interpreter (no start-up per run: about twice as "
         "fast; a hang is an alarm, a crash ends the whole run)",
     )
+    parser.add_argument(
+        "--every",
+        type=int,
+        default=1,
+        metavar="K",
+        help="only every K-th run of the list (a spread sample of every kind, for a short run)",
+    )
     args = parser.parse_args(argv)
     from concurrent.futures import ThreadPoolExecutor
 
@@ -289,6 +296,7 @@ def main(argv: list[str] | None = None) -> int:
                 if o["verdict"] not in ("ok", "clear") or o["problems"]
             }
             jobs = [(c, cmd) for c, cmd in jobs if (c.name, cmd) in failed]
+        jobs = jobs[:: max(1, args.every)]
         progress = None
         if args.out:
             args.out.mkdir(parents=True, exist_ok=True)
