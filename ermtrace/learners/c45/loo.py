@@ -57,13 +57,17 @@ from ermtrace.learners.c45.tree import (
     G_THR,
     M_GN,
     M_LEN,
+    NO_RAISING,
     P_ATTR,
     P_COUNTS,
     P_KID0,
+    P_NK,
     P_THR,
     Problem,
+    _sum_errors,
+    branch_errors,
     branch_of,
-    decide,
+    decision,
     fit_tree,
     grow,
     largest_branch,
@@ -150,6 +154,122 @@ def node_choices(
 
 
 @njit(cache=True)
+def _leaves_below(pi: np.ndarray, pkids: np.ndarray, root: int) -> list[int]:
+    """The leaves of the pruned subtree at ``root``."""
+    out = [root]
+    out.pop()
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        if pi[node, P_ATTR] < 0:
+            out.append(node)
+            continue
+        for k in range(pi[node, P_NK]):
+            stack.append(pkids[pi[node, P_KID0] + k])
+    return out
+
+
+@njit(cache=True)
+def raising_routes(
+    pb: tuple,
+    order: np.ndarray,
+    gi: np.ndarray,
+    gkids: np.ndarray,
+    pi: np.ndarray,
+    pf: np.ndarray,
+    pkids: np.ndarray,
+    lc: np.ndarray,
+    n_grown: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Subtree raising's routes, once per leave-one-out: for every grown test X and
+    branch b the largest branch can be in a fold (some branch one row smaller), the
+    class counts at each leaf of the full fit's pruned branch b when all of X's rows
+    are fed through it. A fold that only removes row i from what reaches that branch
+    gets ``branch_errors`` from these minus i at i's leaf (``routed_errors``).
+    Returns per ``X * maxk + b`` the first entry (-1: none) and the entries' leaves
+    and counts."""
+    mat, nominal, y, icfg = pb[0], pb[1], pb[3], pb[9]
+    maxk = icfg[C_MAXK]
+    first = np.full(n_grown * maxk + 1, -1, np.int64)
+    length = np.zeros(n_grown * maxk + 1, np.int64)
+    wanted = np.zeros(n_grown * maxk, np.bool_)
+    total = 0
+    for node in range(n_grown):
+        nk = gi[node, G_NK]
+        if gi[node, G_ATTR] < 0:
+            continue
+        kid0 = gi[node, G_KID0]
+        sizes = np.empty(nk, np.int64)
+        for j in range(nk):
+            kid = gkids[kid0 + j]
+            sizes[j] = gi[kid, G_E] - gi[kid, G_S]
+        for k in range(nk):
+            if sizes[k] == 0:
+                continue
+            sizes[k] -= 1
+            b = largest_branch(sizes)
+            sizes[k] += 1
+            if not wanted[node * maxk + b]:
+                wanted[node * maxk + b] = True
+                total += len(_leaves_below(pi, pkids, gi[gkids[kid0 + b], G_PRUNED]))
+    leaves = np.empty(max(total, 1), np.int64)
+    counts = np.zeros((max(total, 1), lc.shape[1]))
+    at = 0
+    for node in range(n_grown):
+        if gi[node, G_ATTR] < 0:
+            continue
+        kid0 = gi[node, G_KID0]
+        for b in range(gi[node, G_NK]):
+            if not wanted[node * maxk + b]:
+                continue
+            top = gi[gkids[kid0 + b], G_PRUNED]
+            for t in range(gi[node, G_S], gi[node, G_E]):
+                r = order[0, t]
+                leaf = top
+                while pi[leaf, P_ATTR] >= 0:
+                    k = branch_of(mat, nominal, pi[leaf, P_ATTR], pf[leaf, P_THR], r)
+                    leaf = pkids[pi[leaf, P_KID0] + k]
+                lc[leaf, y[r]] += 1.0
+            first[node * maxk + b] = at
+            for leaf in _leaves_below(pi, pkids, top):
+                leaves[at] = leaf
+                counts[at] = lc[leaf]
+                lc[leaf, :] = 0.0
+                at += 1
+            length[node * maxk + b] = at - first[node * maxk + b]
+    return first, length, leaves, counts
+
+
+@njit(cache=True)
+def routed_errors(
+    pb: tuple,
+    pi: np.ndarray,
+    pf: np.ndarray,
+    pkids: np.ndarray,
+    lc: np.ndarray,
+    top: int,
+    start: int,
+    length: int,
+    leaves: np.ndarray,
+    counts: np.ndarray,
+    i: int,
+) -> float:
+    """``branch_errors`` of the full fit's pruned branch ``top`` fed with its node's
+    rows without row i, from the cached routes of all rows (the same counts, summed
+    by the same recursion)."""
+    mat, nominal, y = pb[0], pb[1], pb[3]
+    cf, z = pb[10][0], pb[10][1]
+    for t in range(start, start + length):
+        lc[leaves[t]] = counts[t]
+    leaf = top
+    while pi[leaf, P_ATTR] >= 0:
+        k = branch_of(mat, nominal, pi[leaf, P_ATTR], pf[leaf, P_THR], i)
+        leaf = pkids[pi[leaf, P_KID0] + k]
+    lc[leaf, y[i]] -= 1.0
+    return _sum_errors(pi, pkids, lc, top, cf, z)
+
+
+@njit(cache=True)
 def fold(
     pb: tuple,
     order: np.ndarray,
@@ -171,6 +291,7 @@ def fold(
     root: int,
     i: int,
     kept: np.ndarray,
+    routes: tuple,
 ) -> tuple[int, bool]:
     """The pruned tree of the training set without row i (-1: the pool is full), and
     whether every fold with i's key (``fold_key``) gets the same tree.
@@ -194,6 +315,7 @@ def fold(
     path_thr.pop()
     path_k.pop()
     reusable = True
+    plain = True  # no split choice or midpoint changes on i's path
     node = root
     while True:
         s = gi[node, G_S]
@@ -207,10 +329,12 @@ def fold(
         thr = gf[node, G_THR]
         if st == _MID:
             reusable = False
+            plain = False
             mid = smid[at]
             thr = threshold(uv, uc, uoff, mat, a, mid, -1)
         elif st == _CHANGED:
             reusable = False
+            plain = False
             if snew[at] < 0:
                 err = num_incorrect(counts)
                 sub = new_leaf(pi, pf, meta, counts, cf, z)
@@ -272,7 +396,30 @@ def fold(
             sons[j] = sub if j == k else gi[kid, G_PRUNED]
             sizes[j] = gi[kid, G_E] - gi[kid, G_S] - (1 if j == k else 0)
         rows = order[0, s:e]
-        what, b = decide(pb, pi, pf, pkids, lc, sons, rows, i, counts, sizes)
+        b = largest_branch(sizes)
+        if not icfg[C_RAISE]:
+            branch_err = NO_RAISING
+        elif b != k or (same and plain):
+            # branch b is the full fit's (or, b == k, has its shape and tests): its
+            # routes of the node's rows are cached, minus row i
+            first, length, leaves, lcounts = routes
+            slot = node * icfg[C_MAXK] + b
+            branch_err = routed_errors(
+                pb,
+                pi,
+                pf,
+                pkids,
+                lc,
+                gi[gkids[kid0 + b], G_PRUNED],
+                first[slot],
+                length[slot],
+                leaves,
+                lcounts,
+                i,
+            )
+        else:
+            branch_err = branch_errors(pb, pi, pf, pkids, lc, sons[b], rows, i)
+        what = decision(pb, pf, sons, counts, branch_err)
         if what == 1 or (icfg[C_RAISE] and b == k and not same):
             reusable = False
         sub = make_pruned(
@@ -392,6 +539,7 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
             for j in range(gi[node, G_NK]):
                 if pkids[pi[p, P_KID0] + j] != gi[gkids[gi[node, G_KID0] + j], G_PRUNED]:
                     kept[node] = False
+    routes = raising_routes(pb, order, gi, gkids, pi, pf, pkids, lc, n_grown)
     # Folds with equal keys share one tree: key hash -> (key start, length, tree).
     memo = {}
     memo.clear()
@@ -433,6 +581,7 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
                 root,
                 i,
                 kept,
+                routes,
             )
             if tree < 0:
                 return f

@@ -508,22 +508,34 @@ def decide(
 ) -> tuple[int, int]:
     """C45PruneableClassifierTree.prune at one node whose sons are pruned: (0, -) make a
     leaf, (1, b) raise branch b (re-fed with the node's rows), (2, -) keep the test."""
-    icfg, fcfg = pb[9], pb[10]
-    cf, z = fcfg[0], fcfg[1]
     b = largest_branch(sizes)
-    if icfg[C_RAISE]:
+    if pb[9][C_RAISE]:
         branch_err = branch_errors(pb, pi, pf, pkids, lc, sons[b], rows, skip)
     else:
-        branch_err = 1.7976931348623157e308  # J48 without raising: never chosen
+        branch_err = NO_RAISING
+    return decision(pb, pf, sons, counts, branch_err), b
+
+
+NO_RAISING = 1.7976931348623157e308
+"""The raised branch's error when J48 does not raise: never chosen."""
+
+
+@njit(cache=True)
+def decision(
+    pb: tuple, pf: np.ndarray, sons: np.ndarray, counts: np.ndarray, branch_err: float
+) -> int:
+    """``decide``'s answer from the raised branch's errors ``branch_err``: 0 leaf,
+    1 raise, 2 keep the test."""
+    cf, z = pb[10][0], pb[10][1]
     err_leaf = leaf_errors(counts, cf, z)
     err_tree = 0.0
     for k in range(sons.shape[0]):
         err_tree = err_tree + pf[sons[k], P_EST]
     if err_leaf - (err_tree + 0.1) < 1e-6 and err_leaf - (branch_err + 0.1) < 1e-6:
-        return 0, b
+        return 0
     if branch_err - (err_tree + 0.1) < 1e-6:
-        return 1, b
-    return 2, b
+        return 1
+    return 2
 
 
 @njit(cache=True)
