@@ -16,7 +16,8 @@ Both sides run once untimed first (numba's on-disk cache, file cache), then the
 current side is timed three times (best kept) and the baseline once (``--quick``:
 once each). Read the ratios; on a shared machine the seconds are noisy.
 
-Run: ``.venv/bin/python -m bench analyze [--quick]``.
+Run: ``.venv/bin/python -m bench analyze [--quick] [--learner=nbc|c45]`` (both
+learners unless one is named).
 """
 
 from __future__ import annotations
@@ -124,6 +125,9 @@ def compare_reports(a: Path, b: Path) -> tuple[bool, bool]:
 
 
 def main(quick: bool = False) -> None:
+    from bench.bench_long import chosen_learners
+
+    learners = chosen_learners(sys.argv[1:])
     exe_new = Path(sys.executable).parent / "ermtrace"
     exe_old = ensure_baseline()
     actions = 40 if quick else 100
@@ -136,7 +140,7 @@ def main(quick: bool = False) -> None:
             f"test grid ({log.stat().st_size / 1e6:.1f} MB MCAP); baseline = tag {TAG}",
             flush=True,
         )
-        for learner in LEARNERS:
+        for learner in learners:
             # untimed first runs: numba's on-disk cache, imports, the file cache
             analyze(exe_new, log, learner, folder / f"{learner}-new")
             if not quick:

@@ -60,12 +60,24 @@ def spec(scenario, scenario_file, learner, params, reps, seed=0):
 
 
 def timed(s, jobs: int) -> float:
+    return timed_cpu(s, jobs)[0]
+
+
+def timed_cpu(s, jobs: int) -> tuple[float, float]:
+    """(wall s, CPU s of this process and its children) of one sweep, no cache."""
+    import resource
+
     from ermtrace.repetitions import run_sweep
 
-    start = time.perf_counter()
+    def cpu() -> float:
+        own = time.process_time()
+        kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return own + kids.ru_utime + kids.ru_stime
+
+    start, cpu0 = time.perf_counter(), cpu()
     outcome = run_sweep(s, cache_dir=None, jobs=jobs, progress=False)
     assert outcome.computed == s.repetitions
-    return time.perf_counter() - start
+    return time.perf_counter() - start, cpu() - cpu0
 
 
 def main(quick: bool = False) -> None:
@@ -75,13 +87,22 @@ def main(quick: bool = False) -> None:
     print(
         f"per-repetition times ({reps} repetitions per sweep, 100 actions, one process)", flush=True
     )
-    print("| sweep | s per repetition | estimated s for 100 repetitions (one worker) |")
-    print("| --- | --- | --- |")
+    print(
+        "| sweep | s per repetition | CPU s per repetition | "
+        "estimated s for 100 repetitions (one worker) |"
+    )
+    print("| --- | --- | --- | --- |")
     total = 0.0
+    total_cpu = 0.0
     for name, scenario, scenario_file, learner, params in SWEEPS:
-        per = timed(spec(scenario, scenario_file, learner, params, reps), 1) / reps
+        wall_s, cpu_s = timed_cpu(spec(scenario, scenario_file, learner, params, reps), 1)
+        per, per_cpu = wall_s / reps, cpu_s / reps
         total += per * REPETITIONS
-        print(f"| {name} | {per:.2f} | {per * REPETITIONS:.0f} |", flush=True)
+        total_cpu += per_cpu * REPETITIONS
+        print(
+            f"| {name} | {per:.2f} | {per_cpu:.2f} | {per * REPETITIONS:.0f} |",
+            flush=True,
+        )
     if quick:
         speedup = 2.0
     else:
@@ -94,7 +115,9 @@ def main(quick: bool = False) -> None:
     print(
         f"nbc and c45 sweeps of scripts/reproduce.sh, {REPETITIONS} repetitions, JOBS={JOBS}: "
         f"{total / 60:.1f} min of one worker / {speedup:.2f}x (2 workers here) = "
-        f"{wall / 60:.1f} min wall clock ({verdict} the {TARGET_MIN:.0f}-minute target)",
+        f"{wall / 60:.1f} min wall clock ({verdict} the {TARGET_MIN:.0f}-minute target); "
+        f"from CPU seconds (what a quiet machine's wall time approaches): "
+        f"{total_cpu / 60:.1f} min of one worker, {total_cpu / speedup / 60:.1f} min",
         flush=True,
     )
 

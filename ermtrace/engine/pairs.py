@@ -47,6 +47,21 @@ FAILED_ER = "er"
 FAILED_COMPLEMENT = "complement"
 
 
+def _mean(v: np.ndarray) -> float:
+    """``float(v.mean())`` of a float64 vector with the same arithmetic (numpy's
+    pairwise ``add.reduce``, then one division) without ``ndarray.mean``'s Python
+    wrapper, which costs more than the sum on vectors of a few hundred errors."""
+    return float(np.add.reduce(v) / v.shape[0])
+
+
+def _sd(d: np.ndarray, mean: float) -> float:
+    """``float(d.std(ddof=1))`` with numpy's own steps (deviations from the mean,
+    squared, pairwise-summed, divided by N - 1, square root), ``mean`` being
+    :func:`_mean` of ``d``."""
+    x = d - mean
+    return math.sqrt(float(np.add.reduce(x * x) / (d.shape[0] - 1)))
+
+
 def one_sided_paired_p(a: np.ndarray, b: np.ndarray) -> float:
     """p of H0 "mean(a) >= mean(b)" against "less" (R: ``t.test(a, b, paired=TRUE,
     alternative="less")``), with the spec's zero-variance rule: when sd(a - b) is
@@ -55,8 +70,8 @@ def one_sided_paired_p(a: np.ndarray, b: np.ndarray) -> float:
     N = len(d)
     if N == 0:
         return 1.0
-    mean = float(d.mean())
-    sd = float(d.std(ddof=1)) if N > 1 else 0.0
+    mean = _mean(d)
+    sd = _sd(d, mean) if N > 1 else 0.0
     if not sd >= ZERO:  # also catches N == 1
         return 0.0 if mean < -ZERO else 1.0
     tstat = mean / (sd / math.sqrt(N))
@@ -153,7 +168,7 @@ def estimate_from_vectors(
     """ē's, ER, p-values and criteria from the nine vectors."""
     n_i = len(vectors[("i", "i")])
     n_j = len(vectors[("j", "j")])
-    errors = {k: float(v.mean()) if len(v) else float("nan") for k, v in vectors.items()}
+    errors = {k: _mean(v) if len(v) else float("nan") for k, v in vectors.items()}
     est = PairEstimate(i, j, tuple(members_i), tuple(members_j), n_i, n_j, errors, vectors)
     est.er = (n_i * errors[("i", "i")] + n_j * errors[("j", "j")]) / (n_i + n_j) - errors[
         ("M", "M")

@@ -224,3 +224,46 @@ def test_box_average_weighs_static_objects_equally():
     sc3 = score_test_set(plain, g.groups, g.group_ids, fit_group_models(plain, g, learner), test)
     assert sc3.averaged_over == "all" and "no behaviour labels" in sc3.note
     assert sc3.box_average == pytest.approx(np.mean(list(sc3.ca.values())))
+
+
+def test_pair_means_and_sds_are_numpys_to_the_bit() -> None:
+    """The pair bookkeeping's mean/sd skip ndarray.mean/std's wrappers, not their bits."""
+    from ermtrace.engine.pairs import _mean, _sd
+
+    rng = np.random.default_rng(11)
+    for t in range(3000):
+        n = int(rng.integers(1, 1500))
+        v = [rng.random(n), rng.random(n) - rng.random(n), np.round(rng.random(n), 2)][t % 3]
+        v = v[int(rng.integers(0, n)) :] if t % 4 == 0 else v  # views, as LOO(M)'s parts
+        m = _mean(v)
+        assert m == float(v.mean())
+        if len(v) > 1:
+            assert _sd(v, m) == float(v.std(ddof=1))
+
+
+def test_engine_fits_copy_the_learner_like_clone() -> None:
+    """Runtime's fresh learner per fit is what clone gives (class and parameters)."""
+    from ermtrace.engine.gloo import _fresh_copier
+
+    for name in ("nbc", "c45", "svm"):
+        est = make(name)
+        fresh = _fresh_copier(est)
+        assert fresh is not None
+        copy = fresh()
+        assert type(copy) is type(est) and copy is not est
+        assert copy.get_params() == clone(est).get_params()
+    assert _fresh_copier(SklearnAdapter(GaussianNB())) is None  # an estimator parameter
+
+
+def test_the_model_memo_key_follows_the_parameters() -> None:
+    from ermtrace.learningsets import learner_key
+
+    base = make("nbc")
+    assert learner_key(base) == learner_key(make("nbc"))
+    assert learner_key(base) != learner_key(make("nbc", window_proportion=0.5))
+    changed = make("nbc")
+    changed.set_params(n_points=7)
+    assert learner_key(changed) != learner_key(base)
+    assert learner_key(SklearnAdapter(GaussianNB())) != learner_key(
+        SklearnAdapter(GaussianNB(var_smoothing=1e-3))
+    )
