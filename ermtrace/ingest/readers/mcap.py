@@ -338,7 +338,7 @@ class McapSource:
             )
             self.warnings.append(
                 f"MCAP {self._end_problem()}: read front to back {read}, "
-                f"{sum(v[2] for v in found.values())} messages to t={hi / 1e9:.3f} s"
+                f"{sum(v[2] for v in found.values())} messages to t={(hi or 0) / 1e9:.3f} s"
             )
         if lo is not None and hi is not None:
             self._span = (lo, hi)
@@ -440,7 +440,9 @@ class McapSource:
         for ci in sorted(chunks, key=lambda c: c.chunk_start_offset):
             data = self._chunk_data(ci)
             view = np.frombuffer(data, dtype=np.uint8)
-            found = self._indexed_messages(ci, view, channels.keys())
+            found: dict[int, tuple[Any, Any, Any]] | None = self._indexed_messages(
+                ci, view, channels.keys()
+            )
             if found is None:
                 found = _scan_messages(data, channels.keys())
             for cid, (logs, starts, ends) in found.items():
@@ -622,8 +624,8 @@ class McapSource:
         except Exception as exc:
             raise self._fail(exc) from None
         if "simgen" in raw:
-            rec = parse_json_values(raw.pop("simgen"), self.path)
-            meta = dict(rec["json"]) if isinstance(rec.get("json"), dict) else rec
+            values = parse_json_values(raw.pop("simgen"), self.path)
+            meta = dict(values["json"]) if isinstance(values.get("json"), dict) else values
             if "behaviours" in raw and not isinstance(meta.get("behaviours"), dict):
                 meta["behaviours"] = raw.pop("behaviours")
             if raw:

@@ -139,7 +139,7 @@ class C45Classifier(ClassifierMixin, BaseEstimator):
         self.subtree_raising = subtree_raising
         self.collapse = collapse
 
-    def __sklearn_tags__(self):  # type: ignore[no-untyped-def]
+    def __sklearn_tags__(self) -> Any:
         tags = super().__sklearn_tags__()
         tags.input_tags.categorical = True
         tags.input_tags.string = True

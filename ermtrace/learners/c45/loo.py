@@ -541,7 +541,7 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
                     kept[node] = False
     routes = raising_routes(pb, order, gi, gkids, pi, pf, pkids, lc, n_grown)
     # Folds with equal keys share one tree: key hash -> (key start, length, tree).
-    memo = {}
+    memo: dict[np.int64, tuple[int, int, int]] = {}  # (annotations of locals are not compiled)
     memo.clear()
     store = np.empty(0, np.int64)
     stored = 0
