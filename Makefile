@@ -6,7 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test test-min lint bench fuzz clean reproduce
+.PHONY: venv demo test test-long test-min lint bench fuzz clean reproduce
 
 # numba keys its cache on each source file's modification time, so a checkout, merge
 # or edit that touches a file with kernels makes the next run recompile all of that
@@ -35,6 +35,12 @@ demo: $(WARM)
 
 test: $(WARM)
 	bash scripts/test.sh
+
+# The long tests `make test` leaves out (@pytest.mark.long: literal-ERM properties with
+# the real learners, sweep resumption and worker counts, the tiny reproduction; a few
+# minutes on 2 cores). CI runs both (.ci/run).
+test-long: $(WARM)
+	bash scripts/test-long.sh
 
 # The suite against the lowest supported dependency versions (constraints/minimum.txt),
 # in its own .venv-min; slow the first time. Run it when a lower bound changes.

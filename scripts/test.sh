@@ -13,7 +13,8 @@ fi
 $BIN/ruff check ermtrace simgen tests bench || exit 1
 $BIN/ruff format --check ermtrace simgen tests bench scripts || exit 1
 $BIN/mypy || exit 1  # [tool.mypy] in pyproject.toml
-$BIN/python -m pytest -n 2 -q "$@"
+# Tests marked `long` run in `make test-long` (scripts/test-long.sh) and in CI (.ci/run).
+$BIN/python -m pytest -n 2 -q -m "not long" "$@"
 rc=$?
 # pytest exits 5 when it collected no test: that is a failure here, not a pass.
 exit $rc

@@ -46,7 +46,11 @@ MERGEABLE = grouped_sets(min_objects=3, min_size=4, rules=("rule", "rule", "rule
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(LEARNERS))
+@pytest.mark.parametrize(
+    "name",
+    # the counting learner in make test; the real learners in make test-long and CI
+    [n if n == "counting" else pytest.param(n, marks=pytest.mark.long) for n in sorted(LEARNERS)],
+)
 @settings(max_examples=15)
 @given(sets=st.one_of(grouped_sets(), MERGEABLE), n=st.sampled_from([1, 2, 3, 5]))
 def test_merge_record_equals_literal(name, sets, n):

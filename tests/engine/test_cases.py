@@ -71,6 +71,7 @@ def test_two_objects_with_one_rule_and_a_random_one():
     assert failed[("C", "M(A,B)")] == "er"
 
 
+@pytest.mark.long  # make test-long and CI (.ci/run); make test leaves it out
 @pytest.mark.slow
 def test_three_groups_two_share_a_rule_one_is_random():
     """Groups a*, b* follow the same rule, c* are random labels: with 60 examples

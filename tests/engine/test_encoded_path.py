@@ -36,6 +36,7 @@ def records_equal(a, b) -> None:
         assert (x.p_i, x.p_j, x.er) == (y.p_i, y.p_j, y.er)
 
 
+@pytest.mark.long  # make test-long and CI (.ci/run); make test leaves it out
 @settings(max_examples=8, deadline=None)
 @given(sets=st.one_of(grouped_sets(), MERGEABLE), n=st.sampled_from([1, 2, 5]))
 def test_encoded_merge_equals_frame_path_and_literal(sets, n):

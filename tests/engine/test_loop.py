@@ -29,6 +29,7 @@ def test_slice_points():
         slice_points(10, 0)
 
 
+@pytest.mark.long  # make test-long and CI (.ci/run); make test leaves it out
 @pytest.mark.slow
 def test_replay_results_identical_for_any_n_jobs(sets):
     test = robot_like_test_set(150)
@@ -67,6 +68,7 @@ def test_no_behaviours_no_oracle_by_default():
     assert all(s.score is None for s in res.slices)
 
 
+@pytest.mark.long  # make test-long and CI (.ci/run); make test leaves it out
 def test_prequential_mode_scores_the_next_u_steps(sets):
     res = replay(sets, learner(), ["NoMerging", "ERM"], u=5, test="prequential")
     assert res.test == "prequential"

@@ -50,6 +50,7 @@ def test_dask_local_cluster_gives_the_same_curves(uninterrupted: repetitions.Swe
     ]
 
 
+@pytest.mark.long  # make test-long and CI (.ci/run); make test leaves it out
 @pytest.mark.slow
 def test_local_processes_give_the_same_curves(uninterrupted: repetitions.SweepOutcome) -> None:
     outcome = repetitions.run_sweep(SPEC, cache_dir=None, jobs=2, progress=False)
@@ -216,6 +217,7 @@ def test_sweep_cli_gloo_folds(tmp_path: Path) -> None:
     assert "generalized 3-fold CV (approximation), each repetition&#39;s seed" in page
 
 
+@pytest.mark.long  # make test-long and CI (.ci/run); make test leaves it out
 @pytest.mark.slow
 def test_killed_sweep_process_resumes(tmp_path: Path) -> None:
     """A real `ermtrace sweep` killed (SIGKILL) after its first repetition is cached,

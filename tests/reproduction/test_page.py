@@ -92,6 +92,7 @@ def check_page(page: Path, folder: Path) -> int:
     return len(quotes)
 
 
+@pytest.mark.long  # make test-long and CI (.ci/run); make test leaves it out
 def test_committed_page_comes_from_the_data_beside_it(tmp_path: Path) -> None:
     folder = DOCS / "reproduction"
     if not (folder / "quotes.json").is_file():
@@ -119,6 +120,7 @@ def test_committed_page_comes_from_the_data_beside_it(tmp_path: Path) -> None:
         assert f"reproduction/{stem}.png" in (DOCS / "reproduction.md").read_text()
 
 
+@pytest.mark.long  # make test-long and CI (.ci/run); make test leaves it out
 @pytest.mark.slow
 def test_a_tiny_reproduction_end_to_end(tmp_path: Path) -> None:
     """scripts/reproduce.sh at 2 repetitions x 10 actions for three sweeps, then its page."""
