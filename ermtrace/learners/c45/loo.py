@@ -180,7 +180,7 @@ def raising_routes(
     pkids: np.ndarray,
     lc: np.ndarray,
     n_grown: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Subtree raising's routes, once per leave-one-out: for every grown test X and
     branch b the largest branch can be in a fold (some branch one row smaller), the
     class counts at each leaf of the full fit's pruned branch b when all of X's rows
