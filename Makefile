@@ -55,8 +55,9 @@ lint: $(WARM)
 bench: $(WARM)
 	$(BIN)/python -m bench
 
-# The whole hostile-input corpus (600+ cases x inspect/analyze/convert, ~30-60 min on 2 cores);
-# `make test` runs a quick subset of it in-process.
+# The whole hostile-input corpus (600+ cases x inspect/analyze/convert, one to three hours on
+# 2 shared cores; docs/robustness.md); `make test` runs a quick subset of it in-process.
+# The property fuzzing at length: HYPOTHESIS_PROFILE=fuzz-long pytest tests/fuzz/test_properties.py
 fuzz: $(WARM)
 	$(BIN)/python -m tests.fuzz.run --out fuzz_out
 

@@ -233,9 +233,14 @@ def _run_log_command(
     report = result.report
     if not quiet:
         log_info = report["log"]
+        from ermtrace.errors import printable
+
         typer.echo(
-            f"{log}: {len(log_info['objects'])} objects, {log_info['steps']} steps, "
-            f"learner {learner}; evaluation: {report['evaluation']['description']}",
+            printable(
+                f"{log}: {len(log_info['objects'])} objects, {log_info['steps']} steps, "
+                f"learner {learner}; evaluation: {report['evaluation']['description']}",
+                limit=1 << 20,
+            ),
             err=json_out,
         )
     _print_summary(report, out, quiet, json_out)
@@ -458,6 +463,8 @@ def _print_summary(report: dict[str, Any], out: Path, quiet: bool, json_out: boo
     from rich.table import Table
     from rich.text import Text
 
+    from ermtrace.errors import printable
+
     console = Console(stderr=json_out, highlight=False)
     behaviours = (report.get("log") or {}).get("behaviours") or {}
     shown = [s for s in ("ERM", "Oracle") if s in last] or list(last)[:1]
@@ -472,8 +479,10 @@ def _print_summary(report: dict[str, Any], out: Path, quiet: bool, json_out: boo
         from ermtrace.report.build import group_purity
 
         for index, group in enumerate(s["groups"], start=1):
+            # object names come from the log: a NUL or an escape sequence is shown escaped
             members = Text(
-                ", ".join(group[:12]) + (f", … (+{len(group) - 12})" if len(group) > 12 else "")
+                ", ".join(printable(m) for m in group[:12])
+                + (f", … (+{len(group) - 12})" if len(group) > 12 else "")
             )
             row: list[Any] = [str(index), members, str(len(group))]
             if behaviours:
@@ -530,4 +539,4 @@ def _print_summary(report: dict[str, Any], out: Path, quiet: bool, json_out: boo
                     row.append(f"{c['ca_mean']:.3f} ±{(c['ci_high'] - c['ci_low']) / 2:.3f}")
             table.add_row(*row)
         console.print(table)
-    typer.echo(f"report: {out / 'report.html'}", err=json_out)
+    typer.echo(f"report: {printable(str(out / 'report.html'))}", err=json_out)

@@ -153,17 +153,26 @@ def _inspection_dict(ins: Any) -> dict[str, Any]:
     return out
 
 
+def _echo(text: str = "", **kwargs: Any) -> None:
+    """``typer.echo`` with control characters escaped on each line: topic, frame and
+    object names come from the log and may hold a NUL or an ANSI escape sequence."""
+    from ermtrace.errors import printable
+
+    lines = [printable(line, limit=1 << 30) for line in str(text).split("\n")]
+    typer.echo("\n".join(lines), **kwargs)
+
+
 def _print_discovery(d: dict[str, Any]) -> None:
     topics = d["topics"]
     starts = [t["first_s"] for t in topics if t["first_s"] is not None]
     t0 = min(starts) if starts else None
     if t0 is not None:
         t1 = max(t["last_s"] for t in topics if t["last_s"] is not None)
-        typer.echo(
+        _echo(
             f"recorded: {t0:.3f} .. {t1:.3f} s ({t1 - t0:.3f} s); topic spans below are from its start"
         )
     if topics:
-        typer.echo("topics:")
+        _echo("topics:")
         w = max(len(t["topic"]) for t in topics)
         wt = max(len(t["type"]) for t in topics)
         wc = max(len(str(t["count"])) for t in topics)
@@ -174,30 +183,30 @@ def _print_discovery(d: dict[str, Any]) -> None:
                 if t0 is not None and t["first_s"] is not None
                 else ""
             )
-            typer.echo(
+            _echo(
                 f"  {t['topic']:<{w}}  {t['type']:<{wt}}  {t['count']:>{wc}} msgs  {rate}  {span}  [{t['encoding']}]"
             )
     if d["tf_frames"]:
-        typer.echo("tf frames (parent -> child):")
+        _echo("tf frames (parent -> child):")
         w = max(len(f"{e['parent']} -> {e['child']}") for e in d["tf_frames"])
         for e in d["tf_frames"]:
             edge = f"{e['parent']} -> {e['child']}"
-            typer.echo(f"  {edge:<{w}}  {e['count']} msgs{'  static' if e['static'] else ''}")
-    typer.echo("roles (candidates, choice):")
+            _echo(f"  {edge:<{w}}  {e['count']} msgs{'  static' if e['static'] else ''}")
+    _echo("roles (candidates, choice):")
     for name, r in d["roles"].items():
         label = {"robot": "robot pose"}.get(name, name)
-        typer.echo(f"  {label}: {r['chosen'] or 'none'}  ({r['why']})")
+        _echo(f"  {label}: {r['chosen'] or 'none'}  ({r['why']})")
         if r["candidates"] and (len(r["candidates"]) > 1 or r["chosen"] is None):
             cands = r["candidates"]
             more = f", ... {len(cands) - 10} more" if len(cands) > 10 else ""
-            typer.echo(f"    candidates: {', '.join(cands[:10])}{more}")
+            _echo(f"    candidates: {', '.join(cands[:10])}{more}")
         if name == "actions":
             for topic, labels in (r.get("labels") or {}).items():
                 shown = ", ".join(f"{k} ({n})" for k, n in list(labels.items())[:10])
-                typer.echo(f"    {topic} labels: {shown}")
+                _echo(f"    {topic} labels: {shown}")
         if name == "cmd_vel" and r.get("commands"):
             cp = r.get("command_period_s")
-            typer.echo(
+            _echo(
                 f"    {r['commands']} commands"
                 + (f", every {cp:.3g} s" if cp else "")
                 + f"; {r['runs']} runs of one action; {r['steps']} steps with this mapping"
@@ -212,27 +221,27 @@ def _print_discovery(d: dict[str, Any]) -> None:
 def _print_summary(s: dict[str, Any], header: bool = True) -> None:
     src = s["source"]
     if header:
-        typer.echo(
+        _echo(
             f"{src['path']}  ({src['format']}, {src['size_bytes']} bytes, sha256 {src['sha256'][:12]})"
         )
     if s["time_span_s"]:
         a, b = s["time_span_s"]
-        typer.echo(f"time span: {a:.3f} .. {b:.3f} s ({b - a:.3f} s)")
+        _echo(f"time span: {a:.3f} .. {b:.3f} s ({b - a:.3f} s)")
     if s["topics"] and header:
-        typer.echo("topics:")
+        _echo("topics:")
         w = max(len(t["topic"]) for t in s["topics"])
         wt = max(len(t["type"]) for t in s["topics"])
         wc = max(len(str(t["count"])) for t in s["topics"])
         for t in s["topics"]:
-            typer.echo(
+            _echo(
                 f"  {t['topic']:<{w}}  {t['type']:<{wt}}  {t['count']:>{wc}} msgs  [{t['encoding']}]"
             )
-    typer.echo("mapping resolved to:")
+    _echo("mapping resolved to:")
     for k, v in s["resolved"].items():
         if k == "cmd_vel" and isinstance(v, dict):
             cp = v.get("command_period_s")
             period = v.get("step_period_s")
-            typer.echo(
+            _echo(
                 f"  cmd_vel steps: {v['steps']} from {v['runs']} runs of one action"
                 + (f" (a command every {cp:.3g} s)" if cp else "")
                 + (
@@ -244,36 +253,34 @@ def _print_summary(s: dict[str, Any], header: bool = True) -> None:
             )
         elif k == "tf_chains" and isinstance(v, dict):
             for name, chain in v.items():
-                typer.echo(f"  tf chain of {name}: {chain}")
+                _echo(f"  tf chain of {name}: {chain}")
         elif isinstance(v, dict):
             if v:
-                typer.echo(f"  {k}:")
+                _echo(f"  {k}:")
             for name, where in v.items():
-                typer.echo(f"    {name} <- {where}")
+                _echo(f"    {name} <- {where}")
         elif isinstance(v, list):
-            typer.echo(f"  {k}: {', '.join(map(str, v)) if v else '-'}")
+            _echo(f"  {k}: {', '.join(map(str, v)) if v else '-'}")
         else:
-            typer.echo(f"  {k}: {v}")
-    typer.echo(
+            _echo(f"  {k}: {v}")
+    _echo(
         f"actions: {s['actions']}; steps with observations: {s['steps_observed']}; gaps: {s['gaps']}"
     )
-    typer.echo(
+    _echo(
         f"{s['steps_with_examples']} steps with examples, as analyze counts them "
         f"({s['actions']} action starts; the last starts no example)"
     )
     if s["objects"]:
-        typer.echo("objects (rows, examples, behaviour):")
+        _echo("objects (rows, examples, behaviour):")
         beh = s["behaviours"] or {}
         for name, d in s["objects"].items():
-            typer.echo(
-                f"  {name}: {d['rows']} rows, {d['examples']} examples, {beh.get(name, '-')}"
-            )
+            _echo(f"  {name}: {d['rows']} rows, {d['examples']} examples, {beh.get(name, '-')}")
     if s["test_set_rows"] is not None:
-        typer.echo(f"test set: {s['test_set_rows']} examples")
+        _echo(f"test set: {s['test_set_rows']} examples")
     if s["metadata_keys"]:
-        typer.echo("metadata: " + ", ".join(s["metadata_keys"]))
+        _echo("metadata: " + ", ".join(s["metadata_keys"]))
     for w in s["warnings"]:
-        typer.echo(f"warning: {w}")
+        _echo(f"warning: {w}")
 
 
 def _mapping_options(
@@ -325,14 +332,14 @@ def inspect_cmd(
             raise InputError(
                 log, "--suggest-map needs a message log (MCAP or ROS bag); tables need no mapping"
             )
-        typer.echo(suggest_mapping(ins.discovery, log), nl=False)
+        _echo(suggest_mapping(ins.discovery, log), nl=False)
         return
     data = _inspection_dict(ins)
     if as_json:
         typer.echo(json.dumps(data, indent=2, default=str))
     else:
         src = ins.source
-        typer.echo(
+        _echo(
             f"{src['path']}  ({src['format']}, {src['size_bytes']} bytes, sha256 {src['sha256'][:12]})"
         )
         if ins.discovery is not None:
@@ -341,11 +348,11 @@ def inspect_cmd(
             _print_summary({**_summary(ins.result)}, header=ins.discovery is None)
         else:
             for w in ins.container_warnings:
-                typer.echo(f"warning: {w}")
+                _echo(f"warning: {w}")
         if ins.problems:
-            typer.echo(f"problems ({len(ins.problems)}):")
+            _echo(f"problems ({len(ins.problems)}):")
             for p in ins.problems:
-                typer.echo(f"  - {p}")
+                _echo(f"  - {p}")
     if ins.problems:
         from ermtrace.ingest import MappingError
 
@@ -385,7 +392,7 @@ def convert_cmd(
     for w in result.warnings:
         echo_warning(log, w)
     for p in written:
-        typer.echo(f"wrote {p}")
+        _echo(f"wrote {p}")
 
 
 def register(app: typer.Typer) -> None:

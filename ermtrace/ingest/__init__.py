@@ -90,11 +90,14 @@ def announced_actions_missing(metadata: dict[str, Any], n_read: int) -> str | No
     if isinstance(announced, bool) or not isinstance(announced, int) or announced <= 0:
         return None
     # simgen logs one action start more than it announces (the observation that closes
-    # the last example); fewer than announced means steps were lost
-    if n_read >= announced:
+    # the last example), so from simgen fewer than announced + 1 means steps were lost;
+    # another writer may not log it, and fewer than announced is then the sign
+    expected = announced + 1 if metadata.get("generator") == "simgen" else announced
+    if n_read >= expected:
         return None
+    closing = " (and the closing observation)" if expected > announced else ""
     return (
-        f"the log's metadata announces {announced:,} actions but {n_read:,} action "
+        f"the log's metadata announces {announced:,} actions{closing} but {n_read:,} action "
         f"start(s) were read: data lost, the file was cut short or damaged"
     )
 

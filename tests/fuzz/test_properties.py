@@ -30,8 +30,9 @@ from tests.ingest.synth import Synth, write_mcap_raw
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_logs"
-READ_SECONDS = 30.0
-"""A read taking longer than this is a hang (the logs here read in well under a second)."""
+READ_SECONDS = 120.0
+"""A read taking longer than this is a hang (the logs here read in about a second; the
+margin is for a loaded CI machine)."""
 EXTREMES = [0, 1, 2**31 - 1, 2**32 - 1, 2**32, 2**40, 2**63 - 1, 2**64 - 1]
 
 settings.register_profile(

@@ -386,7 +386,14 @@ class McapSource:
         if dec is not None:
             return dec
         for factory in self._factories:
-            dec = factory.decoder_for(channel.message_encoding, schema)
+            try:
+                dec = factory.decoder_for(channel.message_encoding, schema)
+            except Exception as exc:  # a damaged schema text: the libraries raise their own
+                name = schema.name if schema is not None else "?"
+                raise InputError(
+                    self.path,
+                    f"topic {channel.topic}: its schema {name} cannot be read ({describe(exc)})",
+                ) from None
             if dec is not None:
                 self._decoders[key] = dec
                 return dec

@@ -29,6 +29,9 @@ from ermtrace.parsing import loads_json
 
 MAX_SECONDS = 9.2e9
 """Largest |t| (s) that int64 nanoseconds hold (2^63 ns is about 9.22e9 s)."""
+MAX_POSE_OBJECTS = 5_000
+"""Most objects a poses table may name (each costs milliseconds of resampling; a table
+of 100,000 one-sample objects would otherwise read for an hour without a word)."""
 
 POSE_COLUMNS = ("t", "object", "x", "y", "yaw")
 OBS_COLUMNS = ("step", "object", "dist", "ang", "action")
@@ -50,7 +53,9 @@ def read_table(path: Path, fmt: str) -> tuple[pd.DataFrame, dict[str, Any]]:
                             path, f"{what} must hold a JSON object, not {type(meta).__name__}"
                         )
                     break
-            df = pf.read().to_pandas()
+            table = pf.read()
+            table.validate(full=True)  # a damaged page can hold invalid UTF-8 strings
+            df = table.to_pandas()
         else:
             df = read_csv(
                 path, dtype={"object": str, "action": str, "behaviour": str}, keep_default_na=True
@@ -148,6 +153,13 @@ def trace_from_poses_table(
         warnings.append(f"{int(no_x.sum())} row(s) with an object but no x dropped")
     if (pose_rows["yaw"].abs() > 2 * np.pi + 1e-9).any():
         warnings.append("yaw has values beyond ±2π: the poses shape expects radians")
+    n_objects = pose_rows["object"].nunique()
+    if n_objects > MAX_POSE_OBJECTS:
+        raise InputError(
+            path,
+            f"the poses table names {n_objects:,} objects; at most {MAX_POSE_OBJECTS:,} are "
+            "read (each is resampled on its own: the read would take hours)",
+        )
     frames = []
     shown_from: dict[str, str] = {}
     for name, g in pose_rows.groupby("object", sort=False):
