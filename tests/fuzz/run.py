@@ -273,6 +273,9 @@ def main(argv: list[str] | None = None) -> int:
         metavar="K",
         help="only every K-th run of the list (a spread sample of every kind, for a short run)",
     )
+    parser.add_argument(
+        "--offset", type=int, default=0, help="with --every: start at this run (another sample)"
+    )
     args = parser.parse_args(argv)
     from concurrent.futures import ThreadPoolExecutor
 
@@ -296,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
                 if o["verdict"] not in ("ok", "clear") or o["problems"]
             }
             jobs = [(c, cmd) for c, cmd in jobs if (c.name, cmd) in failed]
-        jobs = jobs[:: max(1, args.every)]
+        jobs = jobs[args.offset :: max(1, args.every)]
         progress = None
         if args.out:
             args.out.mkdir(parents=True, exist_ok=True)
