@@ -14,7 +14,9 @@
 # also the nbc window-0.5 and 6x-robot sweeps), DOCS (default docs: where the page
 # reproduction.md and its folder reproduction/ are written; empty: not written),
 # LABEL (a line the page shows under its title, e.g. to say a run is reduced), SWEEPS
-# (space-separated sweep names: run only those, e.g. "2B-nbc 4B4C-nbc"; default all).
+# (space-separated sweep names: run only those, e.g. "2B-nbc 4B4C-nbc"; default all),
+# STRATEGIES (default "NoMerging MergeAll Oracle ERM Split": the paper's four plus
+# Split, so one run feeds both docs/reproduction.md and docs/strategies.md).
 #
 # Repetition r of every sweep is simgen seed r (0..REPS-1), analysis seed 0. A sweep
 # whose folder already holds a report with the same repetitions, actions and GLOO
@@ -40,6 +42,9 @@ EXTRAS=${EXTRAS:-0}
 DOCS=${DOCS-docs}
 LABEL=${LABEL:-}
 SWEEPS=${SWEEPS:-}
+STRATEGIES=${STRATEGIES:-NoMerging MergeAll Oracle ERM Split}
+STRATEGY_ARGS=()
+for s in $STRATEGIES; do STRATEGY_ARGS+=(-s "$s"); done
 PY=${PY:-.venv/bin/python}
 ERMTRACE=${ERMTRACE:-.venv/bin/ermtrace}
 
@@ -49,7 +54,7 @@ T_START=$SECONDS
 touch "$OUT/timing.tsv"
 
 # sweep NAME REPS ACTIONS FOLDS ARGS...: one sweep into $OUT/NAME unless already done
-# (same repetitions, actions and --gloo-folds; FOLDS "" for exact GLOO).
+# (same repetitions, actions, --gloo-folds and strategies; FOLDS "" for exact GLOO).
 sweep() {
     local name=$1 reps=$2 actions=$3 folds=$4
     shift 4
@@ -57,11 +62,12 @@ sweep() {
     if [[ -n "$SWEEPS" && " $SWEEPS " != *" $name "* ]]; then
         return
     fi
-    if [[ -f "$dest/report.json" ]] && "$PY" - "$dest/report.json" "$reps" "$actions" "$folds" <<'PYEOF'
+    if [[ -f "$dest/report.json" ]] && "$PY" - "$dest/report.json" "$reps" "$actions" "$folds" "$STRATEGIES" <<'PYEOF'
 import json, sys
 p = json.load(open(sys.argv[1]))["parameters"]
-have = (p["repetitions"], p["actions"], str(p.get("gloo_folds") or ""))
-sys.exit(0 if have == (int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]) else 1)
+have = (p["repetitions"], p["actions"], str(p.get("gloo_folds") or ""), sorted(p["strategies"]))
+want = (int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], sorted(sys.argv[5].split()))
+sys.exit(0 if have == want else 1)
 PYEOF
     then
         echo "== $name: done already ($dest)"
@@ -69,11 +75,15 @@ PYEOF
     fi
     echo "== $name: $reps repetitions x $actions actions"
     local t0=$SECONDS
-    "$ERMTRACE" sweep "$@" -r "$reps" --actions "$actions" --seed 0 --jobs "$JOBS" \
+    "$ERMTRACE" sweep "$@" "${STRATEGY_ARGS[@]}" -r "$reps" --actions "$actions" --seed 0 --jobs "$JOBS" \
         --cache "$CACHE" --out "$dest" --force --quiet
     local took=$((SECONDS - t0))
     echo "   $took s"
-    # keep one line per sweep: the latest computation
+    # one line per sweep; a sweep resumed from its cache adds to the time its
+    # earlier, interrupted or smaller, runs spent on the repetitions it reuses
+    local before
+    before=$(awk -F'\t' -v n="$name" '$1 == n {print $2}' "$OUT/timing.tsv")
+    took=$((took + ${before:-0}))
     grep -v "^$name	" "$OUT/timing.tsv" > "$OUT/timing.tsv.tmp" || true
     printf '%s\t%s\n' "$name" "$took" >> "$OUT/timing.tsv.tmp"
     mv "$OUT/timing.tsv.tmp" "$OUT/timing.tsv"
@@ -99,8 +109,10 @@ if [[ "$EXTRAS" == 1 ]]; then
     sweep 4B8R-fast6-nbc "$REPS" "$ACTIONS" "" --scenario-file scripts/reproduce_4B8R_fast6.toml -l nbc
 fi
 
+# TOTAL: the sum over sweeps, so a run resumed in several invocations counts them all
 grep -v "^TOTAL	" "$OUT/timing.tsv" > "$OUT/timing.tsv.tmp" || true
-printf 'TOTAL\t%s\n' "$((SECONDS - T_START))" >> "$OUT/timing.tsv.tmp"
+printf 'TOTAL\t%s\n' "$(awk -F'\t' '{s += $2} END {print s + 0}' "$OUT/timing.tsv.tmp")" >> "$OUT/timing.tsv.tmp"
+echo "this invocation: $((SECONDS - T_START)) s"
 mv "$OUT/timing.tsv.tmp" "$OUT/timing.tsv"
 
 "$PY" scripts/reproduction_table.py --paired "$OUT" > "$OUT/tables.md"
