@@ -14,7 +14,8 @@
 # also the nbc window-0.5 and 6x-robot sweeps), DOCS (default docs: where the page
 # reproduction.md and its folder reproduction/ are written; empty: not written),
 # LABEL (a line the page shows under its title, e.g. to say a run is reduced), SWEEPS
-# (space-separated sweep names: run only those, e.g. "2B-nbc 4B4C-nbc"; default all),
+# (space-separated sweep names: run only those, e.g. "2B-nbc 4B4C-nbc"; default all;
+# "merge-rate" names scripts/merge_rate.py's two 2B tables),
 # STRATEGIES (default "NoMerging MergeAll Oracle ERM Split": the paper's four plus
 # Split, so one run feeds both docs/reproduction.md and docs/strategies.md).
 #
@@ -107,6 +108,20 @@ if [[ "$EXTRAS" == 1 ]]; then
         sweep "$sc-nbc-w05" "$REPS" "$ACTIONS" "" --scenario "$sc" -l nbc -p window_proportion=0.5
     done
     sweep 4B8R-fast6-nbc "$REPS" "$ACTIONS" "" --scenario-file scripts/reproduce_4B8R_fast6.toml -l nbc
+fi
+
+# How often ERM ends a slice with Oracle's grouping in 2B (docs/reproduction.md's 2B check),
+# with today's learner and with the old one minus its interrupted steps.
+if [[ -z "$SWEEPS" || " $SWEEPS " == *" merge-rate "* ]]; then
+    for variant in 2B "2B-nofs --exclude-interrupted"; do
+        table="$OUT/merge-rate-${variant%% *}.md"
+        if [[ ! -f "$table" ]]; then
+            # shellcheck disable=SC2086  # the variant's words are separate arguments
+            "$PY" scripts/merge_rate.py --scenario $variant --runs "$REPS" --jobs "$JOBS" \
+                --out "$table.tmp" >/dev/null
+            mv "$table.tmp" "$table"
+        fi
+    done
 fi
 
 # TOTAL: the sum over sweeps, so a run resumed in several invocations counts them all

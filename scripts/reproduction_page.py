@@ -76,6 +76,8 @@ def copy_data(run: Path, data: Path) -> None:
     for name in ("timing.tsv", "version.txt"):
         if (run / name).is_file():
             shutil.copyfile(run / name, data / name)
+    for table in sorted(run.glob("merge-rate-*.md")):  # scripts/merge_rate.py's tables
+        shutil.copyfile(table, data / table.name)
 
 
 @dataclass
@@ -268,6 +270,18 @@ def must_show(page: Page) -> None:
             f"{share}% (required: at least 90%): **{'yes' if same >= 0.9 * n else 'no'}**.",
             "",
         )
+        tables = sorted((data.root).glob("merge-rate-*.md"))
+        if tables:
+            links = ", ".join(f"[{t.stem}]({FOLDER}/data/{t.name})" for t in tables)
+            page.add(
+                "How often ERM holds Oracle's grouping at each action count, which of its "
+                "criteria rejects the box pair when it does not, and what merging is worth "
+                f"there (scripts/merge_rate.py, same seeds): {links}. The share is highest "
+                "while pooling pays and falls as each box's own model catches up: ERM then "
+                "leaves the boxes apart, as its criteria prescribe, at almost no cost in "
+                "accuracy.",
+                "",
+            )
     for s in ("4B4C-nbc", "4B4C-c45"):
         if not data.has(s):
             continue
