@@ -206,6 +206,12 @@ def first_from(data: Data, sweep: str, test: Any) -> int | None:
     return None
 
 
+def split_holds(data: Data, sweep: str, a: int) -> bool:
+    """Split's mean CA at `a` is at least max(MergeAll, ERM) minus that one's half-width."""
+    best = max((mean_ci(data, sweep, k, a) for k in ("MergeAll", "ERM")), key=lambda x: x[0])
+    return mean_ci(data, sweep, "Split", a)[0] >= best[0] - best[1]
+
+
 def catches_up(data: Data, sweep: str, a: int) -> bool:
     """ERM − Oracle at `a`: the paired interval includes 0, or its mean is within -0.01."""
     m, h = paired(data, sweep, "ERM", "Oracle", a)
@@ -471,13 +477,43 @@ def claims(page: Page) -> None:
             f"{page.pair(s, 'Oracle', 'NoMerging', last)}; NoMerging {page.ca(s, 'NoMerging', last)}",
             yn(min(gaps.values()) > 0.1, min(gaps.values()) > 0),
         )
-    row(
-        "5",
-        "Future work: start merged, split apart as data grows",
-        "not an ermtrace strategy",
-        "untested",
-        "not tested",
-    )
+    split_sweeps = [s for s in data.sweeps() if "Split" in set(data.curves(s)["strategy"])]
+    if split_sweeps:
+        parts, oks, early = [], [], []
+        for s in split_sweeps:
+            pts = data.points(s)
+            held = all(split_holds(data, s, a) for a in pts)
+            ahead = [a for a in pts if a <= 15 and significant(data, s, "Split", "ERM", a, 1)]
+            runs = data.runs(s).pivot_table(
+                index=["repetition", "actions"], columns="strategy", values="ca"
+            )
+            alike = bool((runs["Split"] == runs["ERM"]).all())  # one object: nothing to pool
+            oks.append(held)
+            early.append(bool(ahead) or alike)
+            first = pts[0]
+            parts.append(
+                f"{s}: Split − ERM {page.pair(s, 'Split', 'ERM', first)} at {first}, "
+                f"{'held' if held else 'NOT held'} at every point"
+                + (" (identical in every repetition)" if alike else "")
+            )
+        row(
+            "5",
+            "Future work: start merged, split apart as data grows (ermtrace's Split, "
+            "docs/strategies.md)",
+            "in every sweep: Split's mean ≥ the better of MergeAll and ERM minus that one's "
+            "half-width at every point, and Split − ERM significant at some point up to 15 "
+            "(unless the two are identical in every repetition, as with one object)",
+            "; ".join(parts),
+            yn(all(oks) and all(early), any(oks)),
+        )
+    else:
+        row(
+            "5",
+            "Future work: start merged, split apart as data grows",
+            "Split (docs/strategies.md) not run in these sweeps",
+            "untested",
+            "not tested",
+        )
     for s in ("4B4C-nbc", "4B4C-c45"):
         if not data.has(s):
             continue
