@@ -174,14 +174,14 @@ def run_subprocess(case: Case, command: str, timeout: float) -> Outcome:
         )
 
 
-class _Timeout(BaseException):
-    """Raised by the alarm in in-process runs (BaseException: nothing catches it)."""
+class Hang(BaseException):
+    """Raised by ``bounded``'s alarm (a BaseException: no reader's ``except Exception`` eats it)."""
 
 
 @contextlib.contextmanager
-def _alarm(seconds: float) -> Iterator[None]:
+def bounded(seconds: float) -> Iterator[None]:
     def fire(signum: int, frame: object) -> None:
-        raise _Timeout
+        raise Hang
 
     old = signal.signal(signal.SIGALRM, fire)
     signal.setitimer(signal.ITIMER_REAL, seconds)
@@ -209,11 +209,11 @@ def run_inprocess(case: Case, command: str, timeout: float, work: Path) -> Outco
     cwd = os.getcwd()
     os.chdir(work)
     try:
-        with _alarm(timeout), contextlib.redirect_stderr(err), contextlib.redirect_stdout(std):
+        with bounded(timeout), contextlib.redirect_stderr(err), contextlib.redirect_stdout(std):
             main(command_args(case, command, out))
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-    except _Timeout:
+    except Hang:
         timed_out, code = True, None
     except Exception:
         err.write(traceback.format_exc())

@@ -11,12 +11,10 @@ every CI run tries the same inputs; ``HYPOTHESIS_PROFILE=fuzz-long`` tries many 
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import shutil
-import signal
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -26,6 +24,7 @@ from hypothesis import strategies as st
 from ermtrace.errors import ErmtraceError
 from ermtrace.ingest import build_mapping, load, load_mapping_file
 from tests.fuzz.corpus import mcap_record_offsets, ros1_record_offsets
+from tests.fuzz.run import Hang, bounded
 from tests.ingest.synth import Synth, write_mcap_raw
 
 REPO = Path(__file__).resolve().parents[2]
@@ -46,24 +45,6 @@ settings.register_profile("fuzz-long", parent=settings.get_profile("fuzz-quick")
 FUZZ = settings.get_profile(
     "fuzz-long" if os.environ.get("HYPOTHESIS_PROFILE") == "fuzz-long" else "fuzz-quick"
 )
-
-
-class Hang(BaseException):
-    """Raised by the alarm (a BaseException: no reader's ``except Exception`` eats it)."""
-
-
-@contextlib.contextmanager
-def bounded(seconds: float) -> Iterator[None]:
-    def fire(signum: int, frame: object) -> None:
-        raise Hang
-
-    old = signal.signal(signal.SIGALRM, fire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def assert_handled(read: Callable[[], object], names: set[str]) -> None:
