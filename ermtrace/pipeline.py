@@ -38,6 +38,18 @@ PathLike = str | Path
 # --------------------------------------------------------------------------- the result
 
 
+MERGE_COLUMNS = (
+    "strategy", "actions", "order", "object_i", "object_j", "members_i", "members_j",
+    "merged", "er", "p_i", "p_j",
+)  # fmt: skip
+"""Columns of ``Analysis.merges``, in order."""
+EVALUATION_COLUMNS = (
+    "strategy", "actions", "evaluation", "object_i", "object_j", "size_i", "size_j",
+    "er", "p_i", "p_j", "passed", "failed",
+)  # fmt: skip
+"""Columns of ``Analysis.evaluations``, in order."""
+
+
 @dataclass(eq=False, repr=False)
 class Analysis:
     """One analysis or sweep: the report data and tables of it.
@@ -112,82 +124,45 @@ class Analysis:
     @property
     def merges(self) -> pd.DataFrame:
         """ERM's merge record of every slice: one row per merge, in merge order."""
-        rows = []
-        for s in self.report["slices"]:
-            record = s["merge_record"]
-            for m in [] if record is None else record["merges"]:
-                rows.append(
-                    {
-                        "strategy": s["strategy"],
-                        "actions": s["actions"],
-                        "order": m["order"],
-                        "object_i": m["pair"][0],
-                        "object_j": m["pair"][1],
-                        "members_i": m["members"][0],
-                        "members_j": m["members"][1],
-                        "merged": m["merged"],
-                        "er": m["er"],
-                        "p_i": m["p_i"],
-                        "p_j": m["p_j"],
-                    }
-                )
-        return pd.DataFrame(
-            rows,
-            columns=[
-                "strategy",
-                "actions",
-                "order",
-                "object_i",
-                "object_j",
-                "members_i",
-                "members_j",
-                "merged",
-                "er",
-                "p_i",
-                "p_j",
-            ],
-        )
+        rows = [
+            (
+                s["strategy"],
+                s["actions"],
+                m["order"],
+                *m["pair"],
+                *m["members"],
+                m["merged"],
+                m["er"],
+                m["p_i"],
+                m["p_j"],
+            )
+            for s in self.report["slices"]
+            if s["merge_record"] is not None
+            for m in s["merge_record"]["merges"]
+        ]
+        return pd.DataFrame(rows, columns=list(MERGE_COLUMNS))
 
     @property
     def evaluations(self) -> pd.DataFrame:
         """Every pair ERM evaluated, per slice, in order (passed or the criterion it failed)."""
-        rows = []
-        for s in self.report["slices"]:
-            record = s["merge_record"]
-            for k, e in enumerate([] if record is None else record["evaluations"], start=1):
-                rows.append(
-                    {
-                        "strategy": s["strategy"],
-                        "actions": s["actions"],
-                        "evaluation": k,
-                        "object_i": e["pair"][0],
-                        "object_j": e["pair"][1],
-                        "size_i": e["sizes"][0],
-                        "size_j": e["sizes"][1],
-                        "er": e["er"],
-                        "p_i": e["p_i"],
-                        "p_j": e["p_j"],
-                        "passed": e["passed"],
-                        "failed": e["failed"],
-                    }
-                )
-        return pd.DataFrame(
-            rows,
-            columns=[
-                "strategy",
-                "actions",
-                "evaluation",
-                "object_i",
-                "object_j",
-                "size_i",
-                "size_j",
-                "er",
-                "p_i",
-                "p_j",
-                "passed",
-                "failed",
-            ],
-        )
+        rows = [
+            (
+                s["strategy"],
+                s["actions"],
+                k,
+                *e["pair"],
+                *e["sizes"],
+                e["er"],
+                e["p_i"],
+                e["p_j"],
+                e["passed"],
+                e["failed"],
+            )
+            for s in self.report["slices"]
+            if s["merge_record"] is not None
+            for k, e in enumerate(s["merge_record"]["evaluations"], start=1)
+        ]
+        return pd.DataFrame(rows, columns=list(EVALUATION_COLUMNS))
 
     def _final_groups(self) -> list[tuple[int, str, list[list[str]]]]:
         if self.report.get("repetitions"):
