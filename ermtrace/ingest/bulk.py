@@ -25,7 +25,7 @@ also gives the library's own error for a broken message.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -365,17 +365,25 @@ def _groups(batch: RawBatch) -> list[tuple[np.ndarray, bool]]:
     ]
 
 
+def _cursors(batch: RawBatch) -> Iterator[tuple[np.ndarray, _Cursor]]:
+    """Each byte-order group's rows, with a cursor at the start of their messages."""
+    for rows, big in _groups(batch):
+        yield (
+            rows,
+            _Cursor(
+                batch.data,
+                batch.starts[rows],
+                batch.ends[rows],
+                batch.encoding == "cdr",
+                big,
+                batch.ros1_signed_sec,
+            ),
+        )
+
+
 def _decode(batch: RawBatch, layout: Callable[[_Cursor], Poses]) -> Poses:
     parts = []
-    for rows, big in _groups(batch):
-        c = _Cursor(
-            batch.data,
-            batch.starts[rows],
-            batch.ends[rows],
-            batch.encoding == "cdr",
-            big,
-            batch.ros1_signed_sec,
-        )
+    for rows, c in _cursors(batch):
         p = layout(c)
         p.msg = rows[p.msg]
         parts.append(p)
@@ -482,15 +490,7 @@ def texts(batch: RawBatch) -> list[str] | None:
         return None
     try:
         out: list[str] = [""] * len(batch)
-        for rows, big in _groups(batch):
-            c = _Cursor(
-                batch.data,
-                batch.starts[rows],
-                batch.ends[rows],
-                batch.encoding == "cdr",
-                big,
-                False,
-            )
+        for rows, c in _cursors(batch):
             codes, values = strings(batch.data, *c.string())
             c.finish()
             for r, code in zip(rows.tolist(), codes.tolist(), strict=True):
@@ -508,15 +508,7 @@ def flags(batch: RawBatch) -> np.ndarray | None:
         return None
     out = np.zeros(len(batch), dtype=bool)
     try:
-        for rows, big in _groups(batch):
-            c = _Cursor(
-                batch.data,
-                batch.starts[rows],
-                batch.ends[rows],
-                batch.encoding == "cdr",
-                big,
-                False,
-            )
+        for rows, c in _cursors(batch):
             out[rows] = c.u8() != 0
             c.finish()
     except NotBulk:
@@ -534,15 +526,7 @@ def twists(batch: RawBatch, use_header: bool) -> tuple[np.ndarray, np.ndarray, n
     n = len(batch)
     t, lin, ang = batch.log_ns.copy(), np.zeros(n), np.zeros(n)
     try:
-        for rows, big in _groups(batch):
-            c = _Cursor(
-                batch.data,
-                batch.starts[rows],
-                batch.ends[rows],
-                batch.encoding == "cdr",
-                big,
-                batch.ros1_signed_sec,
-            )
+        for rows, c in _cursors(batch):
             if kind == "geometry_msgs/TwistStamped":
                 stamp, _ = _header(c)
                 if use_header:
