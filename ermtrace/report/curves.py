@@ -17,7 +17,7 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy.special import stdtrit
 
 RUN_COLUMNS = ["repetition", "strategy", "actions", "ca"]
 CURVE_COLUMNS = ["strategy", "actions", "repetitions", "ca_mean", "ca_sd", "ci_low", "ci_high"]
@@ -66,8 +66,20 @@ def t_interval(values: np.ndarray, level: float = 0.95) -> tuple[float, float, f
     if n < 2:
         return (mean, math.nan, math.nan, math.nan)
     sd = float(values.std(ddof=1))
-    half = float(stats.t.ppf(0.5 + level / 2.0, df=n - 1)) * sd / math.sqrt(n)
+    half = t_quantile(0.5 + level / 2.0, n - 1) * sd / math.sqrt(n)
     return (mean, sd, mean - half, mean + half)
+
+
+def t_quantile(q: float, df: int) -> float:
+    """Student's t quantile: what ``scipy.stats.t.ppf(q, df)`` returns, bit for bit.
+
+    The same kernel (``scipy.special.stdtrit``) with ``ppf``'s rules for q outside
+    (0, 1), without importing ``scipy.stats``, whose distribution classes cost most
+    of a second at start-up (docs/performance.md).
+    """
+    if not 0.0 < q < 1.0:
+        return -math.inf if q == 0.0 else (math.inf if q == 1.0 else math.nan)
+    return float(stdtrit(df, q))
 
 
 def mean_curves(runs: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
