@@ -141,7 +141,7 @@ def analyse(
     enter the pair search (None: no limit).
     """
     from ermtrace.engine.loop import replay, slice_points
-    from ermtrace.learners import make
+    from ermtrace.learners import make, make_for_engine
 
     if not len(sets) or sets.n_actions() == 0 or not any(len(s) for s in sets.sets):
         raise InputError(
@@ -150,8 +150,11 @@ def analyse(
     behaviours = sets.behaviours()
     ground_truth = all(behaviours.get(o) for o in sets.ids)
     names = applicable_strategies(strategies, ground_truth, every)
+    # Encodable sets take the encoded path only, where nbc's scikit-learn-free form
+    # computes what the estimator does (and a run never imports scikit-learn for it).
+    build = make_for_engine if sets.encodable() else make
     try:
-        estimator = make(learner, **dict(learner_params))
+        estimator = build(learner, **dict(learner_params))
     except ValueError as exc:
         raise InputError(None, str(exc)) from None
     _seed_learner(estimator, learner_params, seed)

@@ -670,13 +670,13 @@ def check_options(
 ) -> None:
     """Reject bad options (InputError) before any log is read."""
     from ermtrace.analysis import applicable_strategies
-    from ermtrace.learners import make
+    from ermtrace.learners import make_for_engine
 
     for label, value, low in (("u", u, 1), ("n", n, 1), ("jobs", jobs, 1), ("seed", seed, 0)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise InputError(None, f"{label} must be an integer >= {low}, got {value!r}")
     try:
-        make(learner, **dict(learner_params))
+        make_for_engine(learner, **dict(learner_params))  # the names and parameters
     except ValueError as exc:
         raise InputError(None, str(exc)) from None
     if gloo_folds is not None and gloo_folds < 2:

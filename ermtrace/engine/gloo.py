@@ -32,6 +32,8 @@ How it is computed:
 
 from __future__ import annotations
 
+import contextlib
+import sys
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -39,15 +41,13 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from sklearn.base import BaseEstimator, clone
 
 from ermtrace.learners.encoded import EncodedData, supports_encoded
-from ermtrace.learners.sklearn_adapter import (
-    SklearnAdapter,
-    encode,
-    encoding_spec,
-    is_stably_encodable,
-)
+
+# scikit-learn and the adapter are imported only for learners that need them: an
+# analysis with nbc fits LoessNaiveBayesCore and never pays scikit-learn's import
+# (most of a second; docs/performance.md).
+_ADAPTER = "ermtrace.learners.sklearn_adapter"
 
 TOLERANCE = 1e-9
 """Tolerance of the criteria comparisons (spec: ``a >= b - 1e-9``)."""
@@ -136,8 +136,16 @@ def _fresh_copier(estimator: Any) -> Any:
     parameter introspection (two ``inspect.signature`` calls, 20-200 us: as much as
     a small fit), for the engine's thousands of fits. Only for estimators whose
     parameters are plain values (clone deep-copies those: the same values) and
-    that keep scikit-learn's own cloning; None otherwise (use ``clone``)."""
-    if getattr(type(estimator), "__sklearn_clone__", None) is not BaseEstimator.__sklearn_clone__:
+    that keep scikit-learn's own cloning, or for learners outside scikit-learn with its
+    ``get_params`` (``LoessNaiveBayesCore``; ``clone`` does the same for them); None
+    otherwise (use ``clone``)."""
+    own = getattr(type(estimator), "__sklearn_clone__", None)
+    if own is not None:
+        from sklearn.base import BaseEstimator
+
+        if own is not BaseEstimator.__sklearn_clone__:
+            return None
+    elif not callable(getattr(estimator, "get_params", None)):
         return None
     params = estimator.get_params(deep=False)
     if not all(type(v) in _PLAIN_VALUES for v in params.values()):
@@ -146,10 +154,24 @@ def _fresh_copier(estimator: Any) -> Any:
     return lambda: klass(**params)
 
 
-def _fast_sklearn():
-    import sklearn
-
+def _fast_sklearn() -> contextlib.AbstractContextManager[Any]:
+    """scikit-learn's checks off (nothing to turn off when it was never imported)."""
+    sklearn = sys.modules.get("sklearn")
+    if sklearn is None:
+        return contextlib.nullcontext()
     return sklearn.config_context(assume_finite=True, skip_parameter_validation=True)
+
+
+def _clone(estimator: Any) -> Any:
+    from sklearn.base import clone
+
+    return clone(estimator)
+
+
+def _is_adapter(estimator: Any) -> bool:
+    """Whether ``estimator`` is a ``SklearnAdapter`` (none exists before its module loads)."""
+    module = sys.modules.get(_ADAPTER)
+    return module is not None and isinstance(estimator, module.SklearnAdapter)
 
 
 def take_rows(Z: Any, rows: np.ndarray) -> Any:
@@ -187,7 +209,7 @@ class Runtime:
         self.estimator = estimator
         self.classes = np.asarray(list(classes), dtype=object)
         self._class_index = {c: k for k, c in enumerate(self.classes)}
-        self._adapter = isinstance(estimator, SklearnAdapter)
+        self._adapter = _is_adapter(estimator)
         self.native = supports_encoded(estimator)
         """The learner has the encoded path (``fit_encoded`` and friends)."""
         self._fresh = _fresh_copier(estimator) if self.native else None
@@ -196,10 +218,16 @@ class Runtime:
 
     # data
     def encodes(self, X: pd.DataFrame) -> bool:
-        return self._adapter and isinstance(X, pd.DataFrame) and is_stably_encodable(X)
+        if not (self._adapter and isinstance(X, pd.DataFrame)):
+            return False
+        from ermtrace.learners.sklearn_adapter import is_stably_encodable
+
+        return is_stably_encodable(X)
 
     def prepare(self, X: pd.DataFrame) -> Any:
         if self.encodes(X):
+            from ermtrace.learners.sklearn_adapter import encode, encoding_spec
+
             return encode(X, encoding_spec(X))
         return X
 
@@ -242,10 +270,10 @@ class Runtime:
             return ConstantModel([y[0]], [1.0])
         self.fits += 1
         if isinstance(Z, EncodedData):
-            fresh = self._fresh() if self._fresh is not None else clone(self.estimator)
+            fresh = self._fresh() if self._fresh is not None else _clone(self.estimator)
             fitted = fresh.fit_encoded(Z, yi, len(self.classes))
             return EncodedModel(fitted, Z.schema, self.classes)
-        return clone(self._target(Z)).fit(Z, y)
+        return _clone(self._target(Z)).fit(Z, y)
 
     def proba(self, model: Any, Z: Any) -> np.ndarray:
         """Probabilities on the problem's classes (a class the model lacks: 0)."""
@@ -276,7 +304,11 @@ class Runtime:
         return 1.0 - P[np.arange(len(yi)), yi]
 
     def wrap(self, model: Any, X_like: pd.DataFrame) -> Any:
-        if self._adapter and not isinstance(model, ConstantModel | SklearnAdapter | EncodedModel):
+        if not self._adapter:
+            return model
+        from ermtrace.learners.sklearn_adapter import SklearnAdapter
+
+        if not isinstance(model, ConstantModel | SklearnAdapter | EncodedModel):
             return SklearnAdapter.from_fitted(self.estimator, model, X_like)
         return model
 

@@ -15,6 +15,7 @@ from ermtrace.learners.registry import (
     as_engine_learner,
     available,
     make,
+    make_for_engine,
     parse_params,
     parse_value,
 )
@@ -34,6 +35,7 @@ __all__ = [
     "as_engine_learner",
     "available",
     "make",
+    "make_for_engine",
     "parse_params",
     "parse_value",
 ]

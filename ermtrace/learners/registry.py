@@ -37,6 +37,13 @@ PAPER_LEARNERS: dict[str, tuple[str, str, str]] = {
 
 SKLEARN_PREFIX = "sklearn:"
 
+#: What the engine fits for a paper learner when it is not the estimator ``make``
+#: returns: a class with the same parameters, encoded path and numbers that does not
+#: import scikit-learn (importing it costs most of a second of start-up).
+ENGINE_LEARNERS: dict[str, tuple[str, str]] = {
+    "nbc": ("ermtrace.learners.nbc_core", "LoessNaiveBayesCore"),
+}
+
 
 def parse_value(text: str) -> Any:
     """A ``KEY=VALUE`` value: Python literal where possible (ints, floats, bools,
@@ -100,6 +107,17 @@ def _check_params(cls: type, params: dict[str, Any], name: str) -> None:
 
 def make(name: str, **params: Any) -> Any:
     """A fresh (unfitted) learner by name, with the given parameters."""
+    return _build(name, params, engine=False)
+
+
+def make_for_engine(name: str, **params: Any) -> Any:
+    """What the engine fits for ``name``: :func:`make`'s learner, or for a paper learner
+    in :data:`ENGINE_LEARNERS` its scikit-learn-free form (the same parameters, checked
+    the same way, and the same numbers on the encoded path)."""
+    return _build(name, params, engine=True)
+
+
+def _build(name: str, params: dict[str, Any], engine: bool) -> Any:
     if name.startswith(SKLEARN_PREFIX):
         from ermtrace.learners.sklearn_adapter import SklearnAdapter
 
@@ -119,6 +137,8 @@ def make(name: str, **params: Any) -> Any:
             f"or sklearn:<module>.<Class>"
         )
     module_name, cls_name, _ = PAPER_LEARNERS[name]
+    if engine and name in ENGINE_LEARNERS:
+        module_name, cls_name = ENGINE_LEARNERS[name]
     try:
         cls = getattr(importlib.import_module(module_name), cls_name)
     except (ImportError, AttributeError) as exc:
