@@ -1,4 +1,4 @@
-"""`ermtrace analyze` against the previous main (tag ``bench-baseline``), in one run.
+"""`ermtrace analyze` against main before issue 9 (``TAG``), in one run.
 
 The same simgen 4B8R log (100 actions, seed 5; 40 with ``--quick``) is analysed by
 this checkout's ``ermtrace`` and by the baseline's, each as a whole command in its
@@ -8,7 +8,7 @@ seconds and the baseline/current ratios (targets: >= 7x with nbc, >= 15x with c4
 and asserts that both wrote the same learning curves and the same groups for every
 slice and strategy (and says whether the whole slice records match).
 
-The baseline is the tag checked out in a git worktree with its own venv; the bench
+The baseline is that commit checked out in a git worktree with its own venv; the bench
 creates both when they are missing (``git worktree add``, ``python -m venv``, ``pip
 install -e``: a few minutes once) and reuses them afterwards. Its folder is
 ``$ERMTRACE_BASELINE_DIR``, by default ``baseline`` beside this checkout's folder.
@@ -31,7 +31,9 @@ import tempfile
 import time
 from pathlib import Path
 
-TAG = "bench-baseline"
+#: main before issue 9 (the commit the tag ``bench-baseline`` names; by hash, since a
+#: clone does not always bring tags).
+TAG = "7bcd7e76f2ebf863cf42ff8ce981844f91775ad5"
 LEARNERS = ("nbc", "c45")
 TARGETS = {"nbc": 7.0, "c45": 15.0}
 USER_TARGETS = {"nbc": 2.0, "c45": 6.0}
@@ -63,11 +65,10 @@ def ensure_baseline() -> Path:
         ).stdout.strip()
         if have != want:
             raise SystemExit(
-                f"{folder} is not a checkout of {TAG} ({want[:10]}); "
-                "remove it or set ERMTRACE_BASELINE_DIR"
+                f"{folder} is not a checkout of {want[:10]}; remove it or set ERMTRACE_BASELINE_DIR"
             )
     else:
-        print(f"   creating the baseline worktree {folder} ({TAG})", flush=True)
+        print(f"   creating the baseline worktree {folder} ({TAG[:10]})", flush=True)
         _run(["git", "-C", str(REPO), "worktree", "add", "--detach", str(folder), TAG])
     if not exe.exists():
         print("   installing the baseline into its own venv (once)", flush=True)
@@ -137,7 +138,7 @@ def main(quick: bool = False) -> None:
         log = write_log(folder, actions)
         print(
             f"analyze: 4B8R, {actions} actions, seed 5, u = 5, all four strategies, shipped "
-            f"test grid ({log.stat().st_size / 1e6:.1f} MB MCAP); baseline = tag {TAG}",
+            f"test grid ({log.stat().st_size / 1e6:.1f} MB MCAP); baseline = {TAG[:10]}",
             flush=True,
         )
         for learner in learners:
