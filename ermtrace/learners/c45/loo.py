@@ -33,9 +33,10 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.typed import Dict
 
-from ermtrace.learners.c45.split import removal_choices
+from ermtrace.learners.c45.split import nominal_split, numeric_split, removal_choices
 from ermtrace.learners.c45.stats import best_class, num_incorrect
 from ermtrace.learners.c45.tree import (
     C_COLLAPSE,
@@ -55,6 +56,7 @@ from ermtrace.learners.c45.tree import (
     G_PRUNED,
     G_S,
     G_THR,
+    M_GK,
     M_GN,
     M_LEN,
     NO_RAISING,
@@ -64,6 +66,7 @@ from ermtrace.learners.c45.tree import (
     P_NK,
     P_THR,
     Problem,
+    _partition,
     _sum_errors,
     branch_errors,
     branch_of,
@@ -81,6 +84,8 @@ from ermtrace.learners.c45.tree import (
 )
 
 _SAME, _MID, _CHANGED = 0, 1, 2
+_RECORD_KEY = types.Tuple((types.int64, types.int64, types.float64))
+_MEMO_VALUE = types.UniTuple(types.int64, 3)
 
 
 @njit(cache=True)
@@ -270,10 +275,103 @@ def routed_errors(
 
 
 @njit(cache=True)
-def fold(
+def _choose(ok: np.ndarray, gain: np.ndarray, ratio: np.ndarray, in_average: np.ndarray) -> int:
+    """C45ModelSelection's attribute from per-attribute split results (``split._choose_one``
+    for one removal)."""
+    n_attr = ok.shape[0]
+    total = 0.0
+    valid = 0
+    for a in range(n_attr):
+        if ok[a] and in_average[a]:
+            total = total + gain[a]
+            valid += 1
+    if valid == 0:
+        return -1
+    average = total / valid
+    best = -1
+    best_ratio = 0.0
+    for a in range(n_attr):
+        if ok[a] and gain[a] >= average - 1e-3 and ratio[a] - best_ratio > 1e-6:
+            best = a
+            best_ratio = ratio[a]
+    if best_ratio < 1e-6 and -best_ratio < 1e-6:
+        return -1
+    return best
+
+
+@njit(cache=True)
+def row_choice(
+    pb: tuple, order: np.ndarray, gi: np.ndarray, gf: np.ndarray, node: int, i: int
+) -> tuple[int, float, int]:
+    """``node_choices`` for the one row i of grown ``node``: (status, midpoint, new
+    attribute). For the nodes of a regrown subtree (``make_record``), which only a
+    few folds reach, so the split scan runs once per fold that does."""
+    mat, nominal, n_values, y, in_average, _uv, _uc, _uoff, lnf, icfg, _fcfg = pb
+    n_classes = icfg[C_K]
+    min_obj = icfg[C_MINOBJ]
+    a = gi[node, G_ATTR]
+    reduced = gf[node, G_COUNTS : G_COUNTS + n_classes].copy()
+    reduced[y[i]] -= 1.0
+    total = 0.0
+    for k in range(n_classes):
+        total += reduced[k]
+    top = reduced[best_class(reduced)]
+    if (2 * min_obj - total > 1e-6) or (total - top < 1e-6 and top - total < 1e-6):
+        return (_SAME if a < 0 else _CHANGED), gf[node, G_MID], -1
+    s = gi[node, G_S]
+    e = gi[node, G_E]
+    m = e - s
+    rows = order[0, s:e]
+    n_attr = mat.shape[0]
+    ok = np.zeros(n_attr, np.bool_)
+    gain = np.zeros(n_attr)
+    ratio = np.zeros(n_attr)
+    n_left = np.zeros(n_attr, np.int64)
+    mid = np.zeros(n_attr)
+    vals = np.empty(m)
+    cls = np.empty(m, np.int64)
+    for b in range(n_attr):
+        if nominal[b]:
+            table = np.zeros((n_values[b], n_classes))
+            for t in range(m):
+                r = rows[t]
+                table[int(mat[b, r]), y[r]] += 1.0
+            table[int(mat[b, i]), y[i]] -= 1.0
+            ok[b], gain[b], ratio[b] = nominal_split(table, min_obj)
+            continue
+        for t in range(m):
+            vals[t] = mat[b, rows[t]]
+        srt = np.argsort(vals, kind="mergesort")
+        skip = -1
+        for t in range(m):
+            r = rows[srt[t]]
+            cls[t] = y[r]
+            if r == i:
+                skip = t
+        ok[b], gain[b], ratio[b], n_left[b], mid[b] = numeric_split(
+            vals[srt], cls, skip, n_classes, min_obj, lnf
+        )
+    best = _choose(ok, gain, ratio, in_average)
+    if a < 0:
+        if best < 0:
+            return _SAME, gf[node, G_MID], -1
+        return _CHANGED, (gf[node, G_MID] if nominal[best] else mid[best]), best
+    changed = best != a
+    if not nominal[a]:
+        was_left = 1 if mat[a, i] - gf[node, G_THR] < 1e-6 else 0
+        if n_left[a] != gi[node, G_NLEFT] - was_left:
+            changed = True
+        elif not changed and mid[a] != gf[node, G_MID]:
+            return _MID, mid[a], -1
+    if changed:
+        return _CHANGED, (mid[best] if best >= 0 and not nominal[best] else gf[node, G_MID]), best
+    return _SAME, gf[node, G_MID], -1
+
+
+@njit(cache=True)
+def make_record(
     pb: tuple,
     order: np.ndarray,
-    order2: np.ndarray,
     branch: np.ndarray,
     gi: np.ndarray,
     gf: np.ndarray,
@@ -283,6 +381,81 @@ def fold(
     pkids: np.ndarray,
     lc: np.ndarray,
     meta: np.ndarray,
+    rinfo: np.ndarray,
+    rthr: np.ndarray,
+    rkids: np.ndarray,
+    rmeta: np.ndarray,
+    node: int,
+    a: int,
+    mid: float,
+) -> int:
+    """The split of grown ``node``'s rows (all of them) by a new test on ``a`` at
+    ``mid``, each branch grown and pruned (every subtree, as the full fit's) in fresh
+    segments of ``order``: a record (-1: a pool is full). Every fold whose choice at
+    ``node`` becomes this test shares it: its tree takes the branches without its row
+    as they are, and walks the branch holding its row like the full fit's tree.
+    ``rinfo`` holds (first child in ``rkids``, child count), ``rthr`` the threshold;
+    ``rmeta``: records, children and ``order`` columns used."""
+    mat, nominal, n_values, _y, _in_average, uv, uc, uoff, _lnf, icfg, _fcfg = pb
+    maxk = icfg[C_MAXK]
+    s = gi[node, G_S]
+    e = gi[node, G_E]
+    m = e - s
+    nk = n_values[a] if nominal[a] else 2
+    p = rmeta[2]
+    rid = rmeta[0]
+    if (
+        p + m > order.shape[1]
+        or rid >= rinfo.shape[0]
+        or rmeta[1] + nk > rkids.shape[0]
+        or meta[M_GN] + nk + m * maxk > gi.shape[0]
+        or meta[M_GK] + nk + m * maxk > gkids.shape[0]
+    ):
+        return -1
+    thr = 0.0
+    if not nominal[a]:
+        thr = threshold(uv, uc, uoff, mat, a, mid, -1)
+    # The node's segment is its children's sorted runs one after the other: sort again.
+    vals = np.empty(m)
+    for b in range(order.shape[0]):
+        order[b, p : p + m] = order[b, s:e]
+        if b < mat.shape[0] and not nominal[b]:
+            for t in range(m):
+                vals[t] = mat[b, order[b, p + t]]
+            order[b, p : p + m] = order[b, p : p + m][np.argsort(vals, kind="mergesort")]
+    sizes = _partition(pb, order, p, p + m, a, thr, nk, branch)
+    rmeta[2] += m
+    kid0 = rmeta[1]
+    at = p
+    for k in range(nk):
+        top = grow(pb, order, at, at + sizes[k], gi, gf, gkids, meta, branch)
+        if prune_grown(pb, order, gi, gf, gkids, pi, pf, pkids, lc, meta, top, True) < 0:
+            return -1
+        rkids[kid0 + k] = top
+        at += sizes[k]
+    rmeta[1] += nk
+    rinfo[rid, 0] = kid0
+    rinfo[rid, 1] = nk
+    rthr[rid] = thr
+    rmeta[0] += 1
+    return rid
+
+
+@njit(cache=True)
+def fold(
+    pb: tuple,
+    order: np.ndarray,
+    branch: np.ndarray,
+    gi: np.ndarray,
+    gf: np.ndarray,
+    gkids: np.ndarray,
+    pi: np.ndarray,
+    pf: np.ndarray,
+    pkids: np.ndarray,
+    lc: np.ndarray,
+    meta: np.ndarray,
+    saved: np.ndarray,
+    n_grown: int,
     info_off: np.ndarray,
     status: np.ndarray,
     smid: np.ndarray,
@@ -292,12 +465,20 @@ def fold(
     i: int,
     kept: np.ndarray,
     routes: tuple,
+    records: dict,
+    rinfo: np.ndarray,
+    rthr: np.ndarray,
+    rkids: np.ndarray,
+    rmeta: np.ndarray,
 ) -> tuple[int, bool]:
-    """The pruned tree of the training set without row i (-1: the pool is full), and
+    """The pruned tree of the training set without row i (-1: a pool is full), and
     whether every fold with i's key (``fold_key``) gets the same tree.
 
-    Walks i's path down to where the split choice changes (regrown there on the
-    node's rows minus i) or to its leaf, then redoes collapse and pruning upwards.
+    Walks i's path down to its leaf. Where the split choice without i changes to a
+    new test, the path goes on in the record of that test (``make_record``, shared
+    by the folds making the same change) down the branch holding i, whose nodes'
+    choices without i come from ``row_choice``. Then collapse and pruning are redone
+    upwards. Records made on the way stay in the pools (``saved``).
     The tree is shared by the key when no choice on the path changed, no node raised a
     branch, and every raising candidate routed by the key had the full fit's tests
     (``same``: the recomputed child has the shape of the full fit's pruned child;
@@ -307,84 +488,118 @@ def fold(
     n_classes = icfg[C_K]
     cf, z = fcfg[0], fcfg[1]
     path = [0]
+    path_rec = [0]
+    path_attr = [0]
     path_mid = [0.0]
     path_thr = [0.0]
     path_k = [0]
     path.pop()
+    path_rec.pop()
+    path_attr.pop()
     path_mid.pop()
     path_thr.pop()
     path_k.pop()
     reusable = True
     plain = True  # no split choice or midpoint changes on i's path
     node = root
+    to_leaf = True  # the walk ends at a leaf (else: the choice at ``node`` is a leaf)
     while True:
-        s = gi[node, G_S]
-        e = gi[node, G_E]
-        at = info_off[node] + pos[i] - s
-        st = status[at]
-        counts = gf[node, G_COUNTS : G_COUNTS + n_classes].copy()
-        counts[y[i]] -= 1.0
         a = gi[node, G_ATTR]
         mid = gf[node, G_MID]
         thr = gf[node, G_THR]
+        if node < n_grown:
+            at = info_off[node] + pos[i] - gi[node, G_S]
+            st, new_mid, new_attr = status[at], smid[at], snew[at]
+        else:
+            st, new_mid, new_attr = row_choice(pb, order, gi, gf, node, i)
         if st == _MID:
             reusable = False
             plain = False
-            mid = smid[at]
+            mid = new_mid
             thr = threshold(uv, uc, uoff, mat, a, mid, -1)
         elif st == _CHANGED:
             reusable = False
             plain = False
-            if snew[at] < 0:
-                err = num_incorrect(counts)
-                sub = new_leaf(pi, pf, meta, counts, cf, z)
+            if new_attr < 0:
+                to_leaf = False
                 break
-            # The node's segment of ``order`` is its children's sorted runs one after
-            # the other: sort the rows again for growing.
-            m = e - s - 1
-            vals = np.empty(m)
-            for b in range(order.shape[0]):
-                j = 0
-                for t in range(s, e):
-                    r = order[b, t]
-                    if r != i:
-                        order2[b, j] = r
-                        j += 1
-                if b < mat.shape[0] and not nominal[b]:
-                    for t in range(m):
-                        vals[t] = mat[b, order2[b, t]]
-                    order2[b, :m] = order2[b, :m][np.argsort(vals, kind="mergesort")]
-            top = grow(pb, order2, 0, m, gi, gf, gkids, meta, branch)
-            err = gf[top, G_ERR]
-            sub = prune_grown(pb, order2, gi, gf, gkids, pi, pf, pkids, lc, meta, top, False)
-            break
+            if nominal[new_attr]:
+                new_mid = 0.0
+            key = (np.int64(node), np.int64(new_attr), new_mid)
+            if key in records:
+                rid = records[key]
+            else:
+                rid = make_record(
+                    pb,
+                    order,
+                    branch,
+                    gi,
+                    gf,
+                    gkids,
+                    pi,
+                    pf,
+                    pkids,
+                    lc,
+                    meta,
+                    rinfo,
+                    rthr,
+                    rkids,
+                    rmeta,
+                    node,
+                    new_attr,
+                    new_mid,
+                )
+                if rid < 0:
+                    return -1, False
+                records[key] = rid
+            k = branch_of(mat, nominal, new_attr, rthr[rid], i)
+            path.append(node)
+            path_rec.append(rid)
+            path_attr.append(new_attr)
+            path_mid.append(new_mid)
+            path_thr.append(rthr[rid])
+            path_k.append(k)
+            node = rkids[rinfo[rid, 0] + k]
+            continue
         if a < 0:
-            err = num_incorrect(counts)
-            sub = new_leaf(pi, pf, meta, counts, cf, z)
             break
         k = branch_of(mat, nominal, a, gf[node, G_THR], i)  # the child holding row i
         path.append(node)
+        path_rec.append(-1)
+        path_attr.append(a)
         path_mid.append(mid)
         path_thr.append(thr)
         path_k.append(k)
         node = gkids[gi[node, G_KID0] + k]
-    same = True  # the subtree so far has the shape of the full fit's pruned subtree
+    saved[:] = meta  # keep the records made on the way
+    counts = gf[node, G_COUNTS : G_COUNTS + n_classes].copy()
+    counts[y[i]] -= 1.0
+    err = num_incorrect(counts)
+    sub = new_leaf(pi, pf, meta, counts, cf, z)
+    # the subtree so far has the shape of the full fit's pruned subtree
+    same = to_leaf and node < n_grown
     for d in range(len(path) - 1, -1, -1):
         if sub < 0:
             return -1, False
         node = path[d]
+        rid = path_rec[d]
         k = path_k[d]
+        top_test = node < n_grown and rid < 0  # a test of the full fit, as it grew
         s = gi[node, G_S]
         e = gi[node, G_E]
         counts = gf[node, G_COUNTS : G_COUNTS + n_classes].copy()
         counts[y[i]] -= 1.0
-        nk = gi[node, G_NK]
-        kid0 = gi[node, G_KID0]
+        if rid < 0:
+            nk = gi[node, G_NK]
+            kids = gkids[gi[node, G_KID0] : gi[node, G_KID0] + nk]
+        else:
+            nk = rinfo[rid, 1]
+            kids = rkids[rinfo[rid, 0] : rinfo[rid, 0] + nk]
         train_err = 0.0
         for j in range(nk):
-            train_err = train_err + (err if j == k else gf[gkids[kid0 + j], G_ERR])
+            train_err = train_err + (err if j == k else gf[kids[j], G_ERR])
         err = train_err
-        full_leaf = pi[gi[node, G_PRUNED], P_ATTR] < 0
+        full_leaf = top_test and pi[gi[node, G_PRUNED], P_ATTR] < 0
         if icfg[C_COLLAPSE] and train_err >= num_incorrect(counts) - 1e-3:
             sub = new_leaf(pi, pf, meta, counts, cf, z)
             same = full_leaf
@@ -392,14 +607,14 @@ def fold(
         sons = np.empty(nk, np.int64)
         sizes = np.empty(nk, np.int64)
         for j in range(nk):
-            kid = gkids[kid0 + j]
+            kid = kids[j]
             sons[j] = sub if j == k else gi[kid, G_PRUNED]
             sizes[j] = gi[kid, G_E] - gi[kid, G_S] - (1 if j == k else 0)
         rows = order[0, s:e]
         b = largest_branch(sizes)
         if not icfg[C_RAISE]:
             branch_err = NO_RAISING
-        elif b != k or (same and plain):
+        elif top_test and (b != k or (same and plain)):
             # branch b is the full fit's (or, b == k, has its shape and tests): its
             # routes of the node's rows are cached, minus row i
             first, length, leaves, lcounts = routes
@@ -410,7 +625,7 @@ def fold(
                 pf,
                 pkids,
                 lc,
-                gi[gkids[kid0 + b], G_PRUNED],
+                gi[kids[b], G_PRUNED],
                 first[slot],
                 length[slot],
                 leaves,
@@ -429,7 +644,7 @@ def fold(
             pkids,
             lc,
             meta,
-            gi[node, G_ATTR],
+            path_attr[d],
             path_mid[d],
             path_thr[d],
             sons,
@@ -439,7 +654,10 @@ def fold(
             what,
             b,
         )
-        same = full_leaf if what == 0 else (what == 2 and kept[node] and same)
+        if not top_test:
+            same = False
+        else:
+            same = full_leaf if what == 0 else (what == 2 and kept[node] and same)
     return sub, reusable and sub >= 0
 
 
@@ -501,10 +719,12 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
     n_classes = icfg[C_K]
     maxk = icfg[C_MAXK]
     n = y.shape[0]
-    order = sorted_order(mat, n)
-    order2 = np.empty_like(order)
+    # The full fit's rows in columns 0..n-1, the records' (``make_record``) after them.
+    top_order = sorted_order(mat, n)
+    order = np.empty((top_order.shape[0], capacity), np.int64)
+    order[:, :n] = top_order
     branch = np.empty(n, np.int64)
-    cap_g = 2 * (1 + n * maxk)
+    cap_g = capacity
     gi = np.empty((cap_g, G_INT), np.int64)
     gf = np.empty((cap_g, G_COUNTS + n_classes))
     gkids = np.empty(cap_g, np.int64)
@@ -541,11 +761,16 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
                     kept[node] = False
     routes = raising_routes(pb, order, gi, gkids, pi, pf, pkids, lc, n_grown)
     # Folds with equal keys share one tree: key hash -> (key start, length, tree).
-    memo: dict[np.int64, tuple[int, int, int]] = {}  # (annotations of locals are not compiled)
-    memo.clear()
+    memo = Dict.empty(key_type=types.int64, value_type=_MEMO_VALUE)
     store = np.empty(0, np.int64)
     stored = 0
     key = np.empty(2 * n + 2, np.int64)
+    # Records of changed split choices: (node, new attribute, midpoint) -> record.
+    records = Dict.empty(key_type=_RECORD_KEY, value_type=types.int64)
+    rinfo = np.empty((capacity, 2), np.int64)
+    rthr = np.empty(capacity)
+    rkids = np.empty(capacity * maxk, np.int64)
+    rmeta = np.array([0, 0, n], np.int64)
     saved = meta.copy()
     x = np.empty(mat.shape[0])
     for f in range(start, folds.shape[0]):
@@ -563,7 +788,6 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
             tree, shareable = fold(
                 pb,
                 order,
-                order2,
                 branch,
                 gi,
                 gf,
@@ -573,6 +797,8 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
                 pkids,
                 lc,
                 meta,
+                saved,
+                n_grown,
                 info_off,
                 status,
                 smid,
@@ -582,6 +808,11 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
                 i,
                 kept,
                 routes,
+                records,
+                rinfo,
+                rthr,
+                rkids,
+                rmeta,
             )
             if tree < 0:
                 return f
