@@ -174,3 +174,45 @@ def test_threshold_held_only_by_the_removed_row() -> None:
     est = C45Classifier(min_objects=1)
     _check(est, X, y)
     assert str(est.fit(X, y)).count("v <= 0.45") == 1
+
+
+@st.composite
+def fragile_sets(draw: st.DrawFn) -> tuple[pd.DataFrame, np.ndarray]:
+    """Small sets whose split choices a single row can change at any depth: 1-3 numeric
+    attributes on tiny value pools (many ties), 0-2 nominal ones, 2-3 classes, labels
+    from a two-level rule with a lot of noise, so folds change choices below other
+    changed choices (the records of ``loo.py`` inside records)."""
+    n = draw(st.integers(6, 45))
+    cols: dict[str, object] = {}
+    for a in range(draw(st.integers(1, 3))):
+        pool = draw(st.integers(2, 7))
+        values = draw(st.lists(st.integers(-20, 20), min_size=pool, max_size=pool))
+        cols[f"x{a}"] = [values[draw(st.integers(0, pool - 1))] / 4 for _ in range(n)]
+    for a in range(draw(st.integers(0, 2))):
+        declared = [f"v{j}" for j in range(draw(st.integers(2, 4)))]
+        cols[f"n{a}"] = pd.Categorical(
+            draw(st.lists(st.sampled_from(declared), min_size=n, max_size=n)), categories=declared
+        )
+    X = pd.DataFrame(cols)
+    classes = ["a", "b", "c"][: draw(st.integers(2, 3))]
+    x0 = X["x0"].to_numpy()
+    last = X.iloc[:, -1]
+    second = last.cat.codes.to_numpy() if "n" in str(last.name) else last.to_numpy() > 0
+    rule = (x0 > np.median(x0)).astype(int) * 2 + second.astype(int)
+    noise = draw(st.lists(st.sampled_from(classes), min_size=n, max_size=n))
+    keep = draw(st.lists(st.booleans(), min_size=n, max_size=n))
+    y = np.array(
+        [classes[r % len(classes)] if k else z for r, k, z in zip(rule, keep, noise, strict=True)],
+        dtype=object,
+    )
+    return X, y
+
+
+@settings(max_examples=150, deadline=None)
+@given(fragile_sets(), _options)
+def test_loo_is_bit_identical_to_refits_when_choices_change_at_any_depth(
+    data: tuple[pd.DataFrame, np.ndarray], options: dict
+) -> None:
+    X, y = data
+    est = C45Classifier(**options)
+    np.testing.assert_array_equal(est.loo_proba(X, y), literal_loo(est, X, y))
