@@ -20,7 +20,14 @@ on the rows refitted. Times are the best of several runs of CPU time of the proc
 the ratios, not the absolute numbers. The first call of each kernel loads it from
 numba's on-disk cache (or compiles it once); that is done before timing.
 
-Run: ``.venv/bin/python -m bench c45 [--quick]`` (``--quick``: fewer refits, 2 runs).
+Last, the leave-one-out on real inputs: every ``loo_proba`` call that ``ermtrace
+analyze`` makes on the 4B8R log (100 actions, seed 5, four strategies; 40 actions with
+``--quick``), captured in this process, timed with this ``loo.py`` and with the one
+before the records of changed split choices (``bench/_c45_real.py``), outputs asserted
+identical.
+
+Run: ``.venv/bin/python -m bench c45 [--quick]`` (``--quick``: fewer refits, 2 runs);
+``.venv/bin/python -m bench.bench_c45 --real [--quick]``: the real inputs only.
 """
 
 from __future__ import annotations
@@ -191,3 +198,37 @@ def main(quick: bool) -> None:
             }
         )
     )
+    real_inputs(quick)
+
+
+def real_inputs(quick: bool) -> None:
+    """This leave-one-out against the one before its records of changed choices, on the
+    calls a real analysis makes (``bench/_c45_real.py``)."""
+    from bench import _c45_real
+    from ermtrace.learners.c45 import loo
+
+    actions = 40 if quick else 100
+    calls = _c45_real.capture(actions=actions)
+    rows = np.array([c[0].n_rows for c in calls])
+    before = _c45_real.earlier_loo()
+    best = _c45_real.compare(calls, before, loo, rounds=2 if quick else 3)
+    print(
+        f" real inputs: the {len(calls)} loo_proba calls of `ermtrace analyze` on the 4B8R"
+        f" log ({actions} actions, seed 5, four strategies; {rows.min()}-{rows.max()} rows,"
+        f" mean {rows.mean():.0f}); loo.py at {_c45_real.BEFORE_RECORDS[:8]} vs now,"
+        " CPU, best of interleaved rounds"
+    )
+    ratio = best["before"] / best["after"]
+    print(
+        f"   before {best['before']:.3f} s  now {best['after']:.3f} s  ratio {ratio:.2f}x"
+        "  (every output identical to the recorded one)"
+    )
+    print(json.dumps({"c45_loo_real": {"before": best["before"], "now": best["after"]}}))
+
+
+if __name__ == "__main__":  # ``python -m bench.bench_c45 --real [--quick]``: that part only
+    if "--real" in sys.argv:
+        warm_up()
+        real_inputs("--quick" in sys.argv)
+    else:
+        main("--quick" in sys.argv)
