@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib.util
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -70,7 +71,7 @@ def earlier_loo(rev: str = BEFORE_RECORDS) -> ModuleType:
     """``loo.py`` at git revision ``rev``, imported as its own module."""
     folder = REPO / "bench" / "results" / "loo_before"
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"loo_{rev[:12]}.py"
+    path = folder / f"loo_at_{rev[:12]}.py"
     text = subprocess.run(
         ["git", "-C", str(REPO), "show", f"{rev}:{LOO_PATH}"],
         check=True,
@@ -79,9 +80,14 @@ def earlier_loo(rev: str = BEFORE_RECORDS) -> ModuleType:
     ).stdout
     if not path.exists() or path.read_text() != text:
         path.write_text(text)
-    spec = importlib.util.spec_from_file_location(f"loo_{rev[:12]}", path)
+    name = path.stem
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
+    # numba's on-disk cache re-imports the module by name when it loads a kernel
+    sys.modules[name] = module
     spec.loader.exec_module(module)
     return module
 
