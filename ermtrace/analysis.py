@@ -123,6 +123,7 @@ def analyse(
     slices: Sequence[int] | None = None,
     every: bool = False,
     max_objects: int | None = MAX_OBJECTS,
+    search_progress: Callable[[int, int], None] | None = None,
 ) -> AnalysisResult:
     """Replay the LEARNING-LOOP over ``sets`` and score each slice per ``evaluation``.
 
@@ -131,7 +132,9 @@ def analyse(
     (:mod:`ermtrace.engine.scoring`): box average over static objects, else over all.
     ``progress(done, total)`` is called after each slice when ``n_jobs == 1`` (the
     slices are then replayed one by one, which gives the same results: they are
-    independent); with several workers, once at the end. ``gloo_folds``: ERM's GLOO
+    independent); with several workers, once at the end. ``search_progress(evaluated,
+    merges)`` follows ERM's pair search inside a slice (``n_jobs == 1`` only;
+    :data:`ermtrace.engine.erm.PROGRESS_EVERY`). ``gloo_folds``: ERM's GLOO
     by generalized K-fold CV seeded with ``seed`` (an approximation); None is exact
     leave-one-out. ``slices``: run the strategies only after these numbers of actions
     (each between 1 and the log's action steps) instead of every u actions; the
@@ -141,6 +144,7 @@ def analyse(
     enter the pair search (None: no limit).
     """
     from ermtrace.engine.loop import replay, slice_points
+    from ermtrace.engine.strategies import ERM
     from ermtrace.learners import make, make_for_engine
 
     if not len(sets) or sets.n_actions() == 0 or not any(len(s) for s in sets.sets):
@@ -171,69 +175,83 @@ def analyse(
     )
     if PAIR_SEARCH & set(names):
         check_pair_search(sets, n, max(points), max_objects)
-    done: list[Any] = []
+    entries: list[dict[str, Any]] = []
+    runs: list[dict[str, Any]] = []
+    scored, boxes = scored_objects(behaviours, sets.ids)
+    last = 0
+
+    def report(slices: Sequence[Any]) -> None:
+        # each slice becomes report data at once, so its record (every pair ERM
+        # evaluated) is not kept for the rest of the run
+        nonlocal scored, boxes, last
+        for sl in slices:
+            score = sl.prequential if prequential else sl.score
+            ca = None if score is None else score.ca
+            box = None if score is None else score.box_average
+            if score is not None:
+                scored, boxes = score.averaged_over, list(score.scored)
+            entries.append(
+                slice_entry(
+                    sl.strategy,
+                    sl.actions,
+                    sl.groups,
+                    sl.record,
+                    ca,
+                    box,
+                    behaviours if ground_truth else None,
+                    sets.ids,
+                )
+            )
+            runs.append(
+                {"repetition": repetition, "strategy": sl.strategy, "actions": sl.actions, "ca": box}
+            )
+            last = max(last, sl.actions)
+
     try:
-        if n_jobs == 1 and progress is not None:
+        if n_jobs == 1:
+            run: list[Any] = [
+                ERM(gloo_folds, seed, search_progress) if s == "ERM" else s for s in names
+            ]
             for k, a in enumerate(points, start=1):
-                done += replay(
+                report(
+                    replay(
+                        sets,
+                        estimator,
+                        run,
+                        u=u,
+                        n=n,
+                        test=test,
+                        n_jobs=1,
+                        actions=[a],
+                        seed=seed,
+                        keep_models=False,
+                        gloo_folds=gloo_folds,
+                    ).slices
+                )
+                if progress is not None:
+                    progress(k, len(points))
+        else:
+            report(
+                replay(
                     sets,
                     estimator,
                     names,
                     u=u,
                     n=n,
                     test=test,
-                    n_jobs=1,
-                    actions=[a],
+                    n_jobs=n_jobs,
+                    actions=points,
                     seed=seed,
                     keep_models=False,
                     gloo_folds=gloo_folds,
                 ).slices
-                progress(k, len(points))
-        else:
-            done = replay(
-                sets,
-                estimator,
-                names,
-                u=u,
-                n=n,
-                test=test,
-                n_jobs=n_jobs,
-                actions=points,
-                seed=seed,
-                keep_models=False,
-                gloo_folds=gloo_folds,
-            ).slices
+            )
             if progress is not None:
                 progress(len(points), len(points))
     except (InputError, AnalysisError):
         raise
     except ValueError as exc:
         raise AnalysisError(f"the analysis failed: {exc}") from exc
-    entries: list[dict[str, Any]] = []
-    runs: list[dict[str, Any]] = []
-    scored, boxes = scored_objects(behaviours, sets.ids)
-    for sl in done:
-        score = sl.prequential if prequential else sl.score
-        ca = None if score is None else score.ca
-        box = None if score is None else score.box_average
-        if score is not None:
-            scored, boxes = score.averaged_over, list(score.scored)
-        entries.append(
-            slice_entry(
-                sl.strategy,
-                sl.actions,
-                sl.groups,
-                sl.record,
-                ca,
-                box,
-                behaviours if ground_truth else None,
-                sets.ids,
-            )
-        )
-        runs.append(
-            {"repetition": repetition, "strategy": sl.strategy, "actions": sl.actions, "ca": box}
-        )
-    last = max(sl.actions for sl in done) if done else 0
     return AnalysisResult(entries, runs, names, sets.ids, scored, boxes, last, list(points), chosen)
 
 

@@ -18,9 +18,11 @@ fitted model per group.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from ermtrace.engine.gloo import KFoldCV
 from ermtrace.engine.pairs import Block, PairEstimate, PairEstimator
@@ -118,6 +120,12 @@ def canonical_groups(
     return [sorted(b.members, key=pos.__getitem__) for b in keyed], keyed
 
 
+SearchProgress = Callable[[int, int], None]
+"""``progress(pairs evaluated, merges made)`` during one ERM run."""
+PROGRESS_EVERY = 1000
+"""Pairs evaluated between two calls of a run's progress callback (and one per merge)."""
+
+
 def merge(
     sets: LearningSets,
     learner: Any,
@@ -125,8 +133,17 @@ def merge(
     cv: KFoldCV | None = None,
     cache: bool = True,
     fit_models: bool = True,
+    vectors: bool = True,
+    progress: SearchProgress | None = None,
 ) -> ERMResult:
-    """Run ERM on ``sets`` with base learner ``learner`` and threshold ``n``."""
+    """Run ERM on ``sets`` with base learner ``learner`` and threshold ``n``.
+
+    ``vectors=False`` keeps no error vectors in the record (each evaluation's ē's,
+    ER and p-values stay): a candidate keeps only its LOO(M), the merged object's LOO
+    should it be merged, until it is merged or dropped. Memory is then about one
+    vector per current candidate instead of nine per evaluated pair, and the record
+    (``to_dict()``) is the same. ``progress(evaluated, merges)`` is called every
+    :data:`PROGRESS_EVERY` pairs and after each merge."""
     est = PairEstimator(sets, learner, n=n, cv=cv, cache=cache)
     record = MergeRecord(
         objects=list(sets.ids),
@@ -137,26 +154,41 @@ def merge(
     current: list[Block] = [est.originals[o] for o in sets.ids]
     by_id = {b.id: b for b in current}
     cands: dict[tuple[str, str], PairEstimate] = {}
+    loo_m: dict[tuple[str, str], np.ndarray] = {}
+    """A candidate's LOO(M) when the evaluations keep no vectors."""
+
+    def judged(e: PairEstimate) -> None:
+        record.evaluations.append(e)
+        if e.passed:
+            cands[e.pair] = e
+            if not vectors:
+                loo_m[e.pair] = e.vectors[("M", "M")]
+        if not vectors:
+            e.vectors = {}
+        if progress is not None and len(record.evaluations) % PROGRESS_EVERY == 0:
+            progress(len(record.evaluations), len(record.merges))
+
     for x in range(len(current)):
         for z in range(x + 1, len(current)):
-            e = est.estimate(current[x], current[z])
-            record.evaluations.append(e)
-            if e.passed:
-                cands[e.pair] = e
+            judged(est.estimate(current[x], current[z]))
     while cands:
         best = select(list(cands.values()))
-        a, b = by_id[best.i], by_id[best.j]
-        m = est.merged(a, b, best.merged_id, loo=best.vectors[("M", "M")])
+        a, b = by_id.pop(best.i), by_id.pop(best.j)
+        loo = best.vectors[("M", "M")] if vectors else loo_m[best.pair]
+        m = est.merged(a, b, best.merged_id, loo=loo)
         record.merges.append(Merge(len(record.merges), best.pair, m.id, m.members, best))
         cands = {k: v for k, v in cands.items() if a.id not in k and b.id not in k}
+        if not vectors:
+            loo_m = {k: loo_m[k] for k in cands}
+        est.forget(a)
+        est.forget(b)
         current = [c for c in current if c is not a and c is not b]
         for k in current:
-            e = est.estimate(k, m)
-            record.evaluations.append(e)
-            if e.passed:
-                cands[e.pair] = e
+            judged(est.estimate(k, m))
         current.append(m)
         by_id[m.id] = m
+        if progress is not None:
+            progress(len(record.evaluations), len(record.merges))
     groups, ordered = canonical_groups(current, sets.ids)
     record.groups = groups
     record.group_ids = [b.id for b in ordered]
@@ -164,4 +196,14 @@ def merge(
     return ERMResult(record, models)
 
 
-__all__ = ["P_TIE", "ERMResult", "Merge", "MergeRecord", "canonical_groups", "merge", "select"]
+__all__ = [
+    "P_TIE",
+    "PROGRESS_EVERY",
+    "ERMResult",
+    "Merge",
+    "MergeRecord",
+    "SearchProgress",
+    "canonical_groups",
+    "merge",
+    "select",
+]

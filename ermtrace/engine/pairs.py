@@ -15,6 +15,9 @@ examples), everything follows from five pieces:
 error vector on each original object's examples (a merged set is a concatenation of
 original ones, so ``e(k, M(a,b)) = e(k, a) ++ e(k, b)``). Only ``LOO(M)`` is new
 for a pair, and it becomes the merged object's LOO if the pair is merged.
+:meth:`PairEstimator.forget` drops a merged-away object's error vectors (no later
+pair uses its model), so the cache holds about k x (objects) vectors, not one per
+object ever made.
 ``cache=False`` recomputes every piece for every pair (the generic path, for
 benchmarks); the numbers are the same.
 """
@@ -226,7 +229,8 @@ class PairEstimator:
                 self.rt.labels_of(s, self.encoded),
                 folds,
             )
-        self._cross: dict[tuple[str, str], np.ndarray] = {}
+        self._cross: dict[str, dict[str, np.ndarray]] = {}
+        """Block id -> original member id -> errors of the block's model on it."""
 
     # building blocks
     def merged(
@@ -271,16 +275,21 @@ class PairEstimator:
         """Errors of ``A(block)`` on ``target``'s examples (disjoint sets)."""
         if not self.cache:
             return self.rt.errors(self.model(block), target.Z, target.yi)
+        cache = self._cross.setdefault(block.id, {})
         parts = []
         for m in target.members:
-            key = (block.id, m)
-            e = self._cross.get(key)
+            e = cache.get(m)
             if e is None:
                 o = self.originals[m]
                 e = self.rt.errors(self.model(block), o.Z, o.yi)
-                self._cross[key] = e
+                cache[m] = e
             parts.append(e)
         return np.concatenate(parts) if len(parts) > 1 else parts[0]
+
+    def forget(self, block: Block) -> None:
+        """Drop ``block``'s cached error vectors (it was merged away: no pair uses its
+        model again). Its LOO and model go with the block itself."""
+        self._cross.pop(block.id, None)
 
     def vectors(self, a: Block, b: Block) -> tuple[dict[tuple[str, str], np.ndarray], np.ndarray]:
         """The nine vectors and LOO(M)."""

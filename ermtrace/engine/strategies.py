@@ -18,7 +18,7 @@ A new strategy::
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
 from typing import Any, Protocol, runtime_checkable
@@ -102,13 +102,21 @@ class Oracle:
 
 class ERM:
     """Error Reduction Merging (``ermtrace.engine.erm.merge``); ``gloo_folds`` selects the
-    K-fold approximation of GLOO (None: exact leave-one-out)."""
+    K-fold approximation of GLOO (None: exact leave-one-out). The record keeps no error
+    vectors (memory: one vector per candidate, not nine per pair evaluated);
+    ``progress(evaluated, merges)`` follows each run's pair search."""
 
     name = "ERM"
 
-    def __init__(self, gloo_folds: int | None = None, seed: int = 0) -> None:
+    def __init__(
+        self,
+        gloo_folds: int | None = None,
+        seed: int = 0,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> None:
         self.gloo_folds = gloo_folds
         self.seed = seed
+        self.progress = progress
 
     def cv(self) -> KFoldCV | None:
         return KFoldCV(self.gloo_folds, self.seed) if self.gloo_folds else None
@@ -116,7 +124,7 @@ class ERM:
     def group(self, sets: LearningSets, learner: Any, n: int) -> Grouping:
         from ermtrace.engine.erm import merge
 
-        result = merge(sets, learner, n=n, cv=self.cv())
+        result = merge(sets, learner, n=n, cv=self.cv(), vectors=False, progress=self.progress)
         rec = result.record
         return Grouping(rec.groups, rec.group_ids, record=rec, models=result.models)
 

@@ -128,6 +128,8 @@ def _get(obj: Any, *names: str, default: Any = None) -> Any:
 
 
 _ERROR_KEYS = [(a, b) for a in ("i", "j", "M") for b in ("i", "j", "M")]
+_ERROR_NAMES = {key: ",".join(key) for key in _ERROR_KEYS}
+"""One string per key, shared by every entry (a slice may hold 10^5 evaluations)."""
 
 
 def evaluation_entry(estimate: Any) -> dict[str, Any]:
@@ -138,10 +140,10 @@ def evaluation_entry(estimate: Any) -> dict[str, Any]:
         sizes = [_get(estimate, "n_i"), _get(estimate, "n_j")]
     means = _get(estimate, "e_bar", "means", "errors", "e", default={}) or {}
     errors: dict[str, float | None] = {}
-    for key in _ERROR_KEYS:
-        value = means.get(key, means.get(",".join(key))) if isinstance(means, Mapping) else None
+    for key, name in _ERROR_NAMES.items():
+        value = means.get(key, means.get(name)) if isinstance(means, Mapping) else None
         if value is not None:
-            errors[",".join(key)] = _number(value)
+            errors[name] = _number(value)
     return {
         "pair": [str(ids[0]), str(ids[1])],
         "sizes": [int(sizes[0]), int(sizes[1])],

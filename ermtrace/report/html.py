@@ -36,6 +36,9 @@ from ermtrace.report.curves import curves_from_records, strategy_sort_key
 
 #: Longest object name shown in full; longer ones are cut, with the whole name on hover.
 NAME_LIMIT = 48
+#: Rows of a slice's table of evaluated pairs on the page: a few hundred objects give
+#: 10^5 pairs per slice, too many for a browser; report.json keeps them all.
+PAIRS_SHOWN = 2000
 
 COLOURS = {
     "NoMerging": "#1f77b4",
@@ -442,6 +445,7 @@ def _environment() -> Environment:
         ),
     )
     env.filters.update(split_slices=lambda ss: [s for s in ss if s.get("split_record")])
+    env.globals.update(pairs_shown=PAIRS_SHOWN)
     env.globals.update(
         name_limit=NAME_LIMIT, tree_layout=tree_layout, split_tree_layout=split_tree_layout
     )

@@ -42,13 +42,38 @@ def dumps_json(data: Any) -> str:
     return json.dumps(_finite(data), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
 
 
+def write_json(path: Path, data: Any) -> None:
+    """Write :func:`dumps_json`'s text to ``path`` piece by piece: a report of 10^6
+    evaluated pairs is never one string (nor a list of its tens of millions of parts)."""
+    encoder = json.JSONEncoder(indent=2, ensure_ascii=False, allow_nan=False)
+    with path.open("w", encoding="utf-8") as f:
+        parts: list[str] = []
+        for part in encoder.iterencode(_finite(data)):
+            parts.append(part)
+            if len(parts) >= _WRITE_PARTS:
+                f.write("".join(parts))
+                parts.clear()
+        parts.append("\n")
+        f.write("".join(parts))
+
+
+_WRITE_PARTS = 1 << 16
+
+
 def _finite(value: Any) -> Any:
+    """``value`` with NaN/inf as None, mappings as dicts with str keys, tuples as lists;
+    a container that needs no change is returned as it is, not copied."""
     if isinstance(value, float):
         return value if math.isfinite(value) else None
     if isinstance(value, Mapping):
-        return {str(k): _finite(v) for k, v in value.items()}
+        out = {str(k): _finite(v) for k, v in value.items()}
+        same = type(value) is dict and all(
+            type(k) is str and out[k] is v for k, v in value.items()
+        )
+        return value if same else out
     if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
+        items = [_finite(v) for v in value]
+        return value if all(a is b for a, b in zip(items, value, strict=True)) else items
     return value
 
 
@@ -66,7 +91,7 @@ def write_report_folder(
     is false.
     """
     writers: dict[str, Callable[[Path], object]] = {
-        "report.json": lambda p: p.write_text(dumps_json(report), encoding="utf-8"),
+        "report.json": lambda p: write_json(p, report),
         "curves.csv": lambda p: curves.to_csv(p, index=False),
         "curves.parquet": lambda p: curves.to_parquet(p, index=False),
         "runs.csv": lambda p: runs.to_csv(p, index=False),
