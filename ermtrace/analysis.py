@@ -203,7 +203,12 @@ def analyse(
                 )
             )
             runs.append(
-                {"repetition": repetition, "strategy": sl.strategy, "actions": sl.actions, "ca": box}
+                {
+                    "repetition": repetition,
+                    "strategy": sl.strategy,
+                    "actions": sl.actions,
+                    "ca": box,
+                }
             )
             last = max(last, sl.actions)
 

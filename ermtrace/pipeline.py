@@ -252,6 +252,7 @@ def analyze(
     on_warning: Callable[[str], None] | None = None,
     strict: bool = False,
     max_objects: int | None = 200,  # ermtrace.analysis.MAX_OBJECTS (a test checks)
+    search_progress: Callable[[int, int], None] | None = None,
 ) -> Analysis:
     """Replay the LEARNING-LOOP over one log; what ``ermtrace analyze`` computes.
 
@@ -267,7 +268,9 @@ def analyze(
     - ``slices``: run the strategies only after these numbers of actions (e.g.
       ``[100, 500, 1000]``, each at most the log's action steps) instead of every u;
       recorded in the report (``parameters.slices``). None: every u actions.
-    - ``progress(done, total)`` is called after each slice.
+    - ``progress(done, total)`` is called after each slice; ``search_progress(evaluated,
+      merges)`` during ERM's pair search in a slice (every 1,000 pairs and each merge;
+      with ``jobs=1`` only).
     - ``on_warning(message)`` is called for each warning about the log (data lost to a
       cut-short file, gaps, objects dropped, ...; all are in the report too);
       ``strict``: a warning is an :class:`~ermtrace.errors.InputError` instead.
@@ -294,6 +297,7 @@ def analyze(
         on_warning=on_warning,
         strict=strict,
         max_objects=max_objects,
+        search_progress=search_progress,
     )
 
 
@@ -331,6 +335,7 @@ def _analyze_log(
     on_warning: Callable[[str], None] | None = None,
     strict: bool = False,
     max_objects: int | None = 200,  # ermtrace.analysis.MAX_OBJECTS (a test checks)
+    search_progress: Callable[[int, int], None] | None = None,
 ) -> Analysis:
     from ermtrace import analysis, evaluation
     from ermtrace.report.build import build_report, input_entry
@@ -378,6 +383,7 @@ def _analyze_log(
             slices=slices,
             every=command == "compare",
             max_objects=max_objects,
+            search_progress=search_progress,
         )
     except InputError as exc:
         if exc.path is not None:

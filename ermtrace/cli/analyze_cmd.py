@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -220,15 +221,12 @@ def _run_log_command(
         "max_objects": max_objects,
         "on_warning": None if quiet else lambda w: echo_warning(log, w),
     }
-    with _SliceProgress(not quiet) as progress:
+    with _SliceProgress(not quiet) as bar:
+        options.update(progress=bar.slices, search_progress=bar.search)
         if command == "analyze":
-            result = pipeline.analyze(
-                log, learner, u, n, strategy, map_file, test, progress=progress, **options
-            )
+            result = pipeline.analyze(log, learner, u, n, strategy, map_file, test, **options)
         else:
-            result = pipeline.compare(
-                log, learner, u, n, map_file, test, progress=progress, **options
-            )
+            result = pipeline.compare(log, learner, u, n, map_file, test, **options)
     result.write(out, force=force)
     report = result.report
     if not quiet:
@@ -372,16 +370,20 @@ def sweep(
 
 
 class _SliceProgress:
-    """A transient progress bar over the slices on a terminal's stderr (else nothing)."""
+    """A transient progress bar over the slices on a terminal's stderr, with the pair
+    search of the slice under way (ERM's pairs evaluated and merges made); elsewhere
+    nothing (``slices`` and ``search`` are then None)."""
 
     def __init__(self, enabled: bool) -> None:
         self.enabled = enabled
         self._bar: Any = None
         self._task: Any = None
+        self.slices: Callable[[int, int], None] | None = None
+        self.search: Callable[[int, int], None] | None = None
 
-    def __enter__(self) -> Any:
+    def __enter__(self) -> _SliceProgress:
         if not self.enabled:
-            return None
+            return self
         from rich.console import Console
         from rich.progress import (
             BarColumn,
@@ -393,21 +395,26 @@ class _SliceProgress:
 
         console = Console(stderr=True)
         if not console.is_terminal:  # logs and pipes get the summary only
-            return None
+            return self
         self._bar = Progress(
             TextColumn("slices"),
             BarColumn(),
             MofNCompleteColumn(),
             TimeElapsedColumn(),
+            TextColumn("{task.fields[search]}"),
             console=console,
             transient=True,
         )
         self._bar.start()
-        self._task = self._bar.add_task("replay", total=None)
-        return self.update
+        self._task = self._bar.add_task("replay", total=None, search="")
+        self.slices, self.search = self._slices, self._search
+        return self
 
-    def update(self, done: int, total: int) -> None:
-        self._bar.update(self._task, completed=done, total=total)
+    def _slices(self, done: int, total: int) -> None:
+        self._bar.update(self._task, completed=done, total=total, search="")
+
+    def _search(self, evaluated: int, merges: int) -> None:
+        self._bar.update(self._task, search=f"ERM: {evaluated:,} pairs, {merges:,} merges")
 
     def __exit__(self, *exc: object) -> None:
         if self._bar is not None:

@@ -111,6 +111,65 @@ def select(candidates: Sequence[PairEstimate]) -> PairEstimate:
     return min((c for c, k in pool if k[1] <= best_min + P_TIE), key=lambda c: c.members_key())
 
 
+class Candidates:
+    """The pairs that passed and hold no merged-away object, in the order they passed,
+    with their rank keys in arrays: :meth:`best` is :func:`select` over them, and
+    :meth:`drop` removes an object's pairs, each in a few numpy passes instead of a
+    Python loop over every candidate (10^4 of them per merge at a few hundred objects).
+    A candidate may carry its LOO(M) (``merge(vectors=False)``)."""
+
+    def __init__(self) -> None:
+        self.items: list[PairEstimate] = []
+        self.loo: list[np.ndarray | None] = []
+        self._number: dict[str, int] = {}
+        self._keys = np.empty((0, 2))  # max(p_i, p_j), min(p_i, p_j)
+        self._sides = np.empty((0, 2), dtype=np.int64)
+        self._alive = np.empty(0, dtype=np.bool_)
+        self._live = 0
+
+    def __len__(self) -> int:
+        return self._live
+
+    def add(self, e: PairEstimate, loo: np.ndarray | None = None) -> None:
+        k = len(self.items)
+        if k == len(self._alive):
+            grow = max(1024, k)
+            self._keys = np.concatenate([self._keys, np.empty((grow, 2))])
+            self._sides = np.concatenate([self._sides, np.empty((grow, 2), dtype=np.int64)])
+            self._alive = np.concatenate([self._alive, np.zeros(grow, dtype=np.bool_)])
+        self._keys[k] = e.rank_key()
+        self._sides[k] = (self._of(e.i), self._of(e.j))
+        self._alive[k] = True
+        self.items.append(e)
+        self.loo.append(loo)
+        self._live += 1
+
+    def _of(self, block_id: str) -> int:
+        return self._number.setdefault(block_id, len(self._number))
+
+    def best(self) -> int:
+        """The position of :func:`select`'s choice among the live candidates."""
+        live = np.flatnonzero(self._alive[: len(self.items)])
+        keys = self._keys[live]
+        if np.isnan(keys).any():  # NaN orders differently in numpy: the plain rule
+            choice = select([self.items[k] for k in live])
+            return int(next(k for k in live if self.items[k] is choice))
+        pool = live[keys[:, 0] <= keys[:, 0].min() + P_TIE]
+        lows = self._keys[pool, 1]
+        tied = pool[lows <= lows.min() + P_TIE]
+        return int(min(tied, key=lambda k: self.items[k].members_key()))
+
+    def drop(self, *block_ids: str) -> None:
+        """Drop every candidate holding one of these objects."""
+        n = len(self.items)
+        numbers = [self._number[b] for b in block_ids if b in self._number]
+        hit = np.isin(self._sides[:n], numbers).any(axis=1) & self._alive[:n]
+        for k in np.flatnonzero(hit):
+            self.loo[k] = None  # its LOO(M) is no longer needed
+        self._alive[:n] &= ~hit
+        self._live -= int(hit.sum())
+
+
 def canonical_groups(
     blocks: Sequence[Block], order: Sequence[str]
 ) -> tuple[list[list[str]], list[Block]]:
@@ -153,16 +212,12 @@ def merge(
     )
     current: list[Block] = [est.originals[o] for o in sets.ids]
     by_id = {b.id: b for b in current}
-    cands: dict[tuple[str, str], PairEstimate] = {}
-    loo_m: dict[tuple[str, str], np.ndarray] = {}
-    """A candidate's LOO(M) when the evaluations keep no vectors."""
+    cands = Candidates()
 
     def judged(e: PairEstimate) -> None:
         record.evaluations.append(e)
         if e.passed:
-            cands[e.pair] = e
-            if not vectors:
-                loo_m[e.pair] = e.vectors[("M", "M")]
+            cands.add(e, None if vectors else e.vectors[("M", "M")])
         if not vectors:
             e.vectors = {}
         if progress is not None and len(record.evaluations) % PROGRESS_EVERY == 0:
@@ -172,19 +227,17 @@ def merge(
         for z in range(x + 1, len(current)):
             judged(est.estimate(current[x], current[z]))
     while cands:
-        best = select(list(cands.values()))
+        k = cands.best()
+        best, loo = cands.items[k], cands.loo[k]
         a, b = by_id.pop(best.i), by_id.pop(best.j)
-        loo = best.vectors[("M", "M")] if vectors else loo_m[best.pair]
-        m = est.merged(a, b, best.merged_id, loo=loo)
+        m = est.merged(a, b, best.merged_id, loo=best.vectors[("M", "M")] if vectors else loo)
         record.merges.append(Merge(len(record.merges), best.pair, m.id, m.members, best))
-        cands = {k: v for k, v in cands.items() if a.id not in k and b.id not in k}
-        if not vectors:
-            loo_m = {k: loo_m[k] for k in cands}
+        cands.drop(a.id, b.id)
         est.forget(a)
         est.forget(b)
         current = [c for c in current if c is not a and c is not b]
-        for k in current:
-            judged(est.estimate(k, m))
+        for c in current:
+            judged(est.estimate(c, m))
         current.append(m)
         by_id[m.id] = m
         if progress is not None:
@@ -197,8 +250,9 @@ def merge(
 
 
 __all__ = [
-    "P_TIE",
     "PROGRESS_EVERY",
+    "P_TIE",
+    "Candidates",
     "ERMResult",
     "Merge",
     "MergeRecord",

@@ -67,9 +67,7 @@ def _finite(value: Any) -> Any:
         return value if math.isfinite(value) else None
     if isinstance(value, Mapping):
         out = {str(k): _finite(v) for k, v in value.items()}
-        same = type(value) is dict and all(
-            type(k) is str and out[k] is v for k, v in value.items()
-        )
+        same = type(value) is dict and all(type(k) is str and out[k] is v for k, v in value.items())
         return value if same else out
     if isinstance(value, list | tuple):
         items = [_finite(v) for v in value]

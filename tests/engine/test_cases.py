@@ -207,6 +207,47 @@ def test_tie_rule_prefers_smaller_min_p_then_member_ids():
     assert select([b, d]) is d  # tied within 1e-12; [[a,b],[q]] < [[u],[v]]
 
 
+def test_candidates_choose_and_drop_as_select_does():
+    """erm.Candidates (merge's arrays of rank keys) picks select's pair among the live
+    candidates, ties and near-ties included, and drops an object's pairs."""
+    from ermtrace.engine.erm import Candidates, select
+    from ermtrace.engine.pairs import PairEstimate
+
+    def choose(live: list[PairEstimate], cands: Candidates) -> PairEstimate | str:
+        try:
+            picked = select(live)
+        except ValueError:  # select's answer when NaN is the smallest key
+            with pytest.raises(ValueError):
+                cands.best()
+            return "raised"
+        assert cands.items[cands.best()] is picked
+        return picked
+
+    rng = np.random.default_rng(0)
+    names = [f"o{k}" for k in range(12)]
+    # near-ties (1e-13) on either key, a gap just over the tolerance (1e-11), NaN
+    ps = [0.05, 0.05 + 1e-13, 0.05 + 1e-11, 0.1, 0.1 + 1e-13, 0.2]
+    outcomes = []
+    for trial in range(200):
+        cands = Candidates()
+        live: list[PairEstimate] = []
+        for _ in range(int(rng.integers(1, 40))):
+            i, j = rng.choice(names, 2, replace=False)
+            p = rng.choice(ps + ([float("nan")] if trial % 4 == 0 else []), 2)
+            e = PairEstimate(i, j, (i,), (j,), 5, 5, p_i=p[0], p_j=p[1], passed=True)
+            cands.add(e)
+            live.append(e)
+        while live:
+            assert len(cands) == len(live)
+            best = choose(live, cands)
+            outcomes.append(best)
+            if isinstance(best, str):
+                break
+            cands.drop(best.i, best.j)
+            live = [e for e in live if not {best.i, best.j} & {e.i, e.j}]
+    assert "raised" in outcomes and len(outcomes) > 500
+
+
 def test_objects_that_appear_late_in_a_trace():
     rows = []
     for t in range(21):

@@ -1,5 +1,7 @@
-"""Scale guards of ERM's pair search: objects below n never reach an estimation, and a
-search over more than ``max_objects`` objects is refused before it starts."""
+"""Scale guards of ERM's pair search: objects below n never reach an estimation, a
+search over more than ``max_objects`` objects is refused before it starts, the
+memory-bounded search (no error vectors kept) decides as the literal one, and a long
+search reports its progress."""
 
 from __future__ import annotations
 
@@ -42,6 +44,39 @@ def test_objects_below_n_never_reach_an_estimation(monkeypatch: pytest.MonkeyPat
     with_few = [e for e in record.evaluations if {e.i, e.j} & set(few)]
     assert with_few and all(e.failed == FAILED_MIN_EXAMPLES and not e.errors for e in with_few)
     assert all([o] in record.groups for o in few)
+
+
+def test_memory_bounded_search_gives_the_literal_record() -> None:
+    cut = _sets(30, 10).upto(10)
+    nbc = make("nbc")
+    literal = erm.merge(cut, nbc, cache=False, fit_models=False).record
+    full = erm.merge(cut, nbc, fit_models=False).record
+    bounded = erm.merge(cut, nbc, fit_models=False, vectors=False).record
+    assert len(bounded.merges) > 3 and len(bounded.evaluations) > 435
+    assert bounded.to_dict() == literal.to_dict() == full.to_dict()
+    assert all(e.vectors == {} for e in bounded.evaluations)
+    assert all(e.errors for e in bounded.evaluations if e.failed != FAILED_MIN_EXAMPLES)
+
+
+def test_search_progress_fires(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    cut = _sets(30, 10).upto(10)
+    calls: list[tuple[int, int]] = []
+    monkeypatch.setattr(erm, "PROGRESS_EVERY", 100)
+    record = erm.merge(
+        cut, make("nbc"), fit_models=False, vectors=False, progress=lambda *a: calls.append(a)
+    ).record
+    every = [c for c in calls if c[0] % 100 == 0]
+    assert [c[0] for c in every[:4]] == [100, 200, 300, 400]  # before the first merge
+    merges = sorted({m for _, m in calls if m})
+    assert merges == list(range(1, len(record.merges) + 1))
+    assert calls[-1] == (len(record.evaluations), len(record.merges))
+    # through the pipeline (what the CLI's progress bar shows), one slice at a time
+    log = write_csv(tmp_path / "many.csv", objects=30, actions=10)
+    seen: list[tuple[int, int]] = []
+    pipeline.analyze(
+        log, "nbc", strategies=["ERM"], slices=[10], search_progress=lambda *a: seen.append(a)
+    )
+    assert seen and seen[-1][1] > 0
 
 
 def test_pair_search_over_too_many_objects_is_refused() -> None:

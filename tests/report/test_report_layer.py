@@ -141,6 +141,29 @@ def test_json_is_strict() -> None:
     assert json.loads(text) == {"a": None, "b": [None, 1.0]}
 
 
+def test_json_written_in_pieces_is_the_same_text(tmp_path: Path) -> None:
+    report = sample_report(repetitions=3)
+    data = {**report, "odd": {1: (float("-inf"), np.float64(0.5)), "t": ("a", [float("nan")])}}
+    path = tmp_path / "r.json"
+    writer.write_json(path, data)
+    assert path.read_text(encoding="utf-8") == writer.dumps_json(data)
+    # only what changes is copied: a finite report passes through as it is
+    assert writer._finite(report["slices"]) is report["slices"]
+
+
+def test_page_shows_the_first_pairs_of_a_big_slice() -> None:
+    report = sample_report()
+    record = next(s["merge_record"] for s in report["slices"] if s["merge_record"])
+    evaluation = record["evaluations"][0]
+    record["evaluations"] = [evaluation] * (html.PAIRS_SHOWN + 5)
+    page = html.render_html(report)
+    total = html.PAIRS_SHOWN + 5
+    assert f"The first {html.PAIRS_SHOWN} of {total} evaluated pairs" in page
+    assert f"({total} pairs evaluated" in page  # the summary counts them all
+    table = page.split("class='pairs-table'")[1].split("</table>")[0]
+    assert table.count("<tr>") == html.PAIRS_SHOWN + 1  # and the header row
+
+
 def test_templates_escape_everything_they_are_given() -> None:
     """Autoescaping is on for every template, and no template opts out with |safe."""
     from importlib.resources import files
