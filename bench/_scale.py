@@ -60,3 +60,114 @@ def write_csv(path: Path, objects: int = 300, actions: int = 100, seed: int = 0)
     """The table as an observations CSV log ``ermtrace analyze`` reads."""
     observations(objects, actions, seed).to_csv(path, index=False)
     return path
+
+
+def _peak_rss_mb() -> float:
+    """This process's peak resident memory so far (Linux: ru_maxrss in KiB)."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _cpu_s() -> float:
+    import resource
+
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
+def search_cost(objects: int, actions: int, method: str, upto: int = 5) -> dict[str, object]:
+    """One ERM run with nbc on the slice at ``upto`` actions of the ``objects`` x
+    ``actions`` table: ``method`` "engine" is the search an analysis runs (per-object
+    caching, no error vectors kept), "literal" the literal pair loop (``cache=False``:
+    every pair recomputes both objects' LOO and models, vectors kept). Its wall and CPU
+    time, pairs, merges, a digest of the record (to check that both decide alike) and the process's
+    memory before and at its peak. Meant for a fresh process (``python -m bench._scale
+    search K ACTIONS METHOD``), so that the peak is this run's."""
+    import hashlib
+    import json
+    import time
+
+    from ermtrace.engine import erm
+    from ermtrace.learners import make
+    from ermtrace.learningsets import LearningSets
+
+    sets = LearningSets.from_observations(observations(objects, actions).drop(columns="behaviour"))
+    sets.encode()
+    nbc = make("nbc")
+    erm.merge(sets.upto(5).subset(list(sets.ids)[:4]), nbc)  # first use (numba's cache)
+    cut = sets.upto(upto)
+    base = _peak_rss_mb()
+    cpu, start = _cpu_s(), time.perf_counter()
+    if method == "literal":
+        record = erm.merge(cut, nbc, cache=False, fit_models=False).record
+    else:
+        record = erm.merge(cut, nbc, fit_models=False, vectors=False).record
+    seconds, cpu = time.perf_counter() - start, _cpu_s() - cpu
+    text = json.dumps(record.to_dict(), sort_keys=True, allow_nan=True)
+    return {
+        "seconds": seconds,
+        "cpu_s": cpu,
+        "pairs": len(record.evaluations),
+        "merges": len(record.merges),
+        "digest": hashlib.sha256(text.encode()).hexdigest(),
+        "base_rss_mb": base,
+        "peak_rss_mb": _peak_rss_mb(),
+    }
+
+
+def analysis_cost(log: Path, out: Path, n: int = 5) -> dict[str, object]:
+    """One whole ``ermtrace analyze`` of ``log`` with nbc (``pipeline.analyze``, every
+    slice, the paper's four strategies, the report written to ``out``), no object limit:
+    per slice its wall time (all strategies, ERM's pair search most of it), objects in
+    the pair search, pairs evaluated and merges; in total wall and CPU time and the
+    process's peak memory. Meant for a fresh process (``python -m bench._scale analysis
+    LOG OUT``), so that the peak is this analysis's."""
+    import time
+
+    from ermtrace import pipeline
+    from ermtrace.learningsets import LearningSets
+
+    cpu, start = _cpu_s(), time.perf_counter()
+    marks: list[float] = []
+    result = pipeline.analyze(
+        log, "nbc", n=n, max_objects=None, progress=lambda *_: marks.append(time.perf_counter())
+    )
+    analysed = time.perf_counter()
+    result.write(out, force=True)
+    written = time.perf_counter()
+    sets = LearningSets.from_observations(pd.read_csv(log).drop(columns="behaviour"))
+    slices = []
+    for k, s in enumerate(s for s in result.report["slices"] if s["strategy"] == "ERM"):
+        record = s["merge_record"]
+        searched = sum(v >= n for v in sets.upto(s["actions"]).sizes().values())
+        slices.append(
+            {
+                "actions": s["actions"],
+                "objects": searched,
+                "pairs": len(record["evaluations"]),
+                "merges": len(record["merges"]),
+                "seconds": marks[k] - (marks[k - 1] if k else start),
+            }
+        )
+    return {
+        "slices": slices,
+        "analysis_s": analysed - start,
+        "write_s": written - analysed,
+        "wall_s": written - start,
+        "cpu_s": _cpu_s() - cpu,
+        "peak_rss_mb": _peak_rss_mb(),
+        "report_json_bytes": (out / "report.json").stat().st_size,
+    }
+
+
+if __name__ == "__main__":
+    import json
+    import sys
+
+    what, *args = sys.argv[1:]
+    if what == "search":
+        cost = search_cost(int(args[0]), int(args[1]), args[2])
+    else:
+        cost = analysis_cost(Path(args[0]), Path(args[1]))
+    print(json.dumps(cost))

@@ -1,60 +1,101 @@
-"""ERM's pair search at scale: 300 objects x 100 actions (``bench/_scale.py``; ``--quick``:
-100 objects), exact GLOO, nbc.
+"""ERM's pair search at k objects (``bench/_scale.py``'s logs: k objects x 100 actions,
+seed 0; ``--quick``: k = 50, 100 x 30 actions), exact GLOO, nbc. Every measurement runs
+in a fresh process, so that its peak memory (RSS) is its own.
 
-Times ERM on the first slice (u = 5 actions: 5 examples per object, every object in
-the pair search) with the engine's per-object caching against the literal pair loop
-(``cache=False``: every pair recomputes both objects' LOO and models) -> ratio, same
-record asserted; then the cached search at 10 actions, to show how the cost grows with
-the examples per object. Prints pairs evaluated and merges. A whole 20-slice analysis at
-this size is far longer (docs/engine.md, "Cost of the pair search"); ``ermtrace analyze``
-refuses it unless ``--max-objects`` allows it.
+1. The first slice (5 actions: 5 examples per object, every object in the pair search)
+   at k = 50, 100, 200, 300: the literal pair loop (``erm.merge(cache=False)``: every
+   pair recomputes both objects' LOO and models; the baseline, measured in this run)
+   against the engine's search as an analysis runs it (per-object caching, numpy
+   candidates, no error vectors kept) -> wall and CPU time, peak RSS, ratio; same record
+   asserted. On a shared machine the CPU ratio is the steadier one.
+2. The whole analysis at each k (``pipeline.analyze`` as ``ermtrace analyze -l nbc
+   --max-objects K``: every slice of u = 5, the paper's four strategies, report
+   written): wall and CPU time, peak RSS, pairs evaluated, and CPU time against the
+   smallest k's; then the largest k slice by slice (objects in the search, pairs, merges, time).
 
 Run: ``.venv/bin/python -m bench scale [--quick]``.
 """
 
 from __future__ import annotations
 
-import time
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+
+def _child(*args: str) -> dict[str, Any]:
+    """``python -m bench._scale ARGS`` in a fresh process; its JSON answer."""
+    done = subprocess.run(
+        [sys.executable, "-m", "bench._scale", *args], capture_output=True, text=True
+    )
+    if done.returncode:
+        raise RuntimeError(f"bench._scale {' '.join(args)} failed:\n{done.stderr}")
+    answer: dict[str, Any] = json.loads(done.stdout.splitlines()[-1])
+    return answer
 
 
 def main(quick: bool = False) -> None:
-    from bench._scale import observations
-    from ermtrace.engine import erm
-    from ermtrace.learners import make
-    from ermtrace.learningsets import LearningSets
+    ks, actions = ((50, 100), 30) if quick else ((50, 100, 200, 300), 100)
+    print(f"logs: k objects x {actions} actions (bench/_scale.py, seed 0), nbc, exact GLOO")
+    search_table(ks, actions)
+    analysis_table(ks, actions)
 
-    k = 100 if quick else 300
-    sets = LearningSets.from_observations(observations(k, 100).drop(columns="behaviour"))
-    nbc = make("nbc")
-    sets.encode()
-    erm.merge(sets.upto(5).subset(list(sets.ids)[:4]), nbc)  # first use (numba's cache)
-    print(f"problem: {k} objects x 100 actions (bench/_scale.py, seed 0), nbc, exact GLOO")
-    cut = sets.upto(5)
-    start = time.perf_counter()
-    literal = erm.merge(cut, nbc, cache=False, fit_models=False)
-    t_lit = time.perf_counter() - start
-    start = time.perf_counter()
-    cached = erm.merge(cut, nbc, fit_models=False)
-    t_cached = time.perf_counter() - start
-    assert literal.record.to_dict() == cached.record.to_dict(), "the two searches differ"
-    rec = cached.record
+
+def search_table(ks: tuple[int, ...], actions: int) -> None:
+    """Part 1: the first slice's search, literal against the engine's, at each k."""
+    print("1. first slice (5 actions), one ERM run: literal pair loop vs the engine's search")
     print(
-        f"slice at 5 actions: literal pair loop {t_lit:7.2f} s, cached search {t_cached:7.2f} s, "
-        f"ratio {t_lit / t_cached:4.1f}x ({len(rec.evaluations):,} pairs evaluated, "
-        f"{len(rec.merges)} merges, identical records)",
-        flush=True,
+        "     k    pairs  merges  literal s (CPU)  engine s (CPU)  ratio (CPU)  "
+        "literal RSS MB  engine RSS MB"
     )
-    start = time.perf_counter()
-    rec10 = erm.merge(sets.upto(10), nbc, fit_models=False).record
-    t10 = time.perf_counter() - start
+    for k in ks:
+        lit = _child("search", str(k), str(actions), "literal")
+        eng = _child("search", str(k), str(actions), "engine")
+        assert lit["digest"] == eng["digest"], f"k = {k}: the two searches differ"
+        print(
+            f"  {k:4d}  {eng['pairs']:7,d}  {eng['merges']:6d}  "
+            f"{lit['seconds']:7.1f} ({lit['cpu_s']:5.1f})  {eng['seconds']:6.1f} ({eng['cpu_s']:5.1f})  "
+            f"{lit['seconds'] / eng['seconds']:4.1f}x ({lit['cpu_s'] / eng['cpu_s']:3.1f}x)  "
+            f"{lit['peak_rss_mb']:14.0f}  {eng['peak_rss_mb']:13.0f}",
+            flush=True,
+        )
+    print(f"   (identical records; RSS after imports and the log: {eng['base_rss_mb']:.0f} MB)")
+
+
+def analysis_table(ks: tuple[int, ...], actions: int) -> None:
+    """Part 2: the whole analysis at each k, and the largest k slice by slice."""
+    from bench._scale import write_csv
+
     print(
-        f"slice at 10 actions: cached search {t10:7.2f} s ({len(rec10.evaluations):,} pairs, "
-        f"{len(rec10.merges)} merges), {t10 / t_cached:4.1f}x the 5-action slice",
-        flush=True,
+        "2. whole analysis (pipeline.analyze, every 5 actions, NoMerging/MergeAll/Oracle/ERM, "
+        "report written)"
     )
+    print("     k  slices      pairs  wall s  CPU s  peak RSS MB  report.json MB  CPU vs first k")
+    costs: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in ks:
+            log = write_csv(Path(tmp) / f"scale{k}.csv", k, actions)
+            cost = _child("analysis", str(log), str(Path(tmp) / f"report{k}"))
+            costs.append(cost)
+            pairs = sum(s["pairs"] for s in cost["slices"])
+            print(
+                f"  {k:4d}  {len(cost['slices']):6d}  {pairs:9,d}  {cost['wall_s']:6.0f}  "
+                f"{cost['cpu_s']:5.0f}  {cost['peak_rss_mb']:11.0f}  "
+                f"{cost['report_json_bytes'] / 1e6:14.0f}  "
+                f"{cost['cpu_s'] / costs[0]['cpu_s']:13.1f}x",
+                flush=True,
+            )
+    print(f"   k = {ks[-1]} by slice:")
+    print("     actions  objects    pairs  merges  slice s  us/pair")
+    for s in costs[-1]["slices"]:
+        print(
+            f"     {s['actions']:7d}  {s['objects']:7d}  {s['pairs']:7,d}  {s['merges']:6d}  "
+            f"{s['seconds']:7.1f}  {s['seconds'] / s['pairs'] * 1e6:7.0f}"
+        )
 
 
 if __name__ == "__main__":
-    import sys
-
     main(quick="--quick" in sys.argv)
