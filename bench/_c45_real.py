@@ -34,14 +34,14 @@ Call = tuple[Any, bool, np.ndarray]
 def capture(actions: int = 100, seed: int = 5) -> list[Call]:
     """Every c45 ``loo_proba`` call of ``ermtrace analyze`` on a 4B8R log: (problem,
     fixed_classes, output)."""
-    import ermtrace.learners.c45.estimator as estimator
+    import ermtrace.learners.c45.core as core  # the engine fits C45ClassifierCore
     from ermtrace.cli.main import main as ermtrace_main
     from simgen.run import simulate
     from simgen.scenarios import builtin
     from simgen.writers import write
 
     calls: list[Call] = []
-    original = estimator.loo_proba
+    original = core.loo_proba
 
     def record(prob: Any, fixed_classes: bool = True) -> np.ndarray:
         out = original(prob, fixed_classes)
@@ -52,7 +52,7 @@ def capture(actions: int = 100, seed: int = 5) -> list[Call]:
         log = write(
             simulate(builtin("4B8R"), actions=actions, seed=seed), Path(tmp) / "r.mcap", "mcap"
         )
-        estimator.loo_proba = record
+        core.loo_proba = record
         try:
             args = ["analyze", str(log), "--learner", "c45", "--out", f"{tmp}/out"]
             for strategy in ("NoMerging", "MergeAll", "Oracle", "ERM"):
@@ -63,7 +63,7 @@ def capture(actions: int = 100, seed: int = 5) -> list[Call]:
                 if stop.code:
                     raise
         finally:
-            estimator.loo_proba = original
+            core.loo_proba = original
     return calls
 
 

@@ -154,8 +154,8 @@ def analyse(
     behaviours = sets.behaviours()
     ground_truth = all(behaviours.get(o) for o in sets.ids)
     names = applicable_strategies(strategies, ground_truth, every)
-    # Encodable sets take the encoded path only, where nbc's scikit-learn-free form
-    # computes what the estimator does (and a run never imports scikit-learn for it).
+    # Encodable sets take the encoded path only, where nbc's and c45's scikit-learn-free
+    # forms compute what the estimators do (and a run never imports scikit-learn for it).
     build = make_for_engine if sets.encodable() else make
     try:
         estimator = build(learner, **dict(learner_params))

@@ -45,8 +45,8 @@ import pandas as pd
 from ermtrace.learners.encoded import EncodedData, supports_encoded
 
 # scikit-learn and the adapter are imported only for learners that need them: an
-# analysis with nbc fits LoessNaiveBayesCore and never pays scikit-learn's import
-# (most of a second; docs/performance.md).
+# analysis with nbc or c45 fits LoessNaiveBayesCore or C45ClassifierCore and never
+# pays scikit-learn's import (most of a second; docs/performance.md).
 _ADAPTER = "ermtrace.learners.sklearn_adapter"
 
 TOLERANCE = 1e-9
@@ -137,7 +137,8 @@ def _fresh_copier(estimator: Any) -> Any:
     a small fit), for the engine's thousands of fits. Only for estimators whose
     parameters are plain values (clone deep-copies those: the same values) and
     that keep scikit-learn's own cloning, or for learners outside scikit-learn with its
-    ``get_params`` (``LoessNaiveBayesCore``; ``clone`` does the same for them); None
+    ``get_params`` (``LoessNaiveBayesCore``, ``C45ClassifierCore``; ``clone`` does the
+    same for them); None
     otherwise (use ``clone``)."""
     own = getattr(type(estimator), "__sklearn_clone__", None)
     if own is not None:

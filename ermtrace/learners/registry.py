@@ -41,6 +41,7 @@ SKLEARN_PREFIX = "sklearn:"
 #: returns: a class with the same parameters, encoded path and numbers that does not
 #: import scikit-learn (importing it costs most of a second of start-up).
 ENGINE_LEARNERS: dict[str, tuple[str, str]] = {
+    "c45": ("ermtrace.learners.c45.core", "C45ClassifierCore"),
     "nbc": ("ermtrace.learners.nbc_core", "LoessNaiveBayesCore"),
 }
 

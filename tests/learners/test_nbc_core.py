@@ -31,7 +31,7 @@ def test_engine_learner_is_the_core_with_the_same_parameters() -> None:
     assert type(core) is LoessNaiveBayesCore and isinstance(est, LoessNaiveBayesCore)
     assert core.get_params() == est.get_params()
     assert LoessNaiveBayesCore._get_param_names() == LoessNaiveBayes._get_param_names()
-    assert type(make_for_engine("c45")) is type(make("c45"))
+    assert type(make_for_engine("svm")) is type(make("svm"))
 
 
 def test_engine_learner_refuses_what_make_refuses() -> None:

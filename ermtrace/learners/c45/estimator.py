@@ -2,7 +2,9 @@
 
 The public methods take DataFrames (or numeric arrays), validate them once and call
 the encoded path (``fit_encoded`` / ``predict_proba_encoded`` / ``loo_proba_encoded``,
-the contract of ``ermtrace.learners.encoded``), which works on arrays only.
+the contract of ``ermtrace.learners.encoded``), which works on arrays only. That path
+and the parameters live in :mod:`ermtrace.learners.c45.core`, which does not import
+scikit-learn: the engine fits the core itself.
 """
 
 from __future__ import annotations
@@ -19,21 +21,9 @@ from sklearn.utils.validation import check_is_fitted, column_or_1d, validate_dat
 
 from ermtrace.learners._tabular import Column, Schema, encode_labels
 from ermtrace.learners.c45 import render
+from ermtrace.learners.c45.core import C45ClassifierCore
 from ermtrace.learners.c45.loo import loo_proba
-from ermtrace.learners.c45.stats import java_float
-from ermtrace.learners.c45.tree import Problem, Tree, fit_tree
-from ermtrace.learners.encoded import EncodedData, place_on_classes
-
-
-def attribute_matrix(data: EncodedData) -> np.ndarray:
-    """``data`` as one row per attribute in schema order (nominal codes as floats)."""
-    schema = data.schema
-    mat = np.empty((len(schema.columns), len(data)), dtype=np.float64)
-    if schema.continuous:
-        mat[schema.continuous] = data.continuous.T
-    if schema.nominal:
-        mat[schema.nominal] = data.nominal.T
-    return mat
+from ermtrace.learners.encoded import EncodedData
 
 
 def _frame_arrays(X: pd.DataFrame, columns: list[Column]) -> EncodedData | None:
@@ -103,8 +93,11 @@ def _labels(y: Any, n: int) -> tuple[np.ndarray, np.ndarray, bool]:
     return classes, codes, False
 
 
-class C45Classifier(ClassifierMixin, BaseEstimator):
+class C45Classifier(ClassifierMixin, BaseEstimator, C45ClassifierCore):
     """C4.5 decision tree, exactly as Weka's J48 builds and applies it.
+
+    A scikit-learn classifier: :class:`~ermtrace.learners.c45.core.C45ClassifierCore`
+    (the parameters and the encoded path) with validation and the DataFrame API.
 
     Gain ratio with the average-gain restriction, numeric cuts with Release 8's MDL
     correction and thresholds at training values, multiway nominal splits, at least
@@ -169,61 +162,6 @@ class C45Classifier(ClassifierMixin, BaseEstimator):
             return fast if fast is not None else EncodedData.from_frame(X, self.schema_)
         X = validate_data(self, X, dtype=np.float64, reset=False)
         return EncodedData.from_frame(X, self.schema_)
-
-    def _settings(self) -> tuple[int, float, bool, bool]:
-        return (
-            int(self.min_objects),
-            java_float(self.confidence),
-            bool(self.subtree_raising),
-            bool(self.collapse),
-        )
-
-    def _problem(self, data: EncodedData, codes: np.ndarray, n_classes: int) -> Problem:
-        min_obj, cf, raising, collapse = self._settings()
-        schema = data.schema
-        return Problem(
-            mat=attribute_matrix(data),
-            nominal=np.asarray([c.kind == "nominal" for c in schema.columns], dtype=np.bool_),
-            n_values=np.asarray([len(c.values) for c in schema.columns], dtype=np.int64),
-            y=np.ascontiguousarray(codes, dtype=np.int64),
-            n_classes=n_classes,
-            min_obj=min_obj,
-            cf=cf,
-            raising=raising,
-            do_collapse=collapse,
-        )
-
-    def _fit_codes(self, data: EncodedData, codes: np.ndarray, n_classes: int) -> None:
-        """Grow, collapse and prune on arrays (class codes over ``n_classes`` classes)."""
-        self.schema_ = data.schema
-        self.n_features_in_ = len(data.schema.columns)
-        self.tree_: Tree = fit_tree(self._problem(data, codes, n_classes))
-        self.n_leaves_ = self.tree_.n_leaves
-        self.tree_size_ = self.tree_.size
-
-    # -- the encoded path (ermtrace.learners.encoded) -------------------------------
-
-    def fit_encoded(self, data: EncodedData, y: np.ndarray, n_classes: int) -> Self:
-        """Fit on arrays; class codes ``y`` over ``n_classes`` problem classes (the tree
-        knows only the classes present, as a fit on ``classes[y]`` would)."""
-        present, codes = np.unique(y, return_inverse=True)
-        self._fit_codes(data, codes.ravel(), len(present))
-        self.classes_ = present
-        self.class_codes_ = present
-        self.n_codes_ = int(n_classes)
-        return self
-
-    def predict_proba_encoded(self, data: EncodedData) -> np.ndarray:
-        """Leaf distributions of the rows of ``data``, columns on all ``n_codes_`` codes."""
-        proba = self.tree_.predict(attribute_matrix(data))
-        return place_on_classes(proba, self.class_codes_, self.n_codes_)
-
-    def loo_proba_encoded(self, data: EncodedData, y: np.ndarray, n_classes: int) -> np.ndarray:
-        """Exact leave-one-out on arrays, columns on all ``n_classes`` codes (a class a
-        fold lacks, or ``y`` lacks, gets 0)."""
-        present, codes = np.unique(y, return_inverse=True)
-        prob = self._problem(data, codes.ravel(), len(present))
-        return place_on_classes(loo_proba(prob, fixed_classes=False), present, int(n_classes))
 
     # -- the public API -------------------------------------------------------------
 

@@ -1,0 +1,123 @@
+"""C4.5's parameters and encoded path without scikit-learn: what the engine fits for c45.
+
+:class:`C45ClassifierCore` holds c45's parameters and the encoded path (fit,
+prediction and leave-one-out on :class:`~ermtrace.learners.encoded.EncodedData`, no
+validation; the contract of :mod:`ermtrace.learners.encoded`).
+:class:`~ermtrace.learners.c45.estimator.C45Classifier` is this class plus
+scikit-learn's estimator API (validation, DataFrames, ``get_params``...); the engine
+fits the core itself, so an analysis with c45 does not import scikit-learn, whose
+import (with the scipy.stats, joblib and sparse-matrix modules it pulls in) costs most
+of a second of the command's start-up (docs/performance.md). Both run the same
+methods, so their numbers are the same.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Self
+
+import numpy as np
+
+from ermtrace.learners.c45.loo import loo_proba
+from ermtrace.learners.c45.stats import java_float
+from ermtrace.learners.c45.tree import Problem, Tree, fit_tree
+from ermtrace.learners.encoded import EncodedData, place_on_classes
+
+
+def attribute_matrix(data: EncodedData) -> np.ndarray:
+    """``data`` as one row per attribute in schema order (nominal codes as floats)."""
+    schema = data.schema
+    mat = np.empty((len(schema.columns), len(data)), dtype=np.float64)
+    if schema.continuous:
+        mat[schema.continuous] = data.continuous.T
+    if schema.nominal:
+        mat[schema.nominal] = data.nominal.T
+    return mat
+
+
+class C45ClassifierCore:
+    """c45's parameters and encoded path (the engine's learner for ``c45``).
+
+    Parameters and fitted state as :class:`~ermtrace.learners.c45.estimator.C45Classifier`
+    documents them; ``get_params`` and ``_get_param_names`` follow scikit-learn's
+    conventions, so the engine copies and keys it as it does an estimator.
+    """
+
+    _PARAM_NAMES = ("collapse", "confidence", "min_objects", "subtree_raising")
+
+    def __init__(
+        self,
+        confidence: float = 0.25,
+        min_objects: int = 2,
+        subtree_raising: bool = True,
+        collapse: bool = True,
+    ) -> None:
+        self.confidence = confidence
+        self.min_objects = min_objects
+        self.subtree_raising = subtree_raising
+        self.collapse = collapse
+
+    @classmethod
+    def _get_param_names(cls) -> list[str]:
+        """The parameter names, sorted (as ``BaseEstimator._get_param_names``)."""
+        return list(cls._PARAM_NAMES)
+
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        """The parameters by name (they are plain values, so ``deep`` changes nothing)."""
+        return {name: getattr(self, name) for name in self._PARAM_NAMES}
+
+    def __repr__(self) -> str:
+        params = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        return f"{type(self).__name__}({params})"
+
+    def _settings(self) -> tuple[int, float, bool, bool]:
+        return (
+            int(self.min_objects),
+            java_float(self.confidence),
+            bool(self.subtree_raising),
+            bool(self.collapse),
+        )
+
+    def _problem(self, data: EncodedData, codes: np.ndarray, n_classes: int) -> Problem:
+        min_obj, cf, raising, collapse = self._settings()
+        schema = data.schema
+        return Problem(
+            mat=attribute_matrix(data),
+            nominal=np.asarray([c.kind == "nominal" for c in schema.columns], dtype=np.bool_),
+            n_values=np.asarray([len(c.values) for c in schema.columns], dtype=np.int64),
+            y=np.ascontiguousarray(codes, dtype=np.int64),
+            n_classes=n_classes,
+            min_obj=min_obj,
+            cf=cf,
+            raising=raising,
+            do_collapse=collapse,
+        )
+
+    def _fit_codes(self, data: EncodedData, codes: np.ndarray, n_classes: int) -> None:
+        """Grow, collapse and prune on arrays (class codes over ``n_classes`` classes)."""
+        self.schema_ = data.schema
+        self.n_features_in_ = len(data.schema.columns)
+        self.tree_: Tree = fit_tree(self._problem(data, codes, n_classes))
+        self.n_leaves_ = self.tree_.n_leaves
+        self.tree_size_ = self.tree_.size
+
+    def fit_encoded(self, data: EncodedData, y: np.ndarray, n_classes: int) -> Self:
+        """Fit on arrays; class codes ``y`` over ``n_classes`` problem classes (the tree
+        knows only the classes present, as a fit on ``classes[y]`` would)."""
+        present, codes = np.unique(y, return_inverse=True)
+        self._fit_codes(data, codes.ravel(), len(present))
+        self.classes_ = present
+        self.class_codes_ = present
+        self.n_codes_ = int(n_classes)
+        return self
+
+    def predict_proba_encoded(self, data: EncodedData) -> np.ndarray:
+        """Leaf distributions of the rows of ``data``, columns on all ``n_codes_`` codes."""
+        proba = self.tree_.predict(attribute_matrix(data))
+        return place_on_classes(proba, self.class_codes_, self.n_codes_)
+
+    def loo_proba_encoded(self, data: EncodedData, y: np.ndarray, n_classes: int) -> np.ndarray:
+        """Exact leave-one-out on arrays, columns on all ``n_classes`` codes (a class a
+        fold lacks, or ``y`` lacks, gets 0)."""
+        present, codes = np.unique(y, return_inverse=True)
+        prob = self._problem(data, codes.ravel(), len(present))
+        return place_on_classes(loo_proba(prob, fixed_classes=False), present, int(n_classes))
