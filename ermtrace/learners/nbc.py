@@ -30,7 +30,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ermtrace.learners._tabular import infer_schema, validated_labels, validated_table
 from ermtrace.learners.encoded import EncodedData
-from ermtrace.learners.loess import DEFAULT_N_POINTS, LoessCurve
+from ermtrace.learners.loess import LoessCurve
 from ermtrace.learners.nbc_core import LoessNaiveBayesCore, present_codes, warm_up
 
 __all__ = ["LoessNaiveBayes", "present_codes", "warm_up"]
@@ -70,10 +70,6 @@ class LoessNaiveBayes(ClassifierMixin, BaseEstimator, LoessNaiveBayesCore):
         "window_proportion": [Interval(Real, 0.0, 1.0, closed="right")],
         "n_points": [Interval(Integral, 2, None, closed="left")],
     }
-
-    def __init__(self, window_proportion: float = 0.1, n_points: int = DEFAULT_N_POINTS) -> None:
-        self.window_proportion = window_proportion
-        self.n_points = n_points
 
     def _prepare(self, X: Any, y: Any) -> tuple[EncodedData, np.ndarray, np.ndarray]:
         """The boundary: parameters, X and y validated and encoded once."""

@@ -17,7 +17,7 @@ on the path.
 
 from __future__ import annotations
 
-from typing import Any, Self
+from typing import Self
 
 import numba
 import numpy as np
@@ -31,6 +31,7 @@ from ermtrace.learners.loess import (
     loo_values_into,
     window_size,
 )
+from ermtrace.learners.plain_params import PlainParams
 
 
 def present_codes(y: np.ndarray, n_classes: int) -> tuple[np.ndarray, np.ndarray]:
@@ -44,7 +45,7 @@ def present_codes(y: np.ndarray, n_classes: int) -> tuple[np.ndarray, np.ndarray
     return present, remap[y]
 
 
-class LoessNaiveBayesCore:
+class LoessNaiveBayesCore(PlainParams):
     """nbc's parameters and encoded path (the engine's learner for ``nbc``).
 
     Parameters and fitted state as :class:`~ermtrace.learners.nbc.LoessNaiveBayes`
@@ -57,19 +58,6 @@ class LoessNaiveBayesCore:
     def __init__(self, window_proportion: float = 0.1, n_points: int = DEFAULT_N_POINTS) -> None:
         self.window_proportion = window_proportion
         self.n_points = n_points
-
-    @classmethod
-    def _get_param_names(cls) -> list[str]:
-        """The parameter names, sorted (as ``BaseEstimator._get_param_names``)."""
-        return list(cls._PARAM_NAMES)
-
-    def get_params(self, deep: bool = True) -> dict[str, Any]:
-        """The parameters by name (they are plain values, so ``deep`` changes nothing)."""
-        return {name: getattr(self, name) for name in self._PARAM_NAMES}
-
-    def __repr__(self) -> str:
-        params = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
-        return f"{type(self).__name__}({params})"
 
     def fit_encoded(self, data: EncodedData, y: np.ndarray, n_classes: int) -> Self:
         """Fit on encoded rows and class codes in ``[0, n_classes)``, without validation.

@@ -13,7 +13,7 @@ methods, so their numbers are the same.
 
 from __future__ import annotations
 
-from typing import Any, Self
+from typing import Self
 
 import numpy as np
 
@@ -21,6 +21,7 @@ from ermtrace.learners.c45.loo import loo_proba
 from ermtrace.learners.c45.stats import java_float
 from ermtrace.learners.c45.tree import Problem, Tree, fit_tree
 from ermtrace.learners.encoded import EncodedData, place_on_classes
+from ermtrace.learners.plain_params import PlainParams
 
 
 def attribute_matrix(data: EncodedData) -> np.ndarray:
@@ -34,7 +35,7 @@ def attribute_matrix(data: EncodedData) -> np.ndarray:
     return mat
 
 
-class C45ClassifierCore:
+class C45ClassifierCore(PlainParams):
     """c45's parameters and encoded path (the engine's learner for ``c45``).
 
     Parameters and fitted state as :class:`~ermtrace.learners.c45.estimator.C45Classifier`
@@ -55,19 +56,6 @@ class C45ClassifierCore:
         self.min_objects = min_objects
         self.subtree_raising = subtree_raising
         self.collapse = collapse
-
-    @classmethod
-    def _get_param_names(cls) -> list[str]:
-        """The parameter names, sorted (as ``BaseEstimator._get_param_names``)."""
-        return list(cls._PARAM_NAMES)
-
-    def get_params(self, deep: bool = True) -> dict[str, Any]:
-        """The parameters by name (they are plain values, so ``deep`` changes nothing)."""
-        return {name: getattr(self, name) for name in self._PARAM_NAMES}
-
-    def __repr__(self) -> str:
-        params = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
-        return f"{type(self).__name__}({params})"
 
     def _settings(self) -> tuple[int, float, bool, bool]:
         return (

@@ -120,18 +120,6 @@ class C45Classifier(ClassifierMixin, BaseEstimator, C45ClassifierCore):
         "collapse": ["boolean"],
     }
 
-    def __init__(
-        self,
-        confidence: float = 0.25,
-        min_objects: int = 2,
-        subtree_raising: bool = True,
-        collapse: bool = True,
-    ) -> None:
-        self.confidence = confidence
-        self.min_objects = min_objects
-        self.subtree_raising = subtree_raising
-        self.collapse = collapse
-
     def __sklearn_tags__(self) -> Any:
         tags = super().__sklearn_tags__()
         tags.input_tags.categorical = True
