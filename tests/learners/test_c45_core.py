@@ -3,14 +3,11 @@
 ``make_for_engine("c45")`` is a :class:`C45ClassifierCore`, which has the
 estimator's parameters and encoded path (the estimator inherits them), takes and
 refuses the same parameters as ``make("c45")``, and keeps an analysis with c45 from
-importing scikit-learn (and the scipy.stats it imports) at all.
+importing scikit-learn (and the scipy.stats it imports) at all
+(`tests/learners/test_engine_learners.py` runs one to check).
 """
 
 from __future__ import annotations
-
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,8 +18,6 @@ from ermtrace.learners.c45 import C45Classifier
 from ermtrace.learners.c45.core import C45ClassifierCore
 
 from .test_nbc_encoded import encoded_problems
-
-SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs" / "4b4r-cdr.mcap"
 
 _PARAMS = (
     {},
@@ -64,18 +59,3 @@ def test_core_and_estimator_give_the_same_bits(problem) -> None:  # type: ignore
             C45ClassifierCore(**params).loo_proba_encoded(D, y, k),
             C45Classifier(**params).loo_proba_encoded(D, y, k),
         )
-
-
-def test_a_c45_analysis_imports_neither_scikit_learn_nor_scipy_stats(tmp_path: Path) -> None:
-    code = (
-        "import sys\n"
-        "from ermtrace import pipeline\n"
-        f"pipeline.analyze({str(SAMPLE)!r}, learner='c45').write({str(tmp_path / 'out')!r})\n"
-        "loaded = sorted(m for m in ('sklearn', 'scipy.stats') if m in sys.modules)\n"
-        "print(','.join(loaded) or 'none')\n"
-    )
-    done = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=600
-    )
-    assert done.stdout.strip().splitlines()[-1] == "none"
-    assert (tmp_path / "out" / "report.html").is_file()

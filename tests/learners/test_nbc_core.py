@@ -3,14 +3,11 @@
 ``make_for_engine("nbc")`` is a :class:`LoessNaiveBayesCore`, which has the
 estimator's parameters and encoded path (the estimator inherits them), takes and
 refuses the same parameters as ``make("nbc")``, and keeps an analysis with nbc from
-importing scikit-learn (and the scipy.stats it imports) at all.
+importing scikit-learn (and the scipy.stats it imports) at all
+(`tests/learners/test_engine_learners.py` runs one to check).
 """
 
 from __future__ import annotations
-
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,8 +18,6 @@ from ermtrace.learners.nbc import LoessNaiveBayes
 from ermtrace.learners.nbc_core import LoessNaiveBayesCore
 
 from .test_nbc_encoded import encoded_problems
-
-SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs" / "4b4r-cdr.mcap"
 
 
 def test_engine_learner_is_the_core_with_the_same_parameters() -> None:
@@ -56,18 +51,3 @@ def test_core_and_estimator_give_the_same_bits(problem) -> None:  # type: ignore
             LoessNaiveBayesCore(**params).loo_proba_encoded(D, y, k),
             LoessNaiveBayes(**params).loo_proba_encoded(D, y, k),
         )
-
-
-def test_an_nbc_analysis_imports_neither_scikit_learn_nor_scipy_stats(tmp_path: Path) -> None:
-    code = (
-        "import sys\n"
-        "from ermtrace import pipeline\n"
-        f"pipeline.analyze({str(SAMPLE)!r}, learner='nbc').write({str(tmp_path / 'out')!r})\n"
-        "loaded = sorted(m for m in ('sklearn', 'scipy.stats') if m in sys.modules)\n"
-        "print(','.join(loaded) or 'none')\n"
-    )
-    done = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=600
-    )
-    assert done.stdout.strip().splitlines()[-1] == "none"
-    assert (tmp_path / "out" / "report.html").is_file()
