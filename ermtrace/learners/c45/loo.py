@@ -70,6 +70,7 @@ from ermtrace.learners.c45.tree import (
     _sum_errors,
     branch_errors,
     branch_of,
+    choose_attribute,
     decision,
     fit_tree,
     grow,
@@ -275,31 +276,6 @@ def routed_errors(
 
 
 @njit(cache=True)
-def _choose(ok: np.ndarray, gain: np.ndarray, ratio: np.ndarray, in_average: np.ndarray) -> int:
-    """C45ModelSelection's attribute from per-attribute split results (``split._choose_one``
-    for one removal)."""
-    n_attr = ok.shape[0]
-    total = 0.0
-    valid = 0
-    for a in range(n_attr):
-        if ok[a] and in_average[a]:
-            total = total + gain[a]
-            valid += 1
-    if valid == 0:
-        return -1
-    average = total / valid
-    best = -1
-    best_ratio = 0.0
-    for a in range(n_attr):
-        if ok[a] and gain[a] >= average - 1e-3 and ratio[a] - best_ratio > 1e-6:
-            best = a
-            best_ratio = ratio[a]
-    if best_ratio < 1e-6 and -best_ratio < 1e-6:
-        return -1
-    return best
-
-
-@njit(cache=True)
 def row_choice(
     pb: tuple, order: np.ndarray, gi: np.ndarray, gf: np.ndarray, node: int, i: int
 ) -> tuple[int, float, int]:
@@ -351,7 +327,7 @@ def row_choice(
         ok[b], gain[b], ratio[b], n_left[b], mid[b] = numeric_split(
             vals[srt], cls, skip, n_classes, min_obj, lnf
         )
-    best = _choose(ok, gain, ratio, in_average)
+    best = choose_attribute(ok, gain, ratio, in_average)
     if a < 0:
         if best < 0:
             return _SAME, gf[node, G_MID], -1

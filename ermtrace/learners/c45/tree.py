@@ -182,6 +182,35 @@ def branch_of(mat: np.ndarray, nominal: np.ndarray, a: int, thr: float, r: int) 
 
 
 @njit(cache=True)
+def choose_attribute(
+    ok: np.ndarray, gain: np.ndarray, ratio: np.ndarray, in_average: np.ndarray
+) -> int:
+    """C45ModelSelection's attribute from per-attribute split results: the best gain
+    ratio among the splits whose gain is at least the average gain (over the
+    ``in_average`` attributes with a valid split) minus 1e-3; -1 when none splits
+    (``split._choose_one`` is the same rule for every removal at once)."""
+    n_attr = ok.shape[0]
+    total = 0.0
+    valid = 0
+    for a in range(n_attr):
+        if ok[a] and in_average[a]:
+            total = total + gain[a]
+            valid += 1
+    if valid == 0:
+        return -1
+    average = total / valid
+    best = -1
+    best_ratio = 0.0
+    for a in range(n_attr):
+        if ok[a] and gain[a] >= average - 1e-3 and ratio[a] - best_ratio > 1e-6:
+            best = a
+            best_ratio = ratio[a]
+    if best_ratio < 1e-6 and -best_ratio < 1e-6:
+        return -1
+    return best
+
+
+@njit(cache=True)
 def select(pb: tuple, order: np.ndarray, s: int, e: int) -> tuple[int, float, int]:
     """C45ModelSelection's choice on the node ``order[:, s:e]``: (attribute or -1,
     midpoint, rows left). The chosen attribute has the best gain ratio among those
@@ -214,22 +243,8 @@ def select(pb: tuple, order: np.ndarray, s: int, e: int) -> tuple[int, float, in
             ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split(
                 vals, cls, -1, n_classes, min_obj, lnf
             )
-    total = 0.0
-    valid = 0
-    for a in range(n_attr):
-        if ok[a] and in_average[a]:
-            total = total + gain[a]
-            valid += 1
-    if valid == 0:
-        return -1, 0.0, 0
-    average = total / valid
-    best = -1
-    best_ratio = 0.0
-    for a in range(n_attr):
-        if ok[a] and gain[a] >= average - 1e-3 and ratio[a] - best_ratio > 1e-6:
-            best = a
-            best_ratio = ratio[a]
-    if best_ratio < 1e-6 and -best_ratio < 1e-6:
+    best = choose_attribute(ok, gain, ratio, in_average)
+    if best < 0:
         return -1, 0.0, 0
     return best, mid[best], n_left[best]
 
