@@ -186,22 +186,29 @@ def _gap_gain(
 
 @njit(cache=True)
 def numeric_split_removals(
-    gvals: np.ndarray,
+    bounds: np.ndarray,
     gcounts: np.ndarray,
     rem_group: np.ndarray,
     rem_class: np.ndarray,
+    rem_edge: np.ndarray,
     min_obj: int,
     lnf: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``numeric_split`` on a node minus one row, for many removed rows at once.
 
-    The node is given as its distinct values ``gvals`` (sorted, more than 1e-5
-    apart) with class counts ``gcounts`` (groups x classes); removal t takes one row
-    of class ``rem_class[t]`` out of group ``rem_group[t]``. A cut's gain only
-    depends on the removed row's class and side, so per class both variants are
-    computed once; each removal then replays J48's first-maximum scan (with its
-    1e-6 tolerance) over the cuts left of the row (a prefix, precomputed) and right
-    of it. The arithmetic is that of scanning the reduced rows.
+    The node is given as its groups: runs of sorted values with no cut inside (J48
+    cuts between neighbours ``v`` < ``w`` only where ``v + 1e-5 < w``), each with its
+    class counts (``gcounts``, groups x classes) and ``bounds`` (groups x 4: smallest
+    value, largest value, second smallest and second largest distinct value).
+    Removal t takes one row of class ``rem_class[t]`` out of group ``rem_group[t]``;
+    ``rem_edge[t]`` is 1 when that row alone holds its group's largest value, 2 when
+    it alone holds the smallest (the cut beside it then gets another midpoint), else
+    0. A removal must leave the cuts as they were (``numeric_removals`` rescans the
+    rows whose removal joins or splits groups otherwise). A cut's gain only depends
+    on the removed row's class and side, so per class both variants are computed
+    once; each removal then replays J48's first-maximum scan (with its 1e-6
+    tolerance) over the cuts left of the row (a prefix, precomputed) and right of it.
+    The arithmetic is that of scanning the reduced rows.
     """
     n_groups, n_classes = gcounts.shape
     m = rem_group.shape[0]
@@ -331,11 +338,14 @@ def numeric_split_removals(
                     best = best - (math.log(index) / _LOG2) / total
                     if best < 1e-6:
                         continue
-                    vanish = size[g0] == 1
-                    lo = gvals[best_j]
-                    hi = gvals[best_j + 1]
-                    if vanish and best_j == g0 - 1:
-                        hi = gvals[g0 + 1]
+                    lo = bounds[best_j, 1]
+                    hi = bounds[best_j + 1, 0]
+                    if size[g0] == 1 and best_j == g0 - 1:
+                        hi = bounds[g0 + 1, 0]  # group g0 vanishes with its row
+                    elif rem_edge[t] == 1 and best_j == g0:
+                        lo = bounds[g0, 3]
+                    elif rem_edge[t] == 2 and best_j == g0 - 1:
+                        hi = bounds[g0, 2]
                     mid = (hi + lo) / 2
                     if mid == hi:
                         mid = lo
@@ -354,6 +364,96 @@ def numeric_split_removals(
                 stack[top] = j
                 top += 1
     return ok, ig, ratio, n_left_out, mid_out
+
+
+@njit(cache=True)
+def numeric_removals(
+    sv: np.ndarray, cs: np.ndarray, n_classes: int, min_obj: int, lnf: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``numeric_split(sv, cs, t, ...)`` for every position t of a node's sorted rows
+    (``sv`` values, ``cs`` classes), as arrays per position.
+
+    Rows are grouped into runs without a cut inside (``numeric_split_removals``).
+    Removing a row leaves those cuts as they are unless the row alone holds a value
+    strictly inside its run and its two neighbours are more than 1e-5 apart (the run
+    splits in two): only such rows are rescanned one by one. Values closer than
+    1e-5 are common in raw sensor data, so this keeps the cost near linear there.
+    """
+    m = sv.shape[0]
+    ok = np.zeros(m, np.bool_)
+    gain = np.zeros(m)
+    ratio = np.zeros(m)
+    n_left = np.zeros(m, np.int64)
+    mid = np.zeros(m)
+    if m == 0:
+        return ok, gain, ratio, n_left, mid
+    n_groups = 1
+    for t in range(1, m):
+        if sv[t - 1] + 1e-5 < sv[t]:
+            n_groups += 1
+    bounds = np.empty((n_groups, 4))
+    gcounts = np.zeros((n_groups, n_classes), np.int64)
+    group_of = np.empty(m, np.int64)
+    g = -1
+    for t in range(m):
+        if t == 0 or sv[t - 1] + 1e-5 < sv[t]:
+            g += 1
+            bounds[g, 0] = sv[t]
+            bounds[g, 2] = sv[t]
+            bounds[g, 3] = sv[t]
+        elif sv[t] != sv[t - 1]:
+            if bounds[g, 2] == bounds[g, 0]:
+                bounds[g, 2] = sv[t]  # the second smallest distinct value
+            bounds[g, 3] = sv[t - 1]  # the distinct value before the largest so far
+        bounds[g, 1] = sv[t]
+        group_of[t] = g
+        gcounts[g, cs[t]] += 1
+    edge = np.zeros(m, np.int64)
+    rescan = np.zeros(m, np.bool_)
+    for t in range(m):
+        g = group_of[t]
+        alone = (t == 0 or sv[t - 1] != sv[t]) and (t == m - 1 or sv[t + 1] != sv[t])
+        if not alone or bounds[g, 0] == bounds[g, 1]:
+            continue
+        if sv[t] == bounds[g, 1]:
+            edge[t] = 1
+        elif sv[t] == bounds[g, 0]:
+            edge[t] = 2
+        elif sv[t - 1] + 1e-5 < sv[t + 1]:
+            rescan[t] = True
+    kind_at = np.full(n_groups * n_classes * 3, -1, np.int64)
+    n_kinds = 0
+    for t in range(m):
+        if rescan[t]:
+            continue
+        k = (group_of[t] * n_classes + cs[t]) * 3 + edge[t]
+        if kind_at[k] < 0:
+            kind_at[k] = n_kinds
+            n_kinds += 1
+    rem_group = np.empty(n_kinds, np.int64)
+    rem_class = np.empty(n_kinds, np.int64)
+    rem_edge = np.empty(n_kinds, np.int64)
+    for k in range(n_groups * n_classes * 3):
+        if kind_at[k] >= 0:
+            rem_group[kind_at[k]] = k // (3 * n_classes)
+            rem_class[kind_at[k]] = (k // 3) % n_classes
+            rem_edge[kind_at[k]] = k % 3
+    r_ok, r_gain, r_ratio, r_left, r_mid = numeric_split_removals(
+        bounds, gcounts, rem_group, rem_class, rem_edge, min_obj, lnf
+    )
+    for t in range(m):
+        if rescan[t]:
+            ok[t], gain[t], ratio[t], n_left[t], mid[t] = numeric_split(
+                sv, cs, t, n_classes, min_obj, lnf
+            )
+            continue
+        k = kind_at[(group_of[t] * n_classes + cs[t]) * 3 + edge[t]]
+        ok[t] = r_ok[k]
+        gain[t] = r_gain[k]
+        ratio[t] = r_ratio[k]
+        n_left[t] = r_left[k]
+        mid[t] = r_mid[k]
+    return ok, gain, ratio, n_left, mid
 
 
 @njit(cache=True)
@@ -496,56 +596,16 @@ def removal_choices(
                 ratio[a, t] = res_ratio[v, c]
             continue
         order = np.argsort(vals, kind="mergesort")
-        sv = vals[order]
-        chained = False
-        n_groups = 1
-        for t in range(1, m):
-            if sv[t] != sv[t - 1]:
-                n_groups += 1
-                if sv[t] - sv[t - 1] <= 1e-5:
-                    chained = True
-        if chained:
-            # Values closer than J48's 1e-5 form chains a removal can break: rescan.
-            cs = yy[order]
-            for t in range(m):
-                r = numeric_split(sv, cs, t, n_classes, min_obj, lnf)
-                u = order[t]
-                ok[a, u], gain[a, u], ratio[a, u], n_left[a, u], mid[a, u] = r
-            continue
-        gvals = np.empty(n_groups)
-        gcounts = np.zeros((n_groups, n_classes), np.int64)
-        group_of = np.empty(m, np.int64)
-        g = -1
-        for t in range(m):
-            if t == 0 or sv[t] != sv[t - 1]:
-                g += 1
-                gvals[g] = sv[t]
-            u = order[t]
-            group_of[u] = g
-            gcounts[g, yy[u]] += 1
-        kind_at = np.full(n_groups * n_classes, -1, np.int64)
-        n_kinds = 0
-        for t in range(m):
-            k = group_of[t] * n_classes + yy[t]
-            if kind_at[k] < 0:
-                kind_at[k] = n_kinds
-                n_kinds += 1
-        rem_group = np.empty(n_kinds, np.int64)
-        rem_class = np.empty(n_kinds, np.int64)
-        for k in range(n_groups * n_classes):
-            if kind_at[k] >= 0:
-                rem_group[kind_at[k]] = k // n_classes
-                rem_class[kind_at[k]] = k % n_classes
-        r_ok, r_gain, r_ratio, r_left, r_mid = numeric_split_removals(
-            gvals, gcounts, rem_group, rem_class, min_obj, lnf
+        r_ok, r_gain, r_ratio, r_left, r_mid = numeric_removals(
+            vals[order], yy[order], n_classes, min_obj, lnf
         )
         for t in range(m):
-            k = kind_at[group_of[t] * n_classes + yy[t]]
-            ok[a, t] = r_ok[k]
-            gain[a, t] = r_gain[k]
-            ratio[a, t] = r_ratio[k]
-            n_left[a, t] = r_left[k]
-            mid[a, t] = r_mid[k]
+            u = order[t]
+            ok[a, u] = r_ok[t]
+            gain[a, u] = r_gain[t]
+            ratio[a, u] = r_ratio[t]
+            n_left[a, u] = r_left[t]
+            mid[a, u] = r_mid[t]
     best = np.empty(m, np.int64)
     for t in range(m):
         best[t] = _choose_one(ok, gain, ratio, in_average, t)
