@@ -68,7 +68,6 @@ from ermtrace.learners.c45.tree import (
     Problem,
     _partition,
     _sum_errors,
-    branch_errors,
     branch_of,
     choose_attribute,
     decision,
@@ -79,6 +78,7 @@ from ermtrace.learners.c45.tree import (
     make_pruned,
     new_leaf,
     prune_grown,
+    raise_decision,
     sorted_order,
     threshold,
     write_distribution,
@@ -345,6 +345,41 @@ def row_choice(
 
 
 @njit(cache=True)
+def record_choice(
+    pb: tuple,
+    order: np.ndarray,
+    gi: np.ndarray,
+    gf: np.ndarray,
+    node: int,
+    i: int,
+    kept: tuple,
+) -> tuple[int, float, int]:
+    """``row_choice`` for a node of a record's subtree. The first fold that reaches the
+    node scans it for its row; from the second on, ``node_choices`` of all its rows
+    (one sort per attribute instead of one per fold) is kept in ``kept``: (node ->
+    offset, or -1 once seen; status, midpoint and attribute arrays; their fill)."""
+    at, status, mids, new, used = kept
+    s = gi[node, G_S]
+    m = gi[node, G_E] - s
+    off = at.get(node, -2)
+    if off == -2:
+        at[node] = -1
+        return row_choice(pb, order, gi, gf, node, i)
+    if off == -1:
+        if used[0] + m > status.shape[0]:
+            return row_choice(pb, order, gi, gf, node, i)
+        off = used[0]
+        end = off + m
+        node_choices(pb, order, gi, gf, node, status[off:end], mids[off:end], new[off:end])
+        used[0] = end
+        at[node] = off
+    for t in range(m):
+        if order[0, s + t] == i:
+            return status[off + t], mids[off + t], new[off + t]
+    return row_choice(pb, order, gi, gf, node, i)
+
+
+@njit(cache=True)
 def make_record(
     pb: tuple,
     order: np.ndarray,
@@ -446,6 +481,7 @@ def fold(
     rthr: np.ndarray,
     rkids: np.ndarray,
     rmeta: np.ndarray,
+    choices: tuple,
 ) -> tuple[int, bool]:
     """The pruned tree of the training set without row i (-1: a pool is full), and
     whether every fold with i's key (``fold_key``) gets the same tree.
@@ -453,7 +489,7 @@ def fold(
     Walks i's path down to its leaf. Where the split choice without i changes to a
     new test, the path goes on in the record of that test (``make_record``, shared
     by the folds making the same change) down the branch holding i, whose nodes'
-    choices without i come from ``row_choice``. Then collapse and pruning are redone
+    choices without i come from ``record_choice``. Then collapse and pruning are redone
     upwards. Records made on the way stay in the pools (``saved``).
     The tree is shared by the key when no choice on the path changed, no node raised a
     branch, and every raising candidate routed by the key had the full fit's tests
@@ -487,7 +523,7 @@ def fold(
             at = info_off[node] + pos[i] - gi[node, G_S]
             st, new_mid, new_attr = status[at], smid[at], snew[at]
         else:
-            st, new_mid, new_attr = row_choice(pb, order, gi, gf, node, i)
+            st, new_mid, new_attr = record_choice(pb, order, gi, gf, node, i, choices)
         if st == _MID:
             reusable = False
             plain = False
@@ -589,7 +625,7 @@ def fold(
         rows = order[0, s:e]
         b = largest_branch(sizes)
         if not icfg[C_RAISE]:
-            branch_err = NO_RAISING
+            what = decision(pb, pf, sons, counts, NO_RAISING)
         elif top_test and (b != k or (same and plain)):
             # branch b is the full fit's (or, b == k, has its shape and tests): its
             # routes of the node's rows are cached, minus row i
@@ -608,9 +644,14 @@ def fold(
                 lcounts,
                 i,
             )
+            what = decision(pb, pf, sons, counts, branch_err)
         else:
-            branch_err = branch_errors(pb, pi, pf, pkids, lc, sons[b], rows, i)
-        what = decision(pb, pf, sons, counts, branch_err)
+            # the node's rows by branch: the grown children's segments of ``order``
+            at = gi[kids[0], G_S]
+            by_branch = order[0, at : gi[kids[nk - 1], G_E]]
+            lo = gi[kids[b], G_S] - at
+            hi = gi[kids[b], G_E] - at
+            what = raise_decision(pb, pi, pf, pkids, lc, sons, counts, b, by_branch, i, lo, hi)
         if what == 1 or (icfg[C_RAISE] and b == k and not same):
             reusable = False
         sub = make_pruned(
@@ -747,6 +788,14 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
     rthr = np.empty(capacity)
     rkids = np.empty(capacity * maxk, np.int64)
     rmeta = np.array([0, 0, n], np.int64)
+    # Split choices without each row at the records' nodes (``record_choice``).
+    choices = (
+        Dict.empty(key_type=types.int64, value_type=types.int64),
+        np.empty(capacity, np.int64),
+        np.empty(capacity),
+        np.empty(capacity, np.int64),
+        np.zeros(1, np.int64),
+    )
     saved = meta.copy()
     x = np.empty(mat.shape[0])
     for f in range(start, folds.shape[0]):
@@ -789,6 +838,7 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
                 rthr,
                 rkids,
                 rmeta,
+                choices,
             )
             if tree < 0:
                 return f

@@ -509,6 +509,83 @@ def branch_errors(
 
 
 @njit(cache=True)
+def _zero_leaves(pi: np.ndarray, pkids: np.ndarray, lc: np.ndarray, root: int) -> None:
+    """Zero ``lc`` at the leaves of the pruned subtree at ``root``."""
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        if pi[node, P_ATTR] < 0:
+            lc[node, :] = 0.0
+            continue
+        for k in range(pi[node, P_NK]):
+            stack.append(pkids[pi[node, P_KID0] + k])
+
+
+@njit(cache=True)
+def raise_decision(
+    pb: tuple,
+    pi: np.ndarray,
+    pf: np.ndarray,
+    pkids: np.ndarray,
+    lc: np.ndarray,
+    sons: np.ndarray,
+    counts: np.ndarray,
+    b: int,
+    rows: np.ndarray,
+    skip: int,
+    lo: int,
+    hi: int,
+) -> int:
+    """``decision`` with branch b's errors when re-fed with ``rows`` minus ``skip``,
+    routing rows only until the answer is known.
+
+    A leaf's pessimistic errors are at least its misclassified rows, and that count
+    only grows as rows arrive; once the count, a lower bound of ``branch_errors``,
+    rules raising out (and settles the leaf test), the rest cannot change the
+    answer. The rows outside ``rows[lo:hi]`` (the other branches', which branch b
+    mostly misclassifies) go first. The same answer as routing every row."""
+    mat, nominal, y = pb[0], pb[1], pb[3]
+    n_classes = pb[9][C_K]
+    cf, z = pb[10][0], pb[10][1]
+    err_leaf = leaf_errors(counts, cf, z)
+    err_tree = 0.0
+    for k in range(sons.shape[0]):
+        err_tree = err_tree + pf[sons[k], P_EST]
+    leaf_first = err_leaf - (err_tree + 0.1) < 1e-6
+    root = sons[b]
+    m = rows.shape[0]
+    wrong = 0.0
+    for step in range(m):
+        if step < m - hi:
+            t = hi + step
+        elif step < m - hi + lo:
+            t = step - (m - hi)
+        else:
+            t = lo + step - (m - hi + lo)
+        r = rows[t]
+        if r == skip:
+            continue
+        node = root
+        while pi[node, P_ATTR] >= 0:
+            k = branch_of(mat, nominal, pi[node, P_ATTR], pf[node, P_THR], r)
+            node = pkids[pi[node, P_KID0] + k]
+        c = y[r]
+        top = 0.0
+        for k in range(n_classes):
+            if lc[node, k] > top:
+                top = lc[node, k]
+        lc[node, c] += 1.0
+        if lc[node, c] <= top:
+            wrong += 1.0
+            if wrong - (err_tree + 0.1) >= 1e-6 and (
+                not leaf_first or err_leaf - (wrong + 0.1) < 1e-6
+            ):
+                _zero_leaves(pi, pkids, lc, root)
+                return 0 if leaf_first else 2
+    return decision(pb, pf, sons, counts, _sum_errors(pi, pkids, lc, root, cf, z))
+
+
+@njit(cache=True)
 def decide(
     pb: tuple,
     pi: np.ndarray,
@@ -522,13 +599,15 @@ def decide(
     sizes: np.ndarray,
 ) -> tuple[int, int]:
     """C45PruneableClassifierTree.prune at one node whose sons are pruned: (0, -) make a
-    leaf, (1, b) raise branch b (re-fed with the node's rows), (2, -) keep the test."""
+    leaf, (1, b) raise branch b (re-fed with the node's rows), (2, -) keep the test.
+    ``rows`` are the node's rows by branch, in branch order (only for speed)."""
     b = largest_branch(sizes)
-    if pb[9][C_RAISE]:
-        branch_err = branch_errors(pb, pi, pf, pkids, lc, sons[b], rows, skip)
-    else:
-        branch_err = NO_RAISING
-    return decision(pb, pf, sons, counts, branch_err), b
+    if not pb[9][C_RAISE]:
+        return decision(pb, pf, sons, counts, NO_RAISING), b
+    lo = 0
+    for k in range(b):
+        lo += sizes[k]
+    return raise_decision(pb, pi, pf, pkids, lc, sons, counts, b, rows, skip, lo, lo + sizes[b]), b
 
 
 NO_RAISING = 1.7976931348623157e308
