@@ -522,6 +522,34 @@ def _zero_leaves(pi: np.ndarray, pkids: np.ndarray, lc: np.ndarray, root: int) -
 
 
 @njit(cache=True)
+def _seed_leaves(
+    pi: np.ndarray, pf: np.ndarray, pkids: np.ndarray, lc: np.ndarray, root: int
+) -> float:
+    """Write into ``lc`` each leaf's own class counts (those of the rows the pruned
+    subtree at ``root`` was made from, routed through it: every leaf, collapsed
+    node and raised branch counts exactly the rows that reach it); returns how many
+    of those rows the leaves misclassify."""
+    wrong = 0.0
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        if pi[node, P_ATTR] < 0:
+            total = 0.0
+            top = 0.0
+            for k in range(lc.shape[1]):
+                c = pf[node, P_COUNTS + k]
+                lc[node, k] = c
+                total += c
+                if c > top:
+                    top = c
+            wrong += total - top
+            continue
+        for k in range(pi[node, P_NK]):
+            stack.append(pkids[pi[node, P_KID0] + k])
+    return wrong
+
+
+@njit(cache=True)
 def raise_decision(
     pb: tuple,
     pi: np.ndarray,
@@ -537,15 +565,14 @@ def raise_decision(
     hi: int,
 ) -> int:
     """``decision`` with branch b's errors when re-fed with ``rows`` minus ``skip``,
-    routing rows only until the answer is known.
+    of which ``rows[lo:hi]`` are branch b's own (those ``sons[b]`` was made from).
 
-    A leaf's pessimistic errors are at least its misclassified rows, and that count
-    only grows as rows arrive; once the count, a lower bound of ``branch_errors``,
-    rules raising out (and settles the leaf test), the rest cannot change the
-    answer. The rows outside ``rows[lo:hi]`` (the other branches', which branch b
-    mostly misclassifies) go first. The same answer as routing every row."""
+    Branch b's own rows need no routing: its leaves hold their counts already. The
+    other rows are routed only until the answer is known: a leaf's pessimistic
+    errors are at least its misclassified rows, and that count only grows as rows
+    arrive; once it rules raising out (and settles the leaf test), the rest cannot
+    change the answer. The same answer as routing every row."""
     mat, nominal, y = pb[0], pb[1], pb[3]
-    n_classes = pb[9][C_K]
     cf, z = pb[10][0], pb[10][1]
     err_leaf = leaf_errors(counts, cf, z)
     err_tree = 0.0
@@ -553,35 +580,30 @@ def raise_decision(
         err_tree = err_tree + pf[sons[k], P_EST]
     leaf_first = err_leaf - (err_tree + 0.1) < 1e-6
     root = sons[b]
+    wrong = _seed_leaves(pi, pf, pkids, lc, root)
     m = rows.shape[0]
-    wrong = 0.0
-    for step in range(m):
-        if step < m - hi:
-            t = hi + step
-        elif step < m - hi + lo:
-            t = step - (m - hi)
-        else:
-            t = lo + step - (m - hi + lo)
-        r = rows[t]
-        if r == skip:
-            continue
-        node = root
-        while pi[node, P_ATTR] >= 0:
-            k = branch_of(mat, nominal, pi[node, P_ATTR], pf[node, P_THR], r)
-            node = pkids[pi[node, P_KID0] + k]
-        c = y[r]
-        top = 0.0
-        for k in range(n_classes):
-            if lc[node, k] > top:
-                top = lc[node, k]
-        lc[node, c] += 1.0
-        if lc[node, c] <= top:
+    for step in range(-1, m - (hi - lo)):
+        if step >= 0:
+            t = step if step < lo else step + (hi - lo)
+            r = rows[t]
+            if r == skip:
+                continue
+            node = root
+            while pi[node, P_ATTR] >= 0:
+                k = branch_of(mat, nominal, pi[node, P_ATTR], pf[node, P_THR], r)
+                node = pkids[pi[node, P_KID0] + k]
+            c = y[r]
+            top = 0.0
+            for k in range(lc.shape[1]):
+                if lc[node, k] > top:
+                    top = lc[node, k]
+            lc[node, c] += 1.0
+            if lc[node, c] > top:
+                continue
             wrong += 1.0
-            if wrong - (err_tree + 0.1) >= 1e-6 and (
-                not leaf_first or err_leaf - (wrong + 0.1) < 1e-6
-            ):
-                _zero_leaves(pi, pkids, lc, root)
-                return 0 if leaf_first else 2
+        if wrong - (err_tree + 0.1) >= 1e-6 and (not leaf_first or err_leaf - (wrong + 0.1) < 1e-6):
+            _zero_leaves(pi, pkids, lc, root)
+            return 0 if leaf_first else 2
     return decision(pb, pf, sons, counts, _sum_errors(pi, pkids, lc, root, cf, z))
 
 
@@ -600,7 +622,8 @@ def decide(
 ) -> tuple[int, int]:
     """C45PruneableClassifierTree.prune at one node whose sons are pruned: (0, -) make a
     leaf, (1, b) raise branch b (re-fed with the node's rows), (2, -) keep the test.
-    ``rows`` are the node's rows by branch, in branch order (only for speed)."""
+    ``rows`` are the node's rows by branch, in branch order, ``sizes`` their counts
+    (``raise_decision`` takes branch b's from its leaves); ``skip`` -1 here."""
     b = largest_branch(sizes)
     if not pb[9][C_RAISE]:
         return decision(pb, pf, sons, counts, NO_RAISING), b
