@@ -63,14 +63,17 @@ def numeric_split(
     """
     n_all = vals.shape[0]
     n = n_all - 1 if skip >= 0 else n_all
-    v = np.empty(n)
-    c = np.empty(n, np.int64)
-    j = 0
-    for t in range(n_all):
-        if t != skip:
-            v[j] = vals[t]
-            c[j] = cls[t]
-            j += 1
+    v = vals
+    c = cls
+    if skip >= 0:
+        v = np.empty(n)
+        c = np.empty(n, np.int64)
+        j = 0
+        for t in range(n_all):
+            if t != skip:
+                v[j] = vals[t]
+                c[j] = cls[t]
+                j += 1
     total = float(n)
     per_class = np.zeros(n_classes, np.int64)
     for t in range(n):
