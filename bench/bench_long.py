@@ -8,9 +8,9 @@ the bench prints, per slice, the examples per object, the seconds of ERM and of 
 four strategies together (grouping, group models, scoring), and ERM's seconds per
 1,000 examples per object: flat means the per-slice cost grows like the sets.
 
-Then the 1,600-action log with nbc at every 100th action (``--slices 100,...,1600``,
-16 slices x 4 strategies, one process, one core) against the 2-minute target, and
-the default analysis (a slice every u = 5 actions, 320 slices) estimated from those
+Then the 1,600-action log with each learner at every 100th action (``--slices
+100,...,1600``, 16 slices x 4 strategies, one process, one core; nbc against the
+2-minute target), and the default analysis (a slice every u = 5 actions, 320 slices) estimated from those
 slices' times (interpolated by size). ``--quick`` skips it.
 
 Run: ``.venv/bin/python -m bench long [--quick] [--learner=nbc|c45]`` (both learners
@@ -98,29 +98,35 @@ def main(quick: bool = False, learners: tuple[str, ...] | None = None) -> None:
                     f"{1000 * erm / max(size, 1):.3f} |",
                     flush=True,
                 )
-    if quick or "nbc" not in learners:
+    if quick:
         return
     sets, test = problems[1600]
     points = list(range(100, 1601, 100))
-    start = time.perf_counter()
-    res = replay(sets, make("nbc"), STRATEGIES, u=5, test=test, actions=points, keep_models=False)
-    wall = time.perf_counter() - start
-    verdict = "meets" if wall < 120 else "misses"
-    print(
-        f"1600-action log, nbc, --slices 100,200,...,1600 (16 slices x 4 strategies): "
-        f"{wall:.1f} s ({verdict} the 2-minute target)",
-        flush=True,
-    )
-    # every u = 5 actions: 320 slices, each costing what a slice of its size costs
-    per = {s.actions: 0.0 for s in res.slices}
-    for s in res.slices:
-        per[s.actions] += s.elapsed_s
-    every5 = sum(float(np.interp(a, points, [per[p] for p in points])) for a in range(5, 1601, 5))
-    print(
-        f"1600-action log, nbc, every 5 actions (320 slices), estimated from those slices' "
-        f"times: {every5:.0f} s",
-        flush=True,
-    )
+    for learner in learners:
+        start = time.perf_counter()
+        res = replay(
+            sets, make(learner), STRATEGIES, u=5, test=test, actions=points, keep_models=False
+        )
+        wall = time.perf_counter() - start
+        # the issue's 2-minute target is nbc's; c45's is "practical"
+        verdict = (" (meets" if wall < 120 else " (misses") + " the 2-minute target)"
+        print(
+            f"1600-action log, {learner}, --slices 100,200,...,1600 (16 slices x 4 "
+            f"strategies): {wall:.1f} s{verdict if learner == 'nbc' else ''}",
+            flush=True,
+        )
+        # every u = 5 actions: 320 slices, each costing what a slice of its size costs
+        per = {s.actions: 0.0 for s in res.slices}
+        for s in res.slices:
+            per[s.actions] += s.elapsed_s
+        every5 = sum(
+            float(np.interp(a, points, [per[p] for p in points])) for a in range(5, 1601, 5)
+        )
+        print(
+            f"1600-action log, {learner}, every 5 actions (320 slices), estimated from "
+            f"those slices' times: {every5:.0f} s",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -570,8 +570,9 @@ def raise_decision(
     Branch b's own rows need no routing: its leaves hold their counts already. The
     other rows are routed only until the answer is known: a leaf's pessimistic
     errors are at least its misclassified rows, and that count only grows as rows
-    arrive; once it rules raising out (and settles the leaf test), the rest cannot
-    change the answer. The same answer as routing every row."""
+    arrive; once it rules raising out where the node is not to become a leaf anyway
+    (the test is kept then), the rest cannot change the answer. The same answer as
+    routing every row."""
     mat, nominal, y = pb[0], pb[1], pb[3]
     cf, z = pb[10][0], pb[10][1]
     err_leaf = leaf_errors(counts, cf, z)
@@ -601,9 +602,9 @@ def raise_decision(
             if lc[node, c] > top:
                 continue
             wrong += 1.0
-        if wrong - (err_tree + 0.1) >= 1e-6 and (not leaf_first or err_leaf - (wrong + 0.1) < 1e-6):
+        if not leaf_first and wrong - (err_tree + 0.1) >= 1e-6:
             _zero_leaves(pi, pkids, lc, root)
-            return 0 if leaf_first else 2
+            return 2
     return decision(pb, pf, sons, counts, _sum_errors(pi, pkids, lc, root, cf, z))
 
 
