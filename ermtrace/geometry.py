@@ -14,6 +14,8 @@ that error, a canonical yaw is recovered exactly from any format.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: Grid of canonical yaws (radians); a power of two, so rounding to it is exact.
@@ -52,13 +54,27 @@ def dist_ang(
     """Distance (m, centre to centre) and REP-103 bearing of objects seen from the robot.
 
     The bearing is degrees in (-180, 180], counter-clockwise positive (an object on
-    the robot's left has a positive angle). Pure numpy; broadcasts.
+    the robot's left has a positive angle). Broadcasts.
     """
     dx = np.asarray(obj_x, dtype=float) - robot_x
     dy = np.asarray(obj_y, dtype=float) - robot_y
     dist = np.hypot(dx, dy)
-    ang = wrap_degrees(np.degrees(wrap_radians(np.arctan2(dy, dx) - robot_yaw)))
+    ang = wrap_degrees(np.degrees(wrap_radians(atan2(dy, dx) - robot_yaw)))
     return dist, ang
+
+
+def atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``arctan2`` from the C library (``math.atan2``), element by element.
+
+    numpy's own ``arctan2`` can differ from it in the last bit depending on the CPU
+    (the shipped Parquet sample, once written on another machine, differed from
+    ingest's angles here in 16 of 248), so observations written by simgen on one
+    machine and derived by ingest on another would not be bit-identical; ingest's
+    yaws come from ``math.atan2`` for the same reason.
+    """
+    y, x = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(x, dtype=float))
+    flat = map(math.atan2, y.ravel().tolist(), x.ravel().tolist())
+    return np.fromiter(flat, dtype=np.float64, count=y.size).reshape(y.shape)
 
 
 def distance_label(dist_now: np.ndarray, dist_next: np.ndarray) -> np.ndarray:
