@@ -63,8 +63,6 @@ from ermtrace.learners.c45.tree import (
     P_ATTR,
     P_COUNTS,
     P_KID0,
-    P_NK,
-    P_THR,
     Problem,
     _partition,
     _sum_errors,
@@ -75,12 +73,14 @@ from ermtrace.learners.c45.tree import (
     grow,
     largest_branch,
     leaf_for,
+    leaves_below,
     make_pruned,
     new_leaf,
     prune_grown,
     raise_decision,
     sorted_order,
     threshold,
+    training_leaf,
     write_distribution,
 )
 
@@ -160,22 +160,6 @@ def node_choices(
 
 
 @njit(cache=True)
-def _leaves_below(pi: np.ndarray, pkids: np.ndarray, root: int) -> list[int]:
-    """The leaves of the pruned subtree at ``root``."""
-    out = [root]
-    out.pop()
-    stack = [root]
-    while stack:
-        node = stack.pop()
-        if pi[node, P_ATTR] < 0:
-            out.append(node)
-            continue
-        for k in range(pi[node, P_NK]):
-            stack.append(pkids[pi[node, P_KID0] + k])
-    return out
-
-
-@njit(cache=True)
 def raising_routes(
     pb: tuple,
     order: np.ndarray,
@@ -217,7 +201,7 @@ def raising_routes(
             sizes[k] += 1
             if not wanted[node * maxk + b]:
                 wanted[node * maxk + b] = True
-                total += len(_leaves_below(pi, pkids, gi[gkids[kid0 + b], G_PRUNED]))
+                total += len(leaves_below(pi, pkids, gi[gkids[kid0 + b], G_PRUNED]))
     leaves = np.empty(max(total, 1), np.int64)
     counts = np.zeros((max(total, 1), lc.shape[1]))
     at = 0
@@ -231,13 +215,9 @@ def raising_routes(
             top = gi[gkids[kid0 + b], G_PRUNED]
             for t in range(gi[node, G_S], gi[node, G_E]):
                 r = order[0, t]
-                leaf = top
-                while pi[leaf, P_ATTR] >= 0:
-                    k = branch_of(mat, nominal, pi[leaf, P_ATTR], pf[leaf, P_THR], r)
-                    leaf = pkids[pi[leaf, P_KID0] + k]
-                lc[leaf, y[r]] += 1.0
+                lc[training_leaf(mat, nominal, pi, pf, pkids, top, r), y[r]] += 1.0
             first[node * maxk + b] = at
-            for leaf in _leaves_below(pi, pkids, top):
+            for leaf in leaves_below(pi, pkids, top):
                 leaves[at] = leaf
                 counts[at] = lc[leaf]
                 lc[leaf, :] = 0.0
@@ -267,11 +247,7 @@ def routed_errors(
     cf, z = pb[10][0], pb[10][1]
     for t in range(start, start + length):
         lc[leaves[t]] = counts[t]
-    leaf = top
-    while pi[leaf, P_ATTR] >= 0:
-        k = branch_of(mat, nominal, pi[leaf, P_ATTR], pf[leaf, P_THR], i)
-        leaf = pkids[pi[leaf, P_KID0] + k]
-    lc[leaf, y[i]] -= 1.0
+    lc[training_leaf(mat, nominal, pi, pf, pkids, top, i), y[i]] -= 1.0
     return _sum_errors(pi, pkids, lc, top, cf, z)
 
 
@@ -718,11 +694,7 @@ def fold_key(
                 kid = gkids[kid0 + j]
                 sizes[j] = gi[kid, G_E] - gi[kid, G_S] - (1 if j == k else 0)
             b = largest_branch(sizes)
-            leaf = gi[gkids[kid0 + b], G_PRUNED]
-            while pi[leaf, P_ATTR] >= 0:
-                at = branch_of(mat, nominal, pi[leaf, P_ATTR], pf[leaf, P_THR], i)
-                leaf = pkids[pi[leaf, P_KID0] + at]
-            key[n] = leaf
+            key[n] = training_leaf(mat, nominal, pi, pf, pkids, gi[gkids[kid0 + b], G_PRUNED], i)
             n += 1
         node = gkids[kid0 + k]
 

@@ -178,6 +178,24 @@ def branch_of(mat: np.ndarray, nominal: np.ndarray, a: int, thr: float, r: int) 
     return 0 if mat[a, r] - thr < 1e-6 else 1
 
 
+@njit(cache=True)
+def training_leaf(
+    mat: np.ndarray,
+    nominal: np.ndarray,
+    pi: np.ndarray,
+    pf: np.ndarray,
+    pkids: np.ndarray,
+    root: int,
+    r: int,
+) -> int:
+    """The leaf of the pruned subtree at ``root`` that training row ``r`` reaches."""
+    node = root
+    while pi[node, P_ATTR] >= 0:
+        k = branch_of(mat, nominal, pi[node, P_ATTR], pf[node, P_THR], r)
+        node = pkids[pi[node, P_KID0] + k]
+    return node
+
+
 # -- growing -----------------------------------------------------------------------
 
 
@@ -493,32 +511,32 @@ def branch_errors(
     skip: int,
 ) -> float:
     """``getEstimatedErrorsForBranch``: pessimistic errors of the pruned subtree at
-    ``root`` re-fed with ``rows`` (except row ``skip``); ``lc`` is zeroed scratch."""
+    ``root`` re-fed with ``rows`` (except row ``skip``); ``lc`` is zeroed scratch.
+    The literal definition that ``raise_decision`` shortcuts (its tests compare)."""
     mat, nominal, y = pb[0], pb[1], pb[3]
     cf, z = pb[10][0], pb[10][1]
     for t in range(rows.shape[0]):
         r = rows[t]
         if r == skip:
             continue
-        node = root
-        while pi[node, P_ATTR] >= 0:
-            k = branch_of(mat, nominal, pi[node, P_ATTR], pf[node, P_THR], r)
-            node = pkids[pi[node, P_KID0] + k]
-        lc[node, y[r]] += 1.0
+        lc[training_leaf(mat, nominal, pi, pf, pkids, root, r), y[r]] += 1.0
     return _sum_errors(pi, pkids, lc, root, cf, z)
 
 
 @njit(cache=True)
-def _zero_leaves(pi: np.ndarray, pkids: np.ndarray, lc: np.ndarray, root: int) -> None:
-    """Zero ``lc`` at the leaves of the pruned subtree at ``root``."""
+def leaves_below(pi: np.ndarray, pkids: np.ndarray, root: int) -> list[int]:
+    """The leaves of the pruned subtree at ``root``."""
+    out = [root]
+    out.pop()
     stack = [root]
     while stack:
         node = stack.pop()
         if pi[node, P_ATTR] < 0:
-            lc[node, :] = 0.0
+            out.append(node)
             continue
         for k in range(pi[node, P_NK]):
             stack.append(pkids[pi[node, P_KID0] + k])
+    return out
 
 
 @njit(cache=True)
@@ -530,22 +548,16 @@ def _seed_leaves(
     node and raised branch counts exactly the rows that reach it); returns how many
     of those rows the leaves misclassify."""
     wrong = 0.0
-    stack = [root]
-    while stack:
-        node = stack.pop()
-        if pi[node, P_ATTR] < 0:
-            total = 0.0
-            top = 0.0
-            for k in range(lc.shape[1]):
-                c = pf[node, P_COUNTS + k]
-                lc[node, k] = c
-                total += c
-                if c > top:
-                    top = c
-            wrong += total - top
-            continue
-        for k in range(pi[node, P_NK]):
-            stack.append(pkids[pi[node, P_KID0] + k])
+    for leaf in leaves_below(pi, pkids, root):
+        total = 0.0
+        top = 0.0
+        for k in range(lc.shape[1]):
+            c = pf[leaf, P_COUNTS + k]
+            lc[leaf, k] = c
+            total += c
+            if c > top:
+                top = c
+        wrong += total - top
     return wrong
 
 
@@ -583,16 +595,13 @@ def raise_decision(
     root = sons[b]
     wrong = _seed_leaves(pi, pf, pkids, lc, root)
     m = rows.shape[0]
-    for step in range(-1, m - (hi - lo)):
+    for step in range(-1, m - (hi - lo)):  # step -1: the seeded count alone
         if step >= 0:
             t = step if step < lo else step + (hi - lo)
             r = rows[t]
             if r == skip:
                 continue
-            node = root
-            while pi[node, P_ATTR] >= 0:
-                k = branch_of(mat, nominal, pi[node, P_ATTR], pf[node, P_THR], r)
-                node = pkids[pi[node, P_KID0] + k]
+            node = training_leaf(mat, nominal, pi, pf, pkids, root, r)
             c = y[r]
             top = 0.0
             for k in range(lc.shape[1]):
@@ -603,7 +612,8 @@ def raise_decision(
                 continue
             wrong += 1.0
         if not leaf_first and wrong - (err_tree + 0.1) >= 1e-6:
-            _zero_leaves(pi, pkids, lc, root)
+            for leaf in leaves_below(pi, pkids, root):
+                lc[leaf, :] = 0.0
             return 2
     return decision(pb, pf, sons, counts, _sum_errors(pi, pkids, lc, root, cf, z))
 
