@@ -30,7 +30,7 @@ from ermtrace.errors import InputError
 if TYPE_CHECKING:
     from ermtrace.evaluation import Evaluation
     from ermtrace.ingest import IngestResult
-    from ermtrace.ingest.mapping import Mapping as LogMapping
+    from ermtrace.ingest.mapping import LogMapping
 
 PathLike = str | Path
 
@@ -212,7 +212,7 @@ def load(log: PathLike, mapping: PathLike | LogMapping | None = None) -> IngestR
     """Read a log into observations, test set, metadata and the canonical trace.
 
     ``mapping``: None for simgen's names, a TOML mapping file (``docs/ingest.md``),
-    or an :class:`ermtrace.ingest.Mapping`.
+    or an :class:`ermtrace.ingest.LogMapping`.
     """
     from ermtrace.ingest import load as ingest_load
 
@@ -361,7 +361,7 @@ def _analyze_log(
     ingested.check_strict(strict)
     if on_warning is not None:
         for warning in ingested.warnings:
-            on_warning(warning)
+            on_warning(str(warning))
     sets = analysis.learning_sets(
         ingested.observations, ingested.behaviours, exclude_interrupted, str(log)
     )

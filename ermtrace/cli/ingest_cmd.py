@@ -71,7 +71,7 @@ Stamp = Annotated[
 
 
 def _build(**kw: Any) -> Any:
-    """The Mapping from ``--map`` and the options given on the command line."""
+    """The mapping from ``--map`` and the options given on the command line."""
     from ermtrace.ingest import build_mapping
 
     renames = None
@@ -127,7 +127,7 @@ def _summary(result: Any) -> dict[str, Any]:
         "gaps": result.gaps,
         "test_set_rows": None if result.test_set is None else len(result.test_set),
         "metadata_keys": sorted(result.metadata),
-        "warnings": result.warnings,
+        "warnings": [str(w) for w in result.warnings],
     }
 
 
@@ -149,7 +149,7 @@ def _inspection_dict(ins: Any) -> dict[str, Any]:
         out.update({k: v for k, v in _summary(ins.result).items() if k != "source"})
     out["problems"] = ins.problems
     if ins.result is None:
-        out["warnings"] = ins.container_warnings
+        out["warnings"] = [str(w) for w in ins.container_warnings]
     return out
 
 
@@ -390,7 +390,7 @@ def convert_cmd(
     result.check_strict(strict)
     written = write_canonical(result, output)
     for w in result.warnings:
-        echo_warning(log, w)
+        echo_warning(log, str(w))
     for p in written:
         _echo(f"wrote {p}")
 

@@ -114,7 +114,7 @@ def write_canonical(result: IngestResult, out: str | Path) -> list[Path]:
         "behaviours": result.behaviours,
         "source": result.source,
         "gaps": result.gaps,
-        "warnings": result.warnings,
+        "warnings": [str(w) for w in result.warnings],
     }
     kv = json.dumps(info, default=_json_default).encode()
     jobs: list[tuple[pd.DataFrame, Path]] = [(result.observations, out)]

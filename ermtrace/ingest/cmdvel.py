@@ -30,7 +30,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ermtrace.ingest.mapping import Mapping
+from ermtrace.ingest.mapping import LogMapping
+from ermtrace.ingest.warning import IngestWarning, WarningKind
 
 NS = 1_000_000_000
 SILENCE_PERIODS = 3
@@ -63,7 +64,11 @@ class Segmentation:
     suggested_period_s: float | None = None
     ambiguous: int = 0
     merged: int = 0
-    warnings: list[str] = field(default_factory=list)
+    warnings: list[IngestWarning] = field(default_factory=list)
+
+
+def _warn(kind: WarningKind, message: str) -> IngestWarning:
+    return IngestWarning(kind, "cmd_vel", message)
 
 
 def discretise(angular: np.ndarray, dead_band: float) -> np.ndarray:
@@ -204,21 +209,28 @@ def suggest_period(runs: list[Run], period_s: float | None) -> float | None:
     return round(unit, 2) if unit >= 0.05 else unit
 
 
-def segment(twists: list[tuple[int, float, float]], mapping: Mapping) -> Segmentation:
+def segment(twists: list[tuple[int, float, float]], mapping: LogMapping) -> Segmentation:
     """Step starts from ``(t_ns, linear.x, angular.z)`` commands."""
     empty = Segmentation(np.empty(0, np.int64), np.empty(0, dtype=object))
     if not twists:
         return empty
     arr = sorted(twists, key=lambda r: r[0])
-    warnings = (
-        [] if arr == list(twists) else ["cmd_vel: time goes backwards; commands sorted by time"]
-    )
+    warnings: list[IngestWarning] = []
+    if arr != list(twists):
+        warnings.append(
+            _warn(WarningKind.CLOCK, "cmd_vel: time goes backwards; commands sorted by time")
+        )
     t_ns = np.array([r[0] for r in arr], dtype=np.int64)
     lin = np.array([r[1] for r in arr], dtype=float)
     ang = np.array([r[2] for r in arr], dtype=float)
     finite = np.isfinite(lin) & np.isfinite(ang)
     if (~finite).any():
-        warnings.append(f"cmd_vel: {int((~finite).sum())} command(s) with NaN/inf dropped")
+        warnings.append(
+            _warn(
+                WarningKind.DROPPED,
+                f"cmd_vel: {int((~finite).sum())} command(s) with NaN/inf dropped",
+            )
+        )
     t_ns, lin, ang = t_ns[finite], lin[finite], ang[finite]
     if len(t_ns) > 1:  # one command per instant: the first received
         first = np.insert(t_ns[1:] != t_ns[:-1], 0, True)
@@ -241,13 +253,19 @@ def segment(twists: list[tuple[int, float, float]], mapping: Mapping) -> Segment
     out.merged = blips
     if swapped:
         warnings.append(
-            f"cmd_vel: {swapped} action change(s) where the new action's first command came before the old "
-            "one's last (jitter); each step starts at the first command of its action"
+            _warn(
+                WarningKind.SEGMENTATION,
+                f"cmd_vel: {swapped} action change(s) where the new action's first command came before the old "
+                "one's last (jitter); each step starts at the first command of its action",
+            )
         )
     if blips:
         warnings.append(
-            f"cmd_vel: {blips} run(s) of one action shorter than min_step = {mapping.min_step_s:g} s "
-            "merged into their neighbours"
+            _warn(
+                WarningKind.SEGMENTATION,
+                f"cmd_vel: {blips} run(s) of one action shorter than min_step = {mapping.min_step_s:g} s "
+                "merged into their neighbours",
+            )
         )
     starts: list[int] = []
     ends: list[int] = []
@@ -281,9 +299,12 @@ def segment(twists: list[tuple[int, float, float]], mapping: Mapping) -> Segment
     if off:
         shown = ", ".join(f"{d:.3f}" for d in off[:6]) + (", ..." if len(off) > 6 else "")
         warnings.append(
-            f"cmd_vel: {len(off)} of {len(runs)} runs of one action last no whole number of "
-            f"step_period = {period:g} s (within step_tolerance {mapping.step_tolerance_s:g} s): {shown} s; "
-            "their step counts are rounded"
+            _warn(
+                WarningKind.SEGMENTATION,
+                f"cmd_vel: {len(off)} of {len(runs)} runs of one action last no whole number of "
+                f"step_period = {period:g} s (within step_tolerance {mapping.step_tolerance_s:g} s): {shown} s; "
+                "their step counts are rounded",
+            )
         )
     keep = _merge_short(
         np.array(starts, np.int64), np.array(ends, np.int64), labs, mapping.min_step_s
@@ -292,7 +313,10 @@ def segment(twists: list[tuple[int, float, float]], mapping: Mapping) -> Segment
     out.merged += short
     if short:
         warnings.append(
-            f"cmd_vel: {short} step(s) shorter than min_step = {mapping.min_step_s:g} s merged into the step before"
+            _warn(
+                WarningKind.SEGMENTATION,
+                f"cmd_vel: {short} step(s) shorter than min_step = {mapping.min_step_s:g} s merged into the step before",
+            )
         )
     out.starts_ns = np.array(starts, np.int64)[keep]
     out.labels = np.array(labs, dtype=object)[keep]
@@ -301,15 +325,21 @@ def segment(twists: list[tuple[int, float, float]], mapping: Mapping) -> Segment
         multi = sum(1 for r in runs if round(r.duration_s / out.suggested_period_s) >= 2)
         if multi:
             warnings.append(
-                f"cmd_vel: {multi} of {len(runs)} runs of one action last several times "
-                f"{out.suggested_period_s:g} s, so equal consecutive actions merged into one step; "
-                f"if each action lasts {out.suggested_period_s:g} s set step_period = {out.suggested_period_s:g}"
+                _warn(
+                    WarningKind.SEGMENTATION,
+                    f"cmd_vel: {multi} of {len(runs)} runs of one action last several times "
+                    f"{out.suggested_period_s:g} s, so equal consecutive actions merged into one step; "
+                    f"if each action lasts {out.suggested_period_s:g} s set step_period = {out.suggested_period_s:g}",
+                )
             )
     if cp and len(out.starts_ns) > 1:
         short = int((np.diff(out.starts_ns) < cp_ns / 2).sum())
         if short:
             warnings.append(
-                f"cmd_vel: {short} step(s) shorter than half a command period ({cp:.3g} s); set min_step to merge them"
+                _warn(
+                    WarningKind.SEGMENTATION,
+                    f"cmd_vel: {short} step(s) shorter than half a command period ({cp:.3g} s); set min_step to merge them",
+                )
             )
     return out
 

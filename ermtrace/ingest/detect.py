@@ -1,11 +1,18 @@
-"""Format sniffing: which reader a path needs, decided from its bytes, not its name."""
+"""Format sniffing: which reader a path needs, decided from its bytes, not its name;
+:func:`open_messages` opens a message log with that reader."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ermtrace.errors import InputError
 from ermtrace.files import require_regular_file
+
+if TYPE_CHECKING:
+    from ermtrace.ingest.readers.mcap import McapSource
+    from ermtrace.ingest.readers.ros1_recover import RecoveredRos1Bag
+    from ermtrace.ingest.readers.rosbag import RosbagSource
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 ROS1_MAGIC = b"#ROSBAG V2.0\n"
@@ -65,3 +72,29 @@ def _looks_like_text(head: bytes) -> bool:
             return False
         text = head[: exc.start].decode("utf-8")
     return "\x00" not in text and ("," in text or "\n" in text or ";" in text or "\t" in text)
+
+
+def open_messages(p: Path, fmt: str) -> McapSource | RosbagSource | RecoveredRos1Bag:
+    """The reader of a message log (``fmt`` from :func:`detect_format`, not a table); a
+    ROS 1 bag cut short, which has no index, is read chunk by chunk instead."""
+    if fmt == "mcap":
+        from ermtrace.ingest.readers.mcap import McapSource
+
+        return McapSource(p)
+    from ermtrace.ingest.readers.rosbag import RosbagSource
+
+    try:
+        return RosbagSource(p)
+    except InputError as exc:
+        if fmt != "ros1bag":
+            raise
+        from ermtrace.ingest.readers.ros1_recover import RecoveredRos1Bag
+
+        try:
+            return RecoveredRos1Bag(p)
+        except InputError as again:
+            raise InputError(
+                p,
+                f"{exc.message}; reading its chunks without the index failed too "
+                f"({again.message}); `rosbag reindex` may repair it",
+            ) from None

@@ -27,7 +27,7 @@ from ermtrace.ingest.mapping import (
     DEFAULT_CMD_VEL_TOPIC,
     DEFAULT_ROBOT_TOPIC,
     METADATA_TOPIC,
-    Mapping,
+    LogMapping,
 )
 from ermtrace.ingest.readers.base import MessageSource, TopicInfo
 from ermtrace.ingest.topics import POSE_LEAVES, _name_from_topic, glob_name
@@ -175,9 +175,9 @@ def guess_label(label: str) -> str | None:
     return hits[0] if len(hits) == 1 else None
 
 
-def discover(source: MessageSource, mapping: Mapping | None = None) -> Discovery:
+def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discovery:
     """Index the log's topics, decode its small ones, and propose a role for each."""
-    mapping = mapping or Mapping()
+    mapping = mapping or LogMapping()
     infos = source.topics()
     times = source.message_times() if hasattr(source, "message_times") else {}
     stats = []
@@ -247,7 +247,7 @@ def discover(source: MessageSource, mapping: Mapping | None = None) -> Discovery
 
 
 def _robot_role(
-    mapping: Mapping, poses: list[str], tree: tf.Tree, parents: dict[str, tf.Edge]
+    mapping: LogMapping, poses: list[str], tree: tf.Tree, parents: dict[str, tf.Edge]
 ) -> tuple[Role, str | None]:
     role = Role("robot")
     frames = sorted(parents)
@@ -332,7 +332,7 @@ def _common_prefix(words: list[str]) -> str:
 
 
 def _objects_role(
-    mapping: Mapping,
+    mapping: LogMapping,
     poses: list[str],
     robot: Role,
     tree: tf.Tree,
@@ -380,7 +380,7 @@ def _objects_role(
     return role
 
 
-def _actions_role(mapping: Mapping, labels: dict[str, Counter[str]]) -> Role:
+def _actions_role(mapping: LogMapping, labels: dict[str, Counter[str]]) -> Role:
     role = Role("actions", candidates=sorted(labels))
     role.detail["labels"] = {t: dict(c.most_common()) for t, c in sorted(labels.items())}
     if mapping.action_topic is not None:
@@ -414,7 +414,7 @@ def _actions_role(mapping: Mapping, labels: dict[str, Counter[str]]) -> Role:
 
 
 def _cmd_vel_role(
-    mapping: Mapping, twists: dict[str, list[tuple[int, float, float]]], actions: Role
+    mapping: LogMapping, twists: dict[str, list[tuple[int, float, float]]], actions: Role
 ) -> Role:
     role = Role("cmd_vel", candidates=sorted(twists))
     wanted = mapping.cmd_vel_topic
@@ -438,7 +438,7 @@ def _cmd_vel_role(
             runs=len(seg.runs),
             steps=len(seg.starts_ns),
             suggested_step_period_s=seg.suggested_period_s,
-            warnings=seg.warnings,
+            warnings=[str(w) for w in seg.warnings],
         )
     elif wanted is not None:
         role.why = f"cmd_vel_topic {wanted} is not a Twist topic of the log"
@@ -451,7 +451,7 @@ def _cmd_vel_role(
     return role
 
 
-def _bumper_role(mapping: Mapping, bools: list[str]) -> Role:
+def _bumper_role(mapping: LogMapping, bools: list[str]) -> Role:
     role = Role("bumper", candidates=list(bools))
     if mapping.bumper_topic is not None:
         role.chosen = mapping.bumper_topic if mapping.bumper_topic in bools else None

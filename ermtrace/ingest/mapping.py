@@ -1,6 +1,6 @@
 """Which topics and frames carry the robot, the objects and the actions.
 
-A :class:`Mapping` is built from CLI options, from a TOML file (``--map lab.toml``,
+A :class:`LogMapping` is built from CLI options, from a TOML file (``--map lab.toml``,
 same keys as the options with ``-`` written ``_``), or both (options win). The
 defaults are simgen's names, so simgen's logs need no configuration.
 """
@@ -42,7 +42,7 @@ MAX_DEAD_BAND = 100.0
 
 
 @dataclass(frozen=True)
-class Mapping:
+class LogMapping:
     """How to read a log's content; every field has a default that fits simgen.
 
     ``None`` for a topic field means "use the default name if the log has it".
@@ -182,12 +182,12 @@ _STR_KEYS = {
 
 def mapping_from_dict(
     data: dict[str, Any], source: str | Path | None = None, lenient: bool = False
-) -> Mapping:
-    """Build a Mapping from TOML-like data, rejecting unknown keys, wrong types and values.
+) -> LogMapping:
+    """Build a LogMapping from TOML-like data, rejecting unknown keys, wrong types and values.
 
     Every problem is collected: strict (the default) raises one :class:`InputError`
     naming them all; ``lenient`` drops the bad keys and keeps the messages in
-    ``Mapping.problems`` so that a later stage can add its own before reporting.
+    ``LogMapping.problems`` so that a later stage can add its own before reporting.
     """
     kwargs, problems = _parse(data, source)
     if problems and not lenient:
@@ -195,12 +195,12 @@ def mapping_from_dict(
     if problems:
         where = f"{source}: " if source is not None else ""
         kwargs["problems"] = tuple(where + p for p in problems)
-    return Mapping(**kwargs)
+    return LogMapping(**kwargs)
 
 
 def _parse(data: dict[str, Any], source: str | Path | None) -> tuple[dict[str, Any], list[str]]:
-    """The valid keys of ``data`` as Mapping arguments, and a message per invalid one."""
-    known = {f.name for f in fields(Mapping)} - {"problems"}
+    """The valid keys of ``data`` as LogMapping arguments, and a message per invalid one."""
+    known = {f.name for f in fields(LogMapping)} - {"problems"}
     kwargs: dict[str, Any] = {}
     problems: list[str] = []
     for key, value in data.items():
@@ -265,7 +265,7 @@ def _str(v: Any) -> str:
     return v
 
 
-def load_mapping_file(path: str | Path, lenient: bool = False) -> Mapping:
+def load_mapping_file(path: str | Path, lenient: bool = False) -> LogMapping:
     """Read ``--map FILE`` (TOML)."""
     p = Path(path)
     return mapping_from_dict(read_toml(p, "mapping file"), p, lenient=lenient)
@@ -273,13 +273,13 @@ def load_mapping_file(path: str | Path, lenient: bool = False) -> Mapping:
 
 def build_mapping(
     map_file: str | Path | None = None, lenient: bool = False, **options: Any
-) -> Mapping:
-    """Mapping from an optional file overlaid by the options that were given (not None).
+) -> LogMapping:
+    """LogMapping from an optional file overlaid by the options that were given (not None).
 
     ``lenient``: problems of the file and the options are kept in ``problems`` instead
     of raised, so ``load`` reports them together with those found against the log.
     """
-    base = load_mapping_file(map_file, lenient=lenient) if map_file else Mapping()
+    base = load_mapping_file(map_file, lenient=lenient) if map_file else LogMapping()
     given = {k: v for k, v in options.items() if v is not None and v != () and v != {}}
     if not given:
         return base

@@ -18,21 +18,23 @@ import pandas as pd
 
 from ermtrace.geometry import dist_ang
 from ermtrace.ingest.mapping import ROBOT
+from ermtrace.ingest.samples import NS
 from ermtrace.ingest.sampling import poses_at
-from ermtrace.ingest.trace import NS, Trace
+from ermtrace.ingest.trace import Trace
+from ermtrace.ingest.warning import IngestWarning, WarningKind
 
 
 @dataclass
 class StepResult:
     observations: pd.DataFrame
     gaps: int
-    warnings: list[str]
+    warnings: list[IngestWarning]
     examples: dict[str, int]
 
 
 def observe(trace: Trace, max_age: float, behaviours: dict[str, str] | None = None) -> StepResult:
     """The observations table of ``trace`` (see ``docs/architecture.md``)."""
-    warnings: list[str] = []
+    warnings: list[IngestWarning] = []
     actions = trace.actions
     at = actions["t_ns"].to_numpy(dtype=np.int64)
     n_steps = len(at)
@@ -40,9 +42,17 @@ def observe(trace: Trace, max_age: float, behaviours: dict[str, str] | None = No
     groups = {name: g for name, g in trace.poses.groupby("object", sort=False)}
     for name in trace.expected_objects:
         if name not in groups:
-            warnings.append(f"{name}: never seen (no valid pose in the log)")
+            warnings.append(
+                IngestWarning(
+                    WarningKind.NEVER_SEEN, name, f"{name}: never seen (no valid pose in the log)"
+                )
+            )
     if n_steps == 0:
-        warnings.append("no actions: the log has no steps, so no observations")
+        warnings.append(
+            IngestWarning(
+                WarningKind.NO_STEPS, None, "no actions: the log has no steps, so no observations"
+            )
+        )
     columns = {
         "step": pd.Series(dtype=np.int64),
         "object": pd.Series(dtype=str),
@@ -75,14 +85,22 @@ def observe(trace: Trace, max_age: float, behaviours: dict[str, str] | None = No
     robot_t = groups[ROBOT]["t_ns"].to_numpy(np.int64)
     if not rok.any() and (at[-1] < robot_t[0] or at[0] > robot_t[-1]):
         warnings.append(
-            f"action times ({at[0] / NS:.3f}..{at[-1] / NS:.3f} s) and robot pose times "
-            f"({robot_t[0] / NS:.3f}..{robot_t[-1] / NS:.3f} s) do not overlap: different clocks? "
-            "try stamp = 'log' (recording time for poses)"
+            IngestWarning(
+                WarningKind.CLOCK,
+                None,
+                f"action times ({at[0] / NS:.3f}..{at[-1] / NS:.3f} s) and robot pose times "
+                f"({robot_t[0] / NS:.3f}..{robot_t[-1] / NS:.3f} s) do not overlap: different clocks? "
+                "try stamp = 'log' (recording time for poses)",
+            )
         )
     if (~rok).any():
         warnings.append(
-            f"robot: pose missing at {int((~rok).sum())} of {n_steps} steps (no sample within {max_age:g} s); "
-            "no object is observed at those steps"
+            IngestWarning(
+                WarningKind.GAP,
+                ROBOT,
+                f"robot: pose missing at {int((~rok).sum())} of {n_steps} steps (no sample within {max_age:g} s); "
+                "no object is observed at those steps",
+            )
         )
     steps = actions["step"].to_numpy(np.int64)
     labels = actions["action"].to_numpy(dtype=object)
@@ -98,8 +116,12 @@ def observe(trace: Trace, max_age: float, behaviours: dict[str, str] | None = No
         if miss:
             first, last = g["t"].iloc[0], g["t"].iloc[-1]
             warnings.append(
-                f"{name}: missing at {miss} of {n_steps} steps (no sample within {max_age:g} s; "
-                f"seen {first:.3f}..{last:.3f} s)"
+                IngestWarning(
+                    WarningKind.GAP,
+                    name,
+                    f"{name}: missing at {miss} of {n_steps} steps (no sample within {max_age:g} s; "
+                    f"seen {first:.3f}..{last:.3f} s)",
+                )
             )
         dist, ang = dist_ang(rx, ry, ryaw, ox, oy)
         examples[name] = int((ok[:-1] & ok[1:]).sum()) if n_steps > 1 else 0

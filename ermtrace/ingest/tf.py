@@ -7,6 +7,10 @@ taken as ``(x, y, yaw)``, which is exact when the tree's rotations are about +z,
 in a planar arena. An edge published on a static topic (``/tf_static``, latched, from
 ``static_transform_publisher``) holds for all time: it never ages, whatever its stamp.
 A body is static when every edge of its path is.
+
+As a stage of ingest (``docs/ingest.md``, "tf"): :func:`tree_of` builds the tree from the
+edges the read/decode stage gathered, and :func:`add_world_bodies` adds the world poses
+of the mapped frames to the pose samples, before the clean stage.
 """
 
 from __future__ import annotations
@@ -18,7 +22,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ermtrace.geometry import canonical_yaw, wrap_radians
+from ermtrace.ingest.mapping import ROBOT, LogMapping
+from ermtrace.ingest.samples import NS, Samples
 from ermtrace.ingest.sampling import poses_at
+from ermtrace.ingest.warning import IngestWarning, WarningKind
 
 
 def strip(frame: str) -> str:
@@ -74,7 +81,7 @@ class Tree:
 
     def __init__(self) -> None:
         self.edges: dict[tuple[str, str], Edge] = {}
-        self.warnings: list[str] = []
+        self.warnings: list[IngestWarning] = []
 
     def add(
         self,
@@ -126,8 +133,12 @@ class Tree:
             es.sort(key=lambda e: (-len(e), e.parent))
             if len(es) > 1:
                 self.warnings.append(
-                    f"tf: frame {child!r} has several parents ({', '.join(e.parent for e in es)}); "
-                    f"{es[0].parent!r} (most samples) used"
+                    IngestWarning(
+                        WarningKind.UNUSED_TOPIC,
+                        "tf",
+                        f"tf: frame {child!r} has several parents ({', '.join(e.parent for e in es)}); "
+                        f"{es[0].parent!r} (most samples) used",
+                    )
                 )
             out[child] = es[0]
         return out
@@ -227,7 +238,7 @@ class Resolved:
 
     bodies: dict[str, Body]
     world: str | None
-    warnings: list[str]
+    warnings: list[IngestWarning]
     chains: dict[str, str]
 
 
@@ -247,7 +258,7 @@ def resolve_tree(
     with them, every matching frame connected to the world, through any chain. A frame
     that does not reach the world is ignored, with a warning.
     """
-    warnings: list[str] = []
+    warnings: list[IngestWarning] = []
     parents = tree.parents()
     warnings += tree.warnings
     if not parents:
@@ -298,5 +309,86 @@ def resolve_tree(
     if ignored:
         more = f", ... {len(ignored) - 8} more" if len(ignored) > 8 else ""
         how = "not relative to" if object_frames is None else "not connected to"
-        warnings.append(f"tf: frames {how} {world!r} ignored: {', '.join(ignored[:8])}{more}")
+        warnings.append(
+            IngestWarning(
+                WarningKind.UNUSED_TOPIC,
+                "tf",
+                f"tf: frames {how} {world!r} ignored: {', '.join(ignored[:8])}{more}",
+            )
+        )
     return Resolved(bodies, world, warnings, chains)
+
+
+# ---------------------------------------------------------------- the tf stage
+
+
+def tree_of(
+    edges: dict[tuple[str, str], Samples], static_edges: dict[tuple[str, str], Samples]
+) -> Tree:
+    """Every tf edge read (``(child, parent) -> samples``), as the tree
+    :func:`resolve_tree` composes."""
+    tree = Tree()
+    for store, is_static in ((edges, False), (static_edges, True)):
+        for (child, parent), rows in store.items():
+            tree.add_arrays(
+                parent,
+                child,
+                is_static,
+                *(rows.column(c) for c in ("t", "log", "x", "y", "yaw", "norm")),
+            )
+    return tree
+
+
+@dataclass
+class TfBodies:
+    """What the tf tree gave: its world frame, each body's chain of frames, and the
+    display names of the bodies whose poses come from static transforms."""
+
+    world: str | None
+    chains: dict[str, str]
+    static: set[str]
+
+
+def add_world_bodies(
+    tree: Tree, mapping: LogMapping, poses: dict[str, Samples], warnings: list[IngestWarning]
+) -> TfBodies:
+    """Compose the mapped frames into world poses and add them to ``poses`` (raw name ->
+    samples), as if a topic had carried them."""
+    frames = resolve_tree(
+        tree,
+        mapping.robot_frame,
+        mapping.object_frames,
+        mapping.world_frame,
+        round(mapping.max_age * NS),
+        ROBOT,
+    )
+    warnings += frames.warnings
+    static: set[str] = set()
+    for name, body in frames.bodies.items():
+        poses[name].extend(_samples_of(body))
+        if body.static:
+            static.add(mapping.display_name(name) if name != ROBOT else ROBOT)
+    return TfBodies(frames.world, frames.chains, static)
+
+
+def _samples_of(body: Body) -> Samples:
+    """A resolved body as samples (its composed times serve as recording times)."""
+    out = Samples()
+    out.add_arrays(
+        body.t, body.t, np.arange(len(body.t), dtype=np.int64), body.x, body.y, body.yaw, body.norm
+    )
+    return out
+
+
+def no_robot_frame(frame: str, tree: Tree, world: str | None) -> str:
+    """Why a tf robot frame gave no pose, with the frames the log does have."""
+    edges = sorted(tree.edges)
+    listing = ", ".join(f"{p} -> {c}" for p, c in edges[:16]) + (
+        f", ... {len(edges) - 16} more" if len(edges) > 16 else ""
+    )
+    children = {c for _, c in edges}
+    if frame.lstrip("/") in children:
+        why = f"tf frame {frame} is not connected to the world frame {world!r}"
+    else:
+        why = f"tf frame {frame} is not in the log"
+    return f"the robot ({why}) has no valid pose; tf frames: {listing or 'none'}"

@@ -22,10 +22,11 @@ from ermtrace.ingest.mapping import (
     DEFAULT_TF_TOPICS,
     METADATA_TOPIC,
     ROBOT,
-    Mapping,
+    LogMapping,
     MappingError,
 )
 from ermtrace.ingest.readers.base import TopicInfo
+from ermtrace.ingest.warning import IngestWarning, WarningKind
 
 POSE_LEAVES = ("pose", "pose2d", "odom", "odometry", "ground_truth")
 
@@ -113,7 +114,7 @@ class TopicPlan:
     action_topic: str | None = None
     cmd_vel_topic: str | None = None
     bumper_topic: str | None = None
-    warnings: list[str] = field(default_factory=list)
+    warnings: list[IngestWarning] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
 
 
@@ -158,7 +159,7 @@ class _LogTopics:
         return topic
 
 
-def plan_topics(mapping: Mapping, topics: list[TopicInfo]) -> TopicPlan:
+def plan_topics(mapping: LogMapping, topics: list[TopicInfo]) -> TopicPlan:
     """Match the mapping against the log's topics, collecting every problem in
     ``problems`` instead of stopping at the first."""
     plan = TopicPlan(problems=list(mapping.problems))
@@ -174,7 +175,7 @@ def plan_topics(mapping: Mapping, topics: list[TopicInfo]) -> TopicPlan:
     return plan
 
 
-def resolve(mapping: Mapping, topics: list[TopicInfo], path: Path) -> TopicPlan:
+def resolve(mapping: LogMapping, topics: list[TopicInfo], path: Path) -> TopicPlan:
     """:func:`plan_topics`, raising one :class:`InputError` that lists every problem."""
     plan = plan_topics(mapping, topics)
     if plan.problems:
@@ -182,7 +183,7 @@ def resolve(mapping: Mapping, topics: list[TopicInfo], path: Path) -> TopicPlan:
     return plan
 
 
-def _tf_topics(mapping: Mapping, log: _LogTopics) -> list[str]:
+def _tf_topics(mapping: LogMapping, log: _LogTopics) -> list[str]:
     """The tf topics to read: the mapping's (each must be a tf carrier) or the defaults the
     log has."""
     found = [t for t in (mapping.tf_topics or DEFAULT_TF_TOPICS) if t in log]
@@ -195,7 +196,7 @@ def _tf_topics(mapping: Mapping, log: _LogTopics) -> list[str]:
     return found
 
 
-def _robot_topic(mapping: Mapping, log: _LogTopics) -> str | None:
+def _robot_topic(mapping: LogMapping, log: _LogTopics) -> str | None:
     """The robot's pose topic: the mapping's, else the default one (a robot tracked by a
     tf frame has none)."""
     if mapping.robot_topic is not None:
@@ -215,7 +216,7 @@ def _robot_topic(mapping: Mapping, log: _LogTopics) -> str | None:
     return None
 
 
-def _object_topics(mapping: Mapping, log: _LogTopics, plan: TopicPlan) -> dict[str, str]:
+def _object_topics(mapping: LogMapping, log: _LogTopics, plan: TopicPlan) -> dict[str, str]:
     """``{topic: raw object name}`` for the mapping's objects: a table ``name = topic``,
     or topics and globs (the default globs when neither objects nor frames are mapped)."""
     objects = mapping.objects
@@ -273,7 +274,7 @@ def _check_object_names(object_topics: dict[str, str], problems: list[str]) -> N
         by_name[name] = topic
 
 
-def _plan_actions(plan: TopicPlan, mapping: Mapping, log: _LogTopics) -> None:
+def _plan_actions(plan: TopicPlan, mapping: LogMapping, log: _LogTopics) -> None:
     """Action labels (String) or velocity commands (Twist): the mapping's choice, else
     the default action topic, else the default cmd_vel topic."""
     if mapping.action_topic is not None:
@@ -285,7 +286,11 @@ def _plan_actions(plan: TopicPlan, mapping: Mapping, log: _LogTopics) -> None:
     elif DEFAULT_CMD_VEL_TOPIC in log:
         plan.cmd_vel_topic = log.need(DEFAULT_CMD_VEL_TOPIC, "cmd_vel", m.TWIST_TYPES)
         plan.warnings.append(
-            f"no {DEFAULT_ACTION_TOPIC}: actions discretised from {DEFAULT_CMD_VEL_TOPIC}"
+            IngestWarning(
+                WarningKind.MISSING_TOPIC,
+                DEFAULT_ACTION_TOPIC,
+                f"no {DEFAULT_ACTION_TOPIC}: actions discretised from {DEFAULT_CMD_VEL_TOPIC}",
+            )
         )
     else:
         strings, twists = log.typed(m.STRING_TYPES), log.typed(m.TWIST_TYPES)
@@ -297,15 +302,19 @@ def _plan_actions(plan: TopicPlan, mapping: Mapping, log: _LogTopics) -> None:
         )
 
 
-def _plan_bumper(plan: TopicPlan, mapping: Mapping, log: _LogTopics) -> None:
+def _plan_bumper(plan: TopicPlan, mapping: LogMapping, log: _LogTopics) -> None:
     """The bumper (Bool) is optional: a missing one is a warning, never a problem, except
     when the mapping names a topic of another type."""
     bools = [t.topic for t in log.typed(m.BOOL_TYPES)]
     if mapping.bumper_topic is not None:
         if mapping.bumper_topic not in log:
             plan.warnings.append(
-                f"bumper topic {mapping.bumper_topic} is not in the log: no step is marked interrupted "
-                f"({'Bool topics: ' + ', '.join(bools) if bools else 'the log has no Bool topic'})"
+                IngestWarning(
+                    WarningKind.MISSING_TOPIC,
+                    mapping.bumper_topic,
+                    f"bumper topic {mapping.bumper_topic} is not in the log: no step is marked interrupted "
+                    f"({'Bool topics: ' + ', '.join(bools) if bools else 'the log has no Bool topic'})",
+                )
             )
         else:
             plan.bumper_topic = log.need(mapping.bumper_topic, "bumper", m.BOOL_TYPES)
@@ -313,8 +322,12 @@ def _plan_bumper(plan: TopicPlan, mapping: Mapping, log: _LogTopics) -> None:
         plan.bumper_topic = DEFAULT_BUMPER_TOPIC
     elif bools:
         plan.warnings.append(
-            f"no bumper: {DEFAULT_BUMPER_TOPIC} is not in the log, so no step is marked interrupted; "
-            f"Bool topics that could be one: {', '.join(bools)} (set bumper_topic)"
+            IngestWarning(
+                WarningKind.UNUSED_TOPIC,
+                DEFAULT_BUMPER_TOPIC,
+                f"no bumper: {DEFAULT_BUMPER_TOPIC} is not in the log, so no step is marked interrupted; "
+                f"Bool topics that could be one: {', '.join(bools)} (set bumper_topic)",
+            )
         )
 
 

@@ -65,7 +65,7 @@ def test_truncated_mcap_is_read_up_to_its_last_complete_chunk(tmp_path: Path, ke
     data = path.read_bytes()
     path.write_bytes(data[: int(len(data) * keep)])
     result = load(path)
-    assert result.warnings[0].startswith("MCAP is cut short (no footer): read front to back ")
+    assert str(result.warnings[0]).startswith("MCAP is cut short (no footer): read front to back ")
     got = result.observations
     assert 0 < len(got) <= len(full)
     kept = got.merge(full, on=["step", "object"], suffixes=("", "_full"))
@@ -209,7 +209,7 @@ def test_timestamps_going_backwards_are_sorted_with_a_warning(tmp_path: Path) ->
     write_pose_mcap(path, samples, s.actions, log_order=True)
     result = load(path)
     np.testing.assert_allclose(result.observations["dist"], s.expected()["dist"], atol=1e-9)
-    assert any(w.startswith("ball: time goes backwards") for w in result.warnings)
+    assert any(w.startswith("ball: time goes backwards") for w in map(str, result.warnings))
 
 
 def test_duplicate_timestamps_keep_the_last_sample(tmp_path: Path) -> None:
@@ -221,7 +221,7 @@ def test_duplicate_timestamps_keep_the_last_sample(tmp_path: Path) -> None:
     write_pose_mcap(path, samples, s.actions)
     result = load(path)
     np.testing.assert_allclose(result.observations["dist"], s.expected()["dist"], atol=1e-9)
-    assert any("box_a: 1 duplicate timestamp" in w for w in result.warnings)
+    assert any("box_a: 1 duplicate timestamp" in w for w in map(str, result.warnings))
 
 
 def test_nan_and_inf_poses_are_dropped(tmp_path: Path) -> None:
@@ -236,8 +236,8 @@ def test_nan_and_inf_poses_are_dropped(tmp_path: Path) -> None:
     result = load(path)
     assert np.isfinite(result.observations[["dist", "ang"]].to_numpy()).all()
     np.testing.assert_allclose(result.observations["dist"], s.expected()["dist"], atol=1e-9)
-    assert any("rover: 1 pose(s) with NaN/inf" in w for w in result.warnings)
-    assert any("robot: 1 pose(s) with NaN/inf" in w for w in result.warnings)
+    assert any("rover: 1 pose(s) with NaN/inf" in w for w in map(str, result.warnings))
+    assert any("robot: 1 pose(s) with NaN/inf" in w for w in map(str, result.warnings))
 
 
 def test_non_unit_quaternions_warn_and_keep_the_heading(tmp_path: Path) -> None:
@@ -249,8 +249,12 @@ def test_non_unit_quaternions_warn_and_keep_the_heading(tmp_path: Path) -> None:
     write_pose_mcap(path, samples, s.actions)
     result = load(path)
     np.testing.assert_allclose(result.observations["ang"], s.expected()["ang"], atol=1e-9)
-    assert any(w.startswith("robot: ") and "not unit length" in w for w in result.warnings)
-    assert any("ball: 1 pose(s) with a zero quaternion dropped" in w for w in result.warnings)
+    assert any(
+        w.startswith("robot: ") and "not unit length" in w for w in map(str, result.warnings)
+    )
+    assert any(
+        "ball: 1 pose(s) with a zero quaternion dropped" in w for w in map(str, result.warnings)
+    )
 
 
 def test_objects_appearing_and_vanishing_mid_run_are_gaps(tmp_path: Path) -> None:
@@ -266,8 +270,8 @@ def test_objects_appearing_and_vanishing_mid_run_are_gaps(tmp_path: Path) -> Non
     assert sorted(obs.loc[obs.object == "rover", "step"]) == [0, 1, 2, 5, 6, 7]
     assert result.gaps == 3 + 2
     assert result.examples == {"ball": 4, "box_a": 7, "rover": 4}
-    assert any(w.startswith("ball: missing at 3 of 8 steps") for w in result.warnings)
-    assert any(w.startswith("rover: missing at 2 of 8 steps") for w in result.warnings)
+    assert any(w.startswith("ball: missing at 3 of 8 steps") for w in map(str, result.warnings))
+    assert any(w.startswith("rover: missing at 2 of 8 steps") for w in map(str, result.warnings))
     kept = obs.merge(s.expected(), on=["step", "object"])
     np.testing.assert_allclose(kept["dist_x"], kept["dist_y"], atol=1e-9)
 
@@ -292,7 +296,9 @@ def test_object_topic_with_no_messages_is_never_seen(tmp_path: Path) -> None:
     write_pose_mcap(path, samples, s.actions)
     result = load(path)
     assert "ball" not in set(result.observations["object"])
-    assert any(w == "ball: never seen (no valid pose in the log)" for w in result.warnings)
+    assert any(
+        w == "ball: never seen (no valid pose in the log)" for w in map(str, result.warnings)
+    )
 
 
 def test_other_encodings_through_the_same_checks(tmp_path: Path) -> None:

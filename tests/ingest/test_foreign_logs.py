@@ -108,9 +108,9 @@ def test_ros1_bag_tf_with_renames_and_inline_behaviours(tmp_path: Path) -> None:
     result = load(bag, load_mapping_file(tmp_path / "lab.toml"))
     assert sorted(result.observations["object"].unique()) == ["ball", "crate", "rover"]
     assert result.resolved["world_frame"] == "world"
-    assert "tf: frames not relative to 'world' ignored: laser" in result.warnings
+    assert "tf: frames not relative to 'world' ignored: laser" in map(str, result.warnings)
     assert result.behaviours == {"crate": "static"}
-    assert any("no behaviour label for: ball, rover" in w for w in result.warnings)
+    assert any("no behaviour label for: ball, rover" in w for w in map(str, result.warnings))
 
 
 def test_mcap_ros1_encoding_pose2d(tmp_path: Path) -> None:

@@ -50,7 +50,7 @@ def test_tf_chain_and_a_static_object_never_ages(tmp_path: Path) -> None:
     assert res.resolved["world_frame"] == "map"
     assert res.resolved["tf_chains"] == {"robot": "map -> odom -> base_link"}
     assert res.resolved["static"] == ["crate_a"]
-    assert not any("crate_a" in w for w in res.warnings), res.warnings
+    assert not any("crate_a" in w for w in map(str, res.warnings)), res.warnings
 
 
 def test_custom_action_names_bumper_and_glob_names(tmp_path: Path) -> None:
@@ -68,7 +68,7 @@ def test_custom_action_names_bumper_and_glob_names(tmp_path: Path) -> None:
     assert res.actions["interrupted"].tolist() == [k == 3 for k in range(len(s.actions))]
     quiet = load(bag, build_mapping(**base))
     assert not quiet.actions["interrupted"].any()
-    assert any("/base/bumper" in w and "bumper_topic" in w for w in quiet.warnings)
+    assert any("/base/bumper" in w and "bumper_topic" in w for w in map(str, quiet.warnings))
 
 
 def test_unmapped_action_labels_are_listed_together(tmp_path: Path) -> None:
@@ -128,7 +128,7 @@ def test_cmd_vel_steps_recovered_from_jittered_commands(tmp_path: Path) -> None:
     # without step_period equal consecutive actions merge, and a warning says what to set
     merged = load(bag, build_mapping(**base))
     assert len(merged.actions) < run.n_actions
-    assert any("set step_period = 1" in w for w in merged.warnings), merged.warnings
+    assert any("set step_period = 1" in w for w in map(str, merged.warnings)), merged.warnings
 
 
 def test_epoch_stamps_survive_the_canonical_round_trip(tmp_path: Path) -> None:
@@ -172,7 +172,9 @@ def test_cut_short_ros1_bag_is_read_to_its_last_complete_chunk(tmp_path: Path) -
     data = bag.read_bytes()
     bag.write_bytes(data[: len(data) * 2 // 3])  # a recorder that died: no index at the end
     res = load(bag, build_mapping(robot_frame="base_link", action_topic="/teleop/action"))
-    assert any("cut short" in w and "last complete chunk" in w for w in res.warnings), res.warnings
+    assert any("cut short" in w and "last complete chunk" in w for w in map(str, res.warnings)), (
+        res.warnings
+    )
     got = res.observations
     n = int(got["step"].max()) + 1
     assert 2 <= n < len(s.actions)

@@ -111,6 +111,6 @@ def test_damaged_summary_warns_and_reads_the_data_section(tmp_path: Path) -> Non
     with McapSource(path) as src:
         topics = src.topics()
     assert sum(t.count for t in topics) > 0
-    (warning,) = src.warnings
+    (warning,) = map(str, src.warnings)
     assert warning.startswith("MCAP summary is damaged") and "whole data section" in warning
     assert load(path).observations.equals(load(SAMPLE).observations)

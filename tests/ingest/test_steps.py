@@ -10,9 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ermtrace.geometry import wrap_degrees
-from ermtrace.ingest.mapping import Mapping
+from ermtrace.ingest.actions import actions_from_cmd_vel, mark_interrupted
+from ermtrace.ingest.cmdvel import discretise
+from ermtrace.ingest.mapping import LogMapping
 from ermtrace.ingest.steps import observe, poses_at
-from ermtrace.ingest.trace import Trace, actions_from_cmd_vel, discretise, mark_interrupted
+from ermtrace.ingest.trace import Trace
 
 NS = 1_000_000_000
 
@@ -85,7 +87,7 @@ def test_gap_of_the_robot_removes_the_step_for_everyone() -> None:
     res = observe(tr, max_age=0.2)
     assert res.observations["step"].tolist() == [0, 2]
     assert res.gaps == 1 and res.examples == {"a": 0}
-    assert any(w.startswith("robot: pose missing at 1 of 3 steps") for w in res.warnings)
+    assert any(w.startswith("robot: pose missing at 1 of 3 steps") for w in map(str, res.warnings))
 
 
 @settings(max_examples=60)
@@ -114,14 +116,14 @@ def test_cmd_vel_change_mode_and_stops() -> None:
     ]
     twists.append((7 * NS // 10, 0.0, 0.0))  # stopped: no step
     twists.append((8 * NS // 10, 0.2, 0.3))
-    a = actions_from_cmd_vel(twists, Mapping(dead_band=0.05), [])
+    a = actions_from_cmd_vel(twists, LogMapping(dead_band=0.05), [])
     assert a["action"].tolist() == ["left", "straight", "right", "straight", "left"]
     np.testing.assert_allclose(a["t"], [0.0, 0.2, 0.4, 0.6, 0.8])
 
 
 def test_cmd_vel_step_period_splits_long_runs() -> None:
     twists = [(k * NS // 10, 0.2, 0.0) for k in range(25)]
-    a = actions_from_cmd_vel(twists, Mapping(step_period=1.0), [])
+    a = actions_from_cmd_vel(twists, LogMapping(step_period=1.0), [])
     np.testing.assert_allclose(a["t"], [0.0, 1.0, 2.0])
 
 
@@ -140,4 +142,4 @@ def test_disjoint_clocks_get_a_hint() -> None:
     )
     res = observe(tr, max_age=0.2)
     assert res.observations.empty
-    assert any("do not overlap" in w and "stamp = 'log'" in w for w in res.warnings)
+    assert any("do not overlap" in w and "stamp = 'log'" in w for w in map(str, res.warnings))

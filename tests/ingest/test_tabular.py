@@ -47,7 +47,7 @@ def test_poses_parquet_with_shuffled_rows_and_renames(tmp_path: Path) -> None:
         .sort_values(["step", "object"], ignore_index=True)
     )
     np.testing.assert_allclose(result.observations["dist"], want["dist"], atol=1e-9)
-    assert any("time goes backwards" in w for w in result.warnings)
+    assert any("time goes backwards" in w for w in map(str, result.warnings))
 
 
 def test_observations_csv_with_behaviour_column(tmp_path: Path) -> None:
@@ -103,7 +103,7 @@ def test_nan_observations_are_dropped_with_a_warning(tmp_path: Path) -> None:
     obs.to_csv(tmp_path / "o.csv", index=False)
     result = load(tmp_path / "o.csv")
     assert len(result.observations) == len(obs) - 1
-    assert any("NaN/inf" in w for w in result.warnings)
+    assert any("NaN/inf" in w for w in map(str, result.warnings))
 
 
 def test_interrupted_spellings(tmp_path: Path) -> None:
@@ -124,4 +124,4 @@ def test_yaw_in_degrees_warns(tmp_path: Path) -> None:
     (tmp_path / "p.csv").write_text(
         "t,object,x,y,yaw,action\n0,robot,0,0,90,left\n0,a,1,0,0,\n1,robot,0,0,90,left\n1,a,1,0,0,\n"
     )
-    assert any("radians" in w for w in load(tmp_path / "p.csv").warnings)
+    assert any("radians" in w for w in map(str, load(tmp_path / "p.csv").warnings))

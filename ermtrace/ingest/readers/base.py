@@ -14,6 +14,7 @@ import pandas as pd
 
 from ermtrace.errors import InputError
 from ermtrace.files import read_csv
+from ermtrace.ingest.warning import IngestWarning
 from ermtrace.parsing import MAX_TEXT_BYTES, loads_json, read_text
 
 
@@ -76,7 +77,7 @@ class MessageSource(Protocol):
 
     path: Path
     format: str
-    warnings: list[str]  # problems of the container itself (e.g. a truncated file)
+    warnings: list[IngestWarning]  # problems of the container itself (e.g. a truncated file)
 
     def topics(self) -> list[TopicInfo]:
         """Every topic, without decoding any message."""

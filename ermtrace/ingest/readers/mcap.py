@@ -49,6 +49,7 @@ from ermtrace.ingest.readers.base import (
     parse_json_values,
     read_table_bytes,
 )
+from ermtrace.ingest.warning import IngestWarning, WarningKind
 
 ENCODINGS = ("cdr", "ros1", "json")
 _RECORD = struct.Struct("<BQ")  # opcode, length
@@ -124,7 +125,7 @@ class McapSource:
         self._cut_at: int | None = None
         self._walked_metadata: list[Metadata] = []
         self._walked_attachments: list[Attachment] = []
-        self.warnings: list[str] = []
+        self.warnings: list[IngestWarning] = []
 
     def close(self) -> None:
         self._file.close()
@@ -337,8 +338,12 @@ class McapSource:
                 else f"up to byte {self._cut_at:,} of {self._size:,}"
             )
             self.warnings.append(
-                f"MCAP {self._end_problem()}: read front to back {read}, "
-                f"{sum(v[2] for v in found.values())} messages to t={(hi or 0) / 1e9:.3f} s"
+                IngestWarning(
+                    WarningKind.TRUNCATED,
+                    None,
+                    f"MCAP {self._end_problem()}: read front to back {read}, "
+                    f"{sum(v[2] for v in found.values())} messages to t={(hi or 0) / 1e9:.3f} s",
+                )
             )
         if lo is not None and hi is not None:
             self._span = (lo, hi)

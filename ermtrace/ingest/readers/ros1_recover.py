@@ -34,6 +34,7 @@ from ermtrace.ingest.readers.base import (
     sidecar_metadata,
     sidecar_test_set,
 )
+from ermtrace.ingest.warning import IngestWarning, WarningKind
 
 MAGIC = b"#ROSBAG V2.0\n"
 OP_MSG, OP_BAG, OP_CHUNK, OP_CONN = 0x02, 0x03, 0x05, 0x07
@@ -115,7 +116,7 @@ class RecoveredRos1Bag:
 
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
-        self.warnings: list[str] = []
+        self.warnings: list[IngestWarning] = []
         self.store = get_typestore(Stores.ROS1_NOETIC)
         self.conns: dict[int, tuple[str, str]] = {}  # id -> (topic, type)
         self.index: list[tuple[int, int]] = []  # (time_ns, conn) of every message, in file order
@@ -151,8 +152,12 @@ class RecoveredRos1Bag:
             )
         last = max(t for t, _ in self.index) / 1e9
         self.warnings.append(
-            f"ROS 1 bag is cut short (no index): read up to its last complete chunk, {len(self.chunks)} chunks, "
-            f"{len(self.index)} messages to t={last:.3f} s (`rosbag reindex` rebuilds the index)"
+            IngestWarning(
+                WarningKind.TRUNCATED,
+                None,
+                f"ROS 1 bag is cut short (no index): read up to its last complete chunk, {len(self.chunks)} chunks, "
+                f"{len(self.index)} messages to t={last:.3f} s (`rosbag reindex` rebuilds the index)",
+            )
         )
 
     def _chunk_records(

@@ -27,6 +27,7 @@ from ermtrace.ingest.readers.base import (
     sidecar_metadata,
     sidecar_test_set,
 )
+from ermtrace.ingest.warning import IngestWarning
 from ermtrace.parsing import loads_json
 
 _BATCH = 65536  # messages per batch (bounds what is held undecoded)
@@ -38,7 +39,7 @@ class RosbagSource:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self.format = "ros2bag" if self.path.is_dir() else "ros1bag"
-        self.warnings: list[str] = []
+        self.warnings: list[IngestWarning] = []
         default = get_typestore(
             Stores.ROS2_HUMBLE if self.format == "ros2bag" else Stores.ROS1_NOETIC
         )

@@ -1,4 +1,4 @@
-"""CSV and Parquet tables in the two shapes of ``spec/logs.md``.
+"""CSV and Parquet tables in the two shapes of ``docs/ingest.md`` ("Formats").
 
 - poses: ``t, object, x, y, yaw`` (s, m, rad; ``object == "robot"`` is the learner) with
   an ``action`` column: a non-empty ``action`` marks an action start at that row's
@@ -22,9 +22,13 @@ import pyarrow.parquet as pq
 
 from ermtrace.errors import InputError, describe, printable
 from ermtrace.files import read_csv
-from ermtrace.ingest.mapping import ROBOT, Mapping
+from ermtrace.ingest.actions import actions_from_labels
+from ermtrace.ingest.clean import clean_samples, empty_poses
+from ermtrace.ingest.mapping import ROBOT, LogMapping
 from ermtrace.ingest.readers.base import sidecar_metadata, sidecar_test_set
-from ermtrace.ingest.trace import NS, Trace, actions_from_labels, clean_samples, empty_poses
+from ermtrace.ingest.samples import NS
+from ermtrace.ingest.trace import Trace
+from ermtrace.ingest.warning import IngestWarning, WarningKind
 from ermtrace.parsing import loads_json
 
 MAX_SECONDS = 9.2e9
@@ -108,7 +112,7 @@ def _numeric(path: Path, df: pd.DataFrame, cols: tuple[str, ...]) -> None:
 
 
 def trace_from_poses_table(
-    path: Path, df: pd.DataFrame, meta: dict[str, Any], mapping: Mapping
+    path: Path, df: pd.DataFrame, meta: dict[str, Any], mapping: LogMapping
 ) -> Trace:
     """A poses-shape table → :class:`Trace`."""
     df = df.copy()
@@ -137,7 +141,7 @@ def trace_from_poses_table(
         t_ns = np.round(df["t"].to_numpy() * NS).astype(np.int64)
     df["t_ns"] = t_ns
     act_mask = df["action"].notna() & (df["action"].astype(str).str.strip() != "")
-    warnings: list[str] = []
+    warnings: list[IngestWarning] = []
     acts = df[act_mask]
     msgs = list(
         zip(acts["t_ns"].to_numpy().tolist(), acts["action"].astype(str).tolist(), strict=True)
@@ -150,9 +154,21 @@ def trace_from_poses_table(
     pose_rows = df[named & df["x"].notna()]
     no_x = named & df["x"].isna() & ~act_mask
     if no_x.any():
-        warnings.append(f"{int(no_x.sum())} row(s) with an object but no x dropped")
+        warnings.append(
+            IngestWarning(
+                WarningKind.DROPPED,
+                "x",
+                f"{int(no_x.sum())} row(s) with an object but no x dropped",
+            )
+        )
     if (pose_rows["yaw"].abs() > 2 * np.pi + 1e-9).any():
-        warnings.append("yaw has values beyond ±2π: the poses shape expects radians")
+        warnings.append(
+            IngestWarning(
+                WarningKind.UNITS,
+                "yaw",
+                "yaw has values beyond ±2π: the poses shape expects radians",
+            )
+        )
     n_objects = pose_rows["object"].nunique()
     if n_objects > MAX_POSE_OBJECTS:
         raise InputError(
@@ -285,11 +301,11 @@ def simgen_siblings(path: Path) -> tuple[pd.DataFrame, pd.DataFrame] | None:
 
 
 def observations_from_table(
-    path: Path, df: pd.DataFrame, mapping: Mapping
-) -> tuple[pd.DataFrame, list[str]]:
+    path: Path, df: pd.DataFrame, mapping: LogMapping
+) -> tuple[pd.DataFrame, list[IngestWarning]]:
     """An observations-shape table, validated: integer steps, finite numbers, known actions."""
     df = df.copy()
-    warnings: list[str] = []
+    warnings: list[IngestWarning] = []
     _numeric(path, df, ("dist", "ang"))
     try:
         steps = pd.to_numeric(df["step"], errors="raise")
@@ -314,17 +330,31 @@ def observations_from_table(
         )
     finite = np.isfinite(df["dist"]) & np.isfinite(df["ang"])
     if (~finite).any():
-        warnings.append(f"{int((~finite).sum())} observation(s) with NaN/inf dist or ang dropped")
+        warnings.append(
+            IngestWarning(
+                WarningKind.DROPPED,
+                None,
+                f"{int((~finite).sum())} observation(s) with NaN/inf dist or ang dropped",
+            )
+        )
         df = df[finite]
     if (df["dist"] < 0).any():
         raise InputError(path, "column 'dist' has negative distances")
     dup = df.duplicated(["step", "object"], keep="last")
     if dup.any():
-        warnings.append(f"{int(dup.sum())} duplicate (step, object) row(s); the last of each kept")
+        warnings.append(
+            IngestWarning(
+                WarningKind.DROPPED,
+                None,
+                f"{int(dup.sum())} duplicate (step, object) row(s); the last of each kept",
+            )
+        )
         df = df[~dup]
     ang = df["ang"].to_numpy(float)
     if ((ang <= -180) | (ang > 180)).any():
-        warnings.append("ang outside (-180, 180] wrapped")
+        warnings.append(
+            IngestWarning(WarningKind.REPAIRED, "ang", "ang outside (-180, 180] wrapped")
+        )
         w = np.mod(ang + 180.0, 360.0) - 180.0
         df["ang"] = np.where(w <= -180.0, 180.0, w)
     if "interrupted" in df.columns:

@@ -1,0 +1,220 @@
+"""The read/decode stage: the planned topics' messages, decoded into samples by role.
+
+:func:`read_messages` asks the reader for the mapped topics only (batches of undecoded
+messages, in file order) and puts each batch where its role says: pose samples per
+object, tf edges, action labels, velocity commands, bumper states. :func:`_decode` is
+the one place that chooses how a batch is decoded: in bulk where
+:mod:`ermtrace.ingest.bulk` reads its layout, else message by message through the
+library decoder (:mod:`ermtrace.ingest.messages`), with the same numbers either way
+(``docs/ingest.md``, "Decoding speed").
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ermtrace.errors import InputError
+from ermtrace.ingest import bulk, tf
+from ermtrace.ingest import messages as m
+from ermtrace.ingest.mapping import ROBOT
+from ermtrace.ingest.readers.base import MessageSource, RawBatch
+from ermtrace.ingest.samples import Samples
+from ermtrace.ingest.topics import TopicPlan
+
+Timed = dict[str, list[tuple[int, int, Any]]]
+"""``{"action" | "cmd_vel" | "bumper": [(log time, read order, value), ...]}``."""
+
+
+@dataclass
+class Messages:
+    """What the mapped topics hold, each in log-time order: pose samples per raw object
+    name, tf edges ``(child frame, parent frame)`` (static topics apart), action labels
+    ``(t_ns, label)``, velocity commands ``(t_ns, linear, angular)`` and bumper states
+    ``(t_ns, pressed)``."""
+
+    poses: dict[str, Samples]
+    tf_edges: dict[tuple[str, str], Samples]
+    tf_static_edges: dict[tuple[str, str], Samples]
+    actions: list[tuple[int, str]]
+    twists: list[tuple[int, float, float]]
+    bumper: list[tuple[int, bool]]
+
+
+def read_messages(source: MessageSource, plan: TopicPlan, use_header: bool) -> Messages:
+    """Decode the planned topics of ``source`` (``use_header``: pose times from header
+    stamps, else recording times)."""
+    role = _roles(plan)
+    static_topics = {t for t in plan.tf_topics if tf.is_static_topic(t)}
+    names = {**plan.object_topics, **({plan.robot_topic: ROBOT} if plan.robot_topic else {})}
+    poses: dict[str, Samples] = defaultdict(Samples)
+    tf_edges: dict[tuple[str, str], Samples] = defaultdict(Samples)
+    tf_static_edges: dict[tuple[str, str], Samples] = defaultdict(Samples)
+    # batches come in file order; (log time, read order) keys restore the time order
+    timed: Timed = {"action": [], "cmd_vel": [], "bumper": []}
+    for batch in source.batches(set(role)):
+        edges = tf_static_edges if batch.topic in static_topics else tf_edges
+        kind, name = role[batch.topic], names.get(batch.topic)
+        _decode(batch, kind, name, poses, edges, timed, use_header, source.path)
+    for rows in (*poses.values(), *tf_edges.values(), *tf_static_edges.values()):
+        rows.sort()
+    for items in timed.values():
+        items.sort(key=lambda r: (r[0], r[1]))
+    return Messages(
+        poses,
+        tf_edges,
+        tf_static_edges,
+        [(t, v) for t, _, v in timed["action"]],
+        [v for _, _, v in timed["cmd_vel"]],
+        [v for _, _, v in timed["bumper"]],
+    )
+
+
+def _roles(plan: TopicPlan) -> dict[str, str]:
+    """``{topic: "pose" | "tf" | "action" | "cmd_vel" | "bumper"}``: one dict lookup per
+    batch decides what it is."""
+    role: dict[str, str] = {t: "pose" for t in plan.object_topics}
+    role.update({t: "tf" for t in plan.tf_topics})
+    for r, t in (
+        ("pose", plan.robot_topic),
+        ("action", plan.action_topic),
+        ("cmd_vel", plan.cmd_vel_topic),
+        ("bumper", plan.bumper_topic),
+    ):
+        if t:
+            role[t] = r
+    return role
+
+
+def _decode(
+    batch: RawBatch,
+    kind: str,
+    name: str | None,
+    poses: dict[str, Samples],
+    edges: dict[tuple[str, str], Samples],
+    timed: Timed,
+    use_header: bool,
+    path: Path,
+) -> None:
+    """One batch into the store of its role ``kind``: in bulk when
+    :mod:`ermtrace.ingest.bulk` reads its layout, else message by message through the
+    library decoder (what bulk declines: another type or encoding, a batch that does
+    not fit the layout; see the bulk module)."""
+    if kind == "pose":
+        done = _bulk_poses(batch, poses, name or "", use_header)
+    elif kind == "tf":
+        done = _bulk_tf(batch, edges, use_header)
+    else:
+        done = _bulk_timed(batch, kind, timed[kind], use_header)
+    if not done:
+        _library(batch, kind, name, poses, edges, timed, use_header, path)
+
+
+# ---------------------------------------------------------------- bulk
+
+
+def _bulk_poses(batch: RawBatch, poses: dict[str, Samples], name: str, use_header: bool) -> bool:
+    p = bulk.poses(batch)
+    if p is None:
+        return False
+    log, order = batch.log_ns, batch.order
+    poses[name].add_arrays(
+        p.times(log, use_header), log[p.msg], order[p.msg], p.x, p.y, p.yaw, p.norm
+    )
+    return True
+
+
+def _bulk_tf(batch: RawBatch, edges: dict[tuple[str, str], Samples], use_header: bool) -> bool:
+    """Transforms, grouped by edge ``(child frame, parent frame)`` (leading slashes dropped;
+    every edge is kept: the tf stage resolves chains afterwards)."""
+    p = bulk.poses(batch)
+    if p is None or p.frames is None or p.child is None or p.parent is None:
+        return False
+    frames = [f.lstrip("/") for f in p.frames]
+    keys: dict[tuple[str, str], int] = {}
+    pair_key: dict[tuple[int, int], int] = {}
+    code = np.empty(len(p.msg), dtype=np.int64)
+    for i, (c, q) in enumerate(zip(p.child.tolist(), p.parent.tolist(), strict=True)):
+        k = pair_key.get((c, q))
+        if k is None:
+            k = pair_key[(c, q)] = keys.setdefault((frames[c], frames[q]), len(keys))
+        code[i] = k
+    log, order = batch.log_ns, batch.order
+    t = p.times(log, use_header)
+    for key, k in keys.items():
+        sel = code == k
+        msg = p.msg[sel]
+        edges[key].add_arrays(
+            t[sel], log[msg], order[msg], p.x[sel], p.y[sel], p.yaw[sel], p.norm[sel]
+        )
+    return True
+
+
+def _bulk_timed(
+    batch: RawBatch, kind: str, out: list[tuple[int, int, Any]], use_header: bool
+) -> bool:
+    """Action labels, velocity commands or bumper states as ``(log, order, value)``."""
+    log, order = batch.log_ns.tolist(), batch.order.tolist()
+    if kind == "action":
+        labels = bulk.texts(batch)
+        if labels is None:
+            return False
+        out.extend(zip(log, order, labels, strict=True))
+        return True
+    if kind == "cmd_vel":
+        tw = bulk.twists(batch, use_header)
+        if tw is None:
+            return False
+        out.extend(zip(log, order, zip(*(a.tolist() for a in tw), strict=True), strict=True))
+        return True
+    values = bulk.flags(batch)
+    if values is None:
+        return False
+    out.extend(zip(log, order, zip(log, values.tolist(), strict=True), strict=True))
+    return True
+
+
+# ---------------------------------------------------------------- library
+
+
+def _library(
+    batch: RawBatch,
+    kind: str,
+    name: str | None,
+    poses: dict[str, Samples],
+    edges: dict[tuple[str, str], Samples],
+    timed: Timed,
+    use_header: bool,
+    path: Path,
+) -> None:
+    """A batch message by message through the library decoder."""
+    topic, msgtype = batch.topic, batch.msgtype
+    for log_ns, order, msg in zip(
+        batch.log_ns.tolist(), batch.order.tolist(), batch.decoded(), strict=True
+    ):
+        try:
+            if kind == "pose":
+                rows = poses[name or ""]
+                for s in m.pose_samples(msg, msgtype, log_ns, use_header):
+                    rows.add(s, log_ns, order)
+            elif kind == "tf":
+                for s in m.pose_samples(msg, msgtype, log_ns, use_header):
+                    edges[((s.frame or "").lstrip("/"), (s.parent or "").lstrip("/"))].add(
+                        s, log_ns, order
+                    )
+            elif kind == "action":
+                timed[kind].append((log_ns, order, m.string_data(msg)))
+            elif kind == "cmd_vel":
+                timed[kind].append(
+                    (log_ns, order, m.twist_sample(msg, msgtype, log_ns, use_header))
+                )
+            else:
+                timed[kind].append((log_ns, order, (log_ns, m.bool_data(msg))))
+        except (AttributeError, TypeError, ValueError) as exc:
+            raise InputError(
+                path, f"topic {topic}: message does not fit type {msgtype} ({exc})"
+            ) from None
