@@ -1,4 +1,4 @@
-"""CSV and Parquet in the poses and observations shapes of spec/logs.md."""
+"""CSV and Parquet in the poses and observations shapes of docs/ingest.md ("Formats")."""
 
 from __future__ import annotations
 
