@@ -11,6 +11,7 @@ shape as a trace, in the observations shape as it is.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from ermtrace.ingest.detect import detect_format, open_messages
 from ermtrace.ingest.mapping import LogMapping, MappingError
@@ -40,7 +41,8 @@ def load(path: str | Path, mapping: LogMapping | None = None) -> IngestResult:
     return from_trace(trace, mapping, source, time_span)
 
 
-def _load_table(p: Path, fmt: str, mapping: LogMapping, source: dict) -> IngestResult:
+def _load_table(p: Path, fmt: str, mapping: LogMapping, source: dict[str, Any]) -> IngestResult:
+    """A CSV or Parquet log: the poses shape as a trace, the observations shape as it is."""
     from ermtrace.ingest.readers import tabular
 
     df, meta = tabular.read_table(p, fmt)

@@ -15,6 +15,7 @@ from typing import Any
 import pandas as pd
 
 from ermtrace.errors import InputError
+from ermtrace.files import sha256_file
 from ermtrace.ingest.actions import announced_actions_missing
 from ermtrace.ingest.mapping import ROBOT, LogMapping
 from ermtrace.ingest.readers.base import TopicInfo
@@ -207,7 +208,5 @@ def from_observations(
 
 def source_entry(p: Path, fmt: str) -> dict[str, Any]:
     """``source``: the file's path, format, SHA-256 and size."""
-    from ermtrace.files import sha256_file
-
     digest, size = sha256_file(p)
     return {"path": str(p), "format": fmt, "sha256": digest, "size_bytes": size}
