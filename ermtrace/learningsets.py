@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from ermtrace.geometry import distance_label
-from ermtrace.learners._tabular import Column, Schema
+from ermtrace.learners._tabular import Column, Schema, is_nominal
 from ermtrace.learners.encoded import EncodedData
 
 ROBOT_ATTRIBUTES: tuple[str, ...] = ("dist", "ang", "action")
@@ -40,19 +40,16 @@ ROBOT_SCHEMA = Schema(
 )
 
 
-def _is_nominal(series: pd.Series) -> bool:
-    return not pd.api.types.is_numeric_dtype(series.dtype) or isinstance(
-        series.dtype, pd.CategoricalDtype
-    )
-
-
 def normalize_attributes(
     X: pd.DataFrame, categories: Mapping[str, Sequence[Any]] | None = None
 ) -> pd.DataFrame:
     """Return ``X`` with numeric columns as float64 and nominal columns as Categorical.
 
     ``categories`` fixes the categories of named nominal columns (a string column not
-    named there gets its sorted distinct values). Bool columns count as numeric.
+    named there gets its sorted distinct values). Which columns are nominal is the
+    learners' rule (``ermtrace.learners._tabular.is_nominal``): a bool column becomes
+    a Categorical with the categories ``[False, True]``, the value list a learner
+    gives it when fitted on the frame directly.
     """
     categories = dict(categories or {})
     out = {}
@@ -62,7 +59,9 @@ def normalize_attributes(
             if name in categories and list(col.cat.categories) != list(categories[name]):
                 col = col.astype(str).astype(pd.CategoricalDtype(list(categories[name])))
             out[name] = col
-        elif pd.api.types.is_numeric_dtype(col.dtype):
+        elif pd.api.types.is_bool_dtype(col.dtype):
+            out[name] = col.astype(pd.CategoricalDtype([False, True]))
+        elif not is_nominal(col.dtype):
             out[name] = col.astype(np.float64)
         else:
             cats = categories.get(name)
@@ -269,34 +268,11 @@ def frame_schema(X: pd.DataFrame) -> Schema:
             columns.append(Column(name, "nominal", tuple(dtype.categories), True))
         elif pd.api.types.is_bool_dtype(dtype):
             columns.append(Column(name, "nominal", (False, True), True))
-        elif pd.api.types.is_numeric_dtype(dtype):
+        elif not is_nominal(dtype):
             columns.append(Column(name, "continuous"))
         else:
             columns.append(Column(name, "nominal", (), False))
     return Schema(tuple(columns), True)
-
-
-_PARAM_NAMES: dict[type, tuple[str, ...] | None] = {}
-
-
-def learner_key(learner: Any) -> str:
-    """The learner's class and parameter values as text: what its models depend on.
-
-    The same information as a scikit-learn estimator's ``repr`` (which pretty-prints
-    through ``get_params`` and ``inspect.signature``, about a millisecond per call,
-    once per fit in a replay), read directly: the parameter names once per class,
-    then ``getattr`` per call (by scikit-learn's convention a parameter is stored as
-    the attribute of that name). Objects without ``get_params`` use ``repr``.
-    """
-    klass = type(learner)
-    if klass not in _PARAM_NAMES:
-        get_params = getattr(learner, "get_params", None)
-        _PARAM_NAMES[klass] = tuple(get_params(deep=False)) if callable(get_params) else None
-    names = _PARAM_NAMES[klass]
-    if names is None:
-        return repr(learner)
-    values = ", ".join(f"{n}={getattr(learner, n, None)!r}" for n in names)
-    return f"{klass.__module__}.{klass.__qualname__}({values})"
 
 
 class LearningSets(Mapping[str, LearningSet]):
@@ -307,7 +283,7 @@ class LearningSets(Mapping[str, LearningSet]):
     probability columns mean the same in every slice.
     """
 
-    __slots__ = ("_index", "_memo", "_schema", "classes", "sets")
+    __slots__ = ("_index", "_schema", "classes", "sets")
 
     def __init__(
         self,
@@ -334,9 +310,6 @@ class LearningSets(Mapping[str, LearningSet]):
         self.classes: tuple[Any, ...] = tuple(classes)
         self._index: dict[str, int] = index
         self._schema: Schema | None = None
-        #: Models fitted on these sets, shared by the strategies of one slice (only
-        #: ``ermtrace.engine.loop.replay`` turns it on: see :meth:`fitted`).
-        self._memo: dict[Any, Any] | None = None
 
     # the encoded form the engine works on
     @property
@@ -378,20 +351,6 @@ class LearningSets(Mapping[str, LearningSet]):
                 raise ValueError(f"learning set {s.object_id!r} is encoded on another schema")
             s.codes(self.classes)
         return True
-
-    def fitted(self, learner: Any, members: Sequence[str], fit: Any) -> Any:
-        """``fit()``'s model of ``learner`` on the concatenation of ``members`` (in that
-        order), kept for the other strategies of the same slice when the replay turned
-        the memo on; a plain call of ``fit()`` otherwise. The key holds the learner's
-        identity and parameters, so a changed learner never gets a stale model."""
-        if self._memo is None:
-            return fit()
-        key = ("fit", id(learner), learner_key(learner), tuple(members))
-        model = self._memo.get(key)
-        if model is None:
-            model = fit()
-            self._memo[key] = model
-        return model
 
     def _derived(self, sets: Iterable[LearningSet]) -> LearningSets:
         out = LearningSets(sets, self.classes)

@@ -29,6 +29,7 @@ from typing import Any
 import pandas as pd
 
 from ermtrace.engine.gloo import KFoldCV
+from ermtrace.engine.memo import open_memo, sharing
 from ermtrace.engine.scoring import Score, TestSet, score_own_examples, score_test_set
 from ermtrace.engine.strategies import Strategy, by_name, fit_group_models
 from ermtrace.learners.encoded import supports_encoded
@@ -158,7 +159,7 @@ def run_slice(
     start = time.perf_counter()
     grouping = strategy.group(sets, learner, n)
     models = fit_group_models(sets, grouping, learner)
-    memo = sets._memo
+    memo = open_memo(sets)
     score = None
     if test is not None:
         score = score_test_set(
@@ -230,11 +231,11 @@ def replay(
         # in common, e.g. NoMerging's and ERM's single objects (same data, same fit)
         results = []
         for a, cut, nxt in cuts():
-            cut._memo = {}
-            for st in strats:
-                results.append(
-                    run_slice(cut, a, st, learner, n, table, nxt, keep_models, label_column)
-                )
+            with sharing(cut):
+                for st in strats:
+                    results.append(
+                        run_slice(cut, a, st, learner, n, table, nxt, keep_models, label_column)
+                    )
     else:
         tasks = [(cut, a, st, nxt) for a, cut, nxt in cuts() for st in strats]
         from joblib import Parallel, delayed

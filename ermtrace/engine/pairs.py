@@ -41,6 +41,7 @@ from ermtrace.engine.gloo import (
     Runtime,
     concat_rows,
 )
+from ermtrace.engine.memo import fitted
 from ermtrace.learningsets import LearningSets
 
 ROLES = ("i", "j", "M")
@@ -262,8 +263,11 @@ class PairEstimator:
             return block.model
         if self.cache:
             # one model per member list per slice, shared with the other strategies
-            m = self.sets.fitted(
-                self.rt.estimator, block.members, lambda: self.rt.fit(block.Z, block.y, block.yi)
+            m = fitted(
+                self.sets,
+                self.rt.estimator,
+                block.members,
+                lambda: self.rt.fit(block.Z, block.y, block.yi),
             )
         else:
             m = self.rt.fit(block.Z, block.y, block.yi)

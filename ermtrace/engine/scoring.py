@@ -15,12 +15,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from ermtrace.engine.gloo import ConstantModel, EncodedModel
+from ermtrace.engine.memo import SliceMemo
 from ermtrace.learners.encoded import EncodedData
 from ermtrace.learningsets import LearningSets, coerce_like
 
@@ -156,13 +158,13 @@ def score_test_set(
     models: Mapping[str, Any],
     test: pd.DataFrame | TestSet,
     label_column: str = "label",
-    memo: dict[Any, Any] | None = None,
+    memo: SliceMemo | None = None,
 ) -> Score:
     """CA of each object's group model on one shared test set, and the box average.
 
     ``test``: a DataFrame (attribute columns and ``label_column``) or a
-    :class:`TestSet` prepared once for many calls. ``memo``: accuracies already
-    computed, by model (the strategies of one slice share models)."""
+    :class:`TestSet` prepared once for many calls. ``memo``: the slice's memo, whose
+    accuracies are reused (the strategies of one slice share models)."""
     if not isinstance(test, TestSet):
         test = TestSet.prepare(test, sets, label_column)
     if not sets.sets:
@@ -170,18 +172,20 @@ def score_test_set(
     ca: dict[str, float | None] = {}
     for gid, members in zip(group_ids, groups, strict=True):
         model = models[gid]
-        key = ("score", id(model), id(test))
-        if memo is not None and key in memo:
-            acc = memo[key]
-        else:
-            acc = _accuracy(model, test.X, test.data, test.y, sets.classes)
-            if memo is not None:
-                memo[key] = acc
+        compute = partial(_accuracy, model, test.X, test.data, test.y, sets.classes)
+        acc = compute() if memo is None else memo.score("score", model, test, compute)
         for o in members:
             ca[o] = acc
     ca = {o: ca.get(o) for o in sets.ids}
     avg, over, boxes, note = _average(sets, ca)
     return Score(ca, avg, over, boxes, note)
+
+
+def _own_accuracy(model: Any, ex: Any, classes: Sequence[Any]) -> float | None:
+    """CA of ``model`` on the learning set ``ex`` (its arrays when the model takes them)."""
+    data = ex.data if isinstance(model, EncodedModel | ConstantModel) else None
+    X = None if data is not None else ex.X
+    return _accuracy(model, X, data, np.asarray(ex.y, dtype=object), classes)
 
 
 def score_own_examples(
@@ -190,7 +194,7 @@ def score_own_examples(
     groups: Sequence[Sequence[str]],
     group_ids: Sequence[str],
     models: Mapping[str, Any],
-    memo: dict[Any, Any] | None = None,
+    memo: SliceMemo | None = None,
 ) -> Score:
     """CA of each object's group model on that object's own ``examples`` (e.g. the
     next u steps, for prequential scoring). Objects without examples get None.
@@ -203,15 +207,8 @@ def score_own_examples(
             ca[o] = None
             continue
         model = models[gof[o]]
-        key = ("own", id(model), id(ex))
-        if memo is not None and key in memo:
-            ca[o] = memo[key]
-            continue
-        data = ex.data if isinstance(model, EncodedModel | ConstantModel) else None
-        X = None if data is not None else ex.X
-        ca[o] = _accuracy(model, X, data, np.asarray(ex.y, dtype=object), sets.classes)
-        if memo is not None:
-            memo[key] = ca[o]
+        compute = partial(_own_accuracy, model, ex, sets.classes)
+        ca[o] = compute() if memo is None else memo.score("own", model, ex, compute)
     avg, over, boxes, note = _average(sets, ca)
     return Score(ca, avg, over, boxes, note)
 

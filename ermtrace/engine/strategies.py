@@ -24,6 +24,7 @@ from functools import partial
 from typing import Any, Protocol, runtime_checkable
 
 from ermtrace.engine.gloo import ConstantModel, EncodedModel, KFoldCV, Runtime
+from ermtrace.engine.memo import fitted
 from ermtrace.learningsets import LearningSets
 
 
@@ -190,7 +191,8 @@ def _fit(rt: Runtime, s: Any, encoded: bool) -> Any:
 def fit_group_models(sets: LearningSets, grouping: Grouping, learner: Any) -> dict[str, Any]:
     """One model per group on the concatenation of its members' sets (in group order).
 
-    Models the strategy already built are kept. Degenerate sets follow the GLOO rules
+    Models the strategy already built are kept; a fit the other strategies of the
+    slice made already is reused (``ermtrace/engine/memo.py``). Degenerate sets follow the GLOO rules
     (single class: probability 1; empty: uniform over the problem's classes).
     """
     models = dict(grouping.models or {})
@@ -203,7 +205,7 @@ def fit_group_models(sets: LearningSets, grouping: Grouping, learner: Any) -> di
             rt = Runtime(learner, sets.classes)
             encoded = rt.use_encoded(sets)
         s = sets.concat(members, gid)
-        model = sets.fitted(learner, members, partial(_fit, rt, s, encoded))
+        model = fitted(sets, learner, members, partial(_fit, rt, s, encoded))
         models[gid] = (
             model if isinstance(model, ConstantModel | EncodedModel) else rt.wrap(model, s.X)
         )

@@ -72,8 +72,11 @@ class Encoded:
         return int(self.continuous.shape[0])
 
 
-def _is_nominal(series: pd.Series) -> bool:
-    dtype = series.dtype
+def is_nominal(dtype: Any) -> bool:
+    """The one rule for a column's kind: Categorical, bool and non-numeric dtypes are
+    nominal, every other (numeric) dtype continuous. ``ermtrace/learningsets.py``
+    reads learning-set columns by it too, so a table and a learner agree on every
+    column (a bool column is nominal with the values ``(False, True)``)."""
     if isinstance(dtype, pd.CategoricalDtype) or pd.api.types.is_bool_dtype(dtype):
         return True
     return not pd.api.types.is_numeric_dtype(dtype)
@@ -103,7 +106,7 @@ def infer_schema(X: Any) -> Schema:
     columns: list[Column] = []
     for name in frame.columns:
         series = frame[name]
-        if not _is_nominal(series):
+        if not is_nominal(series.dtype):
             columns.append(Column(name, "continuous"))
             continue
         if series.isna().any():
@@ -146,7 +149,7 @@ def encode(X: Any, schema: Schema) -> Encoded:
     for j, i in enumerate(schema.continuous):
         col = schema.columns[i]
         series = frame[col.name]
-        if _is_nominal(series):
+        if is_nominal(series.dtype):
             raise ValueError(f"column {col.name!r} was continuous in training but is not numeric")
         values = series.to_numpy(dtype=np.float64, na_value=np.nan)
         if not np.all(np.isfinite(values)):

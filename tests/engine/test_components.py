@@ -256,7 +256,7 @@ def test_engine_fits_copy_the_learner_like_clone() -> None:
 
 
 def test_the_model_memo_key_follows_the_parameters() -> None:
-    from ermtrace.learningsets import learner_key
+    from ermtrace.engine.memo import learner_key
 
     base = make("nbc")
     assert learner_key(base) == learner_key(make("nbc"))
@@ -267,3 +267,75 @@ def test_the_model_memo_key_follows_the_parameters() -> None:
     assert learner_key(SklearnAdapter(GaussianNB())) != learner_key(
         SklearnAdapter(GaussianNB(var_smoothing=1e-3))
     )
+
+
+def test_a_table_and_a_learner_read_every_column_kind_alike() -> None:
+    """One nominal rule: learning sets (``normalize_attributes``, ``frame_schema``) give
+    each column the kind and values a learner fitted on the raw frame gives it; a bool
+    column is nominal with the values (False, True) on both sides."""
+    from ermtrace.learners._tabular import infer_schema
+    from ermtrace.learningsets import frame_schema, normalize_attributes
+
+    raw = pd.DataFrame(
+        {
+            "x": [0.5, 1.5, 2.5],
+            "k": [1, 2, 3],
+            "flag": [True, False, True],
+            "word": ["b", "a", "b"],
+            "cat": pd.Categorical(["p", "q", "p"], categories=["p", "q", "r"]),
+        }
+    )
+    table = normalize_attributes(raw)
+    want = [(c.name, c.kind, c.values) for c in infer_schema(raw).columns]
+    for schema in (frame_schema(table), infer_schema(table)):
+        assert [(c.name, c.kind, c.values) for c in schema.columns] == want
+    assert [c.kind for c in infer_schema(raw).columns] == [
+        "continuous",
+        "continuous",
+        "nominal",
+        "nominal",
+        "nominal",
+    ]
+    assert table["flag"].tolist() == [True, False, True]
+
+
+def test_the_slice_memo_shares_fits_and_keeps_what_its_keys_name() -> None:
+    """Inside ``sharing(sets)`` the same learner on the same members is fitted once;
+    other sets, another learner object or no open memo fit again. Entries hold the
+    learner and the scored model, so their ``id()`` cannot be reused while it lives."""
+    import gc
+    import weakref
+
+    from ermtrace.engine.memo import SliceMemo, fitted, open_memo, sharing
+
+    one = ([1.0, 2.0], [0.0, 90.0], ["left", "right"], ["+", "-"])
+    sets = LearningSets([make_set("a", *one), make_set("b", *one)])
+    other = sets.upto(10**6)
+    calls: list[int] = []
+
+    def fit() -> object:
+        calls.append(1)
+        return object()
+
+    learner = make("nbc")
+    assert fitted(sets, learner, ["a"], fit) is not fitted(sets, learner, ["a"], fit)
+    with sharing(sets) as memo:
+        assert open_memo(sets) is memo and open_memo(other) is None
+        first = fitted(sets, learner, ["a", "b"], fit)
+        assert fitted(sets, learner, ["a", "b"], fit) is first
+        assert fitted(sets, learner, ["b", "a"], fit) is not first
+        assert fitted(sets, make("nbc"), ["a", "b"], fit) is not first
+        assert fitted(other, learner, ["a", "b"], fit) is not first
+    assert open_memo(sets) is None
+    assert len(calls) == 6
+
+    memo = SliceMemo(sets)
+    temporary = make("nbc")
+    memo.model(temporary, ["a"], fit)
+    model, examples = object(), object()
+    memo.score("own", model, examples, lambda: 0.5)
+    refs = [weakref.ref(temporary)]
+    del temporary
+    gc.collect()
+    assert all(r() is not None for r in refs)
+    assert memo.score("own", model, examples, lambda: 0.0) == 0.5
