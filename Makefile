@@ -13,8 +13,10 @@ STAMP := $(VENV)/.installed
 # file's kernels (tens of seconds for c45), and it does not notice when a kernel it
 # calls from another file changed (it would keep running the old callee). WARM re-runs
 # the warm-up whenever one of those files is newer than the last warm-up, after
-# dropping the cache of every folder holding a changed file.
-KERNEL_SOURCES := $(wildcard ermtrace/learners/*.py ermtrace/learners/c45/*.py)
+# dropping the cache of every folder holding a changed file. Every file with kernels
+# lives in a learner's package (ermtrace/learners/<learner>/, e.g. c45/tree.py,
+# nbc/loess.py), and a kernel calls kernels of its own package only.
+KERNEL_SOURCES := $(wildcard ermtrace/learners/*/*.py)
 WARM := $(VENV)/.warm
 
 $(STAMP): pyproject.toml

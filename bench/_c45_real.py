@@ -2,12 +2,13 @@
 
 ``capture`` runs ``ermtrace analyze`` in this process on a simgen log (4B8R, seed 5,
 all four strategies, c45) and records every ``loo_proba`` call's ``Problem`` and
-output (2,379 calls for the 100-action log). ``earlier_loo`` imports ``loo.py`` as it
-was at a git revision, as a separate module beside the current one (it uses this
-checkout's ``tree.py`` and ``split.py``); its numba cache lives under
-``bench/results/``, so it compiles once. ``compare`` times both on the captured
-calls, interleaved, best CPU time of a few rounds, and asserts that every output of
-both equals the recorded one exactly.
+output (2,379 calls for the 100-action log). ``earlier_loo`` imports the c45 package
+as it was at a git revision (every file of ``ermtrace/learners/c45/``), as a separate
+package beside the current one, and returns its ``loo`` module; it lives with its
+numba cache under ``bench/results/``, so it compiles once. ``compare`` times both on
+the captured calls (each side gets the problem as its own ``tree.Problem``),
+interleaved, best CPU time of a few rounds, and asserts that every output of both
+equals the recorded one exactly.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from typing import Any
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-LOO_PATH = "ermtrace/learners/c45/loo.py"
+PACKAGE = "ermtrace/learners/c45"
 # main just before the records of changed split choices (issue 9, c45's leave-one-out)
 BEFORE_RECORDS = "41dde6456fc3b20e01fe6445d991a1fb769a8388"
 
@@ -68,41 +69,69 @@ def capture(actions: int = 100, seed: int = 5) -> list[Call]:
 
 
 def earlier_loo(rev: str = BEFORE_RECORDS) -> ModuleType:
-    """``loo.py`` at git revision ``rev``, imported as its own module."""
-    folder = REPO / "bench" / "results" / "loo_before"
+    """The ``loo`` module of the c45 package at git revision ``rev``, imported as the
+    package ``c45_at_<rev>`` (its imports of ``ermtrace.learners.c45`` point to itself)."""
+    folder = REPO / "bench" / "results" / f"c45_at_{rev[:12]}"
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"loo_at_{rev[:12]}.py"
-    text = subprocess.run(
-        ["git", "-C", str(REPO), "show", f"{rev}:{LOO_PATH}"],
+    listing = subprocess.run(
+        ["git", "-C", str(REPO), "ls-tree", "--name-only", f"{rev}:{PACKAGE}"],
         check=True,
         capture_output=True,
         text=True,
-    ).stdout
-    if not path.exists() or path.read_text() != text:
-        path.write_text(text)
-    name = path.stem
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    # numba's on-disk cache re-imports the module by name when it loads a kernel
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+    ).stdout.split()
+    for name in listing:
+        if not name.endswith(".py"):
+            continue
+        text = subprocess.run(
+            ["git", "-C", str(REPO), "show", f"{rev}:{PACKAGE}/{name}"],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout.replace("ermtrace.learners.c45", folder.name)
+        path = folder / name
+        if not path.exists() or path.read_text() != text:
+            path.write_text(text)
+    if str(folder.parent) not in sys.path:
+        # numba's on-disk cache re-imports the package by name when it loads a kernel
+        sys.path.insert(0, str(folder.parent))
+    return importlib.import_module(f"{folder.name}.loo")
+
+
+def _problem_for(module: ModuleType, prob: Any) -> Any:
+    """``prob`` as ``module``'s own ``Problem`` (the same fields)."""
+    if isinstance(prob, module.Problem):
+        return prob
+    return module.Problem(
+        mat=prob.mat,
+        nominal=prob.nominal,
+        n_values=prob.n_values,
+        y=prob.y,
+        n_classes=prob.n_classes,
+        min_obj=prob.min_obj,
+        cf=prob.cf,
+        raising=prob.raising,
+        do_collapse=prob.do_collapse,
+        n_all=prob.n_all,
+    )
 
 
 def compare(calls: list[Call], before: ModuleType, after: ModuleType, rounds: int) -> dict:
     """Best CPU seconds of ``loo_proba`` over all ``calls`` for each side, interleaved;
     asserts every output equals the recorded one bit for bit."""
     sides = {"before": before, "after": after}
-    for module in sides.values():  # load (or compile) the kernels first
-        module.loo_proba(calls[0][0], calls[0][1])
+    problems = {
+        name: [_problem_for(module, prob) for prob, _, _ in calls] for name, module in sides.items()
+    }
+    for name, module in sides.items():  # load (or compile) the kernels first
+        module.loo_proba(problems[name][0], calls[0][1])
     best = dict.fromkeys(sides, float("inf"))
     for _ in range(rounds):
         for name, module in sides.items():
             start = time.process_time()
-            outs = [module.loo_proba(prob, fixed) for prob, fixed, _ in calls]
+            outs = [
+                module.loo_proba(prob, fixed)
+                for prob, (_, fixed, _) in zip(problems[name], calls, strict=True)
+            ]
             best[name] = min(best[name], time.process_time() - start)
             for (_, _, want), got in zip(calls, outs, strict=True):
                 assert np.array_equal(got, want), f"{name}: loo_proba differs"

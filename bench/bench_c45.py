@@ -22,12 +22,13 @@ numba's on-disk cache (or compiles it once); that is done before timing.
 
 Last, the leave-one-out on real inputs: every ``loo_proba`` call that ``ermtrace
 analyze`` makes on the 4B8R log (100 actions, seed 5, four strategies; 40 actions with
-``--quick``), captured in this process, timed with this ``loo.py`` and with the one
+``--quick``), captured in this process, timed with this c45 package and with the one
 before the records of changed split choices (``bench/_c45_real.py``), outputs asserted
 identical.
 
 Run: ``.venv/bin/python -m bench c45 [--quick]`` (``--quick``: fewer refits, 2 runs);
-``.venv/bin/python -m bench.bench_c45 --real [--quick]``: the real inputs only.
+``.venv/bin/python -m bench.bench_c45 --real [--quick] [--against=REV]``: the real
+inputs only (``--against``: the c45 package at that git revision instead).
 """
 
 from __future__ import annotations
@@ -201,21 +202,23 @@ def main(quick: bool) -> None:
     real_inputs(quick)
 
 
-def real_inputs(quick: bool) -> None:
-    """This leave-one-out against the one before its records of changed choices, on the
-    calls a real analysis makes (``bench/_c45_real.py``)."""
+def real_inputs(quick: bool, against: str | None = None) -> None:
+    """This leave-one-out against the one before its records of changed choices (or the
+    c45 package at git revision ``against``), on the calls a real analysis makes
+    (``bench/_c45_real.py``)."""
     from bench import _c45_real
     from ermtrace.learners.c45 import loo
 
     actions = 40 if quick else 100
     calls = _c45_real.capture(actions=actions)
     rows = np.array([c[0].n_rows for c in calls])
-    before = _c45_real.earlier_loo()
+    rev = against or _c45_real.BEFORE_RECORDS
+    before = _c45_real.earlier_loo(rev)
     best = _c45_real.compare(calls, before, loo, rounds=2 if quick else 3)
     print(
         f" real inputs: the {len(calls)} loo_proba calls of `ermtrace analyze` on the 4B8R"
         f" log ({actions} actions, seed 5, four strategies; {rows.min()}-{rows.max()} rows,"
-        f" mean {rows.mean():.0f}); loo.py at {_c45_real.BEFORE_RECORDS[:8]} vs now,"
+        f" mean {rows.mean():.0f}); c45 at {rev[:8]} vs now,"
         " CPU, best of interleaved rounds"
     )
     ratio = best["before"] / best["after"]
@@ -229,6 +232,7 @@ def real_inputs(quick: bool) -> None:
 if __name__ == "__main__":  # ``python -m bench.bench_c45 --real [--quick]``: that part only
     if "--real" in sys.argv:
         warm_up()
-        real_inputs("--quick" in sys.argv)
+        revs = [a.split("=", 1)[1] for a in sys.argv if a.startswith("--against=")]
+        real_inputs("--quick" in sys.argv, revs[-1] if revs else None)
     else:
         main("--quick" in sys.argv)

@@ -16,11 +16,8 @@ import time
 
 #: Modules whose ``warm_up()`` compiles kernels (a module without one is skipped).
 MODULES = (
-    "ermtrace.learners.loess",
-    "ermtrace.learners.nbc_core",
+    "ermtrace.learners.nbc",
     "ermtrace.learners.c45",
-    "ermtrace.learners.c45.split",
-    "ermtrace.engine.pairs",
 )
 
 

@@ -14,10 +14,13 @@ from __future__ import annotations
 
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import pandas as pd
+
+if TYPE_CHECKING:
+    from ermtrace.learners.encoded import EncodedData
 
 Kind = Literal["continuous", "nominal"]
 
@@ -238,3 +241,32 @@ def validated_labels(estimator: Any, y: Any, n_rows: int) -> tuple[np.ndarray, n
         raise ValueError("y has missing labels")
     check_classification_targets(arr)
     return encode_labels(arr, n_rows)
+
+
+class TablePredictions:
+    """``predict_proba`` and ``predict`` of an estimator with an encoded path: the table
+    validated once (:func:`validated_table`), encoded on the fitted ``schema_`` and
+    handed to ``predict_proba_encoded``; ``predict`` takes the first most probable
+    class in ``classes_`` order. Written once for the paper's learners."""
+
+    classes_: np.ndarray
+    schema_: Schema
+
+    if TYPE_CHECKING:
+
+        def predict_proba_encoded(self, data: EncodedData) -> np.ndarray: ...
+
+    def predict_proba(self, X: Any) -> np.ndarray:
+        """Class probabilities of the rows of ``X``, columns in ``classes_`` order."""
+        from sklearn.utils.validation import check_is_fitted
+
+        from ermtrace.learners.encoded import EncodedData
+
+        check_is_fitted(self, "classes_")
+        X = validated_table(self, X, reset=False)
+        return self.predict_proba_encoded(EncodedData.from_frame(X, self.schema_))
+
+    def predict(self, X: Any) -> np.ndarray:
+        """The most probable class of each row (the first in ``classes_`` order on ties)."""
+        proba = self.predict_proba(X)  # checks the fit first
+        return self.classes_[np.argmax(proba, axis=1)]

@@ -1,6 +1,6 @@
 """Parameters in scikit-learn's conventions for learners that do not import it.
 
-The engine's learners (``nbc_core.LoessNaiveBayesCore``, ``c45.core.C45ClassifierCore``)
+The engine's learners (``nbc.core.LoessNaiveBayesCore``, ``c45.core.C45ClassifierCore``)
 keep scikit-learn out of an analysis's start-up, yet the engine copies and keys them
 as it does an estimator (``get_params``, ``_get_param_names``). :class:`PlainParams`
 gives them that from one list of names; their scikit-learn estimators derive from

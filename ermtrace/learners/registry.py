@@ -42,7 +42,7 @@ SKLEARN_PREFIX = "sklearn:"
 #: import scikit-learn (importing it costs most of a second of start-up).
 ENGINE_LEARNERS: dict[str, tuple[str, str]] = {
     "c45": ("ermtrace.learners.c45.core", "C45ClassifierCore"),
-    "nbc": ("ermtrace.learners.nbc_core", "LoessNaiveBayesCore"),
+    "nbc": ("ermtrace.learners.nbc.core", "LoessNaiveBayesCore"),
 }
 
 

@@ -17,24 +17,22 @@ import pytest
 
 from ermtrace.learners.c45.stats import java_float
 from ermtrace.learners.c45.tree import (
-    C_MAXK,
     G_ATTR,
     G_COUNTS,
     G_E,
-    G_INT,
     G_KID0,
     G_NK,
     G_PRUNED,
     G_S,
     M_GN,
     M_LEN,
-    P_COUNTS,
-    P_INT,
     Problem,
     branch_errors,
     decision,
     grow,
     largest_branch,
+    new_grown,
+    new_pool,
     prune_grown,
     raise_decision,
     sorted_order,
@@ -66,20 +64,15 @@ def test_raise_decision_equals_routing_every_row(seed: int) -> None:
     seen = set()
     for _ in range(25):
         prob = _problem(rng, float(rng.choice([0.1, 0.25, 0.5])))
-        pb = prob.pack()
-        n, k, maxk = prob.n_rows, prob.n_classes, int(pb[9][C_MAXK])
-        order = sorted_order(pb[0], n)
-        cap = 4 * (1 + n * maxk)
-        gi = np.empty((cap, G_INT), np.int64)
-        gf = np.empty((cap, G_COUNTS + k))
-        gkids = np.empty(cap, np.int64)
-        pi = np.empty((cap, P_INT), np.int64)
-        pf = np.empty((cap, P_COUNTS + k))
-        pkids = np.empty(cap * maxk, np.int64)
-        lc = np.zeros((cap, k))
+        data = prob.pack()
+        n, k = prob.n_rows, prob.n_classes
+        cap = 4 * (1 + n * data.maxk)
         meta = np.zeros(M_LEN, np.int64)
-        root = grow(pb, order, 0, n, gi, gf, gkids, meta, np.empty(n, np.int64))
-        assert prune_grown(pb, order, gi, gf, gkids, pi, pf, pkids, lc, meta, root, True) >= 0
+        grown = new_grown(data, sorted_order(data.mat, n), cap, meta)
+        pool = new_pool(data, cap, meta)
+        root = grow(data, grown, 0, n)
+        assert prune_grown(data, grown, pool, root, True) >= 0
+        gi, gf, gkids, order = grown.ints, grown.floats, grown.kids, grown.order
         for node in range(root, int(meta[M_GN])):
             if gi[node, G_ATTR] < 0:
                 continue
@@ -96,10 +89,10 @@ def test_raise_decision_equals_routing_every_row(seed: int) -> None:
                 counts = gf[node, G_COUNTS : G_COUNTS + k].copy()
                 if skip >= 0:
                     counts[prob.y[skip]] -= 1.0
-                err = branch_errors(pb, pi, pf, pkids, lc, sons[b], rows, skip)
-                want = decision(pb, pf, sons, counts, err)
-                got = raise_decision(pb, pi, pf, pkids, lc, sons, counts, b, rows, skip, lo, hi)
+                err = branch_errors(data, pool, sons[b], rows, skip)
+                want = decision(data, pool, sons, counts, err)
+                got = raise_decision(data, pool, sons, counts, b, rows, skip, lo, hi)
                 assert got == want, (seed, node, skip)
-                assert not lc.any()
+                assert not pool.lc.any()
                 seen.add(want)
     assert seen == {0, 1, 2}  # leaves, raised branches and kept tests all occur

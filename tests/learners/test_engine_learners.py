@@ -1,7 +1,7 @@
 """What the engine fits for a paper learner keeps scikit-learn out of the run.
 
 ``make_for_engine`` gives nbc and c45 their scikit-learn-free cores
-(``learners/nbc_core.py``, ``learners/c45/core.py``), so a whole analysis with either
+(``learners/nbc/core.py``, ``learners/c45/core.py``), so a whole analysis with either
 imports neither scikit-learn nor scipy.stats (most of a second of start-up).
 """
 

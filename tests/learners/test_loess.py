@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ermtrace.learners.loess import (
+from ermtrace.learners.nbc.loess import (
     LoessCurve,
     evaluation_points,
     fit_loess,

@@ -84,7 +84,7 @@ def test_all_zero_product_is_uniform() -> None:
 
 def literal_loess(x: np.ndarray, y: np.ndarray, k: int, p: float, at: np.ndarray) -> np.ndarray:
     """P(c | x) at ``at`` straight from the definition in docs/learners.md, written
-    independently of ermtrace.learners.loess: every distinct value is an evaluation
+    independently of ermtrace.learners.nbc.loess: every distinct value is an evaluation
     point (the data below has fewer than 50), window ceil(n p) >= 3 nearest, tricube
     weights with the k-th distance as bandwidth, weighted least squares per class
     indicator (weighted frequencies when x barely varies), Orange's squashing,

@@ -15,7 +15,7 @@ from hypothesis import given, settings
 
 from ermtrace.learners import LearnerError, make, make_for_engine
 from ermtrace.learners.nbc import LoessNaiveBayes
-from ermtrace.learners.nbc_core import LoessNaiveBayesCore
+from ermtrace.learners.nbc.core import LoessNaiveBayesCore
 
 from .test_nbc_encoded import encoded_problems
 

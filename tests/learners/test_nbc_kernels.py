@@ -14,8 +14,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ermtrace.learners.encoded import EncodedData
-from ermtrace.learners.loess import fit_loess, loo_curve_values
 from ermtrace.learners.nbc import LoessNaiveBayes, warm_up
+from ermtrace.learners.nbc.loess import fit_loess, loo_curve_values
 
 from .test_nbc_encoded import encoded_problems
 

@@ -19,7 +19,7 @@ from sklearn.utils._param_validation import Interval
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, column_or_1d, validate_data
 
-from ermtrace.learners._tabular import Column, Schema, encode_labels
+from ermtrace.learners._tabular import Column, Schema, TablePredictions, encode_labels
 from ermtrace.learners.c45 import render
 from ermtrace.learners.c45.core import C45ClassifierCore
 from ermtrace.learners.c45.loo import loo_proba
@@ -93,7 +93,7 @@ def _labels(y: Any, n: int) -> tuple[np.ndarray, np.ndarray, bool]:
     return classes, codes, False
 
 
-class C45Classifier(ClassifierMixin, BaseEstimator, C45ClassifierCore):
+class C45Classifier(TablePredictions, ClassifierMixin, BaseEstimator, C45ClassifierCore):
     """C4.5 decision tree, exactly as Weka's J48 builds and applies it.
 
     A scikit-learn classifier: :class:`~ermtrace.learners.c45.core.C45ClassifierCore`
@@ -169,13 +169,10 @@ class C45Classifier(ClassifierMixin, BaseEstimator, C45ClassifierCore):
         return self
 
     def predict_proba(self, X: Any) -> np.ndarray:
-        """Class distribution of the leaf each row reaches, columns in ``classes_`` order."""
+        """Class distribution of the leaf each row reaches, columns in ``classes_`` order
+        (Categorical-only frames are read without generic encoding); ``predict`` takes
+        the first most probable class, as J48 (``TablePredictions``)."""
         return self.predict_proba_encoded(self._test_data(X))
-
-    def predict(self, X: Any) -> np.ndarray:
-        """The most probable class (first in ``classes_`` order on ties, as J48)."""
-        proba = self.predict_proba(X)
-        return self.classes_[np.argmax(proba, axis=1)]
 
     def loo_proba(self, X: Any, y: Any) -> np.ndarray:
         """Exact leave-one-out: row i as predicted by this estimator fitted without row i.

@@ -31,6 +31,7 @@ Everything per fold runs in compiled kernels on the flat arrays of ``tree.py``.
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, types
@@ -39,16 +40,10 @@ from numba.typed import Dict
 from ermtrace.learners.c45.split import nominal_split, numeric_split, removal_choices
 from ermtrace.learners.c45.stats import best_class, num_incorrect
 from ermtrace.learners.c45.tree import (
-    C_COLLAPSE,
-    C_K,
-    C_MAXK,
-    C_MINOBJ,
-    C_RAISE,
     G_ATTR,
     G_COUNTS,
     G_E,
     G_ERR,
-    G_INT,
     G_KID0,
     G_MID,
     G_NK,
@@ -61,9 +56,12 @@ from ermtrace.learners.c45.tree import (
     M_LEN,
     NO_RAISING,
     P_ATTR,
-    P_COUNTS,
     P_KID0,
+    Data,
+    Grown,
+    Pool,
     Problem,
+    Test,
     _partition,
     _sum_errors,
     branch_of,
@@ -75,7 +73,9 @@ from ermtrace.learners.c45.tree import (
     leaf_for,
     leaves_below,
     make_pruned,
+    new_grown,
     new_leaf,
+    new_pool,
     prune_grown,
     raise_decision,
     sorted_order,
@@ -89,12 +89,66 @@ _RECORD_KEY = types.Tuple((types.int64, types.int64, types.float64))
 _MEMO_VALUE = types.UniTuple(types.int64, 3)
 
 
+class Routes(NamedTuple):
+    """Subtree raising's cached routes (``raising_routes``): per ``X * maxk + b`` the
+    first entry (-1: none) and the entry count, then each entry's leaf and the class
+    counts all of X's rows put there."""
+
+    first: np.ndarray
+    length: np.ndarray
+    leaves: np.ndarray
+    counts: np.ndarray
+
+
+class FullFit(NamedTuple):
+    """What every fold reads of the full fit (grown with the n - 1 setting): its root
+    and grown node count, each row's position in ``order[0]``, per grown node the
+    split choice without each of its rows (``node_choices``, at ``info_off[node]`` +
+    position in the node: status, midpoint, new attribute), whether the full fit kept
+    the node's own test over its children's pruned forms (``kept``), and the raising
+    routes."""
+
+    root: int
+    n_grown: int
+    pos: np.ndarray
+    info_off: np.ndarray
+    status: np.ndarray
+    mids: np.ndarray
+    new_attr: np.ndarray
+    kept: np.ndarray
+    routes: Routes
+
+
+class Seen(NamedTuple):
+    """Split choices without each row at the nodes of records' subtrees
+    (``record_choice``): node -> offset (-1 once seen), the status, midpoint and
+    attribute arrays, and how much of them is filled."""
+
+    at: Dict
+    status: np.ndarray
+    mids: np.ndarray
+    new_attr: np.ndarray
+    used: np.ndarray
+
+
+class Records(NamedTuple):
+    """Changed split choices shared by the folds making them (``make_record``):
+    (node, new attribute, midpoint) -> record; per record its first child in ``kids``
+    and child count (``info``) and threshold (``thr``); ``meta``: records, children and
+    ``order`` columns used; ``seen`` the choices inside them."""
+
+    index: Dict
+    info: np.ndarray
+    thr: np.ndarray
+    kids: np.ndarray
+    meta: np.ndarray
+    seen: Seen
+
+
 @njit(cache=True)
 def node_choices(
-    pb: tuple,
-    order: np.ndarray,
-    gi: np.ndarray,
-    gf: np.ndarray,
+    data: Data,
+    grown: Grown,
     node: int,
     status: np.ndarray,
     mids: np.ndarray,
@@ -103,13 +157,14 @@ def node_choices(
     """What removing each row of grown ``node`` does to its split choice, written per
     position in ``order[0, s:e]``: status (same / new midpoint / changed), the fold's
     midpoint and, where changed, the fold's attribute (-1: the node becomes a leaf)."""
-    mat, nominal, n_values, y, in_average, _uv, _uc, _uoff, lnf, icfg, _fcfg = pb
-    n_classes = icfg[C_K]
-    min_obj = icfg[C_MINOBJ]
+    mat, nominal, y = data.mat, data.nominal, data.y
+    gi, gf = grown.ints, grown.floats
+    n_classes = data.n_classes
+    min_obj = data.min_obj
     s = gi[node, G_S]
     e = gi[node, G_E]
     m = e - s
-    idx = order[0, s:e]
+    idx = grown.order[0, s:e]
     counts = gf[node, G_COUNTS : G_COUNTS + n_classes]
     a = gi[node, G_ATTR]
     for t in range(m):
@@ -135,7 +190,7 @@ def node_choices(
     if a < 0 and all_stop:
         return
     best, n_left, mid = removal_choices(
-        mat, nominal, n_values, y, idx, n_classes, min_obj, in_average, lnf
+        mat, nominal, data.n_values, y, idx, n_classes, min_obj, data.in_average, data.lnf
     )
     thr = gf[node, G_THR]
     for t in range(m):
@@ -160,26 +215,14 @@ def node_choices(
 
 
 @njit(cache=True)
-def raising_routes(
-    pb: tuple,
-    order: np.ndarray,
-    gi: np.ndarray,
-    gkids: np.ndarray,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    lc: np.ndarray,
-    n_grown: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def raising_routes(data: Data, grown: Grown, pool: Pool, n_grown: int) -> Routes:
     """Subtree raising's routes, once per leave-one-out: for every grown test X and
     branch b the largest branch can be in a fold (some branch one row smaller), the
     class counts at each leaf of the full fit's pruned branch b when all of X's rows
     are fed through it. A fold that only removes row i from what reaches that branch
-    gets ``branch_errors`` from these minus i at i's leaf (``routed_errors``).
-    Returns per ``X * maxk + b`` the first entry (-1: none) and the entries' leaves
-    and counts."""
-    mat, nominal, y, icfg = pb[0], pb[1], pb[3], pb[9]
-    maxk = icfg[C_MAXK]
+    gets ``branch_errors`` from these minus i at i's leaf (``routed_errors``)."""
+    y, maxk, lc = data.y, data.maxk, pool.lc
+    gi, gkids, order = grown.ints, grown.kids, grown.order
     first = np.full(n_grown * maxk + 1, -1, np.int64)
     length = np.zeros(n_grown * maxk + 1, np.int64)
     wanted = np.zeros(n_grown * maxk, np.bool_)
@@ -201,7 +244,7 @@ def raising_routes(
             sizes[k] += 1
             if not wanted[node * maxk + b]:
                 wanted[node * maxk + b] = True
-                total += len(leaves_below(pi, pkids, gi[gkids[kid0 + b], G_PRUNED]))
+                total += len(leaves_below(pool, gi[gkids[kid0 + b], G_PRUNED]))
     leaves = np.empty(max(total, 1), np.int64)
     counts = np.zeros((max(total, 1), lc.shape[1]))
     at = 0
@@ -215,52 +258,39 @@ def raising_routes(
             top = gi[gkids[kid0 + b], G_PRUNED]
             for t in range(gi[node, G_S], gi[node, G_E]):
                 r = order[0, t]
-                lc[training_leaf(mat, nominal, pi, pf, pkids, top, r), y[r]] += 1.0
+                lc[training_leaf(data, pool, top, r), y[r]] += 1.0
             first[node * maxk + b] = at
-            for leaf in leaves_below(pi, pkids, top):
+            for leaf in leaves_below(pool, top):
                 leaves[at] = leaf
                 counts[at] = lc[leaf]
                 lc[leaf, :] = 0.0
                 at += 1
             length[node * maxk + b] = at - first[node * maxk + b]
-    return first, length, leaves, counts
+    return Routes(first, length, leaves, counts)
 
 
 @njit(cache=True)
-def routed_errors(
-    pb: tuple,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    lc: np.ndarray,
-    top: int,
-    start: int,
-    length: int,
-    leaves: np.ndarray,
-    counts: np.ndarray,
-    i: int,
-) -> float:
+def routed_errors(data: Data, pool: Pool, top: int, routes: Routes, slot: int, i: int) -> float:
     """``branch_errors`` of the full fit's pruned branch ``top`` fed with its node's
-    rows without row i, from the cached routes of all rows (the same counts, summed
-    by the same recursion)."""
-    mat, nominal, y = pb[0], pb[1], pb[3]
-    cf, z = pb[10][0], pb[10][1]
-    for t in range(start, start + length):
-        lc[leaves[t]] = counts[t]
-    lc[training_leaf(mat, nominal, pi, pf, pkids, top, i), y[i]] -= 1.0
-    return _sum_errors(pi, pkids, lc, top, cf, z)
+    rows without row i, from the cached routes of all rows at ``slot`` (the same
+    counts, summed by the same recursion)."""
+    lc = pool.lc
+    start = routes.first[slot]
+    for t in range(start, start + routes.length[slot]):
+        lc[routes.leaves[t]] = routes.counts[t]
+    lc[training_leaf(data, pool, top, i), data.y[i]] -= 1.0
+    return _sum_errors(data, pool, top)
 
 
 @njit(cache=True)
-def row_choice(
-    pb: tuple, order: np.ndarray, gi: np.ndarray, gf: np.ndarray, node: int, i: int
-) -> tuple[int, float, int]:
+def row_choice(data: Data, grown: Grown, node: int, i: int) -> tuple[int, float, int]:
     """``node_choices`` for the one row i of grown ``node``: (status, midpoint, new
     attribute). For the nodes of a regrown subtree (``make_record``), which only a
     few folds reach, so the split scan runs once per fold that does."""
-    mat, nominal, n_values, y, in_average, _uv, _uc, _uoff, lnf, icfg, _fcfg = pb
-    n_classes = icfg[C_K]
-    min_obj = icfg[C_MINOBJ]
+    mat, nominal, n_values, y, lnf = data.mat, data.nominal, data.n_values, data.y, data.lnf
+    gi, gf = grown.ints, grown.floats
+    n_classes = data.n_classes
+    min_obj = data.min_obj
     a = gi[node, G_ATTR]
     reduced = gf[node, G_COUNTS : G_COUNTS + n_classes].copy()
     reduced[y[i]] -= 1.0
@@ -273,7 +303,7 @@ def row_choice(
     s = gi[node, G_S]
     e = gi[node, G_E]
     m = e - s
-    rows = order[0, s:e]
+    rows = grown.order[0, s:e]
     n_attr = mat.shape[0]
     ok = np.zeros(n_attr, np.bool_)
     gain = np.zeros(n_attr)
@@ -303,7 +333,7 @@ def row_choice(
         ok[b], gain[b], ratio[b], n_left[b], mid[b] = numeric_split(
             vals[srt], cls, skip, n_classes, min_obj, lnf
         )
-    best = choose_attribute(ok, gain, ratio, in_average)
+    best = choose_attribute(ok, gain, ratio, data.in_average)
     if a < 0:
         if best < 0:
             return _SAME, gf[node, G_MID], -1
@@ -322,69 +352,45 @@ def row_choice(
 
 @njit(cache=True)
 def record_choice(
-    pb: tuple,
-    order: np.ndarray,
-    gi: np.ndarray,
-    gf: np.ndarray,
-    node: int,
-    i: int,
-    kept: tuple,
+    data: Data, grown: Grown, node: int, i: int, seen: Seen
 ) -> tuple[int, float, int]:
     """``row_choice`` for a node of a record's subtree. The first fold that reaches the
     node scans it for its row; from the second on, ``node_choices`` of all its rows
-    (one sort per attribute instead of one per fold) is kept in ``kept``: (node ->
-    offset, or -1 once seen; status, midpoint and attribute arrays; their fill)."""
-    at, status, mids, new, used = kept
+    (one sort per attribute instead of one per fold) is kept in ``seen``."""
+    at, status, mids, new, used = seen
+    gi, order = grown.ints, grown.order
     s = gi[node, G_S]
     m = gi[node, G_E] - s
     off = at.get(node, -2)
     if off == -2:
         at[node] = -1
-        return row_choice(pb, order, gi, gf, node, i)
+        return row_choice(data, grown, node, i)
     if off == -1:
         if used[0] + m > status.shape[0]:
-            return row_choice(pb, order, gi, gf, node, i)
+            return row_choice(data, grown, node, i)
         off = used[0]
         end = off + m
-        node_choices(pb, order, gi, gf, node, status[off:end], mids[off:end], new[off:end])
+        node_choices(data, grown, node, status[off:end], mids[off:end], new[off:end])
         used[0] = end
         at[node] = off
     for t in range(m):
         if order[0, s + t] == i:
             return status[off + t], mids[off + t], new[off + t]
-    return row_choice(pb, order, gi, gf, node, i)
+    return row_choice(data, grown, node, i)
 
 
 @njit(cache=True)
 def make_record(
-    pb: tuple,
-    order: np.ndarray,
-    branch: np.ndarray,
-    gi: np.ndarray,
-    gf: np.ndarray,
-    gkids: np.ndarray,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    lc: np.ndarray,
-    meta: np.ndarray,
-    rinfo: np.ndarray,
-    rthr: np.ndarray,
-    rkids: np.ndarray,
-    rmeta: np.ndarray,
-    node: int,
-    a: int,
-    mid: float,
+    data: Data, grown: Grown, pool: Pool, recs: Records, node: int, a: int, mid: float
 ) -> int:
     """The split of grown ``node``'s rows (all of them) by a new test on ``a`` at
     ``mid``, each branch grown and pruned (every subtree, as the full fit's) in fresh
     segments of ``order``: a record (-1: a pool is full). Every fold whose choice at
     ``node`` becomes this test shares it: its tree takes the branches without its row
-    as they are, and walks the branch holding its row like the full fit's tree.
-    ``rinfo`` holds (first child in ``rkids``, child count), ``rthr`` the threshold;
-    ``rmeta``: records, children and ``order`` columns used."""
-    mat, nominal, n_values, _y, _in_average, uv, uc, uoff, _lnf, icfg, _fcfg = pb
-    maxk = icfg[C_MAXK]
+    as they are, and walks the branch holding its row like the full fit's tree."""
+    mat, nominal, n_values, maxk = data.mat, data.nominal, data.n_values, data.maxk
+    gi, gkids, order, meta = grown.ints, grown.kids, grown.order, grown.meta
+    rinfo, rthr, rkids, rmeta = recs.info, recs.thr, recs.kids, recs.meta
     s = gi[node, G_S]
     e = gi[node, G_E]
     m = e - s
@@ -401,7 +407,7 @@ def make_record(
         return -1
     thr = 0.0
     if not nominal[a]:
-        thr = threshold(uv, uc, uoff, mat, a, mid, -1)
+        thr = threshold(data.values, mat, a, mid, -1)
     # The node's segment is its children's sorted runs one after the other: sort again.
     vals = np.empty(m)
     for b in range(order.shape[0]):
@@ -410,13 +416,13 @@ def make_record(
             for t in range(m):
                 vals[t] = mat[b, order[b, p + t]]
             order[b, p : p + m] = order[b, p : p + m][np.argsort(vals, kind="mergesort")]
-    sizes = _partition(pb, order, p, p + m, a, thr, nk, branch)
+    sizes = _partition(data, grown, p, p + m, a, thr, nk)
     rmeta[2] += m
     kid0 = rmeta[1]
     at = p
     for k in range(nk):
-        top = grow(pb, order, at, at + sizes[k], gi, gf, gkids, meta, branch)
-        if prune_grown(pb, order, gi, gf, gkids, pi, pf, pkids, lc, meta, top, True) < 0:
+        top = grow(data, grown, at, at + sizes[k])
+        if prune_grown(data, grown, pool, top, True) < 0:
             return -1
         rkids[kid0 + k] = top
         at += sizes[k]
@@ -430,34 +436,13 @@ def make_record(
 
 @njit(cache=True)
 def fold(
-    pb: tuple,
-    order: np.ndarray,
-    branch: np.ndarray,
-    gi: np.ndarray,
-    gf: np.ndarray,
-    gkids: np.ndarray,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    lc: np.ndarray,
-    meta: np.ndarray,
+    data: Data,
+    grown: Grown,
+    pool: Pool,
+    full: FullFit,
+    recs: Records,
     saved: np.ndarray,
-    n_grown: int,
-    info_off: np.ndarray,
-    status: np.ndarray,
-    smid: np.ndarray,
-    snew: np.ndarray,
-    pos: np.ndarray,
-    root: int,
     i: int,
-    kept: np.ndarray,
-    routes: tuple,
-    records: dict,
-    rinfo: np.ndarray,
-    rthr: np.ndarray,
-    rkids: np.ndarray,
-    rmeta: np.ndarray,
-    choices: tuple,
 ) -> tuple[int, bool]:
     """The pruned tree of the training set without row i (-1: a pool is full), and
     whether every fold with i's key (``fold_key``) gets the same tree.
@@ -472,9 +457,11 @@ def fold(
     (``same``: the recomputed child has the shape of the full fit's pruned child;
     ``kept[X]``: the full fit kept X's own test and pruned sons).
     """
-    mat, nominal, _n_values, y, _in_average, uv, uc, uoff, _lnf, icfg, fcfg = pb
-    n_classes = icfg[C_K]
-    cf, z = fcfg[0], fcfg[1]
+    mat, nominal, y, n_classes = data.mat, data.nominal, data.y, data.n_classes
+    gi, gf, gkids, order, meta = grown.ints, grown.floats, grown.kids, grown.order, grown.meta
+    pi = pool.ints
+    n_grown, info_off, pos, kept = full.n_grown, full.info_off, full.pos, full.kept
+    rinfo, rthr, rkids = recs.info, recs.thr, recs.kids
     path = [0]
     path_rec = [0]
     path_attr = [0]
@@ -489,7 +476,7 @@ def fold(
     path_k.pop()
     reusable = True
     plain = True  # no split choice or midpoint changes on i's path
-    node = root
+    node = full.root
     to_leaf = True  # the walk ends at a leaf (else: the choice at ``node`` is a leaf)
     while True:
         a = gi[node, G_ATTR]
@@ -497,14 +484,14 @@ def fold(
         thr = gf[node, G_THR]
         if node < n_grown:
             at = info_off[node] + pos[i] - gi[node, G_S]
-            st, new_mid, new_attr = status[at], smid[at], snew[at]
+            st, new_mid, new_attr = full.status[at], full.mids[at], full.new_attr[at]
         else:
-            st, new_mid, new_attr = record_choice(pb, order, gi, gf, node, i, choices)
+            st, new_mid, new_attr = record_choice(data, grown, node, i, recs.seen)
         if st == _MID:
             reusable = False
             plain = False
             mid = new_mid
-            thr = threshold(uv, uc, uoff, mat, a, mid, -1)
+            thr = threshold(data.values, mat, a, mid, -1)
         elif st == _CHANGED:
             reusable = False
             plain = False
@@ -514,32 +501,13 @@ def fold(
             if nominal[new_attr]:
                 new_mid = 0.0
             key = (np.int64(node), np.int64(new_attr), new_mid)
-            if key in records:
-                rid = records[key]
+            if key in recs.index:
+                rid = recs.index[key]
             else:
-                rid = make_record(
-                    pb,
-                    order,
-                    branch,
-                    gi,
-                    gf,
-                    gkids,
-                    pi,
-                    pf,
-                    pkids,
-                    lc,
-                    meta,
-                    rinfo,
-                    rthr,
-                    rkids,
-                    rmeta,
-                    node,
-                    new_attr,
-                    new_mid,
-                )
+                rid = make_record(data, grown, pool, recs, node, new_attr, new_mid)
                 if rid < 0:
                     return -1, False
-                records[key] = rid
+                recs.index[key] = rid
             k = branch_of(mat, nominal, new_attr, rthr[rid], i)
             path.append(node)
             path_rec.append(rid)
@@ -563,7 +531,7 @@ def fold(
     counts = gf[node, G_COUNTS : G_COUNTS + n_classes].copy()
     counts[y[i]] -= 1.0
     err = num_incorrect(counts)
-    sub = new_leaf(pi, pf, meta, counts, cf, z)
+    sub = new_leaf(data, pool, counts)
     # the subtree so far has the shape of the full fit's pruned subtree
     same = to_leaf and node < n_grown
     for d in range(len(path) - 1, -1, -1):
@@ -588,8 +556,8 @@ def fold(
             train_err = train_err + (err if j == k else gf[kids[j], G_ERR])
         err = train_err
         full_leaf = top_test and pi[gi[node, G_PRUNED], P_ATTR] < 0
-        if icfg[C_COLLAPSE] and train_err >= num_incorrect(counts) - 1e-3:
-            sub = new_leaf(pi, pf, meta, counts, cf, z)
+        if data.collapse and train_err >= num_incorrect(counts) - 1e-3:
+            sub = new_leaf(data, pool, counts)
             same = full_leaf
             continue
         sons = np.empty(nk, np.int64)
@@ -600,53 +568,25 @@ def fold(
             sizes[j] = gi[kid, G_E] - gi[kid, G_S] - (1 if j == k else 0)
         rows = order[0, s:e]
         b = largest_branch(sizes)
-        if not icfg[C_RAISE]:
-            what = decision(pb, pf, sons, counts, NO_RAISING)
+        if not data.raising:
+            what = decision(data, pool, sons, counts, NO_RAISING)
         elif top_test and (b != k or (same and plain)):
             # branch b is the full fit's (or, b == k, has its shape and tests): its
             # routes of the node's rows are cached, minus row i
-            first, length, leaves, lcounts = routes
-            slot = node * icfg[C_MAXK] + b
-            branch_err = routed_errors(
-                pb,
-                pi,
-                pf,
-                pkids,
-                lc,
-                gi[kids[b], G_PRUNED],
-                first[slot],
-                length[slot],
-                leaves,
-                lcounts,
-                i,
-            )
-            what = decision(pb, pf, sons, counts, branch_err)
+            slot = node * data.maxk + b
+            branch_err = routed_errors(data, pool, gi[kids[b], G_PRUNED], full.routes, slot, i)
+            what = decision(data, pool, sons, counts, branch_err)
         else:
             # the node's rows by branch: the grown children's segments of ``order``
             at = gi[kids[0], G_S]
             by_branch = order[0, at : gi[kids[nk - 1], G_E]]
             lo = gi[kids[b], G_S] - at
             hi = gi[kids[b], G_E] - at
-            what = raise_decision(pb, pi, pf, pkids, lc, sons, counts, b, by_branch, i, lo, hi)
-        if what == 1 or (icfg[C_RAISE] and b == k and not same):
+            what = raise_decision(data, pool, sons, counts, b, by_branch, i, lo, hi)
+        if what == 1 or (data.raising and b == k and not same):
             reusable = False
-        sub = make_pruned(
-            pb,
-            pi,
-            pf,
-            pkids,
-            lc,
-            meta,
-            path_attr[d],
-            path_mid[d],
-            path_thr[d],
-            sons,
-            rows,
-            i,
-            counts,
-            what,
-            b,
-        )
+        test = Test(path_attr[d], path_mid[d], path_thr[d])
+        sub = make_pruned(data, pool, test, sons, rows, i, counts, what, b)
         if not top_test:
             same = False
         else:
@@ -655,31 +595,18 @@ def fold(
 
 
 @njit(cache=True)
-def fold_key(
-    pb: tuple,
-    gi: np.ndarray,
-    gf: np.ndarray,
-    gkids: np.ndarray,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    info_off: np.ndarray,
-    status: np.ndarray,
-    pos: np.ndarray,
-    root: int,
-    i: int,
-    key: np.ndarray,
-) -> int:
+def fold_key(data: Data, grown: Grown, pool: Pool, full: FullFit, i: int, key: np.ndarray) -> int:
     """What fold i's tree depends on when ``fold`` calls it shareable, written to
     ``key``: the removed row's class, its grown leaf, and at each node of its path its
     leaf in the full fit's pruned largest branch (whose errors minus row i decide
     raising). Returns the key's length, or 0 when some choice on the path changes."""
-    mat, nominal, y, icfg = pb[0], pb[1], pb[3], pb[9]
-    key[0] = y[i]
+    mat, nominal = data.mat, data.nominal
+    gi, gf, gkids = grown.ints, grown.floats, grown.kids
+    key[0] = data.y[i]
     n = 1
-    node = root
+    node = full.root
     while True:
-        if status[info_off[node] + pos[i] - gi[node, G_S]] != _SAME:
+        if full.status[full.info_off[node] + full.pos[i] - gi[node, G_S]] != _SAME:
             return 0
         if gi[node, G_ATTR] < 0:
             key[n] = node
@@ -687,44 +614,36 @@ def fold_key(
         a = gi[node, G_ATTR]
         k = branch_of(mat, nominal, a, gf[node, G_THR], i)
         kid0 = gi[node, G_KID0]
-        if icfg[C_RAISE]:
+        if data.raising:
             nk = gi[node, G_NK]
             sizes = np.empty(nk, np.int64)
             for j in range(nk):
                 kid = gkids[kid0 + j]
                 sizes[j] = gi[kid, G_E] - gi[kid, G_S] - (1 if j == k else 0)
             b = largest_branch(sizes)
-            key[n] = training_leaf(mat, nominal, pi, pf, pkids, gi[gkids[kid0 + b], G_PRUNED], i)
+            key[n] = training_leaf(data, pool, gi[gkids[kid0 + b], G_PRUNED], i)
             n += 1
         node = gkids[kid0 + k]
 
 
 @njit(cache=True)
-def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, start: int) -> int:
+def loo_kernel(data: Data, folds: np.ndarray, capacity: int, out: np.ndarray, start: int) -> int:
     """Leave-one-out predictions of rows ``folds[start:]`` into ``out`` (one row each);
     returns how many folds are done (less than all when the pool of ``capacity``
     pruned nodes ran full: call again from there with a bigger one)."""
-    mat, nominal, _n_values, y, _in_average, uv, uc, uoff, _lnf, icfg, _fcfg = pb
-    n_classes = icfg[C_K]
-    maxk = icfg[C_MAXK]
-    n = y.shape[0]
+    mat, nominal = data.mat, data.nominal
+    n = data.y.shape[0]
     # The full fit's rows in columns 0..n-1, the records' (``make_record``) after them.
     top_order = sorted_order(mat, n)
     order = np.empty((top_order.shape[0], capacity), np.int64)
     order[:, :n] = top_order
-    branch = np.empty(n, np.int64)
-    cap_g = capacity
-    gi = np.empty((cap_g, G_INT), np.int64)
-    gf = np.empty((cap_g, G_COUNTS + n_classes))
-    gkids = np.empty(cap_g, np.int64)
-    pi = np.empty((capacity, 3), np.int64)
-    pf = np.empty((capacity, P_COUNTS + n_classes))
-    pkids = np.empty(capacity * maxk, np.int64)
-    lc = np.zeros((capacity, n_classes))
     meta = np.zeros(M_LEN, np.int64)
-    root = grow(pb, order, 0, n, gi, gf, gkids, meta, branch)
+    grown = new_grown(data, order, capacity, meta)
+    pool = new_pool(data, capacity, meta)
+    gi, gkids, pi, pkids = grown.ints, grown.kids, pool.ints, pool.kids
+    root = grow(data, grown, 0, n)
     n_grown = meta[M_GN]
-    if prune_grown(pb, order, gi, gf, gkids, pi, pf, pkids, lc, meta, root, True) < 0:
+    if prune_grown(data, grown, pool, root, True) < 0:
         return start
     pos = np.empty(n, np.int64)
     for t in range(n):
@@ -738,7 +657,7 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
     for node in range(n_grown):
         lo = info_off[node]
         hi = info_off[node + 1]
-        node_choices(pb, order, gi, gf, node, status[lo:hi], smid[lo:hi], snew[lo:hi])
+        node_choices(data, grown, node, status[lo:hi], smid[lo:hi], snew[lo:hi])
     # kept[X]: the full fit's pruned X is X's own test over its children's pruned forms.
     kept = np.zeros(n_grown, np.bool_)
     for node in range(n_grown):
@@ -748,31 +667,32 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
             for j in range(gi[node, G_NK]):
                 if pkids[pi[p, P_KID0] + j] != gi[gkids[gi[node, G_KID0] + j], G_PRUNED]:
                     kept[node] = False
-    routes = raising_routes(pb, order, gi, gkids, pi, pf, pkids, lc, n_grown)
+    routes = raising_routes(data, grown, pool, n_grown)
+    full = FullFit(root, n_grown, pos, info_off, status, smid, snew, kept, routes)
     # Folds with equal keys share one tree: key hash -> (key start, length, tree).
     memo = Dict.empty(key_type=types.int64, value_type=_MEMO_VALUE)
     store = np.empty(0, np.int64)
     stored = 0
     key = np.empty(2 * n + 2, np.int64)
-    # Records of changed split choices: (node, new attribute, midpoint) -> record.
-    records = Dict.empty(key_type=_RECORD_KEY, value_type=types.int64)
-    rinfo = np.empty((capacity, 2), np.int64)
-    rthr = np.empty(capacity)
-    rkids = np.empty(capacity * maxk, np.int64)
-    rmeta = np.array([0, 0, n], np.int64)
-    # Split choices without each row at the records' nodes (``record_choice``).
-    choices = (
-        Dict.empty(key_type=types.int64, value_type=types.int64),
-        np.empty(capacity, np.int64),
+    recs = Records(
+        Dict.empty(key_type=_RECORD_KEY, value_type=types.int64),
+        np.empty((capacity, 2), np.int64),
         np.empty(capacity),
-        np.empty(capacity, np.int64),
-        np.zeros(1, np.int64),
+        np.empty(capacity * data.maxk, np.int64),
+        np.array([0, 0, n], np.int64),
+        Seen(
+            Dict.empty(key_type=types.int64, value_type=types.int64),
+            np.empty(capacity, np.int64),
+            np.empty(capacity),
+            np.empty(capacity, np.int64),
+            np.zeros(1, np.int64),
+        ),
     )
     saved = meta.copy()
     x = np.empty(mat.shape[0])
     for f in range(start, folds.shape[0]):
         i = folds[f]
-        length = fold_key(pb, gi, gf, gkids, pi, pf, pkids, info_off, status, pos, root, i, key)
+        length = fold_key(data, grown, pool, full, i, key)
         h = np.int64(length)
         for t in range(length):
             h = h * np.int64(1000003) ^ key[t]
@@ -782,43 +702,14 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
             if l0 == length and np.array_equal(store[s0 : s0 + l0], key[:length]):
                 tree = t0
         if tree < 0:
-            tree, shareable = fold(
-                pb,
-                order,
-                branch,
-                gi,
-                gf,
-                gkids,
-                pi,
-                pf,
-                pkids,
-                lc,
-                meta,
-                saved,
-                n_grown,
-                info_off,
-                status,
-                smid,
-                snew,
-                pos,
-                root,
-                i,
-                kept,
-                routes,
-                records,
-                rinfo,
-                rthr,
-                rkids,
-                rmeta,
-                choices,
-            )
+            tree, shareable = fold(data, grown, pool, full, recs, saved, i)
             if tree < 0:
                 return f
             if shareable and length > 0 and h not in memo:
                 if stored + length > store.shape[0]:
-                    grown = np.empty(2 * (stored + length), np.int64)
-                    grown[:stored] = store[:stored]
-                    store = grown
+                    bigger = np.empty(2 * (stored + length), np.int64)
+                    bigger[:stored] = store[:stored]
+                    store = bigger
                 store[stored : stored + length] = key[:length]
                 memo[h] = (stored, length, tree)
                 stored += length
@@ -827,8 +718,8 @@ def loo_kernel(pb: tuple, folds: np.ndarray, capacity: int, out: np.ndarray, sta
                 meta[:] = saved
         for a in range(mat.shape[0]):
             x[a] = mat[a, i]
-        leaf = leaf_for(pi, pf, pkids, nominal, x, tree, uv, uc, uoff, mat, i)
-        write_distribution(pf, leaf, out[f])
+        leaf = leaf_for(pool, nominal, x, tree, data.values, mat, i)
+        write_distribution(pool.floats, leaf, out[f])
     return folds.shape[0]
 
 
@@ -883,11 +774,11 @@ def loo_proba(prob: Problem, fixed_classes: bool = True) -> np.ndarray:
         out[i] = refit_row(prob, i, fixed_classes)
     folds = np.ascontiguousarray(reps[~alone], dtype=np.int64)
     res = np.zeros((len(folds), prob.n_classes))
-    pb = prob.pack(n_all=n - 1)  # every fold is a fit on n - 1 rows
-    capacity = 4 * (1 + n * int(pb[9][C_MAXK]))
+    data = prob.pack(n_all=n - 1)  # every fold is a fit on n - 1 rows
+    capacity = 4 * (1 + n * data.maxk)
     done = 0
     while done < len(folds):
-        done = loo_kernel(pb, folds, capacity, res, done)
+        done = loo_kernel(data, folds, capacity, res, done)
         capacity *= 2
     out[folds] = res
     return out[first]

@@ -53,6 +53,18 @@ def lnf_table(n: int) -> np.ndarray:
 
 
 @njit(cache=True)
+def j48_min_split(total: float, n_classes: int, min_obj: int) -> float:
+    """J48's ``minSplit``, the rows each side of a numeric cut needs: ``0.1 * total /
+    numClasses`` clamped to ``[minNoObj, 25]`` (Weka's 1e-6 comparisons)."""
+    min_split = 0.1 * total / n_classes
+    if min_split - min_obj < 1e-6:
+        return float(min_obj)
+    if min_split - 25.0 > 1e-6:
+        return 25.0
+    return min_split
+
+
+@njit(cache=True)
 def numeric_split(
     vals: np.ndarray, cls: np.ndarray, skip: int, n_classes: int, min_obj: int, lnf: np.ndarray
 ) -> tuple[bool, float, float, int, float]:
@@ -78,11 +90,7 @@ def numeric_split(
     per_class = np.zeros(n_classes, np.int64)
     for t in range(n):
         per_class[c[t]] += 1
-    min_split = 0.1 * total / n_classes
-    if min_split - min_obj < 1e-6:
-        min_split = float(min_obj)
-    elif min_split - 25.0 > 1e-6:
-        min_split = 25.0
+    min_split = j48_min_split(total, n_classes, min_obj)
     if 2 * min_split - n > 1e-6:
         return False, 0.0, 0.0, 0, 0.0
     rv = 0.0
@@ -234,11 +242,7 @@ def numeric_split_removals(
         cum_n[g] = cum_n[g - 1] + size[g] if g > 0 else size[g]
     n = cum_n[n_groups - 1] - 1
     total = float(n)
-    min_split = 0.1 * total / n_classes
-    if min_split - min_obj < 1e-6:
-        min_split = float(min_obj)
-    elif min_split - 25.0 > 1e-6:
-        min_split = 25.0
+    min_split = j48_min_split(total, n_classes, min_obj)
     if 2 * min_split - n > 1e-6:
         return ok, ig, ratio, n_left_out, mid_out
     n_gaps = n_groups - 1

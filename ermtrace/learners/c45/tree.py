@@ -13,19 +13,24 @@ possible:
   raising: a node becomes a leaf, is replaced by its largest branch (re-fed with all
   the node's rows and pruned again), or stays.
 
-The kernels (numba, compiled once and cached on disk) work on flat arrays:
+The kernels (numba, compiled once and cached on disk) work on flat arrays, passed in
+named bundles (``typing.NamedTuple``s, which numba compiles as plain tuples: a field is
+read at no run-time cost): ``Data`` (one training set and its settings), ``Grown``
+(the grown tree and the rows of its nodes) and ``Pool`` (pruned nodes):
 
 - the rows of a grown node are a segment ``[s, e)`` of ``order``, one row of row
   numbers per attribute, each sorted by that attribute's value; splitting a node
   partitions every row of ``order`` stably, so children stay sorted and no node sorts;
-- the grown tree is ``gi`` (attribute, first child, child count, segment, rows left,
-  pruned node, collapse flag) and ``gf`` (midpoint, threshold, training errors, class
-  counts) with children listed in ``gkids``;
-- pruned trees live in a pool ``pi`` (attribute, first child, child count) / ``pf``
-  (midpoint, threshold, estimated errors, total, class counts) / ``pkids``; nodes are
-  immutable once made, so trees share subtrees (the leave-one-out reuses the full
-  fit's). A pool that runs full makes the kernels return -1 and the caller retries
-  with a bigger one.
+- the grown tree is ``Grown.ints`` (columns ``G_*``: attribute, first child, child
+  count, segment, rows left, pruned node, collapse flag) and ``Grown.floats``
+  (midpoint, threshold, training errors, class counts) with children listed in
+  ``Grown.kids``;
+- pruned trees live in a ``Pool``: ``ints`` (columns ``P_*``: attribute, first child,
+  child count), ``floats`` (midpoint, threshold, estimated errors, total, class
+  counts), ``kids``; nodes are immutable once made, so trees share subtrees (the
+  leave-one-out reuses the full fit's). A pool that runs full makes the kernels
+  return -1 and the caller retries with a bigger one. A fitted ``Tree`` is a pool of
+  its own nodes, copied out in preorder.
 
 Floating-point operations keep J48's order (sums of branch errors left to right, the
 same ``addErrs`` expression), so near-ties resolve as in Weka.
@@ -34,6 +39,7 @@ same ``addErrs`` expression), so near-ties resolve as in Weka.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -57,13 +63,98 @@ P_ATTR, P_KID0, P_NK = range(3)
 P_INT = 3
 # Columns of pf (pruned nodes, float64), class counts from P_COUNTS on
 P_MID, P_THR, P_EST, P_TOTAL, P_COUNTS = range(5)
-# meta counters
+# meta counters: grown nodes and children, pruned nodes and children
 M_GN, M_GK, M_PN, M_PK = range(4)
 M_LEN = 4
 
 
-# icfg: number of classes, minNoObj, raising, collapse, widest branching
-C_K, C_MINOBJ, C_RAISE, C_COLLAPSE, C_MAXK = range(5)
+class Values(NamedTuple):
+    """Every numeric attribute's sorted distinct training values (J48's
+    ``setSplitPoint`` reads them): attribute a's are ``uv[uoff[a]:uoff[a + 1]]``, ``uc``
+    how many rows hold each."""
+
+    uv: np.ndarray
+    uc: np.ndarray
+    uoff: np.ndarray
+
+
+class Data(NamedTuple):
+    """One training set as the kernels read it (``Problem.pack``)."""
+
+    mat: np.ndarray  # (attributes, rows) float64; nominal codes as floats
+    nominal: np.ndarray  # (attributes,) bool
+    n_values: np.ndarray  # (attributes,) int64, declared nominal values (0 numeric)
+    y: np.ndarray  # int64 class codes
+    in_average: np.ndarray  # (attributes,) bool: counts in the average gain (0.3 rule)
+    values: Values
+    lnf: np.ndarray  # ``split.lnf_table``: x ln x of the counts
+    n_classes: int
+    min_obj: int  # minNoObj
+    raising: bool  # subtree raising
+    collapse: bool
+    maxk: int  # the widest branching (at least 2)
+    cf: float  # the confidence factor, as a Java float
+    z: float  # ``stats.z_value(cf)``
+
+
+class Grown(NamedTuple):
+    """A grown tree under construction and the row segments of its nodes.
+
+    ``order`` holds one row of row numbers per attribute (a node's rows are a segment,
+    each row sorted by its attribute); ``branch`` is scratch indexed by row number;
+    ``meta`` the counters ``M_*``, the same array as the pool's (a leave-one-out fold
+    saves and restores all four at once)."""
+
+    order: np.ndarray
+    branch: np.ndarray
+    ints: np.ndarray  # (nodes, G_INT) int64
+    floats: np.ndarray  # (nodes, G_COUNTS + classes) float64
+    kids: np.ndarray
+    meta: np.ndarray
+
+
+class Pool(NamedTuple):
+    """Pruned nodes (immutable once made; trees share them). ``lc``: per-node class
+    counts, zeroed scratch for routing rows through a subtree; ``meta`` as ``Grown``'s."""
+
+    ints: np.ndarray  # (nodes, P_INT) int64
+    floats: np.ndarray  # (nodes, P_COUNTS + classes) float64
+    kids: np.ndarray
+    lc: np.ndarray
+    meta: np.ndarray
+
+
+class Test(NamedTuple):
+    """A node's test: attribute, midpoint and threshold (numeric attributes)."""
+
+    attr: int
+    mid: float
+    thr: float
+
+
+@njit(cache=True)
+def new_grown(data: Data, order: np.ndarray, capacity: int, meta: np.ndarray) -> Grown:
+    """Room for ``capacity`` grown nodes over the row order ``order``."""
+    return Grown(
+        order,
+        np.empty(data.y.shape[0], np.int64),
+        np.empty((capacity, G_INT), np.int64),
+        np.empty((capacity, G_COUNTS + data.n_classes)),
+        np.empty(capacity, np.int64),
+        meta,
+    )
+
+
+@njit(cache=True)
+def new_pool(data: Data, capacity: int, meta: np.ndarray) -> Pool:
+    """Room for ``capacity`` pruned nodes."""
+    return Pool(
+        np.empty((capacity, P_INT), np.int64),
+        np.empty((capacity, P_COUNTS + data.n_classes)),
+        np.empty(capacity * data.maxk, np.int64),
+        np.zeros((capacity, data.n_classes)),
+        meta,
+    )
 
 
 @dataclass
@@ -112,31 +203,29 @@ class Problem:
     def n_rows(self) -> int:
         return int(self.mat.shape[1])
 
-    def pack(self, n_all: int | None = None) -> tuple:
-        """The arrays and settings the kernels take, as one tuple (``n_all``: read the
-        0.3 rule on that training-set size instead)."""
+    def pack(self, n_all: int | None = None) -> Data:
+        """The arrays and settings the kernels take (``n_all``: read the 0.3 rule on
+        that training-set size instead)."""
         in_average = self.in_average
         if n_all is not None and n_all != self.n_all:
             in_average = np.asarray(
                 counts_in_rule(self.nominal.tolist(), self.n_values.tolist(), n_all), np.bool_
             )
-        maxk = max([2, *self.n_values.tolist()])
-        icfg = np.array(
-            [self.n_classes, self.min_obj, int(self.raising), int(self.do_collapse), maxk], np.int64
-        )
-        fcfg = np.array([self.cf, z_value(self.cf)], np.float64)
-        return (
-            np.ascontiguousarray(self.mat, dtype=np.float64),
-            self.nominal,
-            self.n_values,
-            self.y,
-            in_average,
-            self.uv,
-            self.uc,
-            self.uoff,
-            lnf_table(self.n_rows + 1),
-            icfg,
-            fcfg,
+        return Data(
+            mat=np.ascontiguousarray(self.mat, dtype=np.float64),
+            nominal=self.nominal,
+            n_values=self.n_values,
+            y=self.y,
+            in_average=in_average,
+            values=Values(self.uv, self.uc, self.uoff),
+            lnf=lnf_table(self.n_rows + 1),
+            n_classes=int(self.n_classes),
+            min_obj=int(self.min_obj),
+            raising=bool(self.raising),
+            collapse=bool(self.do_collapse),
+            maxk=int(max([2, *self.n_values.tolist()])),
+            cf=float(self.cf),
+            z=float(z_value(self.cf)),
         )
 
 
@@ -144,20 +233,13 @@ class Problem:
 
 
 @njit(cache=True)
-def threshold(
-    uv: np.ndarray,
-    uc: np.ndarray,
-    uoff: np.ndarray,
-    mat: np.ndarray,
-    a: int,
-    mid: float,
-    without: int,
-) -> float:
+def threshold(values: Values, mat: np.ndarray, a: int, mid: float, without: int) -> float:
     """J48's ``setSplitPoint``: the largest training value <= ``mid`` (within 1e-6).
 
-    ``without``: a row whose value does not count (the held-out row of a
-    leave-one-out fold; its duplicates still do), -1 for none.
+    ``without``: a row (a column of ``mat``) whose value does not count (the held-out
+    row of a leave-one-out fold; its duplicates still do), -1 for none.
     """
+    uv, uc, uoff = values
     lo = uoff[a]
     u = uv[lo : uoff[a + 1]]
     j = np.searchsorted(u, mid + 1e-6) - 1
@@ -179,19 +261,12 @@ def branch_of(mat: np.ndarray, nominal: np.ndarray, a: int, thr: float, r: int) 
 
 
 @njit(cache=True)
-def training_leaf(
-    mat: np.ndarray,
-    nominal: np.ndarray,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    root: int,
-    r: int,
-) -> int:
+def training_leaf(data: Data, pool: Pool, root: int, r: int) -> int:
     """The leaf of the pruned subtree at ``root`` that training row ``r`` reaches."""
+    pi, pf, pkids = pool.ints, pool.floats, pool.kids
     node = root
     while pi[node, P_ATTR] >= 0:
-        k = branch_of(mat, nominal, pi[node, P_ATTR], pf[node, P_THR], r)
+        k = branch_of(data.mat, data.nominal, pi[node, P_ATTR], pf[node, P_THR], r)
         node = pkids[pi[node, P_KID0] + k]
     return node
 
@@ -229,14 +304,14 @@ def choose_attribute(
 
 
 @njit(cache=True)
-def select(pb: tuple, order: np.ndarray, s: int, e: int) -> tuple[int, float, int]:
+def select(data: Data, order: np.ndarray, s: int, e: int) -> tuple[int, float, int]:
     """C45ModelSelection's choice on the node ``order[:, s:e]``: (attribute or -1,
     midpoint, rows left). The chosen attribute has the best gain ratio among those
     whose gain is at least the average gain (over ``in_average`` attributes with a
     valid split) minus 1e-3."""
-    mat, nominal, n_values, y, in_average, _uv, _uc, _uoff, lnf, icfg, _fcfg = pb
-    n_classes = icfg[C_K]
-    min_obj = icfg[C_MINOBJ]
+    mat, nominal, n_values, y, lnf = data.mat, data.nominal, data.n_values, data.y, data.lnf
+    n_classes = data.n_classes
+    min_obj = data.min_obj
     n_attr = mat.shape[0]
     m = e - s
     ok = np.zeros(n_attr, np.bool_)
@@ -261,19 +336,16 @@ def select(pb: tuple, order: np.ndarray, s: int, e: int) -> tuple[int, float, in
             ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split(
                 vals, cls, -1, n_classes, min_obj, lnf
             )
-    best = choose_attribute(ok, gain, ratio, in_average)
+    best = choose_attribute(ok, gain, ratio, data.in_average)
     if best < 0:
         return -1, 0.0, 0
     return best, mid[best], n_left[best]
 
 
 @njit(cache=True)
-def _partition(
-    pb: tuple, order: np.ndarray, s: int, e: int, a: int, thr: float, nk: int, branch: np.ndarray
-) -> np.ndarray:
-    """Reorder every row of ``order[:, s:e]`` stably by branch; the branch sizes.
-    ``branch``: scratch indexed by row number."""
-    mat, nominal = pb[0], pb[1]
+def _partition(data: Data, grown: Grown, s: int, e: int, a: int, thr: float, nk: int) -> np.ndarray:
+    """Reorder every row of ``grown.order[:, s:e]`` stably by branch; the branch sizes."""
+    mat, nominal, order, branch = data.mat, data.nominal, grown.order, grown.branch
     m = e - s
     sizes = np.zeros(nk, np.int64)
     for t in range(s, e):
@@ -297,11 +369,10 @@ def _partition(
 
 
 @njit(cache=True)
-def _new_grown(
-    pb: tuple, order: np.ndarray, s: int, e: int, gi: np.ndarray, gf: np.ndarray, meta: np.ndarray
-) -> int:
-    """A grown leaf on the rows ``order[:, s:e]`` (class counts, training errors)."""
-    y, n_classes = pb[3], pb[9][C_K]
+def _new_grown(data: Data, grown: Grown, s: int, e: int) -> int:
+    """A grown leaf on the rows ``grown.order[:, s:e]`` (class counts, training errors)."""
+    y, n_classes = data.y, data.n_classes
+    gi, gf, order, meta = grown.ints, grown.floats, grown.order, grown.meta
     node = meta[M_GN]
     meta[M_GN] += 1
     gi[node, G_ATTR] = -1
@@ -323,27 +394,17 @@ def _new_grown(
 
 
 @njit(cache=True)
-def grow(
-    pb: tuple,
-    order: np.ndarray,
-    s: int,
-    e: int,
-    gi: np.ndarray,
-    gf: np.ndarray,
-    gkids: np.ndarray,
-    meta: np.ndarray,
-    branch: np.ndarray,
-) -> int:
-    """Grow J48's unpruned tree on the rows ``order[:, s:e]``; returns its root.
+def grow(data: Data, grown: Grown, s: int, e: int) -> int:
+    """Grow J48's unpruned tree on the rows ``grown.order[:, s:e]``; returns its root.
 
     Nodes are numbered after their parents (children consecutively). Sets every
     node's training errors and collapse flag; thresholds are read from all rows of
-    ``pb`` (routing training rows by threshold or midpoint is the same). ``branch``
-    is scratch indexed by row number.
+    ``data`` (routing training rows by threshold or midpoint is the same).
     """
-    mat, nominal, n_values, _y, _in_average, uv, uc, uoff, _lnf, icfg, _fcfg = pb
-    n_classes = icfg[C_K]
-    root = _new_grown(pb, order, s, e, gi, gf, meta)
+    mat, nominal, n_values = data.mat, data.nominal, data.n_values
+    gi, gf, gkids, meta, order = grown.ints, grown.floats, grown.kids, grown.meta, grown.order
+    n_classes = data.n_classes
+    root = _new_grown(data, grown, s, e)
     stack = [root]
     while len(stack) > 0:
         node = stack.pop()
@@ -351,31 +412,31 @@ def grow(
         e = gi[node, G_E]
         counts = gf[node, G_COUNTS : G_COUNTS + n_classes]
         total = float(e - s)
-        if 2 * icfg[C_MINOBJ] - total > 1e-6:
+        if 2 * data.min_obj - total > 1e-6:
             continue
         top = counts[best_class(counts)]
         if total - top < 1e-6 and top - total < 1e-6:
             continue
-        a, mid, n_left = select(pb, order, s, e)
+        a, mid, n_left = select(data, order, s, e)
         if a < 0:
             continue
         thr = 0.0
         nk = n_values[a]
         if not nominal[a]:
-            thr = threshold(uv, uc, uoff, mat, a, mid, -1)
+            thr = threshold(data.values, mat, a, mid, -1)
             gf[node, G_MID] = mid
             gf[node, G_THR] = thr
             gi[node, G_NLEFT] = n_left
             nk = 2
         gi[node, G_ATTR] = a
-        sizes = _partition(pb, order, s, e, a, thr, nk, branch)
+        sizes = _partition(data, grown, s, e, a, thr, nk)
         kid0 = meta[M_GK]
         meta[M_GK] += nk
         gi[node, G_KID0] = kid0
         gi[node, G_NK] = nk
         at = s
         for k in range(nk):
-            kid = _new_grown(pb, order, at, at + sizes[k], gi, gf, meta)
+            kid = _new_grown(data, grown, at, at + sizes[k])
             gkids[kid0 + k] = kid
             stack.append(kid)
             at += sizes[k]
@@ -389,7 +450,7 @@ def grow(
             err = err + gf[gkids[kid0 + k], G_ERR]
         counts = gf[node, G_COUNTS : G_COUNTS + n_classes]
         gf[node, G_ERR] = err
-        if icfg[C_COLLAPSE] and err >= num_incorrect(counts) - 1e-3:
+        if data.collapse and err >= num_incorrect(counts) - 1e-3:
             gi[node, G_COLLAPSE] = 1
     return root
 
@@ -398,10 +459,9 @@ def grow(
 
 
 @njit(cache=True)
-def new_leaf(
-    pi: np.ndarray, pf: np.ndarray, meta: np.ndarray, counts: np.ndarray, cf: float, z: float
-) -> int:
+def new_leaf(data: Data, pool: Pool, counts: np.ndarray) -> int:
     """A leaf holding ``counts``; -1 when the pool is full."""
+    pi, pf, meta = pool.ints, pool.floats, pool.meta
     node = meta[M_PN]
     if node >= pi.shape[0]:
         return -1
@@ -411,25 +471,16 @@ def new_leaf(
     pi[node, P_NK] = 0
     pf[node, P_MID] = 0.0
     pf[node, P_THR] = 0.0
-    pf[node, P_EST] = leaf_errors(counts, cf, z)
+    pf[node, P_EST] = leaf_errors(counts, data.cf, data.z)
     pf[node, P_TOTAL] = total_of(counts)
     pf[node, P_COUNTS:] = counts
     return node
 
 
 @njit(cache=True)
-def new_test(
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    meta: np.ndarray,
-    counts: np.ndarray,
-    a: int,
-    mid: float,
-    thr: float,
-    sons: np.ndarray,
-) -> int:
-    """A test on ``a`` with these sons (estimated errors: their sum); -1 when full."""
+def new_test(pool: Pool, counts: np.ndarray, test: Test, sons: np.ndarray) -> int:
+    """A node with ``test`` and these sons (estimated errors: their sum); -1 when full."""
+    pi, pf, pkids, meta = pool.ints, pool.floats, pool.kids, pool.meta
     node = meta[M_PN]
     nk = sons.shape[0]
     if node >= pi.shape[0] or meta[M_PK] + nk > pkids.shape[0]:
@@ -441,11 +492,11 @@ def new_test(
     for k in range(nk):
         pkids[kid0 + k] = sons[k]
         est = est + pf[sons[k], P_EST]
-    pi[node, P_ATTR] = a
+    pi[node, P_ATTR] = test.attr
     pi[node, P_KID0] = kid0
     pi[node, P_NK] = nk
-    pf[node, P_MID] = mid
-    pf[node, P_THR] = thr
+    pf[node, P_MID] = test.mid
+    pf[node, P_THR] = test.thr
     pf[node, P_EST] = est
     pf[node, P_TOTAL] = total_of(counts)
     pf[node, P_COUNTS:] = counts
@@ -468,11 +519,10 @@ def largest_branch(sizes: np.ndarray) -> int:
 
 
 @njit(cache=True)
-def _sum_errors(
-    pi: np.ndarray, pkids: np.ndarray, lc: np.ndarray, root: int, cf: float, z: float
-) -> float:
-    """Leaf errors of the counts routed into ``lc``, summed as J48's recursion does
-    (each node: its sons left to right); zeroes ``lc`` again."""
+def _sum_errors(data: Data, pool: Pool, root: int) -> float:
+    """Leaf errors of the counts routed into ``pool.lc``, summed as J48's recursion
+    does (each node: its sons left to right); zeroes ``lc`` again."""
+    pi, pkids, lc, cf, z = pool.ints, pool.kids, pool.lc, data.cf, data.z
     nodes = [root]
     nxt = [0]
     acc = [0.0]
@@ -500,32 +550,23 @@ def _sum_errors(
 
 
 @njit(cache=True)
-def branch_errors(
-    pb: tuple,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    lc: np.ndarray,
-    root: int,
-    rows: np.ndarray,
-    skip: int,
-) -> float:
+def branch_errors(data: Data, pool: Pool, root: int, rows: np.ndarray, skip: int) -> float:
     """``getEstimatedErrorsForBranch``: pessimistic errors of the pruned subtree at
-    ``root`` re-fed with ``rows`` (except row ``skip``); ``lc`` is zeroed scratch.
+    ``root`` re-fed with ``rows`` (except row ``skip``), counted in ``pool.lc``.
     The literal definition that ``raise_decision`` shortcuts (its tests compare)."""
-    mat, nominal, y = pb[0], pb[1], pb[3]
-    cf, z = pb[10][0], pb[10][1]
+    y, lc = data.y, pool.lc
     for t in range(rows.shape[0]):
         r = rows[t]
         if r == skip:
             continue
-        lc[training_leaf(mat, nominal, pi, pf, pkids, root, r), y[r]] += 1.0
-    return _sum_errors(pi, pkids, lc, root, cf, z)
+        lc[training_leaf(data, pool, root, r), y[r]] += 1.0
+    return _sum_errors(data, pool, root)
 
 
 @njit(cache=True)
-def leaves_below(pi: np.ndarray, pkids: np.ndarray, root: int) -> list[int]:
+def leaves_below(pool: Pool, root: int) -> list[int]:
     """The leaves of the pruned subtree at ``root``."""
+    pi, pkids = pool.ints, pool.kids
     out = [root]
     out.pop()
     stack = [root]
@@ -540,15 +581,14 @@ def leaves_below(pi: np.ndarray, pkids: np.ndarray, root: int) -> list[int]:
 
 
 @njit(cache=True)
-def _seed_leaves(
-    pi: np.ndarray, pf: np.ndarray, pkids: np.ndarray, lc: np.ndarray, root: int
-) -> float:
-    """Write into ``lc`` each leaf's own class counts (those of the rows the pruned
+def _seed_leaves(pool: Pool, root: int) -> float:
+    """Write into ``pool.lc`` each leaf's own class counts (those of the rows the pruned
     subtree at ``root`` was made from, routed through it: every leaf, collapsed
     node and raised branch counts exactly the rows that reach it); returns how many
     of those rows the leaves misclassify."""
+    pf, lc = pool.floats, pool.lc
     wrong = 0.0
-    for leaf in leaves_below(pi, pkids, root):
+    for leaf in leaves_below(pool, root):
         total = 0.0
         top = 0.0
         for k in range(lc.shape[1]):
@@ -563,11 +603,8 @@ def _seed_leaves(
 
 @njit(cache=True)
 def raise_decision(
-    pb: tuple,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    lc: np.ndarray,
+    data: Data,
+    pool: Pool,
     sons: np.ndarray,
     counts: np.ndarray,
     b: int,
@@ -585,15 +622,14 @@ def raise_decision(
     arrive; once it rules raising out where the node is not to become a leaf anyway
     (the test is kept then), the rest cannot change the answer. The same answer as
     routing every row."""
-    mat, nominal, y = pb[0], pb[1], pb[3]
-    cf, z = pb[10][0], pb[10][1]
-    err_leaf = leaf_errors(counts, cf, z)
+    y, pf, lc = data.y, pool.floats, pool.lc
+    err_leaf = leaf_errors(counts, data.cf, data.z)
     err_tree = 0.0
     for k in range(sons.shape[0]):
         err_tree = err_tree + pf[sons[k], P_EST]
     leaf_first = err_leaf - (err_tree + 0.1) < 1e-6
     root = sons[b]
-    wrong = _seed_leaves(pi, pf, pkids, lc, root)
+    wrong = _seed_leaves(pool, root)
     m = rows.shape[0]
     for step in range(-1, m - (hi - lo)):  # step -1: the seeded count alone
         if step >= 0:
@@ -601,7 +637,7 @@ def raise_decision(
             r = rows[t]
             if r == skip:
                 continue
-            node = training_leaf(mat, nominal, pi, pf, pkids, root, r)
+            node = training_leaf(data, pool, root, r)
             c = y[r]
             top = 0.0
             for k in range(lc.shape[1]):
@@ -612,19 +648,16 @@ def raise_decision(
                 continue
             wrong += 1.0
         if not leaf_first and wrong - (err_tree + 0.1) >= 1e-6:
-            for leaf in leaves_below(pi, pkids, root):
+            for leaf in leaves_below(pool, root):
                 lc[leaf, :] = 0.0
             return 2
-    return decision(pb, pf, sons, counts, _sum_errors(pi, pkids, lc, root, cf, z))
+    return decision(data, pool, sons, counts, _sum_errors(data, pool, root))
 
 
 @njit(cache=True)
 def decide(
-    pb: tuple,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    lc: np.ndarray,
+    data: Data,
+    pool: Pool,
     sons: np.ndarray,
     rows: np.ndarray,
     skip: int,
@@ -636,12 +669,12 @@ def decide(
     ``rows`` are the node's rows by branch, in branch order, ``sizes`` their counts
     (``raise_decision`` takes branch b's from its leaves); ``skip`` -1 here."""
     b = largest_branch(sizes)
-    if not pb[9][C_RAISE]:
-        return decision(pb, pf, sons, counts, NO_RAISING), b
+    if not data.raising:
+        return decision(data, pool, sons, counts, NO_RAISING), b
     lo = 0
     for k in range(b):
         lo += sizes[k]
-    return raise_decision(pb, pi, pf, pkids, lc, sons, counts, b, rows, skip, lo, lo + sizes[b]), b
+    return raise_decision(data, pool, sons, counts, b, rows, skip, lo, lo + sizes[b]), b
 
 
 NO_RAISING = 1.7976931348623157e308
@@ -650,12 +683,12 @@ NO_RAISING = 1.7976931348623157e308
 
 @njit(cache=True)
 def decision(
-    pb: tuple, pf: np.ndarray, sons: np.ndarray, counts: np.ndarray, branch_err: float
+    data: Data, pool: Pool, sons: np.ndarray, counts: np.ndarray, branch_err: float
 ) -> int:
     """``decide``'s answer from the raised branch's errors ``branch_err``: 0 leaf,
     1 raise, 2 keep the test."""
-    cf, z = pb[10][0], pb[10][1]
-    err_leaf = leaf_errors(counts, cf, z)
+    pf = pool.floats
+    err_leaf = leaf_errors(counts, data.cf, data.z)
     err_tree = 0.0
     for k in range(sons.shape[0]):
         err_tree = err_tree + pf[sons[k], P_EST]
@@ -675,25 +708,15 @@ def _counts_of(y: np.ndarray, rows: np.ndarray, n_classes: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def reprune(
-    pb: tuple,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    lc: np.ndarray,
-    meta: np.ndarray,
-    shape: int,
-    rows: np.ndarray,
-) -> int:
+def reprune(data: Data, pool: Pool, shape: int, rows: np.ndarray) -> int:
     """Subtree raising: give ``shape``'s tests all of ``rows`` and prune it again.
 
     ``rows`` is scratch: it is reordered in place by branch. -1: the pool is full.
     Each frame of the explicit stack is a shape node on a segment of ``rows``; on the
     way up it decides, and raising one of its sons restarts the frame on that son.
     """
-    mat, nominal, y, icfg, fcfg = pb[0], pb[1], pb[3], pb[9], pb[10]
-    n_classes = icfg[C_K]
-    cf, z = fcfg[0], fcfg[1]
+    mat, nominal, y, n_classes = data.mat, data.nominal, data.y, data.n_classes
+    pi, pf, pkids = pool.ints, pool.floats, pool.kids
     f_shape = [shape]
     f_s = [0]
     f_e = [rows.shape[0]]
@@ -712,7 +735,7 @@ def reprune(
         nk = pi[sh, P_NK]
         if not f_up[top]:
             if a < 0:
-                leaf = new_leaf(pi, pf, meta, _counts_of(y, seg, n_classes), cf, z)
+                leaf = new_leaf(data, pool, _counts_of(y, seg, n_classes))
                 if leaf < 0:
                     return -1
                 res[f_slot[top]] = leaf
@@ -762,15 +785,15 @@ def reprune(
             sons[k] = res[base + k]
             sizes[k] = size[base + k]
         counts = _counts_of(y, seg, n_classes)
-        what, b = decide(pb, pi, pf, pkids, lc, sons, seg, -1, counts, sizes)
+        what, b = decide(data, pool, sons, seg, -1, counts, sizes)
         if what == 1:  # raise son b: prune it again on all of this frame's rows
             f_shape[top] = sons[b]
             f_up[top] = False
             continue
         if what == 0:
-            out = new_leaf(pi, pf, meta, counts, cf, z)
+            out = new_leaf(data, pool, counts)
         else:
-            out = new_test(pi, pf, pkids, meta, counts, a, pf[sh, P_MID], pf[sh, P_THR], sons)
+            out = new_test(pool, counts, Test(a, pf[sh, P_MID], pf[sh, P_THR]), sons)
         if out < 0:
             return -1
         res[f_slot[top]] = out
@@ -785,38 +808,26 @@ def reprune(
 
 @njit(cache=True)
 def finish_prune(
-    pb: tuple,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    lc: np.ndarray,
-    meta: np.ndarray,
-    a: int,
-    mid: float,
-    thr: float,
+    data: Data,
+    pool: Pool,
+    test: Test,
     sons: np.ndarray,
     rows: np.ndarray,
     skip: int,
     counts: np.ndarray,
     sizes: np.ndarray,
 ) -> int:
-    """The pruned node for a test whose sons are pruned (``decide``, then make it);
+    """The pruned node for ``test`` whose sons are pruned (``decide``, then make it);
     ``rows`` minus ``skip`` are the node's rows (left as they are)."""
-    what, b = decide(pb, pi, pf, pkids, lc, sons, rows, skip, counts, sizes)
-    return make_pruned(pb, pi, pf, pkids, lc, meta, a, mid, thr, sons, rows, skip, counts, what, b)
+    what, b = decide(data, pool, sons, rows, skip, counts, sizes)
+    return make_pruned(data, pool, test, sons, rows, skip, counts, what, b)
 
 
 @njit(cache=True)
 def make_pruned(
-    pb: tuple,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    lc: np.ndarray,
-    meta: np.ndarray,
-    a: int,
-    mid: float,
-    thr: float,
+    data: Data,
+    pool: Pool,
+    test: Test,
     sons: np.ndarray,
     rows: np.ndarray,
     skip: int,
@@ -825,10 +836,9 @@ def make_pruned(
     b: int,
 ) -> int:
     """The node ``decide``'s answer ``(what, b)`` makes: a leaf, branch b raised (re-fed
-    with ``rows`` minus ``skip``, copied), or the test on ``a`` with ``sons``."""
-    cf, z = pb[10][0], pb[10][1]
+    with ``rows`` minus ``skip``, copied), or ``test`` with ``sons``."""
     if what == 0:
-        return new_leaf(pi, pf, meta, counts, cf, z)
+        return new_leaf(data, pool, counts)
     if what == 1:
         buf = np.empty(rows.shape[0] - (1 if skip >= 0 else 0), np.int64)
         j = 0
@@ -836,31 +846,18 @@ def make_pruned(
             if rows[t] != skip:
                 buf[j] = rows[t]
                 j += 1
-        return reprune(pb, pi, pf, pkids, lc, meta, sons[b], buf)
-    return new_test(pi, pf, pkids, meta, counts, a, mid, thr, sons)
+        return reprune(data, pool, sons[b], buf)
+    return new_test(pool, counts, test, sons)
 
 
 @njit(cache=True)
-def prune_node(
-    pb: tuple,
-    order: np.ndarray,
-    gi: np.ndarray,
-    gf: np.ndarray,
-    gkids: np.ndarray,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    lc: np.ndarray,
-    meta: np.ndarray,
-    node: int,
-) -> int:
+def prune_node(data: Data, grown: Grown, pool: Pool, node: int) -> int:
     """The collapsed and pruned tree J48 makes from grown ``node`` whose children are
-    pruned already (kept in ``gi``); -1 when the pool is full."""
-    n_classes = pb[9][C_K]
-    cf, z = pb[10][0], pb[10][1]
-    counts = gf[node, G_COUNTS : G_COUNTS + n_classes]
+    pruned already (kept in ``grown.ints``); -1 when the pool is full."""
+    gi, gf, gkids = grown.ints, grown.floats, grown.kids
+    counts = gf[node, G_COUNTS : G_COUNTS + data.n_classes]
     if gi[node, G_ATTR] < 0 or gi[node, G_COLLAPSE]:
-        out = new_leaf(pi, pf, meta, counts, cf, z)
+        out = new_leaf(data, pool, counts)
     else:
         nk = gi[node, G_NK]
         kid0 = gi[node, G_KID0]
@@ -870,46 +867,20 @@ def prune_node(
             kid = gkids[kid0 + k]
             sons[k] = gi[kid, G_PRUNED]
             sizes[k] = gi[kid, G_E] - gi[kid, G_S]
-        rows = order[0, gi[node, G_S] : gi[node, G_E]]
-        out = finish_prune(
-            pb,
-            pi,
-            pf,
-            pkids,
-            lc,
-            meta,
-            gi[node, G_ATTR],
-            gf[node, G_MID],
-            gf[node, G_THR],
-            sons,
-            rows,
-            -1,
-            counts,
-            sizes,
-        )
+        rows = grown.order[0, gi[node, G_S] : gi[node, G_E]]
+        test = Test(gi[node, G_ATTR], gf[node, G_MID], gf[node, G_THR])
+        out = finish_prune(data, pool, test, sons, rows, -1, counts, sizes)
     gi[node, G_PRUNED] = out
     return out
 
 
 @njit(cache=True)
-def prune_grown(
-    pb: tuple,
-    order: np.ndarray,
-    gi: np.ndarray,
-    gf: np.ndarray,
-    gkids: np.ndarray,
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
-    lc: np.ndarray,
-    meta: np.ndarray,
-    root: int,
-    every: bool,
-) -> int:
+def prune_grown(data: Data, grown: Grown, pool: Pool, root: int, every: bool) -> int:
     """Prune the grown tree at ``root`` (nodes ``root`` .. last grown) bottom-up; with
     ``every``, also subtrees J48 never prunes (below a collapsed node), which the
     leave-one-out reuses. The pruned root, or -1 when the pool is full."""
-    last = meta[M_GN]
+    gi, gkids = grown.ints, grown.kids
+    last = grown.meta[M_GN]
     need = np.zeros(last - root, np.bool_)
     need[0] = True
     for node in range(root, last):
@@ -922,9 +893,7 @@ def prune_grown(
             for k in range(gi[node, G_NK]):
                 need[gkids[kid0 + k] - root] = True
     for node in range(last - 1, root - 1, -1):
-        if (need[node - root] or every) and prune_node(
-            pb, order, gi, gf, gkids, pi, pf, pkids, lc, meta, node
-        ) < 0:
+        if (need[node - root] or every) and prune_node(data, grown, pool, node) < 0:
             return -1
     return gi[root, G_PRUNED]
 
@@ -945,10 +914,10 @@ def sorted_order(mat: np.ndarray, n: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def compact(
-    pi: np.ndarray, pf: np.ndarray, pkids: np.ndarray, root: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The tree at ``root`` copied out of the pool in preorder (root 0)."""
+def compact(pool: Pool, root: int) -> Pool:
+    """The tree at ``root`` copied out of the pool in preorder (root 0), as a full pool
+    of its own (``lc`` and ``meta`` unused)."""
+    pi, pf, pkids = pool.ints, pool.floats, pool.kids
     stack = [root]
     seen = []
     while stack:
@@ -975,31 +944,25 @@ def compact(
         for k in range(pi[node, P_NK]):
             ckids[at] = where[pkids[kid0 + k]]
             at += 1
-    return ci, cf, ckids
+    meta = np.zeros(M_LEN, np.int64)
+    meta[M_PN] = m
+    meta[M_PK] = at
+    return Pool(ci, cf, ckids, np.zeros((0, pool.lc.shape[1])), meta)
 
 
 @njit(cache=True)
-def fit_kernel(pb: tuple, capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
-    """Grow, collapse and prune on all rows of ``pb``: the compact pruned tree, and
+def fit_kernel(data: Data, capacity: int) -> tuple[Pool, bool]:
+    """Grow, collapse and prune on all rows of ``data``: the compact pruned tree, and
     False if the pruned-node pool of ``capacity`` nodes ran full."""
-    mat, n_classes, maxk = pb[0], pb[9][C_K], pb[9][C_MAXK]
-    n = pb[3].shape[0]
-    order = sorted_order(mat, n)
-    cap_g = 1 + n * maxk
-    gi = np.empty((cap_g, G_INT), np.int64)
-    gf = np.empty((cap_g, G_COUNTS + n_classes))
-    gkids = np.empty(cap_g, np.int64)
-    pi = np.empty((capacity, P_INT), np.int64)
-    pf = np.empty((capacity, P_COUNTS + n_classes))
-    pkids = np.empty(capacity * maxk, np.int64)
-    lc = np.zeros((capacity, n_classes))
+    n = data.y.shape[0]
     meta = np.zeros(M_LEN, np.int64)
-    root = grow(pb, order, 0, n, gi, gf, gkids, meta, np.empty(n, np.int64))
-    top = prune_grown(pb, order, gi, gf, gkids, pi, pf, pkids, lc, meta, root, False)
+    grown = new_grown(data, sorted_order(data.mat, n), 1 + n * data.maxk, meta)
+    pool = new_pool(data, capacity, meta)
+    root = grow(data, grown, 0, n)
+    top = prune_grown(data, grown, pool, root, False)
     if top < 0:
-        return pi[:0], pf[:0], pkids[:0], False
-    ci, cf, ckids = compact(pi, pf, pkids, top)
-    return ci, cf, ckids, True
+        return pool, False
+    return compact(pool, top), True
 
 
 # -- applying a tree ---------------------------------------------------------------
@@ -1007,15 +970,11 @@ def fit_kernel(pb: tuple, capacity: int) -> tuple[np.ndarray, np.ndarray, np.nda
 
 @njit(cache=True)
 def leaf_for(
-    pi: np.ndarray,
-    pf: np.ndarray,
-    pkids: np.ndarray,
+    pool: Pool,
     nominal: np.ndarray,
     x: np.ndarray,
     root: int,
-    uv: np.ndarray,
-    uc: np.ndarray,
-    uoff: np.ndarray,
+    values: Values,
     mat: np.ndarray,
     without: int,
 ) -> int:
@@ -1023,10 +982,11 @@ def leaf_for(
 
     A branch that no training row reached predicts its parent's distribution; a
     nominal code of -1 (a value unknown to the fit) stops at the node testing it.
-    With ``without`` >= 0, numeric thresholds are those of the training set of ``pb``
-    minus that row (``mat`` with ``uv``/``uc``/``uoff`` of ``Problem``; leave-one-out),
-    recomputed from the nodes' midpoints.
+    With ``without`` >= 0, numeric thresholds are those of the training set ``mat``
+    (with its ``values``) minus that row (leave-one-out), recomputed from the nodes'
+    midpoints.
     """
+    pi, pf, pkids = pool.ints, pool.floats, pool.kids
     node = root
     while pi[node, P_ATTR] >= 0:
         a = pi[node, P_ATTR]
@@ -1038,7 +998,7 @@ def leaf_for(
         else:
             thr = pf[node, P_THR]
             if without >= 0:
-                thr = threshold(uv, uc, uoff, mat, a, pf[node, P_MID], without)
+                thr = threshold(values, mat, a, pf[node, P_MID], without)
             k = 0 if v - thr < 1e-6 else 1
         son = pkids[pi[node, P_KID0] + k]
         total = pf[son, P_TOTAL]
@@ -1060,22 +1020,18 @@ def write_distribution(pf: np.ndarray, node: int, out: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def predict_kernel(
-    pi: np.ndarray, pf: np.ndarray, pkids: np.ndarray, nominal: np.ndarray, mat: np.ndarray
-) -> np.ndarray:
+def predict_kernel(tree: Pool, nominal: np.ndarray, mat: np.ndarray) -> np.ndarray:
     """Class distributions for the rows whose attributes are the columns of ``mat``."""
     n = mat.shape[1]
-    n_classes = pf.shape[1] - P_COUNTS
+    n_classes = tree.floats.shape[1] - P_COUNTS
     out = np.zeros((n, n_classes))
     x = np.empty(mat.shape[0])
-    uv = np.zeros(0)
-    uc = np.zeros(0, np.int64)
-    uoff = np.zeros(1, np.int64)
+    none = Values(np.zeros(0), np.zeros(0, np.int64), np.zeros(1, np.int64))
     for r in range(n):
         for a in range(mat.shape[0]):
             x[a] = mat[a, r]
-        node = leaf_for(pi, pf, pkids, nominal, x, 0, uv, uc, uoff, mat, -1)
-        write_distribution(pf, node, out[r])
+        node = leaf_for(tree, nominal, x, 0, none, mat, -1)
+        write_distribution(tree.floats, node, out[r])
     return out
 
 
@@ -1083,16 +1039,15 @@ class Tree:
     """A fitted (compact, preorder) pruned tree: ``attr``/``kids`` per node, thresholds,
     midpoints and class counts; what applying and printing it needs."""
 
-    def __init__(
-        self, pi: np.ndarray, pf: np.ndarray, pkids: np.ndarray, nominal: np.ndarray, n_classes: int
-    ) -> None:
-        self.pi = pi
-        self.pf = pf
-        self.pkids = pkids
+    def __init__(self, nodes: Pool, nominal: np.ndarray, n_classes: int) -> None:
+        self.nodes = nodes
+        self.pi = nodes.ints
+        self.pf = nodes.floats
+        self.pkids = nodes.kids
         self.nominal = nominal
         self.n_classes = n_classes
-        self.size = int(pi.shape[0])
-        self.n_leaves = int((pi[:, P_ATTR] < 0).sum())
+        self.size = int(self.pi.shape[0])
+        self.n_leaves = int((self.pi[:, P_ATTR] < 0).sum())
 
     def attr(self, node: int) -> int:
         return int(self.pi[node, P_ATTR])
@@ -1112,17 +1067,15 @@ class Tree:
 
     def predict(self, mat: np.ndarray) -> np.ndarray:
         """Class distributions of the rows whose attributes are the columns of ``mat``."""
-        return predict_kernel(
-            self.pi, self.pf, self.pkids, self.nominal, np.ascontiguousarray(mat, dtype=np.float64)
-        )
+        return predict_kernel(self.nodes, self.nominal, np.ascontiguousarray(mat, dtype=np.float64))
 
 
 def fit_tree(prob: Problem) -> Tree:
     """The tree J48 builds on all rows of ``prob``."""
-    pb = prob.pack()
-    capacity = 4 * (1 + prob.n_rows * int(pb[9][C_MAXK]))
+    data = prob.pack()
+    capacity = 4 * (1 + prob.n_rows * data.maxk)
     while True:
-        pi, pf, pkids, ok = fit_kernel(pb, capacity)
+        nodes, ok = fit_kernel(data, capacity)
         if ok:
-            return Tree(pi, pf, pkids, prob.nominal, prob.n_classes)
+            return Tree(nodes, prob.nominal, prob.n_classes)
         capacity *= 2

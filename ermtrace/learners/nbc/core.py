@@ -22,9 +22,9 @@ from typing import Self
 import numba
 import numpy as np
 
-from ermtrace.learners._tabular import Column, Schema
+from ermtrace.learners._tabular import Schema
 from ermtrace.learners.encoded import EncodedData, place_on_classes
-from ermtrace.learners.loess import (
+from ermtrace.learners.nbc.loess import (
     DEFAULT_N_POINTS,
     curve_at,
     curve_into,
@@ -98,7 +98,7 @@ class LoessNaiveBayesCore(PlainParams):
 
         Large row sets (a shared test set) evaluate each continuous column's curve once
         per distinct value (the same numbers: a curve's value depends on x alone)."""
-        if len(data) >= _DISTINCT_FROM and data.continuous.shape[1]:
+        if len(data) >= DISTINCT_FROM and data.continuous.shape[1]:
             values, lengths, index = data.continuous_distinct
             return _predict_distinct_kernel(
                 self.class_counts_,
@@ -152,7 +152,7 @@ class LoessNaiveBayesCore(PlainParams):
 
 
 #: Rows from which a prediction evaluates the curves on distinct values only.
-_DISTINCT_FROM = 1000
+DISTINCT_FROM = 1000
 
 
 def _n_values(schema: Schema) -> np.ndarray:
@@ -250,18 +250,18 @@ def _nominal_and_posterior(
 
 
 @numba.njit(cache=True)
-def _predict_kernel(
+def _posteriors(
     counts: np.ndarray,
     prior: np.ndarray,
-    points: np.ndarray,
-    values: np.ndarray,
-    lengths: np.ndarray,
     tables: np.ndarray,
-    cont: np.ndarray,
+    at: np.ndarray,
+    index: np.ndarray,
     nom: np.ndarray,
 ) -> np.ndarray:
-    """Posteriors of the rows ``cont``/``nom`` (the arithmetic of ``_combine``)."""
-    n = cont.shape[0]
+    """Posteriors of the rows whose continuous attribute j has the curve value
+    ``at[j, index[r, j]]`` and whose nominal codes are ``nom`` (the arithmetic of
+    ``_combine``): the prior times every factor over the prior, normalised."""
+    n, n_cont = index.shape
     k = counts.shape[0]
     out = np.empty((n, k))
     present = counts > 0
@@ -273,11 +273,36 @@ def _predict_kernel(
     for r in range(n):
         for c in range(k):
             product[c] = prior[c]
-        for j in range(cont.shape[1]):
-            curve_at(points[j], values[j], lengths[j], cont[r, j], factor)
-            _times_factor(product, factor, denom)
+        for j in range(n_cont):
+            u = index[r, j]
+            for c in range(k):
+                product[c] = product[c] * (at[j, u, c] / denom[c])
         _nominal_and_posterior(tables, nom[r], product, factor, denom, present, out, r)
     return out
+
+
+@numba.njit(cache=True)
+def _predict_kernel(
+    counts: np.ndarray,
+    prior: np.ndarray,
+    points: np.ndarray,
+    values: np.ndarray,
+    lengths: np.ndarray,
+    tables: np.ndarray,
+    cont: np.ndarray,
+    nom: np.ndarray,
+) -> np.ndarray:
+    """Posteriors of the rows ``cont``/``nom``: each row's curve values, then
+    :func:`_posteriors`."""
+    n, n_cont = cont.shape
+    k = counts.shape[0]
+    at = np.empty((n_cont, n, k))
+    index = np.empty((n, n_cont), np.int64)
+    for j in range(n_cont):
+        for r in range(n):
+            curve_at(points[j], values[j], lengths[j], cont[r, j], at[j, r])
+            index[r, j] = r
+    return _posteriors(counts, prior, tables, at, index, nom)
 
 
 @numba.njit(cache=True)
@@ -295,28 +320,13 @@ def _predict_distinct_kernel(
 ) -> np.ndarray:
     """:func:`_predict_kernel` with each column's curve evaluated once per distinct
     value (``EncodedData.continuous_distinct``), the same operations per row."""
-    n, n_cont = index.shape
+    n_cont = index.shape[1]
     k = counts.shape[0]
     at = np.empty((n_cont, distinct.shape[1], k))
     for j in range(n_cont):
         for u in range(n_distinct[j]):
             curve_at(points[j], values[j], lengths[j], distinct[j, u], at[j, u])
-    out = np.empty((n, k))
-    present = counts > 0
-    denom = np.empty(k)
-    for c in range(k):
-        denom[c] = prior[c] if prior[c] > 0 else 1.0
-    product = np.empty(k)
-    factor = np.empty(k)
-    for r in range(n):
-        for c in range(k):
-            product[c] = prior[c]
-        for j in range(n_cont):
-            u = index[r, j]
-            for c in range(k):
-                product[c] = product[c] * (at[j, u, c] / denom[c])
-        _nominal_and_posterior(tables, nom[r], product, factor, denom, present, out, r)
-    return out
+    return _posteriors(counts, prior, tables, at, index, nom)
 
 
 @numba.njit(cache=True)
@@ -376,32 +386,3 @@ def _nbc_loo_kernel(
             _times_factor(product, factor, denom)
         _posterior_into(product, present, out[r])
     return out
-
-
-def warm_up() -> None:
-    """Compile (or load from numba's on-disk cache) every kernel on tiny inputs of the
-    dtypes real fits use, so the first fit of an analysis does not pay for it."""
-    cont = np.array([[0.0, 1.0], [0.5, 0.0], [1.0, 2.0], [1.0, 0.5]])
-    nom = np.array([[0], [1], [2], [0]], dtype=np.int64)
-    codes = np.array([0, 1, 1, 0], dtype=np.int64)
-    X_nom = EncodedData(_WARM_SCHEMA, cont, nom)
-    model = LoessNaiveBayesCore(window_proportion=0.5).fit_encoded(X_nom, codes, 2)
-    model.predict_proba_encoded(X_nom)
-    many = np.zeros(_DISTINCT_FROM, dtype=np.int64)  # a shared test set's size
-    model.predict_proba_encoded(X_nom.take(many))
-    LoessNaiveBayesCore(window_proportion=0.5).loo_proba_encoded(X_nom, codes, 2)
-    only_cont = EncodedData(
-        Schema(_WARM_SCHEMA.columns[:2], False), cont, np.zeros((4, 0), dtype=np.int64)
-    )
-    LoessNaiveBayesCore().fit_encoded(only_cont, codes, 2).predict_proba_encoded(only_cont)
-    LoessNaiveBayesCore().loo_proba_encoded(only_cont, codes, 2)
-
-
-_WARM_SCHEMA = Schema(
-    (
-        Column("x0", "continuous"),
-        Column("x1", "continuous"),
-        Column("a", "nominal", ("p", "q", "r")),
-    ),
-    True,
-)

@@ -1,10 +1,10 @@
-"""Naive Bayes with LOESS-estimated P(class | continuous attribute): the paper's "nbc".
+"""``LoessNaiveBayes``: naive Bayes with LOESS for continuous attributes, the paper's "nbc".
 
 Orange 2's naive Bayes as ``docs/learners.md`` describes it: the prior is the
 relative class frequency; a nominal attribute contributes P(c | value) (relative class
 frequency among the training examples with that value; a value never seen in training
 is skipped); a continuous one contributes the LOESS curve of
-:mod:`ermtrace.learners.loess`. The posterior is the prior times, for every attribute,
+:mod:`ermtrace.learners.nbc.loess`. The posterior is the prior times, for every attribute,
 P(c | a_i) / P(c) (a zero prior divides by 1), normalised; if that product is zero for
 every class the posterior is uniform over the classes seen in training.
 
@@ -14,7 +14,7 @@ refitting without each example, in time linear in the number of examples.
 The engine's encoded path (:mod:`ermtrace.learners.encoded`): ``fit_encoded``,
 ``predict_proba_encoded`` and ``loo_proba_encoded`` run the same arithmetic on arrays,
 without validation; the DataFrame methods validate once and call the same code. That
-path and its compiled kernels live in :mod:`ermtrace.learners.nbc_core`, which does not
+path and its compiled kernels live in :mod:`ermtrace.learners.nbc.core`, which does not
 import scikit-learn: the engine fits the core itself.
 """
 
@@ -28,18 +28,21 @@ from sklearn.base import BaseEstimator, ClassifierMixin, clone
 from sklearn.utils._param_validation import Interval
 from sklearn.utils.validation import check_is_fitted
 
-from ermtrace.learners._tabular import infer_schema, validated_labels, validated_table
+from ermtrace.learners._tabular import (
+    TablePredictions,
+    infer_schema,
+    validated_labels,
+    validated_table,
+)
 from ermtrace.learners.encoded import EncodedData
-from ermtrace.learners.loess import LoessCurve
-from ermtrace.learners.nbc_core import LoessNaiveBayesCore, present_codes, warm_up
-
-__all__ = ["LoessNaiveBayes", "present_codes", "warm_up"]
+from ermtrace.learners.nbc.core import LoessNaiveBayesCore
+from ermtrace.learners.nbc.loess import LoessCurve
 
 
-class LoessNaiveBayes(ClassifierMixin, BaseEstimator, LoessNaiveBayesCore):
+class LoessNaiveBayes(TablePredictions, ClassifierMixin, BaseEstimator, LoessNaiveBayesCore):
     """Naive Bayes with LOESS for continuous attributes (Orange 2, as the paper ran it).
 
-    A scikit-learn classifier: :class:`~ermtrace.learners.nbc_core.LoessNaiveBayesCore`
+    A scikit-learn classifier: :class:`~ermtrace.learners.nbc.core.LoessNaiveBayesCore`
     (the parameters and the encoded path) with validation and the DataFrame API.
 
     Parameters
@@ -109,19 +112,6 @@ class LoessNaiveBayes(ClassifierMixin, BaseEstimator, LoessNaiveBayesCore):
             for j, (name, v) in enumerate(zip(names, self._n_values.tolist(), strict=True))
         }
 
-    # -- prediction --------------------------------------------------------------
-
-    def predict_proba(self, X: Any) -> np.ndarray:
-        """Class probabilities, columns in ``classes_`` order."""
-        check_is_fitted(self, "classes_")
-        X = validated_table(self, X, reset=False)
-        return self.predict_proba_encoded(EncodedData.from_frame(X, self.schema_))
-
-    def predict(self, X: Any) -> np.ndarray:
-        """Most probable class (first in ``classes_`` order on ties)."""
-        proba = self.predict_proba(X)  # checks the fit first
-        return self.classes_[np.argmax(proba, axis=1)]
-
     # -- leave-one-out -------------------------------------------------------------
 
     def loo_proba(self, X: Any, y: Any) -> np.ndarray:
@@ -132,7 +122,7 @@ class LoessNaiveBayes(ClassifierMixin, BaseEstimator, LoessNaiveBayesCore):
         a class absent once row i is gone). Counts lose row i's contribution; each
         continuous attribute's curve is evaluated only at the one or two evaluation
         points of the reduced data that bracket row i's value, from window sums shared
-        by all rows minus row i's term (:func:`ermtrace.learners.loess.loo_curve_values`)
+        by all rows minus row i's term (:func:`ermtrace.learners.nbc.loess.loo_curve_values`)
         with the window size for n - 1 examples. Cost linear in n per continuous
         attribute, against O(n^2) for n refits. Does not modify the estimator.
         """

@@ -10,7 +10,7 @@ lists where this departs from Orange 2's code.
 
 The window kernel (:func:`loess_at`) takes the index of one sorted example to leave
 out, the arithmetic a refit performs. Leave-one-out (:func:`loo_curve_values`, used
-by :mod:`ermtrace.learners.nbc`) needs the curve of every reduced data set at one or
+by ``ermtrace/learners/nbc/core.py``) needs the curve of every reduced data set at one or
 two points only; the points are distinct values, few whatever n is, so it computes
 each point's window sums once and removes one example's term per row (falling back
 to :func:`loess_at` where that subtraction would lose precision).
@@ -67,6 +67,47 @@ def squash(v: float) -> float:
 
 
 @numba.njit(cache=True)
+def window_bounds(
+    xs: np.ndarray, point: float, k: int, steps: int, skip: int
+) -> tuple[float, float, int, int]:
+    """The LOESS window walk: ``(D_k, D_steps, lo, hi)``.
+
+    Takes the ``steps`` nearest examples to ``point`` one at a time outward from it
+    over the sorted ``xs`` (the left one on equal distances), treating position
+    ``skip`` as absent (-1: none); D_k and D_steps are the k-th and the last distance
+    taken, and ``xs[lo:hi]`` holds every example at distance <= D_steps (and ``skip``,
+    where it lies among them). :func:`loess_at` walks k steps, :func:`_point_sums`
+    k + 1 (which needs k + 1 <= n).
+    """
+    n = xs.shape[0]
+    r = int(np.searchsorted(xs, point))
+    left = r - 1
+    h = 0.0
+    h_k = 0.0
+    for taken in range(steps):
+        if skip >= 0:
+            if left == skip:
+                left -= 1
+            if r == skip:
+                r += 1
+        dl = abs(xs[left] - point) if left >= 0 else np.inf
+        dr = abs(xs[r] - point) if r < n else np.inf
+        if dl <= dr:
+            h = dl
+            left -= 1
+        else:
+            h = dr
+            r += 1
+        if taken == k - 1:
+            h_k = h
+    while left >= 0 and (left == skip or abs(xs[left] - point) <= h):
+        left -= 1
+    while r < n and (r == skip or abs(xs[r] - point) <= h):
+        r += 1
+    return h_k, h, left + 1, r
+
+
+@numba.njit(cache=True)
 def loess_at(
     xs: np.ndarray, ys: np.ndarray, n_classes: int, point: float, k: int, skip: int, out: np.ndarray
 ) -> None:
@@ -79,31 +120,7 @@ def loess_at(
     example at distance <= h is in it (those at h weigh 0, so ties at the edge do not
     matter). h == 0 (one distinct value) gives the window's class frequencies.
     """
-    n = xs.shape[0]
-    r = np.searchsorted(xs, point)
-    left = r - 1
-    h = 0.0
-    taken = 0
-    while taken < k:
-        if left == skip:
-            left -= 1
-        if r == skip:
-            r += 1
-        dl = abs(xs[left] - point) if left >= 0 else np.inf
-        dr = abs(xs[r] - point) if r < n else np.inf
-        if dl <= dr:
-            h = dl
-            left -= 1
-        else:
-            h = dr
-            r += 1
-        taken += 1
-    while left >= 0 and (left == skip or abs(xs[left] - point) <= h):
-        left -= 1
-    while r < n and (r == skip or abs(xs[r] - point) <= h):
-        r += 1
-    lo = left + 1
-    hi = r
+    _, h, lo, hi = window_bounds(xs, point, k, k, skip)
     for c in range(n_classes):
         out[c] = 0.0
     if h == 0.0:
@@ -243,34 +260,6 @@ def fit_loess(
 
 
 @numba.njit(cache=True)
-def _two_windows(xs: np.ndarray, point: float, k: int) -> tuple[float, float, int, int]:
-    """``(D_k, D_k+1, lo, hi)``: the k-th and (k+1)-th smallest distances to ``point``
-    (taken in :func:`loess_at`'s order) and the positions ``xs[lo:hi]`` of every
-    example at distance <= D_k+1. Needs k + 1 <= n."""
-    n = xs.shape[0]
-    r = int(np.searchsorted(xs, point))
-    left = r - 1
-    h = 0.0
-    h_k = 0.0
-    for taken in range(k + 1):
-        dl = abs(xs[left] - point) if left >= 0 else np.inf
-        dr = abs(xs[r] - point) if r < n else np.inf
-        if dl <= dr:
-            h = dl
-            left -= 1
-        else:
-            h = dr
-            r += 1
-        if taken == k - 1:
-            h_k = h
-    while left >= 0 and abs(xs[left] - point) <= h:
-        left -= 1
-    while r < n and abs(xs[r] - point) <= h:
-        r += 1
-    return h_k, h, left + 1, r
-
-
-@numba.njit(cache=True)
 def _tricube(d: float, h: float) -> float:
     """:func:`loess_at`'s weight of an example at distance ``d`` (0 at and beyond h)."""
     u = d / h
@@ -312,7 +301,7 @@ def _point_sums(
     weighted mean m0, first and second weighted moments about m0; per class the
     weight and first moment) from which :func:`_without` removes s's term.
     """
-    h_k, h, lo, hi = _two_windows(xs, point, k)
+    h_k, h, lo, hi = window_bounds(xs, point, k, k + 1, -1)
     scalars[t, _DK] = h_k
     scalars[t, _H] = h
     scalars[t, _FAR_DONE] = 0.0
@@ -676,17 +665,3 @@ def loo_values_into(
     for s in range(n):
         x_eff = x1[s] if x1[s] == x2[s] else xs[s]
         _interpolate_into(x_eff, x1[s], x2[s], v1[s], v2[s], out[order[s]])
-
-
-def warm_up() -> None:
-    """Compile (or load from numba's on-disk cache) this module's kernels on tiny
-    inputs of the dtypes real fits use (float64 values, int64 class codes)."""
-    x = np.array([0.0, 0.5, 0.5, 1.0, 2.0])
-    y = np.array([0, 1, 1, 0, 1], dtype=np.int64)
-    fit_loess(x, y, 2, 0.5)(x)
-    loo_curve_values(x, y, 2, 0.5)
-    points = np.empty(5)
-    values = np.empty((5, 2))
-    m = curve_into(x, y, 2, 3, DEFAULT_N_POINTS, points, values)
-    curve_at(points, values, m, 0.7, np.empty(2))
-    loo_values_into(x, y, 2, 3, DEFAULT_N_POINTS, np.empty((5, 2)))

@@ -1,4 +1,4 @@
-"""The paper's SVM ("svm"): libsvm C-SVC with Orange 2's preprocessing and Platt scaling.
+"""``PaperSVM``: libsvm C-SVC with Orange 2's preprocessing and Platt scaling (the paper's "svm").
 
 As ``docs/learners.md`` describes Orange 2's SVMLearner with the paper's
 overrides: C-SVC, C = 100, polynomial kernel (gamma <x, y> + coef0)^degree with degree 3,
@@ -31,7 +31,6 @@ without validation, and the DataFrame methods validate once and call them.
 
 from __future__ import annotations
 
-import math
 from itertools import combinations
 from numbers import Integral, Real
 from typing import Any, ClassVar, Literal
@@ -44,7 +43,7 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from ermtrace.learners._tabular import (
-    Schema,
+    TablePredictions,
     infer_schema,
     take_labels,
     take_rows,
@@ -52,100 +51,13 @@ from ermtrace.learners._tabular import (
     validated_table,
 )
 from ermtrace.learners.encoded import EncodedData
-
-#: libsvm clips pairwise probabilities into [MIN_PROB, 1 - MIN_PROB].
-MIN_PROB = 1e-7
-
-
-def sigmoid_train(dec: np.ndarray, labels: np.ndarray) -> tuple[float, float]:
-    """Platt's sigmoid P(+1 | f) = 1 / (1 + exp(A f + B)), fitted as libsvm does.
-
-    ``labels`` > 0 mark the positive class. Newton's method with backtracking line
-    search on the regularised targets (N+ + 1) / (N+ + 2) and 1 / (N- + 2).
-    """
-    dec = np.asarray(dec, dtype=np.float64)
-    pos = np.asarray(labels) > 0
-    prior1 = float(pos.sum())
-    prior0 = float(len(pos) - prior1)
-    max_iter, min_step, sigma, eps = 100, 1e-10, 1e-12, 1e-5
-    t = np.where(pos, (prior1 + 1.0) / (prior1 + 2.0), 1.0 / (prior0 + 2.0))
-
-    def objective(a: float, b: float) -> float:
-        f = dec * a + b
-        return float(
-            np.sum(
-                np.where(
-                    f >= 0,
-                    t * f + np.log1p(np.exp(-np.abs(f))),
-                    (t - 1) * f + np.log1p(np.exp(-np.abs(f))),
-                )
-            )
-        )
-
-    a, b = 0.0, math.log((prior0 + 1.0) / (prior1 + 1.0))
-    fval = objective(a, b)
-    for _ in range(max_iter):
-        f = dec * a + b
-        e = np.exp(-np.abs(f))
-        p = np.where(f >= 0, e / (1.0 + e), 1.0 / (1.0 + e))
-        q = 1.0 - p
-        d2 = p * q
-        h11 = sigma + float(np.sum(dec * dec * d2))
-        h22 = sigma + float(np.sum(d2))
-        h21 = float(np.sum(dec * d2))
-        d1 = t - p
-        g1 = float(np.sum(dec * d1))
-        g2 = float(np.sum(d1))
-        if abs(g1) < eps and abs(g2) < eps:
-            break
-        det = h11 * h22 - h21 * h21
-        da = -(h22 * g1 - h21 * g2) / det
-        db = -(-h21 * g1 + h11 * g2) / det
-        gd = g1 * da + g2 * db
-        step = 1.0
-        while step >= min_step:
-            new_a, new_b = a + step * da, b + step * db
-            new_f = objective(new_a, new_b)
-            if new_f < fval + 0.0001 * step * gd:
-                a, b, fval = new_a, new_b, new_f
-                break
-            step /= 2.0
-        if step < min_step:
-            break
-    return a, b
-
-
-def sigmoid_predict(dec: np.ndarray, a: float | np.ndarray, b: float | np.ndarray) -> np.ndarray:
-    """P(+1 | f) under the fitted sigmoid, computed without overflow (``a``, ``b``: one
-    sigmoid, or one per column of ``dec``)."""
-    f = np.asarray(dec, dtype=np.float64) * a + b
-    e = np.exp(-np.abs(f))
-    return np.where(f >= 0, e / (1.0 + e), 1.0 / (1.0 + e))
-
-
-def multiclass_probability(r: np.ndarray) -> np.ndarray:
-    """libsvm's pairwise coupling (Wu, Lin & Weng 2004, method 2) of r[i, j] = P(i | i or j)."""
-    k = r.shape[0]
-    q = np.zeros((k, k))
-    for t in range(k):
-        for j in range(k):
-            if j != t:
-                q[t, t] += r[j, t] * r[j, t]
-                q[t, j] = -r[j, t] * r[t, j]
-    p = np.full(k, 1.0 / k)
-    eps = 0.005 / k
-    for _ in range(max(100, k)):
-        qp = q @ p
-        pqp = float(p @ qp)
-        if np.max(np.abs(qp - pqp)) < eps:
-            break
-        for t in range(k):
-            diff = (-qp[t] + pqp) / q[t, t]
-            p[t] += diff
-            pqp = (pqp + diff * (diff * q[t, t] + 2 * qp[t])) / (1 + diff) / (1 + diff)
-            qp = (qp + diff * q[t]) / (1 + diff)
-            p /= 1 + diff
-    return p
+from ermtrace.learners.svm.core import (
+    MIN_PROB,
+    Expansion,
+    multiclass_probability,
+    sigmoid_predict,
+    sigmoid_train,
+)
 
 
 def _no_checks() -> Any:
@@ -153,39 +65,7 @@ def _no_checks() -> Any:
     return sklearn.config_context(assume_finite=True, skip_parameter_validation=True)
 
 
-class _Expansion:
-    """Orange's SVM preprocessing: [0, 1] scaling and nominal 0/1 columns."""
-
-    def __init__(self, schema: Schema, enc: EncodedData) -> None:
-        self.schema = schema
-        cont = enc.continuous
-        self.low = cont.min(axis=0) if cont.shape[1] else np.zeros(0)
-        span = (cont.max(axis=0) - self.low) if cont.shape[1] else np.zeros(0)
-        self.span = np.where(span == 0, 1.0, span)
-        self.widths = [
-            len(schema.columns[i].values) if len(schema.columns[i].values) > 2 else 1
-            for i in schema.nominal
-        ]
-        self.n_columns = cont.shape[1] + sum(self.widths)
-
-    def transform(self, enc: EncodedData) -> np.ndarray:
-        """The SVM's input columns for encoded rows (anything with ``continuous`` and
-        ``nominal`` arrays on this schema)."""
-        parts = [(enc.continuous - self.low) / self.span]
-        for j, width in enumerate(self.widths):
-            codes = enc.nominal[:, j]
-            if width == 1:
-                # binary: 0 / 1 by value index; a value outside the list sits halfway
-                parts.append(np.where(codes < 0, 0.5, codes.astype(np.float64))[:, None])
-            else:
-                block = np.zeros((len(codes), width))
-                seen = codes >= 0
-                block[np.flatnonzero(seen), codes[seen]] = 1.0
-                parts.append(block)
-        return np.ascontiguousarray(np.hstack(parts))
-
-
-class PaperSVM(ClassifierMixin, BaseEstimator):
+class PaperSVM(TablePredictions, ClassifierMixin, BaseEstimator):
     """C-SVC with a cubic polynomial kernel and Platt probabilities, as the paper ran it.
 
     Parameters
@@ -288,7 +168,7 @@ class PaperSVM(ClassifierMixin, BaseEstimator):
         self.schema_ = schema
         self.class_counts_ = np.bincount(codes, minlength=len(self.classes_))
         self.present_ = np.flatnonzero(self.class_counts_ > 0)
-        self.expansion_ = _Expansion(schema, data)
+        self.expansion_ = Expansion(schema, data)
         self.n_columns_ = self.expansion_.n_columns
         self.gamma_ = float(self.gamma) if self.gamma is not None else 1.0 / self.n_columns_
         self.n_features_in_ = len(schema.columns)
@@ -402,17 +282,6 @@ class PaperSVM(ClassifierMixin, BaseEstimator):
         if self.svc_ is None:
             return np.zeros((Z.shape[0], 0))
         return self._pairwise_decisions(Z)
-
-    def predict_proba(self, X: Any) -> np.ndarray:
-        """Platt-scaled class probabilities, columns in ``classes_`` order."""
-        check_is_fitted(self, "classes_")
-        X = validated_table(self, X, reset=False)
-        return self.predict_proba_encoded(EncodedData.from_frame(X, self.schema_))
-
-    def predict(self, X: Any) -> np.ndarray:
-        """Most probable class (libsvm -b 1 prediction)."""
-        proba = self.predict_proba(X)  # checks the fit first
-        return self.classes_[np.argmax(proba, axis=1)]
 
     # -- leave-one-out -------------------------------------------------------------
 
