@@ -36,12 +36,15 @@ import pandas as pd
 import sklearn
 from sklearn.base import BaseEstimator, ClassifierMixin, clone
 
+from ermtrace.learners._tabular import is_nominal
 from ermtrace.learners.encoded import EncodedData, place_on_classes
 
 
 def _categories(col: pd.Series) -> list[Any]:
     if isinstance(col.dtype, pd.CategoricalDtype):
         return list(col.cat.categories)
+    if pd.api.types.is_bool_dtype(col.dtype):
+        return [False, True]
     return sorted(pd.unique(col.dropna().astype(str)))
 
 
@@ -50,9 +53,7 @@ def encoding_spec(X: pd.DataFrame) -> list[tuple[str, list[Any] | None]]:
     spec: list[tuple[str, list[Any] | None]] = []
     for name in X.columns:
         col = X[name]
-        if isinstance(col.dtype, pd.CategoricalDtype) or not pd.api.types.is_numeric_dtype(
-            col.dtype
-        ):
+        if is_nominal(col.dtype):
             spec.append((name, _categories(col)))
         else:
             spec.append((name, None))
@@ -60,11 +61,14 @@ def encoding_spec(X: pd.DataFrame) -> list[tuple[str, list[Any] | None]]:
 
 
 def is_stably_encodable(X: pd.DataFrame) -> bool:
-    """True when every nominal column is Categorical, so encoding is row-wise:
-    encoding a subset of rows equals taking those rows of the encoded whole."""
+    """True when every nominal column is Categorical or bool (its values fixed by the
+    dtype), so encoding is row-wise: encoding a subset of rows equals taking those rows
+    of the encoded whole."""
     return all(
-        isinstance(X[c].dtype, pd.CategoricalDtype) or pd.api.types.is_numeric_dtype(X[c].dtype)
-        for c in X.columns
+        not is_nominal(dtype)
+        or isinstance(dtype, pd.CategoricalDtype)
+        or pd.api.types.is_bool_dtype(dtype)
+        for dtype in X.dtypes
     )
 
 

@@ -289,14 +289,17 @@ def test_a_table_and_a_learner_read_every_column_kind_alike() -> None:
     want = [(c.name, c.kind, c.values) for c in infer_schema(raw).columns]
     for schema in (frame_schema(table), infer_schema(table)):
         assert [(c.name, c.kind, c.values) for c in schema.columns] == want
-    assert [c.kind for c in infer_schema(raw).columns] == [
-        "continuous",
-        "continuous",
-        "nominal",
-        "nominal",
-        "nominal",
-    ]
+    kinds = [c.kind for c in infer_schema(raw).columns]
+    assert kinds == ["continuous", "continuous", "nominal", "nominal", "nominal"]
     assert table["flag"].tolist() == [True, False, True]
+    # the sklearn adapter one-hots the same nominal columns, on the frame and on arrays
+    spec = encoding_spec(raw)
+    assert [cats is not None for _, cats in spec] == [k == "nominal" for k in kinds]
+    assert dict(spec)["flag"] == [False, True]
+    from ermtrace.learners.encoded import EncodedData
+    from ermtrace.learners.sklearn_adapter import one_hot
+
+    assert np.array_equal(encode(raw, spec), one_hot(EncodedData.from_frame(raw)))
 
 
 def test_the_slice_memo_shares_fits_and_keeps_what_its_keys_name() -> None:
