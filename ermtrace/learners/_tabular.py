@@ -14,10 +14,13 @@ from __future__ import annotations
 
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import pandas as pd
+
+if TYPE_CHECKING:
+    from ermtrace.learners.encoded import EncodedData
 
 Kind = Literal["continuous", "nominal"]
 
@@ -72,8 +75,11 @@ class Encoded:
         return int(self.continuous.shape[0])
 
 
-def _is_nominal(series: pd.Series) -> bool:
-    dtype = series.dtype
+def is_nominal(dtype: Any) -> bool:
+    """The one rule for a column's kind: Categorical, bool and non-numeric dtypes are
+    nominal, every other (numeric) dtype continuous. ``ermtrace/learningsets.py``
+    reads learning-set columns by it too, so a table and a learner agree on every
+    column (a bool column is nominal with the values ``(False, True)``)."""
     if isinstance(dtype, pd.CategoricalDtype) or pd.api.types.is_bool_dtype(dtype):
         return True
     return not pd.api.types.is_numeric_dtype(dtype)
@@ -103,7 +109,7 @@ def infer_schema(X: Any) -> Schema:
     columns: list[Column] = []
     for name in frame.columns:
         series = frame[name]
-        if not _is_nominal(series):
+        if not is_nominal(series.dtype):
             columns.append(Column(name, "continuous"))
             continue
         if series.isna().any():
@@ -146,7 +152,7 @@ def encode(X: Any, schema: Schema) -> Encoded:
     for j, i in enumerate(schema.continuous):
         col = schema.columns[i]
         series = frame[col.name]
-        if _is_nominal(series):
+        if is_nominal(series.dtype):
             raise ValueError(f"column {col.name!r} was continuous in training but is not numeric")
         values = series.to_numpy(dtype=np.float64, na_value=np.nan)
         if not np.all(np.isfinite(values)):
@@ -235,3 +241,32 @@ def validated_labels(estimator: Any, y: Any, n_rows: int) -> tuple[np.ndarray, n
         raise ValueError("y has missing labels")
     check_classification_targets(arr)
     return encode_labels(arr, n_rows)
+
+
+class TablePredictions:
+    """``predict_proba`` and ``predict`` of an estimator with an encoded path: the table
+    validated once (:func:`validated_table`), encoded on the fitted ``schema_`` and
+    handed to ``predict_proba_encoded``; ``predict`` takes the first most probable
+    class in ``classes_`` order. Written once for the paper's learners."""
+
+    classes_: np.ndarray
+    schema_: Schema
+
+    if TYPE_CHECKING:
+
+        def predict_proba_encoded(self, data: EncodedData) -> np.ndarray: ...
+
+    def predict_proba(self, X: Any) -> np.ndarray:
+        """Class probabilities of the rows of ``X``, columns in ``classes_`` order."""
+        from sklearn.utils.validation import check_is_fitted
+
+        from ermtrace.learners.encoded import EncodedData
+
+        check_is_fitted(self, "classes_")
+        X = validated_table(self, X, reset=False)
+        return self.predict_proba_encoded(EncodedData.from_frame(X, self.schema_))
+
+    def predict(self, X: Any) -> np.ndarray:
+        """The most probable class of each row (the first in ``classes_`` order on ties)."""
+        proba = self.predict_proba(X)  # checks the fit first
+        return self.classes_[np.argmax(proba, axis=1)]
