@@ -1,9 +1,10 @@
-"""One analysis: learning sets + learner + strategies + evaluation -> report slices.
+"""One analysis: learning sets + learner + strategies + evaluation -> typed slice results.
 
 Shared by ``analyze``, ``compare`` and each repetition of ``sweep``, so all three
 compute the same numbers the same way. It replays the LEARNING-LOOP
 (``ermtrace.engine.loop.replay``, which also scores: a test set, or prequentially the
-next u steps), then turns each slice into report data.
+next u steps), then keeps of each slice what the report shows
+(``ermtrace.report.build.SliceReport``: groups, purity, scores, the strategy's record).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any
 from ermtrace.errors import AnalysisError, InputError
 from ermtrace.evaluation import Evaluation, scored_objects
 from ermtrace.learningsets import LearningSets
-from ermtrace.report.build import slice_entry
+from ermtrace.report.build import SliceReport, slice_report
 
 #: Every strategy: the paper's four in the paper's order, then Split (docs/strategies.md).
 ALL_STRATEGIES = ("NoMerging", "MergeAll", "Oracle", "ERM", "Split")
@@ -32,9 +33,9 @@ least n examples at the last slice. Above it the analysis is refused before it s
 
 @dataclass
 class AnalysisResult:
-    """Report slices and runs rows of one replay."""
+    """Typed report slices and runs rows of one replay."""
 
-    slices: list[dict[str, Any]]
+    slices: list[SliceReport]
     runs: list[dict[str, Any]]
     strategies: list[str]
     objects: list[str]
@@ -175,14 +176,14 @@ def analyse(
     )
     if PAIR_SEARCH & set(names):
         check_pair_search(sets, n, max(points), max_objects)
-    entries: list[dict[str, Any]] = []
+    entries: list[SliceReport] = []
     runs: list[dict[str, Any]] = []
     scored, boxes = scored_objects(behaviours, sets.ids)
     last = 0
 
     def report(slices: Sequence[Any]) -> None:
-        # each slice becomes report data at once, so its record (every pair ERM
-        # evaluated) is not kept for the rest of the run
+        # each slice keeps only what the report shows (its record, without error
+        # vectors, and no models), as soon as it is done
         nonlocal scored, boxes, last
         for sl in slices:
             score = sl.prequential if prequential else sl.score
@@ -191,7 +192,7 @@ def analyse(
             if score is not None:
                 scored, boxes = score.averaged_over, list(score.scored)
             entries.append(
-                slice_entry(
+                slice_report(
                     sl.strategy,
                     sl.actions,
                     sl.groups,
@@ -199,7 +200,6 @@ def analyse(
                     ca,
                     box,
                     behaviours if ground_truth else None,
-                    sets.ids,
                 )
             )
             runs.append(

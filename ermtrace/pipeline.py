@@ -9,8 +9,9 @@ line writes:
 - :func:`sweep`: many simgen seeds or a folder of logs -> :class:`Analysis` with means
   and 95% confidence intervals.
 
-An :class:`Analysis` holds the report (the content of ``report.json``) and pandas
-tables of it; ``.write(folder)`` writes the same report folder as the CLI. Bad input
+An :class:`Analysis` holds the typed report (the content of ``report.json``, its
+slices as typed results) and pandas tables of it; ``.write(folder)`` writes the same
+report folder as the CLI, :meth:`Analysis.read` reads one back. Bad input
 raises :class:`ermtrace.errors.InputError`, a failed analysis
 :class:`ermtrace.errors.AnalysisError`.
 """
@@ -31,6 +32,7 @@ if TYPE_CHECKING:
     from ermtrace.evaluation import Evaluation
     from ermtrace.ingest import IngestResult
     from ermtrace.ingest.mapping import Mapping as LogMapping
+    from ermtrace.report.build import SliceReport
 
 PathLike = str | Path
 
@@ -52,15 +54,18 @@ EVALUATION_COLUMNS = (
 
 @dataclass(eq=False, repr=False)
 class Analysis:
-    """One analysis or sweep: the report data and tables of it.
+    """One analysis or sweep: the typed report and tables of it.
 
-    ``report`` is what ``report.json`` holds (schema: ``docs/report-schema.md``);
+    ``document`` is report.json's fields in order with its ``slices`` typed
+    (:class:`ermtrace.report.build.SliceReport`, each holding its strategy's record);
+    ``report`` is the same as plain JSON data (schema: ``docs/report-schema.md``).
     ``runs`` has one row per (repetition, strategy, actions) with that slice's
     box-average CA; ``curves`` the mean per (strategy, actions) with a 95% t
-    interval (empty for a single run), exactly ``curves.csv``.
+    interval (empty for a single run), exactly ``curves.csv``. The tables are built
+    from the typed slices; :meth:`read` builds an Analysis from a report folder.
     """
 
-    report: dict[str, Any]
+    document: dict[str, Any]
     runs: pd.DataFrame
     curves: pd.DataFrame = field(init=False)
 
@@ -69,27 +74,58 @@ class Analysis:
 
         self.curves = mean_curves(self.runs)
 
+    @classmethod
+    def read(cls, folder: PathLike) -> Analysis:
+        """The Analysis of a report folder written by :meth:`write` (or the CLI):
+        report.json read back typed, runs.csv as ``runs``."""
+        from ermtrace.report.build import read_document
+        from ermtrace.report.curves import runs_table
+
+        folder = Path(folder)
+        try:
+            data = json.loads((folder / "report.json").read_text("utf-8"))
+            rows = pd.read_csv(folder / "runs.csv").to_dict("records")
+        except (OSError, ValueError) as exc:
+            raise InputError(folder, f"not a readable report folder: {exc}") from None
+        runs = runs_table(
+            [{**r, "ca": None if pd.isna(r["ca"]) else float(r["ca"])} for r in rows]
+        )
+        return cls(read_document(data), runs)
+
+    @property
+    def report(self) -> dict[str, Any]:
+        """report.json's content as plain JSON data (built on each call, every slice's
+        record included: large for a long analysis; :meth:`write` streams it instead)."""
+        from ermtrace.report.build import report_data
+
+        return report_data(self.document)
+
+    @property
+    def results(self) -> list[SliceReport]:
+        """The typed slices: one per (slice, strategy), in the order the report lists them."""
+        return list(self.document["slices"])
+
     @property
     def command(self) -> str:
-        return str(self.report["command"])
+        return str(self.document["command"])
 
     @property
     def strategies(self) -> list[str]:
-        return list(self.report["parameters"]["strategies"])
+        return list(self.document["parameters"]["strategies"])
 
     @property
     def slices(self) -> pd.DataFrame:
         """One row per (strategy, slice): groups, purity, box-average CA, merges made."""
         rows = [
             {
-                "strategy": s["strategy"],
-                "actions": s["actions"],
-                "groups": len(s["groups"]),
-                "purity": s["purity"],
-                "box_average": s["box_average"],
-                "merges": None if s["merge_record"] is None else len(s["merge_record"]["merges"]),
+                "strategy": s.strategy,
+                "actions": s.actions,
+                "groups": len(s.groups),
+                "purity": s.purity,
+                "box_average": s.box_average,
+                "merges": None if s.merge_record is None else len(s.merge_record.merges),
             }
-            for s in self.report["slices"]
+            for s in self.document["slices"]
         ]
         frame = pd.DataFrame(
             rows, columns=["strategy", "actions", "groups", "purity", "box_average", "merges"]
@@ -103,7 +139,7 @@ class Analysis:
         For one log, each strategy's groups at its last slice (repetition 0); for a
         sweep, each repetition's. ``behaviour`` is the ground truth when known.
         """
-        behaviours = (self.report.get("log") or {}).get("behaviours") or {}
+        behaviours = (self.document.get("log") or {}).get("behaviours") or {}
         rows = []
         for rep, strategy, groups in self._final_groups():
             for index, group in enumerate(groups, start=1):
@@ -124,64 +160,71 @@ class Analysis:
     @property
     def merges(self) -> pd.DataFrame:
         """ERM's merge record of every slice: one row per merge, in merge order."""
+        from ermtrace.engine.pairs import finite
+
         rows = [
             (
-                s["strategy"],
-                s["actions"],
-                m["order"],
-                *m["pair"],
-                *m["members"],
-                m["merged"],
-                m["er"],
-                m["p_i"],
-                m["p_j"],
+                s.strategy,
+                s.actions,
+                m.order,
+                *m.pair,
+                list(m.members[0]),
+                list(m.members[1]),
+                m.merged,
+                finite(m.er),
+                finite(m.p_i),
+                finite(m.p_j),
             )
-            for s in self.report["slices"]
-            if s["merge_record"] is not None
-            for m in s["merge_record"]["merges"]
+            for s in self.document["slices"]
+            if s.merge_record is not None
+            for m in s.merge_record.merges
         ]
         return pd.DataFrame(rows, columns=list(MERGE_COLUMNS))
 
     @property
     def evaluations(self) -> pd.DataFrame:
         """Every pair ERM evaluated, per slice, in order (passed or the criterion it failed)."""
+        from ermtrace.engine.pairs import finite
+
         rows = [
             (
-                s["strategy"],
-                s["actions"],
+                s.strategy,
+                s.actions,
                 k,
-                *e["pair"],
-                *e["sizes"],
-                e["er"],
-                e["p_i"],
-                e["p_j"],
-                e["passed"],
-                e["failed"],
+                e.i,
+                e.j,
+                e.n_i,
+                e.n_j,
+                finite(e.er),
+                finite(e.p_i),
+                finite(e.p_j),
+                e.passed,
+                e.failed,
             )
-            for s in self.report["slices"]
-            if s["merge_record"] is not None
-            for k, e in enumerate(s["merge_record"]["evaluations"], start=1)
+            for s in self.document["slices"]
+            if s.merge_record is not None
+            for k, e in enumerate(s.merge_record.evaluations, start=1)
         ]
         return pd.DataFrame(rows, columns=list(EVALUATION_COLUMNS))
 
     def _final_groups(self) -> list[tuple[int, str, list[list[str]]]]:
-        if self.report.get("repetitions"):
+        if self.document.get("repetitions"):
             return [
                 (int(r["repetition"]), strategy, groups)
-                for r in self.report["repetitions"]
+                for r in self.document["repetitions"]
                 for strategy, groups in r["final_groups"].items()
             ]
-        last: dict[str, Mapping[str, Any]] = {}
-        for s in self.report["slices"]:
-            if s["strategy"] not in last or s["actions"] > last[s["strategy"]]["actions"]:
-                last[s["strategy"]] = s
-        return [(0, strategy, list(s["groups"])) for strategy, s in last.items()]
+        last: dict[str, SliceReport] = {}
+        for s in self.document["slices"]:
+            if s.strategy not in last or s.actions > last[s.strategy].actions:
+                last[s.strategy] = s
+        return [(0, strategy, [list(g) for g in s.groups]) for strategy, s in last.items()]
 
     def html(self) -> str:
         """The self-contained report page (``report.html``)."""
         from ermtrace.report.html import render_html
 
-        return render_html(self.report)
+        return render_html(self.document)
 
     def write(self, folder: PathLike, force: bool = False) -> Path:
         """Write the report folder (report.json, curves.csv/.parquet, runs.csv,
@@ -189,16 +232,16 @@ class Analysis:
         from ermtrace.report.writer import write_report_folder
 
         return write_report_folder(
-            Path(folder), self.report, self.curves, self.runs, self.html(), force=force
+            Path(folder), self.document, self.curves, self.runs, self.html(), force=force
         )
 
     def _repr_html_(self) -> str:
         from ermtrace.report.html import render_fragment
 
-        return render_fragment(self.report)
+        return render_fragment(self.document)
 
     def __repr__(self) -> str:
-        p = self.report["parameters"]
+        p = self.document["parameters"]
         return (
             f"<Analysis {self.command}: learner {p['learner']}, u={p['u']}, n={p['n']}, "
             f"strategies {', '.join(self.strategies)}; {len(self.curves)} curve points>"

@@ -301,9 +301,9 @@ def run_repetition(task: Mapping[str, Any]) -> dict[str, Any]:
     final: dict[str, list[list[str]]] = {}
     purity: dict[str, float | None] = {}
     for s in result.slices:
-        if s["strategy"] not in final or s["actions"] >= result.last_actions:
-            final[s["strategy"]] = s["groups"]
-            purity[s["strategy"]] = s["purity"]
+        if s.strategy not in final or s.actions >= result.last_actions:
+            final[s.strategy] = s.groups
+            purity[s.strategy] = s.purity
     return {
         "format": CACHE_FORMAT,
         "rows": [{k: r[k] for k in ("strategy", "actions", "ca")} for r in result.runs],

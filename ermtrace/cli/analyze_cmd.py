@@ -11,12 +11,15 @@ import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from ermtrace.cli.options import echo_warning, with_options
 from ermtrace.errors import InputError
+
+if TYPE_CHECKING:
+    from ermtrace.report.build import SliceReport
 
 LearnerOpt = Annotated[
     str,
@@ -228,7 +231,7 @@ def _run_log_command(
         else:
             result = pipeline.compare(log, learner, u, n, map_file, test, **options)
     result.write(out, force=force)
-    report = result.report
+    report = result.document
     if not quiet:
         log_info = report["log"]
         from ermtrace.errors import printable
@@ -360,10 +363,10 @@ def sweep(
     if not quiet:
         typer.echo(
             f"{result.computed} repetitions computed, "
-            f"{len(result.report['repetitions']) - result.computed} from the cache",
+            f"{len(result.document['repetitions']) - result.computed} from the cache",
             err=True,
         )
-    _print_summary(result.report, out, quiet, json_out)
+    _print_summary(result.document, out, quiet, json_out)
 
 
 # --------------------------------------------------------------------------- helpers
@@ -440,11 +443,12 @@ def _safe_stem(path: Path) -> str:
 
 
 def _print_summary(report: dict[str, Any], out: Path, quiet: bool, json_out: bool) -> None:
-    """The short summary: final groups (with purity), CA per slice, where the report is."""
-    last: dict[str, dict[str, Any]] = {}
+    """The short summary: final groups (with purity), CA per slice, where the report is.
+    ``report`` is the report document (``Analysis.document``: its slices typed)."""
+    last: dict[str, SliceReport] = {}
     for s in report["slices"]:
-        if s["strategy"] not in last or s["actions"] > last[s["strategy"]]["actions"]:
-            last[s["strategy"]] = s
+        if s.strategy not in last or s.actions > last[s.strategy].actions:
+            last[s.strategy] = s
     if json_out:
         summary = {
             "report": str(out),
@@ -452,10 +456,10 @@ def _print_summary(report: dict[str, Any], out: Path, quiet: bool, json_out: boo
             "evaluation": report["evaluation"]["source"],
             "final": {
                 k: {
-                    "actions": v["actions"],
-                    "groups": v["groups"],
-                    "purity": v["purity"],
-                    "box_average": v["box_average"],
+                    "actions": v.actions,
+                    "groups": v.groups,
+                    "purity": v.purity,
+                    "box_average": v.box_average,
                 }
                 for k, v in last.items()
             },
@@ -477,7 +481,7 @@ def _print_summary(report: dict[str, Any], out: Path, quiet: bool, json_out: boo
     shown = [s for s in ("ERM", "Oracle") if s in last] or list(last)[:1]
     for strategy in shown[:1]:
         s = last[strategy]
-        table = Table(title=f"{strategy}: final groups after {s['actions']} actions")
+        table = Table(title=f"{strategy}: final groups after {s.actions} actions")
         table.add_column("group", justify="right")
         table.add_column("members")
         table.add_column("size", justify="right")
@@ -485,7 +489,7 @@ def _print_summary(report: dict[str, Any], out: Path, quiet: bool, json_out: boo
             table.add_column("purity", justify="right")
         from ermtrace.report.build import group_purity
 
-        for index, group in enumerate(s["groups"], start=1):
+        for index, group in enumerate(s.groups, start=1):
             # object names come from the log: a NUL or an escape sequence is shown escaped
             members = Text(
                 ", ".join(printable(m) for m in group[:12])

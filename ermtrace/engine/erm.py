@@ -18,73 +18,141 @@ fitted model per group.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ermtrace.engine.gloo import KFoldCV
-from ermtrace.engine.pairs import Block, PairEstimate, PairEstimator
+from ermtrace.engine.pairs import Block, PairEstimate, PairEstimator, finite
 from ermtrace.learningsets import LearningSets
 
 P_TIE = 1e-12
 """p-values closer than this count as tied when choosing the next merge."""
 
 
-@dataclass(eq=False)
+@dataclass
 class Merge:
-    """One merge: its position, the pair, the new object's id and members."""
+    """One merge: its position (1, 2, ...), the pair, the new object's id, the original
+    objects on each side (tracked from the merge order, never parsed from ids: names
+    may contain commas) and the pair's estimate.
+
+    :meth:`to_dict` is its one JSON form, a ``merge_record.merges[]`` entry of
+    report.json (docs/report-schema.md)."""
 
     order: int
     pair: tuple[str, str]
-    new_id: str
-    members: tuple[str, ...]
+    merged: str
+    members: tuple[tuple[str, ...], tuple[str, ...]]
     estimate: PairEstimate
 
-    def to_dict(self, vectors: bool = False) -> dict[str, Any]:
-        est = self.estimate
+    @property
+    def er(self) -> float | None:
+        return self.estimate.er
+
+    @property
+    def p_i(self) -> float | None:
+        return self.estimate.p_i
+
+    @property
+    def p_j(self) -> float | None:
+        return self.estimate.p_j
+
+    def to_dict(self) -> dict[str, Any]:
+        """``order``, ``pair``, ``members`` (two lists), ``merged``, ``er``, ``p_i``, ``p_j``."""
         return {
             "order": self.order,
             "pair": list(self.pair),
-            "new_id": self.new_id,
-            "members": list(self.members),
-            "er": est.er,
-            "p_i": est.p_i,
-            "p_j": est.p_j,
-            "errors": {f"{a},{b}": v for (a, b), v in est.errors.items()},
-            **({"vectors": est.to_dict(vectors=True)["vectors"]} if vectors else {}),
+            "members": [list(self.members[0]), list(self.members[1])],
+            "merged": self.merged,
+            "er": finite(self.er),
+            "p_i": finite(self.p_i),
+            "p_j": finite(self.p_j),
         }
 
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], estimate: PairEstimate) -> Merge:
+        """The merge :meth:`to_dict` wrote, with the estimate of its pair (its ER and
+        p-values are the estimate's)."""
+        a, b = (str(x) for x in data["pair"])
+        left, right = (tuple(str(m) for m in side) for side in data["members"])
+        return cls(int(data["order"]), (a, b), str(data["merged"]), (left, right), estimate)
 
-@dataclass(eq=False)
+
+@dataclass
 class MergeRecord:
-    """Everything ERM decided: every pair evaluated, the merges in order, the groups."""
+    """Everything ERM decided: every pair evaluated, the merges in order, the groups.
 
-    objects: list[str]
-    sizes: dict[str, int]
-    n: int
+    :meth:`to_dict` is its one JSON form, report.json's ``merge_record``
+    (``evaluations``, ``merges``, ``groups``). ``objects``, ``sizes``, ``n`` and
+    ``gloo`` describe the run (report.json states them once, in ``log`` and
+    ``parameters``), so they are not in that form and not compared."""
+
+    objects: list[str] = field(compare=False)
+    sizes: dict[str, int] = field(compare=False)
+    n: int = field(compare=False)
     evaluations: list[PairEstimate] = field(default_factory=list)
     merges: list[Merge] = field(default_factory=list)
     groups: list[list[str]] = field(default_factory=list)
     group_ids: list[str] = field(default_factory=list)
-    gloo: str = "leave-one-out"
+    gloo: str = field(default="leave-one-out", compare=False)
 
-    def to_dict(self, vectors: bool = False) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         return {
-            "objects": list(self.objects),
-            "sizes": dict(self.sizes),
-            "n": self.n,
-            "gloo": self.gloo,
+            "evaluations": [e.to_dict() for e in self.evaluations],
+            "merges": [m.to_dict() for m in self.merges],
             "groups": [list(g) for g in self.groups],
-            "group_ids": list(self.group_ids),
-            "merges": [m.to_dict(vectors) for m in self.merges],
-            "evaluations": [e.to_dict(vectors) for e in self.evaluations],
         }
 
+    @classmethod
+    def from_dict(
+        cls,
+        data: Mapping[str, Any],
+        *,
+        objects: Sequence[str] | None = None,
+        sizes: Mapping[str, int] | None = None,
+        n: int = 5,
+        gloo: str = "leave-one-out",
+    ) -> MergeRecord:
+        """The record :meth:`to_dict` wrote. Each pair's members come from the merges
+        (an id not merged is one original object); each merge gets the estimate of its
+        pair; ``group_ids`` are the ids ERM gave the final groups. ``objects`` (default:
+        the groups' members), ``sizes``, ``n`` and ``gloo`` describe the run."""
+        merges_data = list(data["merges"])
+        members: dict[str, tuple[str, ...]] = {}
+        for m in merges_data:
+            left, right = (tuple(str(x) for x in side) for side in m["members"])
+            members[str(m["merged"])] = left + right
+
+        def of(block: str) -> tuple[str, ...]:
+            return members.get(block, (block,))
+
+        evaluations = []
+        by_pair: dict[tuple[str, str], PairEstimate] = {}
+        for e in data["evaluations"]:
+            i, j = (str(x) for x in e["pair"])
+            est = PairEstimate.from_dict(e, (of(i), of(j)))
+            evaluations.append(est)
+            by_pair[est.pair] = est
+        merges = [Merge.from_dict(m, by_pair[(str(m["pair"][0]), str(m["pair"][1]))]) for m in merges_data]
+        groups = [[str(o) for o in g] for g in data["groups"]]
+        made = {frozenset(of(m.merged)): m.merged for m in merges}
+        group_ids = [g[0] if len(g) == 1 else made[frozenset(g)] for g in groups]
+        return cls(
+            objects=list(objects) if objects is not None else [o for g in groups for o in g],
+            sizes=dict(sizes or {}),
+            n=n,
+            evaluations=evaluations,
+            merges=merges,
+            groups=groups,
+            group_ids=group_ids,
+            gloo=gloo,
+        )
+
     def merge_tree(self) -> list[tuple[str, str, str]]:
-        """``[(left, right, new_id)]`` in merge order."""
-        return [(m.pair[0], m.pair[1], m.new_id) for m in self.merges]
+        """``[(left, right, merged id)]`` in merge order."""
+        return [(m.pair[0], m.pair[1], m.merged) for m in self.merges]
 
 
 @dataclass(eq=False)
@@ -231,7 +299,9 @@ def merge(
         best, loo = cands.items[k], cands.loo[k]
         a, b = by_id.pop(best.i), by_id.pop(best.j)
         m = est.merged(a, b, best.merged_id, loo=best.vectors[("M", "M")] if vectors else loo)
-        record.merges.append(Merge(len(record.merges), best.pair, m.id, m.members, best))
+        record.merges.append(
+            Merge(len(record.merges) + 1, best.pair, m.id, (a.members, b.members), best)
+        )
         cands.drop(a.id, b.id)
         est.forget(a)
         est.forget(b)

@@ -25,7 +25,7 @@ benchmarks); the numbers are the same.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -83,9 +83,15 @@ def one_sided_paired_p(a: np.ndarray, b: np.ndarray) -> float:
     return float(stdtr(N - 1, tstat))
 
 
-@dataclass(eq=False)
+@dataclass(slots=True)
 class PairEstimate:
-    """One pair's evaluation. ``errors``/``vectors`` are empty when criterion 1 failed."""
+    """One pair's evaluation. ``errors``/``vectors`` are empty when criterion 1 failed.
+
+    :meth:`to_dict` is its one JSON form, a ``merge_record.evaluations[]`` entry of
+    report.json (docs/report-schema.md); the members of each side and the error vectors
+    are not in it (the members follow from the record's merges, see
+    :meth:`ermtrace.engine.erm.MergeRecord.from_dict`; the vectors are large and not
+    compared for equality). Slotted: an analysis keeps every pair it evaluated."""
 
     i: str
     j: str
@@ -94,7 +100,9 @@ class PairEstimate:
     n_i: int
     n_j: int
     errors: dict[tuple[str, str], float] = field(default_factory=dict)
-    vectors: dict[tuple[str, str], np.ndarray] = field(default_factory=dict, repr=False)
+    vectors: dict[tuple[str, str], np.ndarray] = field(
+        default_factory=dict, repr=False, compare=False
+    )
     er: float | None = None
     p_i: float | None = None
     p_j: float | None = None
@@ -104,6 +112,10 @@ class PairEstimate:
     @property
     def pair(self) -> tuple[str, str]:
         return (self.i, self.j)
+
+    @property
+    def sizes(self) -> tuple[int, int]:
+        return (self.n_i, self.n_j)
 
     @property
     def merged_id(self) -> str:
@@ -122,30 +134,66 @@ class PairEstimate:
     def members_key(self) -> list[list[str]]:
         return sorted([sorted(self.members_i), sorted(self.members_j)])
 
-    def to_dict(self, vectors: bool = False) -> dict[str, Any]:
-        out: dict[str, Any] = {
+    def to_dict(self) -> dict[str, Any]:
+        """The report form: ``pair``, ``sizes``, ``er``, ``p_i``, ``p_j``, ``errors``
+        (the nine ē's keyed ``"i,M"``..., non-finite as null), ``passed``, ``failed``."""
+        errors = self.errors
+        return {
             "pair": [self.i, self.j],
-            "members": [list(self.members_i), list(self.members_j)],
-            "sizes": [self.n_i, self.n_j],
-            "errors": {f"{a},{b}": _num(v) for (a, b), v in self.errors.items()},
-            "er": _num(self.er),
-            "p_i": _num(self.p_i),
-            "p_j": _num(self.p_j),
-            "passed": self.passed,
+            "sizes": [int(self.n_i), int(self.n_j)],
+            "er": finite(self.er),
+            "p_i": finite(self.p_i),
+            "p_j": finite(self.p_j),
+            "errors": {ERROR_NAMES[k]: finite(errors[k]) for k in KEYS if k in errors},
+            "passed": bool(self.passed),
             "failed": self.failed,
         }
-        if vectors:
-            out["vectors"] = {
-                f"{a},{b}": [float(x) for x in v] for (a, b), v in self.vectors.items()
-            }
-        return out
+
+    @classmethod
+    def from_dict(
+        cls,
+        data: Mapping[str, Any],
+        members: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
+    ) -> PairEstimate:
+        """The estimate :meth:`to_dict` wrote; ``members`` the original objects of each
+        side (default: each side is one original object). A null ē reads as NaN."""
+        i, j = (str(x) for x in data["pair"])
+        n_i, n_j = (int(x) for x in data["sizes"])
+        errors = {
+            ERROR_KEYS[name]: float("nan") if v is None else float(v)
+            for name, v in data["errors"].items()
+        }
+        return cls(
+            i,
+            j,
+            members[0] if members is not None else (i,),
+            members[1] if members is not None else (j,),
+            n_i,
+            n_j,
+            errors,
+            er=_optional(data["er"]),
+            p_i=_optional(data["p_i"]),
+            p_j=_optional(data["p_j"]),
+            passed=bool(data["passed"]),
+            failed=data["failed"],
+        )
 
 
-def _num(v: float | None) -> float | None:
+ERROR_NAMES = {key: ",".join(key) for key in KEYS}
+"""``("i", "M") -> "i,M"``: one string per key, shared by every serialized pair."""
+ERROR_KEYS = {name: key for key, name in ERROR_NAMES.items()}
+
+
+def finite(v: float | None) -> float | None:
+    """A number as the report writes it: a float, or None for None, NaN and infinities."""
     if v is None:
         return None
     v = float(v)
-    return None if math.isnan(v) else v
+    return v if math.isfinite(v) else None
+
+
+def _optional(v: Any) -> float | None:
+    return None if v is None else float(v)
 
 
 def judge(n_i: int, n_j: int, errors: dict[tuple[str, str], float], n: int) -> str | None:
@@ -346,6 +394,7 @@ __all__ = [
     "PairEstimate",
     "PairEstimator",
     "estimate_from_vectors",
+    "finite",
     "estimate_pair",
     "judge",
     "one_sided_paired_p",

@@ -52,14 +52,14 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
 from ermtrace.engine.gloo import TOLERANCE, gloo
-from ermtrace.engine.pairs import one_sided_paired_p
+from ermtrace.engine.pairs import finite, one_sided_paired_p
 from ermtrace.learningsets import LearningSets
 
 ROOT_ID = "ALL"
@@ -90,7 +90,7 @@ def bonferroni_threshold(alpha: float, k: int) -> float:
         return 0.0
 
 
-@dataclass(eq=False)
+@dataclass
 class SplitTest:
     """One group's test: the proposed bipartition, its errors, ER, p and the verdict.
 
@@ -101,17 +101,21 @@ class SplitTest:
     ``(p_P, p_Q)``, the criterion's p-values; ``p`` is over all of G (recorded only).
     ``parts``/``errors`` are empty when ``failed`` is ``min_examples``; ``parts`` is
     the last partition tried when it is ``no_bipartition``.
+
+    :meth:`to_dict` is its one JSON form, a ``split_record.tests[]`` entry of
+    report.json (docs/report-schema.md). ``eligible``, ``size``, ``seed`` and
+    ``vectors`` are the search's working data: not in that form, not compared.
     """
 
     group: str
     members: tuple[str, ...]
-    eligible: tuple[str, ...]
-    size: int
+    eligible: tuple[str, ...] = field(compare=False)
+    size: int = field(compare=False)
     parts: tuple[tuple[str, ...], ...] = ()
-    seed: tuple[tuple[str, ...], ...] = ()
+    seed: tuple[tuple[str, ...], ...] = field(default=(), compare=False)
     passes: int = 0
     errors: dict[str, float] = field(default_factory=dict)
-    vectors: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    vectors: dict[str, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
     er: float | None = None
     p: float | None = None
     part_sizes: tuple[int, ...] = ()
@@ -120,32 +124,53 @@ class SplitTest:
     passed: bool = False
     failed: str | None = None
 
-    def to_dict(self, vectors: bool = False) -> dict[str, Any]:
-        out: dict[str, Any] = {
+    def to_dict(self) -> dict[str, Any]:
+        """``group``, ``members``, ``parts``, ``sizes`` (examples per part), ``passes``,
+        ``errors``, ``er``, ``p``, ``p_parts``, ``threshold``, ``passed``, ``failed``."""
+        return {
             "group": self.group,
             "members": list(self.members),
-            "eligible": list(self.eligible),
-            "size": self.size,
-            "seed": [list(p) for p in self.seed],
             "parts": [list(p) for p in self.parts],
-            "part_sizes": list(self.part_sizes),
-            "passes": self.passes,
-            "errors": {k: _num(v) for k, v in self.errors.items()},
-            "er": _num(self.er),
-            "p": _num(self.p),
-            "p_parts": None if self.p_parts is None else [_num(v) for v in self.p_parts],
-            "threshold": _num(self.threshold),
-            "passed": self.passed,
+            "sizes": [int(v) for v in self.part_sizes],
+            "passes": int(self.passes),
+            "errors": {k: finite(v) for k, v in self.errors.items()},
+            "er": finite(self.er),
+            "p": finite(self.p),
+            "p_parts": None if self.p_parts is None else [finite(v) for v in self.p_parts],
+            "threshold": finite(self.threshold),
+            "passed": bool(self.passed),
             "failed": self.failed,
         }
-        if vectors:
-            out["vectors"] = {k: [float(x) for x in v] for k, v in self.vectors.items()}
-        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> SplitTest:
+        """The test :meth:`to_dict` wrote (``eligible`` and ``seed`` empty, ``size`` the
+        parts' examples); a null error or p-value reads as NaN."""
+        sizes = tuple(int(v) for v in data["sizes"])
+        p_parts = data["p_parts"]
+        return cls(
+            group=str(data["group"]),
+            members=tuple(str(m) for m in data["members"]),
+            eligible=(),
+            size=sum(sizes),
+            parts=tuple(tuple(str(m) for m in part) for part in data["parts"]),
+            passes=int(data["passes"]),
+            errors={str(k): _nan_if_none(v) for k, v in data["errors"].items()},
+            er=_optional(data["er"]),
+            p=_optional(data["p"]),
+            part_sizes=sizes,
+            p_parts=None if p_parts is None else (_nan_if_none(p_parts[0]), _nan_if_none(p_parts[1])),
+            threshold=_optional(data["threshold"]),
+            passed=bool(data["passed"]),
+            failed=data["failed"],
+        )
 
 
-@dataclass(eq=False)
-class Split:
-    """One split: its position, the group split and the two parts' ids and members."""
+@dataclass
+class SplitStep:
+    """One split made: its position (1, 2, ...), the group split, the two parts' ids
+    and members, and the group's test. :meth:`to_dict` is its one JSON form, a
+    ``split_record.splits[]`` entry of report.json."""
 
     order: int
     group: str
@@ -153,59 +178,98 @@ class Split:
     members: tuple[tuple[str, ...], tuple[str, ...]]
     test: SplitTest
 
+    @property
+    def er(self) -> float | None:
+        return self.test.er
+
+    @property
+    def p(self) -> float | None:
+        return self.test.p
+
     def to_dict(self) -> dict[str, Any]:
+        """``order``, ``group``, ``parts``, ``members`` (two lists), ``er``, ``p``."""
         return {
             "order": self.order,
             "group": self.group,
             "parts": list(self.parts),
             "members": [list(m) for m in self.members],
-            "er": _num(self.test.er),
-            "p": _num(self.test.p),
-            "p_parts": [_num(v) for v in self.test.p_parts or ()],
-            "threshold": _num(self.test.threshold),
-            "errors": {k: _num(v) for k, v in self.test.errors.items()},
+            "er": finite(self.er),
+            "p": finite(self.p),
         }
 
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], test: SplitTest) -> SplitStep:
+        """The split :meth:`to_dict` wrote, with the test of its group."""
+        a, b = (str(x) for x in data["parts"])
+        left, right = (tuple(str(m) for m in side) for side in data["members"])
+        return cls(int(data["order"]), str(data["group"]), (a, b), (left, right), test)
 
-@dataclass(eq=False)
+
+@dataclass
 class SplitRecord:
-    """Everything Split decided: every group tested, the splits in order, the groups."""
+    """Everything Split decided: every group tested, the splits in order, the groups.
 
-    kind: ClassVar[str] = "split"
-    objects: list[str]
-    sizes: dict[str, int]
-    n: int
+    :meth:`to_dict` is its one JSON form, report.json's ``split_record``. ``objects``,
+    ``sizes`` and ``n`` describe the run (report.json states them in ``log`` and
+    ``parameters``): not in that form, not compared."""
+
+    objects: list[str] = field(compare=False)
+    sizes: dict[str, int] = field(compare=False)
+    n: int = field(compare=False)
     alpha: float
     tests: list[SplitTest] = field(default_factory=list)
-    splits: list[Split] = field(default_factory=list)
+    splits: list[SplitStep] = field(default_factory=list)
     groups: list[list[str]] = field(default_factory=list)
     group_ids: list[str] = field(default_factory=list)
     gloo: str = GLOO_MODE
 
-    def to_dict(self, vectors: bool = False) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         return {
-            "kind": "split",
-            "objects": list(self.objects),
-            "sizes": dict(self.sizes),
-            "n": self.n,
-            "alpha": self.alpha,
+            "alpha": finite(self.alpha),
             "gloo": self.gloo,
+            "tests": [t.to_dict() for t in self.tests],
+            "splits": [s.to_dict() for s in self.splits],
             "groups": [list(g) for g in self.groups],
             "group_ids": list(self.group_ids),
-            "splits": [s.to_dict() for s in self.splits],
-            "tests": [t.to_dict(vectors) for t in self.tests],
         }
+
+    @classmethod
+    def from_dict(
+        cls,
+        data: Mapping[str, Any],
+        *,
+        objects: Sequence[str] | None = None,
+        sizes: Mapping[str, int] | None = None,
+        n: int = 5,
+    ) -> SplitRecord:
+        """The record :meth:`to_dict` wrote; each split gets the test of its group.
+        ``objects`` (default: the groups' members), ``sizes`` and ``n`` describe the run."""
+        tests = [SplitTest.from_dict(t) for t in data["tests"]]
+        passed = {t.group: t for t in tests if t.passed}
+        groups = [[str(o) for o in g] for g in data["groups"]]
+        return cls(
+            objects=list(objects) if objects is not None else [o for g in groups for o in g],
+            sizes=dict(sizes or {}),
+            n=n,
+            alpha=float(data["alpha"]),
+            tests=tests,
+            splits=[SplitStep.from_dict(sp, passed[str(sp["group"])]) for sp in data["splits"]],
+            groups=groups,
+            group_ids=[str(g) for g in data["group_ids"]],
+            gloo=str(data["gloo"]),
+        )
 
     def split_tree(self) -> list[tuple[str, str, str]]:
         """``[(group, part_1, part_2)]`` in split order."""
         return [(s.group, s.parts[0], s.parts[1]) for s in self.splits]
 
 
-def _num(v: float | None) -> float | None:
-    if v is None:
-        return None
-    v = float(v)
-    return None if math.isnan(v) else v
+def _optional(v: Any) -> float | None:
+    return None if v is None else float(v)
+
+
+def _nan_if_none(v: Any) -> float:
+    return float("nan") if v is None else float(v)
 
 
 class _Splitter:
@@ -407,7 +471,7 @@ class _Splitter:
             a, b = t.parts
             ida = a[0] if len(a) == 1 else f"{gid}.1"
             idb = b[0] if len(b) == 1 else f"{gid}.2"
-            record.splits.append(Split(len(record.splits), gid, (ida, idb), (a, b), t))
+            record.splits.append(SplitStep(len(record.splits) + 1, gid, (ida, idb), (a, b), t))
             queue.append((ida, a))
             queue.append((idb, b))
         leaves.sort(key=lambda g: self.pos[g[1][0]])
@@ -441,8 +505,8 @@ __all__ = [
     "FAILED_SIGNIFICANCE",
     "MIN_PART",
     "ROOT_ID",
-    "Split",
     "SplitRecord",
+    "SplitStep",
     "SplitTest",
     "bonferroni_threshold",
     "split",

@@ -1,16 +1,17 @@
-"""Build the report dict (the content of report.json) from loop results.
+"""Build the report document (the content of report.json) from typed slice results.
 
-The report is plain JSON data following ``report.schema.json``; the HTML page and
-the command-line summary are rendered from it, so what a user sees and what a
-script reads cannot disagree.
+A report document is report.json's fields in order with its ``slices`` typed
+(:class:`SliceReport`, holding the engine's records); each record has one JSON form
+(its ``to_dict``), which report.json, the HTML page and the command-line summary all
+show, so what a user sees and what a script reads cannot disagree.
 """
 
 from __future__ import annotations
 
-import math
 import platform
 import sys
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -18,6 +19,9 @@ from typing import Any
 
 import pandas as pd
 
+from ermtrace.engine.erm import MergeRecord
+from ermtrace.engine.pairs import finite
+from ermtrace.engine.split import SplitRecord
 from ermtrace.files import sha256_file
 from ermtrace.report.curves import curves_records, mean_curves
 from ermtrace.report.schema import SCHEMA_NAME, SCHEMA_VERSION
@@ -110,170 +114,109 @@ def group_purity(group: Sequence[str], behaviours: Mapping[str, str | None] | No
     return purity([group], behaviours)
 
 
-def _number(value: Any) -> float | None:
-    if value is None:
-        return None
-    value = float(value)
-    return value if math.isfinite(value) else None
+@dataclass
+class SliceReport:
+    """One ``slices[]`` entry of report.json, typed: a strategy's groups, scores and
+    record at one slice. ``record`` is ERM's :class:`~ermtrace.engine.erm.MergeRecord`,
+    Split's :class:`~ermtrace.engine.split.SplitRecord`, or None.
 
+    :meth:`to_dict` is its one JSON form (``split_record`` only for Split's slices);
+    :meth:`from_dict` reads it back. ``analysis`` makes these slice by slice, the
+    report folder writes them one at a time (``writer.write_json``), and
+    ``pipeline.Analysis`` builds its tables from them."""
 
-def _get(obj: Any, *names: str, default: Any = None) -> Any:
-    """First attribute or key of ``obj`` among ``names``."""
-    for attr in names:
-        if isinstance(obj, Mapping) and attr in obj:
-            return obj[attr]
-        if hasattr(obj, attr):
-            return getattr(obj, attr)
-    return default
+    strategy: str
+    actions: int
+    groups: list[list[str]]
+    purity: float | None
+    ca: dict[str, float | None] | None
+    box_average: float | None
+    record: MergeRecord | SplitRecord | None = None
 
+    @property
+    def merge_record(self) -> MergeRecord | None:
+        return self.record if isinstance(self.record, MergeRecord) else None
 
-_ERROR_KEYS = [(a, b) for a in ("i", "j", "M") for b in ("i", "j", "M")]
-_ERROR_NAMES = {key: ",".join(key) for key in _ERROR_KEYS}
-"""One string per key, shared by every entry (a slice may hold 10^5 evaluations)."""
+    @property
+    def split_record(self) -> SplitRecord | None:
+        return self.record if isinstance(self.record, SplitRecord) else None
 
+    def to_dict(self) -> dict[str, Any]:
+        merge_record = self.merge_record
+        split_record = self.split_record
+        return {
+            "strategy": self.strategy,
+            "actions": int(self.actions),
+            "groups": [list(g) for g in self.groups],
+            "purity": self.purity,
+            "ca": None if self.ca is None else {k: finite(v) for k, v in self.ca.items()},
+            "box_average": finite(self.box_average),
+            "merge_record": None if merge_record is None else merge_record.to_dict(),
+            **({"split_record": split_record.to_dict()} if split_record is not None else {}),
+        }
 
-def evaluation_entry(estimate: Any) -> dict[str, Any]:
-    """One evaluated pair (a ``PairEstimate``) as report data, without error vectors."""
-    ids = list(_get(estimate, "pair", "ids"))
-    sizes = _get(estimate, "sizes")
-    if sizes is None:
-        sizes = [_get(estimate, "n_i"), _get(estimate, "n_j")]
-    means = _get(estimate, "e_bar", "means", "errors", "e", default={}) or {}
-    errors: dict[str, float | None] = {}
-    for key, name in _ERROR_NAMES.items():
-        value = means.get(key, means.get(name)) if isinstance(means, Mapping) else None
-        if value is not None:
-            errors[name] = _number(value)
-    return {
-        "pair": [str(ids[0]), str(ids[1])],
-        "sizes": [int(sizes[0]), int(sizes[1])],
-        "er": _number(_get(estimate, "er")),
-        "p_i": _number(_get(estimate, "p_i")),
-        "p_j": _number(_get(estimate, "p_j")),
-        "errors": errors,
-        "passed": bool(_get(estimate, "passed")),
-        "failed": _get(estimate, "failed"),
-    }
-
-
-def merge_record_entry(record: Any, objects: Iterable[str]) -> dict[str, Any] | None:
-    """A ``MergeRecord`` as report data: evaluations, merges with members, groups.
-
-    Each merge lists the original objects on both sides, as the engine's estimate
-    states them or else tracked from the merge order; never parsed from ``M(a,b)``
-    ids (object names may contain commas).
-    """
-    if record is None:
-        return None
-    members: dict[str, list[str]] = {str(o): [str(o)] for o in objects}
-    merges = []
-    for order, merge in enumerate(_get(record, "merges", default=[]), start=1):
-        estimate = _get(merge, "estimate", "pair_estimate")
-        pair = _get(merge, "pair")
-        if pair is None and estimate is not None:
-            pair = _get(estimate, "pair", "ids")
-        a, b = (str(p) for p in pair)
-        new_id = str(_get(merge, "merged", "new_id", "id"))
-        sides = [members.get(a, [a]), members.get(b, [b])]
-        given = [_get(estimate, "members_i"), _get(estimate, "members_j")] if estimate else []
-        if all(g is not None for g in given) and given:
-            sides = [[str(m) for m in g] for g in given]
-        members[new_id] = sides[0] + sides[1]
-        source = estimate if estimate is not None else merge
-        merges.append(
-            {
-                "order": order,
-                "pair": [a, b],
-                "members": sides,
-                "merged": new_id,
-                "er": _number(_get(source, "er")),
-                "p_i": _number(_get(source, "p_i")),
-                "p_j": _number(_get(source, "p_j")),
-            }
+    @classmethod
+    def from_dict(
+        cls, data: Mapping[str, Any], objects: Sequence[str] | None = None, n: int = 5
+    ) -> SliceReport:
+        """The slice :meth:`to_dict` wrote; ``objects`` (the log's, in order) and ``n``
+        describe the run its record came from."""
+        record: MergeRecord | SplitRecord | None = None
+        if data.get("split_record") is not None:
+            record = SplitRecord.from_dict(data["split_record"], objects=objects, n=n)
+        elif data["merge_record"] is not None:
+            record = MergeRecord.from_dict(data["merge_record"], objects=objects, n=n)
+        ca = data["ca"]
+        return cls(
+            strategy=str(data["strategy"]),
+            actions=int(data["actions"]),
+            groups=[[str(m) for m in g] for g in data["groups"]],
+            purity=data["purity"],
+            ca=None if ca is None else {str(k): v for k, v in ca.items()},
+            box_average=data["box_average"],
+            record=record,
         )
-    return {
-        "evaluations": [evaluation_entry(e) for e in _get(record, "evaluations", default=[])],
-        "merges": merges,
-        "groups": [[str(m) for m in g] for g in _get(record, "groups", default=[])],
-    }
 
 
-def split_record_entry(record: Any) -> dict[str, Any] | None:
-    """A ``SplitRecord`` (``ermtrace.engine.split``) as report data: every group tested, the
-    splits in order with the members of each part, the final groups."""
-    if record is None:
-        return None
-    tests = []
-    for t in _get(record, "tests", default=[]):
-        errors = _get(t, "errors", default={}) or {}
-        p_parts = _get(t, "p_parts")
-        tests.append(
-            {
-                "group": str(_get(t, "group")),
-                "members": [str(m) for m in _get(t, "members", default=[])],
-                "parts": [[str(m) for m in part] for part in _get(t, "parts", default=[])],
-                "sizes": [int(v) for v in _get(t, "part_sizes", default=[])],
-                "passes": int(_get(t, "passes", default=0)),
-                "errors": {str(k): _number(v) for k, v in errors.items()},
-                "er": _number(_get(t, "er")),
-                "p": _number(_get(t, "p")),
-                "p_parts": None if p_parts is None else [_number(v) for v in p_parts],
-                "threshold": _number(_get(t, "threshold")),
-                "passed": bool(_get(t, "passed")),
-                "failed": _get(t, "failed"),
-            }
-        )
-    splits = []
-    for order, sp in enumerate(_get(record, "splits", default=[]), start=1):
-        test = _get(sp, "test")
-        source = test if test is not None else sp
-        splits.append(
-            {
-                "order": order,
-                "group": str(_get(sp, "group")),
-                "parts": [str(p) for p in _get(sp, "parts")],
-                "members": [[str(m) for m in side] for side in _get(sp, "members")],
-                "er": _number(_get(source, "er")),
-                "p": _number(_get(source, "p")),
-            }
-        )
-    return {
-        "alpha": _number(_get(record, "alpha")),
-        "gloo": str(_get(record, "gloo", default="")),
-        "tests": tests,
-        "splits": splits,
-        "groups": [[str(m) for m in g] for g in _get(record, "groups", default=[])],
-        "group_ids": [str(g) for g in _get(record, "group_ids", default=[])],
-    }
-
-
-def is_split_record(record: Any) -> bool:
-    """Is ``record`` Split's record (rather than ERM's merge record)?"""
-    return record is not None and _get(record, "kind") == "split"
-
-
-def slice_entry(
+def slice_report(
     strategy: str,
     actions: int,
     groups: Sequence[Sequence[str]],
-    record: Any,
+    record: MergeRecord | SplitRecord | None,
     ca: Mapping[str, float | None] | None,
     box_average: float | None,
     behaviours: Mapping[str, str | None] | None,
-    objects: Sequence[str],
-) -> dict[str, Any]:
-    """One ``slices`` entry (``split_record`` only for Split's slices)."""
-    groups = [[str(m) for m in g] for g in groups]
-    split = is_split_record(record)
+) -> SliceReport:
+    """A :class:`SliceReport`, its purity computed from the ground truth (None: none)."""
+    groups = [list(g) for g in groups]
+    return SliceReport(
+        strategy,
+        int(actions),
+        groups,
+        purity(groups, behaviours),
+        None if ca is None else {str(k): finite(v) for k, v in ca.items()},
+        finite(box_average),
+        record,
+    )
+
+
+def report_data(document: Mapping[str, Any]) -> dict[str, Any]:
+    """report.json's content as plain JSON data: ``document`` (what :func:`build_report`
+    returns) with every slice serialized. This holds the whole report at once; the
+    report folder's writer serializes one slice at a time instead."""
     return {
-        "strategy": str(strategy),
-        "actions": int(actions),
-        "groups": groups,
-        "purity": purity(groups, behaviours),
-        "ca": None if ca is None else {str(k): _number(v) for k, v in ca.items()},
-        "box_average": _number(box_average),
-        "merge_record": None if split else merge_record_entry(record, objects),
-        **({"split_record": split_record_entry(record)} if split else {}),
+        k: [s.to_dict() for s in v] if k == "slices" else v for k, v in document.items()
+    }
+
+
+def read_document(data: Mapping[str, Any]) -> dict[str, Any]:
+    """A report document from report.json's content: its slices read back typed
+    (:meth:`SliceReport.from_dict`), everything else as it is."""
+    objects = (data.get("log") or {}).get("objects")
+    n = int((data.get("parameters") or {}).get("n", 5))
+    return {
+        k: [SliceReport.from_dict(s, objects, n) for s in v] if k == "slices" else v
+        for k, v in data.items()
     }
 
 
@@ -286,12 +229,14 @@ def build_report(
     evaluation: Mapping[str, Any],
     ground_truth: bool,
     log: Mapping[str, Any] | None,
-    slices: Sequence[Mapping[str, Any]],
+    slices: Sequence[SliceReport],
     runs: pd.DataFrame,
     repetitions: Sequence[Mapping[str, Any]] | None = None,
     created: datetime | None = None,
 ) -> dict[str, Any]:
-    """Assemble the report dict; ``runs`` is the runs table of ``report.curves``."""
+    """Assemble the report document: report.json's fields in order, ``slices`` as
+    typed :class:`SliceReport` (:func:`report_data` gives the plain JSON data);
+    ``runs`` is the runs table of ``report.curves``."""
     created = created or datetime.now(UTC)
     versions = package_versions()
     report: dict[str, Any] = {
@@ -307,7 +252,7 @@ def build_report(
         "evaluation": dict(evaluation),
         "ground_truth": bool(ground_truth),
         "log": None if log is None else dict(log),
-        "slices": [dict(s) for s in slices],
+        "slices": list(slices),
         "curves": curves_records(mean_curves(runs)),
     }
     if repetitions is not None:

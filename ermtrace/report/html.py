@@ -21,9 +21,10 @@ import json
 import math
 import re
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from functools import cache
 from html import escape
-from typing import Any
+from typing import Any, overload
 
 from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
@@ -31,7 +32,8 @@ from matplotlib import rc_context
 from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
 
-from ermtrace.report.build import group_purity
+from ermtrace.engine.pairs import PairEstimate
+from ermtrace.report.build import SliceReport, group_purity
 from ermtrace.report.curves import curves_from_records, strategy_sort_key
 
 #: Longest object name shown in full; longer ones are cut, with the whole name on hover.
@@ -309,8 +311,9 @@ def merge_tree_svg(record: Mapping[str, Any], objects: Sequence[str]) -> str:
 # --------------------------------------------------------------------------- page
 
 
-def render_html(report: Mapping[str, Any]) -> str:
-    """The whole report page for a report dict (as built by ``report.build``)."""
+def render_html(document: Mapping[str, Any]) -> str:
+    """The whole report page for a report document (``report.build.build_report``)."""
+    report = _view(document)
     log_inputs = [i for i in report.get("inputs", []) if i.get("role") == "log"]
     subject = log_inputs[0]["path"] if len(log_inputs) == 1 else f"{len(log_inputs)} logs"
     if report["command"] == "sweep" and report["parameters"].get("scenario"):
@@ -328,11 +331,12 @@ def render_html(report: Mapping[str, Any]) -> str:
     )
 
 
-def render_fragment(report: Mapping[str, Any]) -> str:
+def render_fragment(document: Mapping[str, Any]) -> str:
     """A notebook's view of a report: summary, learning curves and final groups.
 
     An HTML fragment (no page head) with the page's style scoped to its ``div``.
     """
+    report = _view(document)
     return (
         _environment()
         .get_template("fragment.html.j2")
@@ -364,6 +368,44 @@ def _scoped_css(scope: str) -> str:
     return re.sub(r"(^|})\s*([^{}@]+){", rule, CSS.replace("body{", scope + "{")).replace(
         f"{scope} {scope}", scope
     )
+
+
+def _view(document: Mapping[str, Any]) -> dict[str, Any]:
+    """What the templates read: report.json's data, with each slice's evaluated pairs
+    turned into JSON data only as the page shows them (a few hundred objects give
+    10^5 pairs per slice; the page counts them all and lists the first PAIRS_SHOWN)."""
+    return {**document, "slices": [_slice_view(s) for s in document["slices"]]}
+
+
+def _slice_view(s: SliceReport) -> dict[str, Any]:
+    record = s.merge_record
+    data = replace(s, record=None if record is not None else s.record).to_dict()
+    if record is not None:
+        data["merge_record"] = {
+            "evaluations": _Pairs(record.evaluations),
+            "merges": [m.to_dict() for m in record.merges],
+            "groups": [list(g) for g in record.groups],
+        }
+    return data
+
+
+class _Pairs(Sequence[dict[str, Any]]):
+    """A record's evaluated pairs in their JSON form, each made when it is read."""
+
+    def __init__(self, estimates: Sequence[PairEstimate]) -> None:
+        self.estimates = estimates
+
+    def __len__(self) -> int:
+        return len(self.estimates)
+
+    @overload
+    def __getitem__(self, k: int) -> dict[str, Any]: ...
+    @overload
+    def __getitem__(self, k: slice) -> list[dict[str, Any]]: ...
+    def __getitem__(self, k: int | slice) -> dict[str, Any] | list[dict[str, Any]]:
+        if isinstance(k, slice):
+            return [e.to_dict() for e in self.estimates[k]]
+        return self.estimates[k].to_dict()
 
 
 # --------------------------------------------------------------------------- template helpers

@@ -19,6 +19,7 @@ from typing import Any
 import pandas as pd
 
 from ermtrace.errors import InputError
+from ermtrace.report.build import SliceReport
 
 #: The files of a report folder, in the order they are written.
 REPORT_FILES = ("report.json", "curves.csv", "curves.parquet", "runs.csv", "report.html")
@@ -38,14 +39,16 @@ def check_target(out: Path, force: bool) -> None:
 
 
 def dumps_json(data: Any) -> str:
-    """JSON text with NaN/inf mapped to null (strict JSON, as the schema requires)."""
-    return json.dumps(_finite(data), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+    """JSON text with NaN/inf mapped to null (strict JSON, as the schema requires);
+    typed slices (:class:`~ermtrace.report.build.SliceReport`) in their JSON form."""
+    return "".join(_encoder().iterencode(_finite(data))) + "\n"
 
 
 def write_json(path: Path, data: Any) -> None:
     """Write :func:`dumps_json`'s text to ``path`` piece by piece: a report of 10^6
-    evaluated pairs is never one string (nor a list of its tens of millions of parts)."""
-    encoder = json.JSONEncoder(indent=2, ensure_ascii=False, allow_nan=False)
+    evaluated pairs is never one string (nor a list of its tens of millions of parts),
+    and each typed slice becomes JSON data only while it is written."""
+    encoder = _encoder()
     with path.open("w", encoding="utf-8") as f:
         parts: list[str] = []
         for part in encoder.iterencode(_finite(data)):
@@ -58,6 +61,18 @@ def write_json(path: Path, data: Any) -> None:
 
 
 _WRITE_PARTS = 1 << 16
+
+
+def _encoder() -> json.JSONEncoder:
+    # indent set: json's pure-Python encoder, which calls ``default`` for a typed slice
+    # when it reaches it (and formats its data as if it had been there all along)
+    return json.JSONEncoder(indent=2, ensure_ascii=False, allow_nan=False, default=_slice_data)
+
+
+def _slice_data(value: Any) -> Any:
+    if isinstance(value, SliceReport):
+        return _finite(value.to_dict())
+    raise TypeError(f"Object of type {type(value).__name__} is not JSON serializable")
 
 
 def _finite(value: Any) -> Any:
