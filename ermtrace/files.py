@@ -1,4 +1,4 @@
-"""Files: atomic output, content digests, TOML and CSV input, one implementation each.
+"""Files: atomic output, content digests, TOML, CSV and Parquet input, one implementation each.
 
 Atomic output: each file or folder is written under a temporary name in its
 target's folder (same file system, so the rename is atomic), flushed to disk, and
@@ -201,6 +201,34 @@ def read_csv(source: str | Path | IO[bytes], **options: Any) -> pd.DataFrame:
     if int(pd.__version__.split(".")[0]) < 3:
         options.setdefault("float_precision", "round_trip")
     return pd.read_csv(source, **options)
+
+
+PARQUET_MAGIC = b"PAR1"
+
+
+def read_table(path: str | Path, text_columns: tuple[str, ...] = ()) -> pd.DataFrame:
+    """A CSV or Parquet table: Parquet by suffix (``.parquet``, ``.pq``) or by its magic
+    bytes, else CSV (:func:`read_csv`, ``text_columns`` read as text so that ids such
+    as ``007`` stay as written). Raises :class:`InputError` naming the file."""
+    import pandas as pd
+
+    path = Path(path)
+    if not path.exists():
+        raise InputError(path, "no such file")
+    if path.is_dir():
+        raise InputError(path, "is a folder, expected a CSV or Parquet file")
+    try:
+        with path.open("rb") as fh:
+            magic = fh.read(len(PARQUET_MAGIC))
+    except OSError as exc:
+        raise InputError(path, f"cannot read: {exc.strerror}") from None
+    parquet = path.suffix.lower() in (".parquet", ".pq") or magic == PARQUET_MAGIC
+    try:
+        if parquet:
+            return pd.read_parquet(path)
+        return read_csv(path, dtype={c: str for c in text_columns})
+    except Exception as exc:  # pandas/pyarrow raise many types for damaged files
+        raise InputError(path, f"cannot read as {'Parquet' if parquet else 'CSV'}: {exc}") from None
 
 
 def _parent(target: Path, create: bool) -> Path:
