@@ -26,7 +26,7 @@ LEARNERS = {
 
 def assert_records_equal(record, lit_evals, lit_merges, lit_groups):
     assert record.groups == lit_groups
-    assert [(m.pair, m.new_id) for m in record.merges] == lit_merges
+    assert [(m.pair, m.merged) for m in record.merges] == lit_merges
     assert len(record.evaluations) == len(lit_evals)
     for ev, lv in zip(record.evaluations, lit_evals, strict=True):
         assert ev.pair == lv["pair"]

@@ -53,7 +53,7 @@ def test_merge_csv_with_sklearn_learner_and_param(sets_files):
     assert sorted(o for g in doc["groups"] for o in g) == ["box1", "box2", "rnd1", "rnd2"]
     assert len(doc["evaluations"]) >= 6
     for m in doc["merges"]:
-        assert set(m) >= {"pair", "new_id", "er", "p_i", "p_j"}
+        assert set(m) == {"order", "pair", "members", "merged", "er", "p_i", "p_j"}
     assert doc["attributes"] == ["dist", "ang", "action"]  # step and behaviour are not attributes
     assert not [p for p in out.parent.iterdir() if p.name.endswith(".tmp")]
 

@@ -27,7 +27,7 @@ from .test_against_literal import MERGEABLE, assert_records_equal
 
 def records_equal(a, b) -> None:
     assert a.groups == b.groups and a.group_ids == b.group_ids
-    assert [(m.pair, m.new_id) for m in a.merges] == [(m.pair, m.new_id) for m in b.merges]
+    assert [(m.pair, m.merged) for m in a.merges] == [(m.pair, m.merged) for m in b.merges]
     for x, y in zip(a.evaluations, b.evaluations, strict=True):
         assert x.pair == y.pair and x.failed == y.failed
         assert set(x.vectors) == set(y.vectors)

@@ -14,7 +14,7 @@ from sklearn.naive_bayes import GaussianNB
 from sklearn.tree import DecisionTreeClassifier
 
 from ermtrace.engine.loop import replay
-from ermtrace.engine.split import bonferroni_threshold, split
+from ermtrace.engine.split import SplitRecord, bonferroni_threshold, split
 from ermtrace.engine.strategies import Split, by_name
 from ermtrace.learners import make
 from ermtrace.learners.sklearn_adapter import SklearnAdapter
@@ -139,12 +139,16 @@ def test_record_is_json_ready_and_names_its_method():
     sets = behaviour_sets(spec_of({"rule": 2, "flip": 2}), 25, seed=5)
     rec = split(sets, make("nbc"), n=5)
     assert len(rec.splits) == 1
-    d = json.loads(json.dumps(rec.to_dict(vectors=True)))
-    assert d["kind"] == "split" and d["gloo"] == "leave-one-object-out" and d["alpha"] == 0.05
+    d = json.loads(json.dumps(rec.to_dict()))
+    assert d["gloo"] == "leave-one-object-out" and d["alpha"] == 0.05
     assert d["groups"] == rec.groups and len(d["tests"]) == len(rec.tests)
     assert d["splits"][0]["members"] == [["rule0", "rule1"], ["flip0", "flip1"]]
-    assert len(d["tests"][0]["vectors"]["G"]) == 100
+    assert d["splits"][0]["order"] == 1
+    assert len(rec.tests[0].vectors["G"]) == 100  # kept by the engine, not serialized
+    assert "vectors" not in d["tests"][0]
     assert rec.split_tree() == [("ALL", "ALL.1", "ALL.2")]
+    back = SplitRecord.from_dict(d, objects=sets.ids)
+    assert back == rec and back.splits[0].test is back.tests[0]
 
 
 # ----------------------------------------------------------------------------- alike objects
@@ -236,7 +240,7 @@ def test_strategy_by_name_and_in_the_loop_any_worker_count():
     assert res1.to_dict() == res2.to_dict()
     last = res1.for_strategy("Split")[-1]
     assert last.groups == [["rule0", "rule1"], ["flip0", "flip1"]]
-    assert last.record.to_dict()["kind"] == "split"
+    assert isinstance(last.record, SplitRecord)
     assert set(last.models) == {"ALL.1", "ALL.2"}
     first = res1.for_strategy("Split")[0]  # 5 examples each: still one group
     assert first.groups == [list(sets.ids)] and first.group_ids == ["ALL"]
@@ -253,7 +257,7 @@ def test_erm_classifier_with_the_split_strategy():
     assert clf.groups_ == [["rule0", "rule1"], ["flip0", "flip1"]]
     assert clf.group_ids_ == ["ALL.1", "ALL.2"]
     assert clf.split_record_ is clf.record_ and clf.merge_record_ is None
-    assert clf.split_record_.to_dict()["kind"] == "split"
+    assert isinstance(clf.split_record_, SplitRecord)
     assert (clf.predict(X, groups=g) == y).mean() > 0.8
     erm = ERMClassifier(GaussianNB()).fit(X, y, groups=g)
     assert erm.split_record_ is None and erm.merge_record_ is erm.record_

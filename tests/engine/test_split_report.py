@@ -31,9 +31,7 @@ def split_report():
     for a in (5, 40):
         rec = split(sets.upto(a), make("nbc"), n=5)
         records[a] = rec
-        slices.append(
-            build.slice_entry("Split", a, rec.groups, rec, None, 0.7, behaviours, sets.ids)
-        )
+        slices.append(build.slice_report("Split", a, rec.groups, rec, None, 0.7, behaviours))
         runs.append({"repetition": 0, "strategy": "Split", "actions": a, "ca": 0.7})
     report = build.build_report(
         command="analyze",
@@ -75,6 +73,7 @@ def split_report():
 
 def test_split_record_in_report_json_is_schema_valid_and_matches_the_engine():
     report, records = split_report()
+    report = build.report_data(report)
     schema.validate(report)
     for s in report["slices"]:
         assert s["merge_record"] is None
@@ -93,7 +92,7 @@ def test_split_tree_in_the_html_page():
     assert "<section id='splits'>" in page and page.count("class='plot split-tree'") == 1
     assert "No group passed the criteria" in page  # the 5-action slice stays one group
     assert HOSTILE not in page and "&lt;script&gt;" in page
-    layout = split_tree_layout(report["slices"][-1]["split_record"])
+    layout = split_tree_layout(report["slices"][-1].split_record.to_dict())
     assert len(layout["nodes"]) == 2 and len(layout["leaves"]) == 3
     assert sorted(n["level"] for n in layout["nodes"]) == [1, 2]
     top = min(layout["nodes"], key=lambda n: n["y"])

@@ -1,12 +1,13 @@
-"""Report dicts built from hand-made loop results, independent of the engine."""
+"""Report documents built from hand-made engine records (no engine run)."""
 
 from __future__ import annotations
 
-from types import SimpleNamespace
 from typing import Any
 
 import pandas as pd
 
+from ermtrace.engine.erm import Merge, MergeRecord
+from ermtrace.engine.pairs import PairEstimate
 from ermtrace.report import build
 from ermtrace.report.curves import runs_table
 
@@ -19,12 +20,25 @@ HOSTILE = [
 ]
 
 
-def estimate(a: str, b: str, er: float, p_i: float, p_j: float, passed: bool = True) -> Any:
-    """A stand-in for a PairEstimate with the contract's fields."""
-    return SimpleNamespace(
-        pair=(a, b),
-        sizes=(10, 12),
-        e_bar={("i", "i"): 0.3, ("M", "M"): 0.2},
+def estimate(
+    a: str,
+    b: str,
+    er: float,
+    p_i: float,
+    p_j: float,
+    passed: bool = True,
+    members: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
+) -> PairEstimate:
+    """A pair estimate with made-up numbers (two of the nine errors)."""
+    left, right = members or ((a,), (b,))
+    return PairEstimate(
+        a,
+        b,
+        left,
+        right,
+        10,
+        12,
+        {("i", "i"): 0.3, ("M", "M"): 0.2},
         er=er,
         p_i=p_i,
         p_j=p_j,
@@ -33,20 +47,24 @@ def estimate(a: str, b: str, er: float, p_i: float, p_j: float, passed: bool = T
     )
 
 
-def record(objects: list[str]) -> Any:
+def record(objects: list[str]) -> MergeRecord:
     """Two merges: objects[0]+objects[1], then that with objects[2]."""
     a, b, c = objects[:3]
     m1 = f"M({a},{b})"
     e1 = estimate(a, b, 0.05, 0.01, 0.02)
-    e2 = estimate(m1, c, 0.02, 0.03, 0.04)
+    e2 = estimate(m1, c, 0.02, 0.03, 0.04, members=((a, b), (c,)))
     rest = [[o] for o in objects[3:]]
-    return SimpleNamespace(
+    return MergeRecord(
+        objects=list(objects),
+        sizes={o: 15 for o in objects},
+        n=5,
         evaluations=[e1, estimate(a, c, -0.1, 0.5, 0.6, passed=False), e2],
         merges=[
-            SimpleNamespace(pair=(a, b), new_id=m1, estimate=e1),
-            SimpleNamespace(pair=(m1, c), new_id=f"M({m1},{c})", estimate=e2),
+            Merge(1, (a, b), m1, ((a,), (b,)), e1),
+            Merge(2, (m1, c), f"M({m1},{c})", ((a, b), (c,)), e2),
         ],
         groups=[[a, b, c], *rest],
+        group_ids=[f"M({m1},{c})", *objects[3:]],
     )
 
 
@@ -69,9 +87,7 @@ def sample_report(objects: list[str] | None = None, repetitions: int = 1) -> dic
             )
             ca = {o: 0.5 + actions / 100 for o in objects}
             slices.append(
-                build.slice_entry(
-                    strategy, actions, groups, rec, ca, 0.5 + actions / 100, behaviours, objects
-                )
+                build.slice_report(strategy, actions, groups, rec, ca, 0.5 + actions / 100, behaviours)
             )
             for r in range(repetitions):
                 runs.append(

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 
 from ermtrace import analysis, evaluation
+from ermtrace.engine.erm import MergeRecord
 from ermtrace.engine.loop import replay
 from ermtrace.errors import InputError
 from ermtrace.ingest import IngestResult, load
@@ -28,24 +30,28 @@ def sets(ingested: IngestResult) -> LearningSets:
     return analysis.learning_sets(ingested.observations, ingested.behaviours, False, None)
 
 
-def test_merge_record_entry_matches_the_engine(sets: LearningSets) -> None:
+def test_merge_record_form_matches_the_engine_and_reads_back(sets: LearningSets) -> None:
     result = replay(sets, make("nbc"), ["ERM"], u=15, n=5, keep_models=False)
     for sl in result.slices:
         record = sl.record
-        entry = build.merge_record_entry(record, sets.ids)
-        assert entry is not None
+        entry = record.to_dict()
+        assert list(entry) == ["evaluations", "merges", "groups"]
         assert len(entry["evaluations"]) == len(record.evaluations)
         assert entry["groups"] == record.groups
         assert [m["pair"] for m in entry["merges"]] == [list(m.pair) for m in record.merges]
-        assert [m["merged"] for m in entry["merges"]] == [m.new_id for m in record.merges]
+        assert [m["merged"] for m in entry["merges"]] == [m.merged for m in record.merges]
+        assert [m["order"] for m in entry["merges"]] == list(range(1, len(record.merges) + 1))
         for got, merge in zip(entry["merges"], record.merges, strict=True):
-            assert got["er"] == pytest.approx(merge.estimate.er)
-            assert got["p_i"] == pytest.approx(merge.estimate.p_i)
-            assert sorted(got["members"][0] + got["members"][1]) == sorted(merge.members)
+            assert got["er"] == merge.estimate.er and got["p_i"] == merge.estimate.p_i
+            assert got["members"] == [list(merge.estimate.members_i), list(merge.estimate.members_j)]
         for got, est in zip(entry["evaluations"], record.evaluations, strict=True):
             assert got["passed"] == est.passed and got["failed"] == est.failed
             assert got["sizes"] == [est.n_i, est.n_j]
             assert set(got["errors"]) == {f"{a},{b}" for a, b in est.errors}
+        back = MergeRecord.from_dict(json.loads(json.dumps(entry)), objects=sets.ids)
+        assert back == record  # members, estimates of each merge, group ids all restored
+        assert back.group_ids == record.group_ids
+        assert [m.estimate for m in back.merges] == [m.estimate for m in record.merges]
 
 
 def test_analysis_slices_follow_the_schema(ingested: IngestResult, sets: LearningSets) -> None:
@@ -71,6 +77,7 @@ def test_analysis_slices_follow_the_schema(ingested: IngestResult, sets: Learnin
         slices=result.slices,
         runs=runs_table(result.runs),
     )
+    report = build.report_data(report)
     assert schema.errors(report) == []
     nomerging = [s for s in report["slices"] if s["strategy"] == "NoMerging"]
     assert all(s["purity"] == 1.0 for s in nomerging)

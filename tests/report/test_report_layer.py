@@ -13,7 +13,7 @@ import pytest
 from scipy import stats
 
 from ermtrace.errors import InputError
-from ermtrace.report import html, schema, writer
+from ermtrace.report import build, html, schema, writer
 from ermtrace.report.curves import mean_curves, runs_table, t_interval
 
 from .report_helpers import HOSTILE, sample_report
@@ -21,8 +21,9 @@ from .report_helpers import HOSTILE, sample_report
 
 def test_sample_report_follows_schema() -> None:
     report = sample_report(repetitions=3)
-    assert schema.errors(report) == []
+    assert schema.errors(build.report_data(report)) == []
     schema.validate(json.loads(writer.dumps_json(report)))
+    assert json.loads(writer.dumps_json(report)) == build.report_data(report)
 
 
 def test_schema_rejects_bad_reports() -> None:
@@ -153,9 +154,8 @@ def test_json_written_in_pieces_is_the_same_text(tmp_path: Path) -> None:
 
 def test_page_shows_the_first_pairs_of_a_big_slice() -> None:
     report = sample_report()
-    record = next(s["merge_record"] for s in report["slices"] if s["merge_record"])
-    evaluation = record["evaluations"][0]
-    record["evaluations"] = [evaluation] * (html.PAIRS_SHOWN + 5)
+    record = next(s.merge_record for s in report["slices"] if s.merge_record)
+    record.evaluations = [record.evaluations[0]] * (html.PAIRS_SHOWN + 5)
     page = html.render_html(report)
     total = html.PAIRS_SHOWN + 5
     assert f"The first {html.PAIRS_SHOWN} of {total} evaluated pairs" in page
