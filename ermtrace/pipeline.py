@@ -87,9 +87,7 @@ class Analysis:
             rows = pd.read_csv(folder / "runs.csv").to_dict("records")
         except (OSError, ValueError) as exc:
             raise InputError(folder, f"not a readable report folder: {exc}") from None
-        runs = runs_table(
-            [{**r, "ca": None if pd.isna(r["ca"]) else float(r["ca"])} for r in rows]
-        )
+        runs = runs_table([{**r, "ca": None if pd.isna(r["ca"]) else float(r["ca"])} for r in rows])
         return cls(read_document(data), runs)
 
     @property

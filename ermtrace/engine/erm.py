@@ -135,7 +135,9 @@ class MergeRecord:
             est = PairEstimate.from_dict(e, (of(i), of(j)))
             evaluations.append(est)
             by_pair[est.pair] = est
-        merges = [Merge.from_dict(m, by_pair[(str(m["pair"][0]), str(m["pair"][1]))]) for m in merges_data]
+        merges = [
+            Merge.from_dict(m, by_pair[(str(m["pair"][0]), str(m["pair"][1]))]) for m in merges_data
+        ]
         groups = [[str(o) for o in g] for g in data["groups"]]
         made = {frozenset(of(m.merged)): m.merged for m in merges}
         group_ids = [g[0] if len(g) == 1 else made[frozenset(g)] for g in groups]

@@ -394,8 +394,8 @@ __all__ = [
     "PairEstimate",
     "PairEstimator",
     "estimate_from_vectors",
-    "finite",
     "estimate_pair",
+    "finite",
     "judge",
     "one_sided_paired_p",
 ]

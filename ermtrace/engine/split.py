@@ -159,7 +159,9 @@ class SplitTest:
             er=_optional(data["er"]),
             p=_optional(data["p"]),
             part_sizes=sizes,
-            p_parts=None if p_parts is None else (_nan_if_none(p_parts[0]), _nan_if_none(p_parts[1])),
+            p_parts=None
+            if p_parts is None
+            else (_nan_if_none(p_parts[0]), _nan_if_none(p_parts[1])),
             threshold=_optional(data["threshold"]),
             passed=bool(data["passed"]),
             failed=data["failed"],

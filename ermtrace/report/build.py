@@ -204,9 +204,7 @@ def report_data(document: Mapping[str, Any]) -> dict[str, Any]:
     """report.json's content as plain JSON data: ``document`` (what :func:`build_report`
     returns) with every slice serialized. This holds the whole report at once; the
     report folder's writer serializes one slice at a time instead."""
-    return {
-        k: [s.to_dict() for s in v] if k == "slices" else v for k, v in document.items()
-    }
+    return {k: [s.to_dict() for s in v] if k == "slices" else v for k, v in document.items()}
 
 
 def read_document(data: Mapping[str, Any]) -> dict[str, Any]:

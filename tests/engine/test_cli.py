@@ -86,6 +86,37 @@ def test_merge_parquet_with_column_options_and_kfold(sets_files, capsys):
     assert doc["gloo"] == "3-fold (seed 2)" and doc["n"] == 4
 
 
+def test_merge_json_is_the_report_form_of_the_record(tmp_path, capsys):
+    """``merge --json`` writes the run's settings and the merge record in report.json's
+    ``merge_record`` form; it reads back to the run ``merge_table`` gives."""
+    from ermtrace.engine.erm import MergeRecord
+    from ermtrace.merge_table import TableMerge, merge_table
+
+    sets = tmp_path / "sets.csv"
+    robot_like_table(3, 2, 40, seed=2).to_csv(sets, index=False)
+    out = tmp_path / "form.json"
+    code, printed, err = run_here(
+        capsys, "merge", str(sets), "-l", "nbc", "--n", "3", "--json", str(out)
+    )
+    assert code == 0, err
+    doc = json.loads(out.read_text())
+    direct = merge_table(sets, "nbc", 3)
+    assert direct.record.merges, "the sets should merge at least once"
+    assert TableMerge.from_dict(doc) == direct
+    record = {k: doc[k] for k in ("evaluations", "merges", "groups")}
+    assert record == json.loads(json.dumps(direct.record.to_dict()))
+    assert MergeRecord.from_dict(record).to_dict() == record
+    assert [m["order"] for m in doc["merges"]] == list(range(1, len(doc["merges"]) + 1))
+    for m in doc["merges"]:
+        assert len(m["members"]) == 2 and m["merged"] in doc["group_ids"] + [
+            x["merged"] for x in doc["merges"]
+        ]
+    assert doc["group_ids"] == direct.record.group_ids
+    first = doc["merges"][0]
+    assert f"│ 1 │ {first['pair'][0]} + {first['pair'][1]}" in printed
+    assert f"{len(doc['evaluations'])} pairs evaluated" in printed
+
+
 def test_merge_bad_input_exits_2_with_one_line(sets_files, tmp_path, capsys):
     gnb = "sklearn:sklearn.naive_bayes.GaussianNB"
     code, _, err = run_here(capsys, "merge", str(tmp_path / "missing.csv"), "--learner", gnb)

@@ -87,7 +87,9 @@ def sample_report(objects: list[str] | None = None, repetitions: int = 1) -> dic
             )
             ca = {o: 0.5 + actions / 100 for o in objects}
             slices.append(
-                build.slice_report(strategy, actions, groups, rec, ca, 0.5 + actions / 100, behaviours)
+                build.slice_report(
+                    strategy, actions, groups, rec, ca, 0.5 + actions / 100, behaviours
+                )
             )
             for r in range(repetitions):
                 runs.append(

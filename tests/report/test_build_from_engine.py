@@ -43,7 +43,10 @@ def test_merge_record_form_matches_the_engine_and_reads_back(sets: LearningSets)
         assert [m["order"] for m in entry["merges"]] == list(range(1, len(record.merges) + 1))
         for got, merge in zip(entry["merges"], record.merges, strict=True):
             assert got["er"] == merge.estimate.er and got["p_i"] == merge.estimate.p_i
-            assert got["members"] == [list(merge.estimate.members_i), list(merge.estimate.members_j)]
+            assert got["members"] == [
+                list(merge.estimate.members_i),
+                list(merge.estimate.members_j),
+            ]
         for got, est in zip(entry["evaluations"], record.evaluations, strict=True):
             assert got["passed"] == est.passed and got["failed"] == est.failed
             assert got["sizes"] == [est.n_i, est.n_j]
