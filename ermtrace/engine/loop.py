@@ -24,7 +24,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
@@ -33,6 +33,10 @@ from ermtrace.engine.scoring import Score, TestSet, score_own_examples, score_te
 from ermtrace.engine.strategies import Strategy, by_name, fit_group_models
 from ermtrace.learners.encoded import supports_encoded
 from ermtrace.learningsets import LearningSets
+
+if TYPE_CHECKING:
+    from ermtrace.engine.erm import MergeRecord
+    from ermtrace.engine.split import SplitRecord
 
 DEFAULT_STRATEGIES = ("NoMerging", "MergeAll", "Oracle", "ERM")
 
@@ -53,7 +57,7 @@ class SliceResult:
     sizes: dict[str, int]
     groups: list[list[str]]
     group_ids: list[str]
-    record: Any = None
+    record: MergeRecord | SplitRecord | None = None
     """ERM's MergeRecord, Split's SplitRecord (None for the other strategies)."""
     models: dict[str, Any] | None = None
     score: Score | None = None

@@ -1,4 +1,8 @@
-"""report.html: one self-contained page rendered from a report dict (Jinja2 templates).
+"""report.html: one self-contained page rendered from a report document (Jinja2 templates).
+
+The templates read report.json's data: each typed slice
+(``ermtrace.report.build.SliceReport``) in its JSON form, its evaluated pairs made
+into that form only as the page reads them.
 
 Self-contained means no network and no script: the plots are inline SVG
 (matplotlib for the learning curves, a small SVG template for each merge tree),
