@@ -138,15 +138,16 @@ def analysis_cost(log: Path, out: Path, n: int = 5) -> dict[str, object]:
     written = time.perf_counter()
     sets = LearningSets.from_observations(pd.read_csv(log).drop(columns="behaviour"))
     slices = []
-    for k, s in enumerate(s for s in result.report["slices"] if s["strategy"] == "ERM"):
-        record = s["merge_record"]
-        searched = sum(v >= n for v in sets.upto(s["actions"]).sizes().values())
+    for k, s in enumerate(s for s in result.results if s.strategy == "ERM"):
+        record = s.merge_record
+        assert record is not None
+        searched = sum(v >= n for v in sets.upto(s.actions).sizes().values())
         slices.append(
             {
-                "actions": s["actions"],
+                "actions": s.actions,
                 "objects": searched,
-                "pairs": len(record["evaluations"]),
-                "merges": len(record["merges"]),
+                "pairs": len(record.evaluations),
+                "merges": len(record.merges),
                 "seconds": marks[k] - (marks[k - 1] if k else start),
             }
         )
