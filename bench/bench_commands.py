@@ -42,9 +42,13 @@ def _analyze(log: Path, learner: str, out: Path) -> float:
 
 def _sweep_rate(jobs: int, repetitions: int, actions: int) -> float:
     from ermtrace import repetitions
+    from ermtrace.config import AnalysisConfig
 
     spec = repetitions.SweepSpec(
-        learner="nbc", u=5, scenario="4B4R", actions=actions, repetitions=repetitions, seed=100
+        AnalysisConfig(learner="nbc", u=5, seed=100),
+        scenario="4B4R",
+        actions=actions,
+        repetitions=repetitions,
     )
     start = time.perf_counter()
     outcome = repetitions.run_sweep(spec, cache_dir=None, jobs=jobs, progress=False)

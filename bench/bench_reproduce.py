@@ -38,6 +38,7 @@ TARGET_MIN = 20.0
 
 
 def spec(scenario, scenario_file, learner, params, reps, seed=0):
+    from ermtrace.config import AnalysisConfig
     from ermtrace.repetitions import SweepSpec
 
     toml = None
@@ -47,14 +48,10 @@ def spec(scenario, scenario_file, learner, params, reps, seed=0):
         scenario = load_file(REPO / scenario_file).name
         toml = (REPO / scenario_file).read_text(encoding="utf-8")
     return SweepSpec(
-        learner=learner,
-        learner_params=params,
-        u=5,
-        n=5,
+        AnalysisConfig(learner=learner, learner_params=params, u=5, n=5, seed=seed),
         scenario=scenario,
         scenario_toml=toml,
         actions=100,
-        seed=seed,
         repetitions=reps,
     )
 

@@ -17,13 +17,13 @@ except PackageNotFoundError:  # running from a source tree without install
     __version__ = "0.0.0"
 
 if TYPE_CHECKING:
-    from ermtrace.meta import ERMClassifier
+    from ermtrace.classifier import ERMClassifier
     from ermtrace.pipeline import Analysis, analyze, compare, load, sweep
 
 __all__ = ["Analysis", "ERMClassifier", "__version__", "analyze", "compare", "load", "sweep"]
 
 _LAZY = {
-    "ERMClassifier": "ermtrace.meta",
+    "ERMClassifier": "ermtrace.classifier",
     "Analysis": "ermtrace.pipeline",
     "analyze": "ermtrace.pipeline",
     "compare": "ermtrace.pipeline",

@@ -8,26 +8,22 @@ next u steps), then turns each slice into report data.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from ermtrace.config import AnalysisConfig
+from ermtrace.engine.strategies import (
+    ALL_STRATEGIES,
+    NEEDS_GROUND_TRUTH,
+    PAIR_SEARCH,
+    PAPER_STRATEGIES,
+    lookup,
+)
 from ermtrace.errors import AnalysisError, InputError
 from ermtrace.evaluation import Evaluation, scored_objects
 from ermtrace.learningsets import LearningSets
 from ermtrace.report.build import slice_entry
-
-#: Every strategy: the paper's four in the paper's order, then Split (docs/strategies.md).
-ALL_STRATEGIES = ("NoMerging", "MergeAll", "Oracle", "ERM", "Split")
-#: What analyze and sweep run when no strategy is named: the paper's four (so their
-#: reports and sweep caches mean what they meant before Split existed); compare runs all.
-PAPER_STRATEGIES = ("NoMerging", "MergeAll", "Oracle", "ERM")
-NEEDS_GROUND_TRUTH = frozenset({"Oracle"})
-PAIR_SEARCH = frozenset({"ERM", "Split"})
-MAX_OBJECTS = 200
-"""Default limit on the objects entering ERM's (or Split's) pair search: those with at
-least n examples at the last slice. Above it the analysis is refused before it starts
-(``max_objects`` / ``--max-objects`` raise it); the cost is in docs/engine.md."""
 
 
 @dataclass
@@ -51,18 +47,17 @@ def applicable_strategies(
     requested: Sequence[str] | None, ground_truth: bool, every: bool = False
 ) -> list[str]:
     """The strategies to run: the requested ones (checked), or else the applicable ones
-    of the paper's four (``every``: of all strategies, Split included)."""
+    of the paper's four (``every``: of all strategies, Split included); names from the
+    strategy registry (``ermtrace/engine/strategies.py``)."""
     if not requested:
         pool = ALL_STRATEGIES if every else PAPER_STRATEGIES
         return [s for s in pool if ground_truth or s not in NEEDS_GROUND_TRUTH]
-    by_lower = {s.lower(): s for s in ALL_STRATEGIES}
     out: list[str] = []
     for name in requested:
-        canonical = by_lower.get(name.lower())
-        if canonical is None:
-            raise InputError(
-                None, f"unknown strategy {name!r}; choose from {', '.join(ALL_STRATEGIES)}"
-            )
+        try:
+            canonical = lookup(name).name
+        except ValueError as exc:
+            raise InputError(None, str(exc)) from None
         if canonical in NEEDS_GROUND_TRUTH and not ground_truth:
             raise InputError(
                 None,
@@ -92,60 +87,37 @@ def check_pair_search(sets: LearningSets, n: int, actions: int, max_objects: int
         )
 
 
-def learning_sets(
-    observations: Any,
-    behaviours: Mapping[str, str] | None,
-    exclude_interrupted: bool,
-    path: str | None,
-) -> LearningSets:
-    """Learning sets from an observations table, with the log's behaviour labels."""
-    try:
-        return LearningSets.from_observations(
-            observations, exclude_interrupted, behaviours=behaviours
-        )
-    except ValueError as exc:
-        raise InputError(path, str(exc)) from None
-
-
-def analyse(
+def run_analysis(
     sets: LearningSets,
-    learner: str,
-    learner_params: Mapping[str, Any],
-    strategies: Sequence[str] | None,
-    u: int,
-    n: int,
+    config: AnalysisConfig,
     evaluation: Evaluation,
+    *,
     repetition: int = 0,
-    seed: int = 0,
-    n_jobs: int = 1,
-    progress: Callable[[int, int], None] | None = None,
-    gloo_folds: int | None = None,
-    slices: Sequence[int] | None = None,
     every: bool = False,
-    max_objects: int | None = MAX_OBJECTS,
+    progress: Callable[[int, int], None] | None = None,
     search_progress: Callable[[int, int], None] | None = None,
 ) -> AnalysisResult:
-    """Replay the LEARNING-LOOP over ``sets`` and score each slice per ``evaluation``.
+    """Replay the LEARNING-LOOP over ``sets`` with ``config``'s options and score each
+    slice per ``evaluation``.
 
     Ground truth comes from the sets' behaviour labels (give them to
     ``LearningSets.from_observations``); scoring is the engine's
     (:mod:`ermtrace.engine.scoring`): box average over static objects, else over all.
-    ``progress(done, total)`` is called after each slice when ``n_jobs == 1`` (the
+    ``progress(done, total)`` is called after each slice when ``config.jobs == 1`` (the
     slices are then replayed one by one, which gives the same results: they are
     independent); with several workers, once at the end. ``search_progress(evaluated,
-    merges)`` follows ERM's pair search inside a slice (``n_jobs == 1`` only;
-    :data:`ermtrace.engine.erm.PROGRESS_EVERY`). ``gloo_folds``: ERM's GLOO
-    by generalized K-fold CV seeded with ``seed`` (an approximation); None is exact
-    leave-one-out. ``slices``: run the strategies only after these numbers of actions
-    (each between 1 and the log's action steps) instead of every u actions; the
-    prequential scores still predict the next u steps.
-    ``strategies=None`` runs the paper's four, or with ``every`` all strategies
-    (Split too). ``max_objects``: refuse (InputError) when more objects than this
-    enter the pair search (None: no limit).
+    merges)`` follows ERM's pair search inside a slice (one job only;
+    :data:`ermtrace.engine.erm.PROGRESS_EVERY`). ``config.gloo_folds``: ERM's GLOO
+    by generalized K-fold CV seeded with ``config.seed`` (an approximation); None is
+    exact leave-one-out. ``config.slices``: run the strategies only after these numbers
+    of actions (each between 1 and the log's action steps) instead of every u actions;
+    the prequential scores still predict the next u steps. No ``config.strategies``
+    runs the paper's four, or with ``every`` all strategies (Split too).
+    ``config.max_objects``: refuse (InputError) when more objects than this enter the
+    pair search (None: no limit).
     """
     from ermtrace.engine.loop import replay, slice_points
     from ermtrace.engine.strategies import ERM
-    from ermtrace.learners import make, make_for_engine
 
     if not len(sets) or sets.n_actions() == 0 or not any(len(s) for s in sets.sets):
         raise InputError(
@@ -153,15 +125,12 @@ def analyse(
         )
     behaviours = sets.behaviours()
     ground_truth = all(behaviours.get(o) for o in sets.ids)
-    names = applicable_strategies(strategies, ground_truth, every)
+    names = applicable_strategies(config.strategies, ground_truth, every)
     # Encodable sets take the encoded path only, where nbc's and c45's scikit-learn-free
     # forms compute what the estimators do (and a run never imports scikit-learn for it).
-    build = make_for_engine if sets.encodable() else make
-    try:
-        estimator = build(learner, **dict(learner_params))
-    except ValueError as exc:
-        raise InputError(None, str(exc)) from None
-    _seed_learner(estimator, learner_params, seed)
+    estimator = config.make_learner(engine=sets.encodable())
+    u, n, seed, slices = config.u, config.n, config.seed, config.slices
+    gloo_folds, n_jobs = config.gloo_folds, config.jobs
     prequential = evaluation.source == "prequential"
     test: Any = "prequential" if prequential else evaluation.test
     if not slices and sets.n_actions() < u:
@@ -174,7 +143,7 @@ def analyse(
         chosen_slices(slices, sets.n_actions()) if slices else slice_points(sets.n_actions(), u)
     )
     if PAIR_SEARCH & set(names):
-        check_pair_search(sets, n, max(points), max_objects)
+        check_pair_search(sets, n, max(points), config.max_objects)
     entries: list[dict[str, Any]] = []
     runs: list[dict[str, Any]] = []
     scored, boxes = scored_objects(behaviours, sets.ids)
@@ -260,27 +229,6 @@ def analyse(
     return AnalysisResult(entries, runs, names, sets.ids, scored, boxes, last, list(points), chosen)
 
 
-def parse_slices(text: str | None) -> list[int] | None:
-    """``"100,500,1000"`` -> ``[100, 500, 1000]`` (the ``--slices`` option; None for none)."""
-    if text is None or not text.strip():
-        return None
-    out = []
-    for part in text.split(","):
-        part = part.strip()
-        try:
-            value = int(part)
-        except ValueError:
-            raise InputError(
-                None,
-                f"--slices takes action counts separated by commas, "
-                f"such as 100,500,1000; got {part!r}",
-            ) from None
-        if value < 1:
-            raise InputError(None, f"--slices: action counts must be at least 1, got {value}")
-        out.append(value)
-    return sorted(set(out))
-
-
 def chosen_slices(slices: Sequence[int], n_actions: int) -> list[int]:
     """The chosen action counts, checked against the log's number of action steps."""
     points = sorted({int(a) for a in slices})
@@ -292,14 +240,3 @@ def chosen_slices(slices: Sequence[int], n_actions: int) -> list[int]:
             None, f"--slices: {beyond[0]} actions is beyond the log's {n_actions} action steps"
         )
     return points
-
-
-def _seed_learner(estimator: Any, given: Mapping[str, Any], seed: int) -> None:
-    """Give a learner that draws random numbers the analysis seed, unless set by the user."""
-    try:
-        params = estimator.get_params(deep=True)
-    except (AttributeError, TypeError):
-        return
-    for key in ("random_state", "seed", "estimator__random_state"):
-        if key in params and key.rsplit("__", 1)[-1] not in given:
-            estimator.set_params(**{key: seed})

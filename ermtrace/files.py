@@ -1,4 +1,4 @@
-"""Files: atomic output, content digests, TOML and CSV input, one implementation each.
+"""Files: atomic output, content digests, regular-file checks and CSV input, one implementation each.
 
 Atomic output: each file or folder is written under a temporary name in its
 target's folder (same file system, so the rename is atomic), flushed to disk, and
@@ -9,7 +9,8 @@ after a crash or a power cut (the data are fsynced before the rename, the folder
 after it).
 
 Used by the report writer, the sweep cache, ``ermtrace merge --json``, ``ermtrace
-convert`` and every simgen writer.
+convert`` and every simgen writer. Option files (TOML) are read by
+``ermtrace/parsing.py``, which builds on this module (never the reverse).
 """
 
 from __future__ import annotations
@@ -174,17 +175,6 @@ def special_kind(mode: int) -> str:
     if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
         return "a device"
     return "a special file"
-
-
-def read_toml(path: str | Path, what: str) -> dict[str, Any]:
-    """Parse the TOML file ``path`` (a ``what``, e.g. "mapping file"), or raise InputError.
-
-    One place for the messages a user sees for a missing, unreadable or malformed file.
-    """
-    from ermtrace.parsing import loads_toml, read_text
-
-    p = Path(path)
-    return loads_toml(read_text(p, what), p, what)
 
 
 # --------------------------------------------------------------------------- helpers

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ermtrace.errors import InputError
+from ermtrace.files import require_regular_file
 
 MAX_DEPTH = 32
 """Deepest nesting of arrays/objects accepted in any parsed document."""
@@ -88,8 +89,6 @@ def loads_toml(
 
 def read_text(path: Path, what: str, limit: int = MAX_OPTION_FILE_BYTES) -> str:
     """A small UTF-8 text file (an option file), refusing special files and huge ones."""
-    from ermtrace.files import require_regular_file
-
     require_regular_file(path, what)
     try:
         size = path.stat().st_size
@@ -102,3 +101,12 @@ def read_text(path: Path, what: str, limit: int = MAX_OPTION_FILE_BYTES) -> str:
         raise InputError(path, f"{what} is not UTF-8 text (byte {exc.start})") from None
     except OSError as exc:
         raise InputError(path, f"cannot read {what}: {exc.strerror or exc}") from None
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """Parse the TOML file ``path`` (a ``what``, e.g. "mapping file"), or raise InputError.
+
+    One place for the messages a user sees for a missing, unreadable or malformed file.
+    """
+    p = Path(path)
+    return loads_toml(read_text(p, what), p, what)

@@ -28,9 +28,10 @@ import pandas as pd
 from ermtrace.errors import InputError
 
 if TYPE_CHECKING:
-    from ermtrace.evaluation import Evaluation
+    from ermtrace.config import AnalysisConfig
     from ermtrace.ingest import IngestResult
     from ermtrace.ingest.mapping import Mapping as LogMapping
+    from ermtrace.repetitions import SweepOutcome, SweepSpec
 
 PathLike = str | Path
 
@@ -235,154 +236,127 @@ def _mapping(mapping: PathLike | LogMapping | None) -> LogMapping | None:
 
 def analyze(
     log: PathLike,
-    learner: str = "c45",
-    u: int = 5,
-    n: int = 5,
+    learner: str | None = None,
+    u: int | None = None,
+    n: int | None = None,
     strategies: Sequence[str] | None = None,
     mapping: PathLike | LogMapping | None = None,
     test: PathLike | pd.DataFrame | None = None,
     *,
-    learner_params: Mapping[str, Any] | None = None,
-    seed: int = 0,
-    jobs: int = 1,
-    exclude_interrupted: bool = False,
-    gloo_folds: int | None = None,
-    slices: Sequence[int] | None = None,
+    config: AnalysisConfig | None = None,
     progress: Callable[[int, int], None] | None = None,
     on_warning: Callable[[str], None] | None = None,
-    strict: bool = False,
-    max_objects: int | None = 200,  # ermtrace.analysis.MAX_OBJECTS (a test checks)
     search_progress: Callable[[int, int], None] | None = None,
+    **options: Any,
 ) -> Analysis:
     """Replay the LEARNING-LOOP over one log; what ``ermtrace analyze`` computes.
 
-    - ``learner``: ``c45``, ``nbc``, ``svm`` or ``sklearn:<module>.<Class>``, with
-      ``learner_params``; learners drawing random numbers get ``seed``.
-    - ``u``: actions between ERM runs (slice length); ``n``: minimum examples per
-      learning set for a merge.
-    - ``strategies``: any of NoMerging, MergeAll, Oracle, ERM, Split (default: the
-      paper's four, those the log allows; Oracle needs ground truth).
+    The analysis options are those of :class:`ermtrace.config.AnalysisConfig` (defaults,
+    bounds and meaning there; docs/api.md): give a ``config``, keyword options
+    (``learner_params``, ``seed``, ``jobs``, ``exclude_interrupted``, ``gloo_folds``,
+    ``slices``, ``strict``, ``max_objects``, ...) or both (the keywords change the
+    config's values); ``learner``, ``u``, ``n`` and ``strategies`` may also be given by
+    position (None: the config's).
+
+    - ``mapping``: a TOML mapping file or an :class:`ermtrace.ingest.Mapping`.
     - ``test``: a test set (a log, a CSV/Parquet table, or a DataFrame with
       ``dist, ang, action, label``); default the log's own, else prequential.
-    - ``gloo_folds``: ERM's GLOO by K-fold CV (an approximation); None is exact.
-    - ``slices``: run the strategies only after these numbers of actions (e.g.
-      ``[100, 500, 1000]``, each at most the log's action steps) instead of every u;
-      recorded in the report (``parameters.slices``). None: every u actions.
     - ``progress(done, total)`` is called after each slice; ``search_progress(evaluated,
       merges)`` during ERM's pair search in a slice (every 1,000 pairs and each merge;
       with ``jobs=1`` only).
     - ``on_warning(message)`` is called for each warning about the log (data lost to a
-      cut-short file, gaps, objects dropped, ...; all are in the report too);
-      ``strict``: a warning is an :class:`~ermtrace.errors.InputError` instead.
-    - ``max_objects``: refuse when more objects than this (default
-      :data:`ermtrace.analysis.MAX_OBJECTS`) have at least n examples, so would enter
-      ERM's pair search (cost: docs/engine.md); None for no limit.
+      cut-short file, gaps, objects dropped, ...; all are in the report too); with
+      ``strict`` a warning is an :class:`~ermtrace.errors.InputError` instead.
     """
+    cfg = _config(config, options, learner=learner, u=u, n=n, strategies=strategies)
     return _analyze_log(
         "analyze",
         log,
-        learner,
-        u,
-        n,
-        strategies,
+        cfg,
         mapping,
         test,
-        learner_params=learner_params,
-        seed=seed,
-        jobs=jobs,
-        exclude_interrupted=exclude_interrupted,
-        gloo_folds=gloo_folds,
-        slices=slices,
         progress=progress,
         on_warning=on_warning,
-        strict=strict,
-        max_objects=max_objects,
         search_progress=search_progress,
     )
 
 
 def compare(
     log: PathLike,
-    learner: str = "c45",
-    u: int = 5,
-    n: int = 5,
+    learner: str | None = None,
+    u: int | None = None,
+    n: int | None = None,
     mapping: PathLike | LogMapping | None = None,
     test: PathLike | pd.DataFrame | None = None,
+    *,
+    config: AnalysisConfig | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    on_warning: Callable[[str], None] | None = None,
+    search_progress: Callable[[int, int], None] | None = None,
     **options: Any,
 ) -> Analysis:
     """Every applicable strategy on one log, Split included (``ermtrace compare``);
-    options as :func:`analyze`."""
-    return _analyze_log("compare", log, learner, u, n, None, mapping, test, **options)
+    options as :func:`analyze` (its ``strategies`` do not apply)."""
+    cfg = _config(config, options, learner=learner, u=u, n=n).with_options(strategies=None)
+    return _analyze_log(
+        "compare",
+        log,
+        cfg,
+        mapping,
+        test,
+        progress=progress,
+        on_warning=on_warning,
+        search_progress=search_progress,
+    )
+
+
+def _config(
+    config: AnalysisConfig | None, options: Mapping[str, Any], **given: Any
+) -> AnalysisConfig:
+    """``config`` (default: the defaults) with the keyword options and the positional
+    ones that were given (not None) forwarded into it."""
+    from ermtrace.config import AnalysisConfig
+
+    base = config if config is not None else AnalysisConfig()
+    changes = {k: v for k, v in given.items() if v is not None}
+    clash = sorted(set(changes) & set(options))
+    if clash:
+        raise TypeError(f"got multiple values for argument {clash[0]!r}")
+    return base.with_options(**changes, **options)
 
 
 def _analyze_log(
     command: str,
     log: PathLike,
-    learner: str,
-    u: int,
-    n: int,
-    strategies: Sequence[str] | None,
+    config: AnalysisConfig,
     mapping: PathLike | LogMapping | None,
     test: PathLike | pd.DataFrame | None,
     *,
-    learner_params: Mapping[str, Any] | None = None,
-    seed: int = 0,
-    jobs: int = 1,
-    exclude_interrupted: bool = False,
-    gloo_folds: int | None = None,
-    slices: Sequence[int] | None = None,
     progress: Callable[[int, int], None] | None = None,
     on_warning: Callable[[str], None] | None = None,
-    strict: bool = False,
-    max_objects: int | None = 200,  # ermtrace.analysis.MAX_OBJECTS (a test checks)
     search_progress: Callable[[int, int], None] | None = None,
 ) -> Analysis:
     from ermtrace import analysis, evaluation
+    from ermtrace.prepare import prepare
     from ermtrace.report.build import build_report, input_entry
     from ermtrace.report.curves import runs_table
 
     log = Path(log)
-    params = dict(learner_params or {})
-    check_options(
-        learner,
-        params,
-        u=u,
-        n=n,
-        strategies=strategies,
-        gloo_folds=gloo_folds,
-        jobs=jobs,
-        seed=seed,
-    )
     if not log.exists():
         raise InputError(log, "no such file or folder")
     map_file = Path(mapping) if isinstance(mapping, str | Path) else None
     log_mapping = _mapping(mapping)
-    ingested = load(log, log_mapping)
-    ingested.check_strict(strict)
-    if on_warning is not None:
-        for warning in ingested.warnings:
-            on_warning(warning)
-    sets = analysis.learning_sets(
-        ingested.observations, ingested.behaviours, exclude_interrupted, str(log)
-    )
-    ev = _evaluation(test, log_mapping, exclude_interrupted, ingested, log, u)
+    prepared = prepare(log, config, mapping=log_mapping, test=test, on_warning=on_warning)
+    sets, ev, ingested = prepared.sets, prepared.evaluation, prepared.ingested
+    assert ingested is not None
     behaviours = {o: b for o, b in sets.behaviours().items() if b is not None}
     try:
-        result = analysis.analyse(
+        result = analysis.run_analysis(
             sets,
-            learner,
-            params,
-            strategies,
-            u,
-            n,
+            config,
             ev,
-            seed=seed,
-            n_jobs=jobs,
-            progress=progress,
-            gloo_folds=gloo_folds,
-            slices=slices,
             every=command == "compare",
-            max_objects=max_objects,
+            progress=progress,
             search_progress=search_progress,
         )
     except InputError as exc:
@@ -402,19 +376,12 @@ def _analyze_log(
     report = build_report(
         command=command,
         inputs=inputs,
-        parameters={
-            "learner": learner,
-            "learner_params": params,
-            "u": u,
-            "n": n,
-            "strategies": result.strategies,
-            "exclude_interrupted": exclude_interrupted,
-            "gloo_folds": gloo_folds,
-            "jobs": jobs,
-            "mapping": None if log_mapping is None else _jsonable(_mapping_dict(log_mapping)),
-            "slices": result.evaluated if result.chosen else None,
-        },
-        seeds={"analysis": seed, "log": _int_or_none(ingested.metadata.get("seed"))},
+        parameters=config.report_parameters(
+            {"mapping": None if log_mapping is None else _jsonable(_mapping_dict(log_mapping))},
+            strategies=result.strategies,
+            slices=result.evaluated if result.chosen else None,
+        ),
+        seeds={"analysis": config.seed, "log": _int_or_none(ingested.metadata.get("seed"))},
         evaluation=ev.report_entry(result.scored, result.scored_objects),
         ground_truth=all(behaviours.get(o) for o in sets.ids),
         log={
@@ -432,29 +399,6 @@ def _analyze_log(
     return Analysis(report, runs)
 
 
-def _evaluation(
-    test: PathLike | pd.DataFrame | None,
-    mapping: LogMapping | None,
-    exclude_interrupted: bool,
-    ingested: IngestResult,
-    log: Path,
-    u: int,
-) -> Evaluation:
-    """The evaluation source: ``test``, else the log's own test set, else prequential."""
-    from ermtrace import evaluation
-
-    if isinstance(test, pd.DataFrame):
-        table = evaluation.check_test_table(None, test)
-        return evaluation.Evaluation(
-            "file", f"a test table given in Python ({len(table)} examples)", table
-        )
-    if test is not None:
-        return evaluation.load_test_file(Path(test), mapping, exclude_interrupted)
-    if ingested.test_set is not None:
-        return evaluation.shipped(ingested.test_set, str(log))
-    return evaluation.prequential(u)
-
-
 # --------------------------------------------------------------------------- many runs
 
 
@@ -466,19 +410,11 @@ def sweep(
     repetitions: int = 100,
     actions: int = 100,
     mapping: PathLike | None = None,
-    learner: str = "c45",
-    learner_params: Mapping[str, Any] | None = None,
-    u: int = 5,
-    n: int = 5,
-    strategies: Sequence[str] | None = None,
-    seed: int = 0,
-    exclude_interrupted: bool = False,
-    gloo_folds: int | None = None,
-    slices: Sequence[int] | None = None,
-    jobs: int = 1,
     scheduler: str | None = None,
     cache: PathLike | bool = True,
     progress: bool = False,
+    config: AnalysisConfig | None = None,
+    **options: Any,
 ) -> SweepAnalysis:
     """Mean learning curves with 95% CIs over many runs (``ermtrace sweep``).
 
@@ -487,7 +423,9 @@ def sweep(
     ``logs`` (a folder: one repetition per log, read with the TOML ``mapping`` file).
     ``cache``: True for the default cache folder, False for none, or a folder;
     finished repetitions are reused. ``scheduler``: a Dask scheduler address.
-    ``slices``: as :func:`analyze` (each at most ``actions`` for simgen runs).
+    The analysis options (``learner``, ``u``, ``n``, ``strategies``, ``seed``,
+    ``jobs``, ``slices``, ...) are a ``config`` and/or keywords, as for :func:`analyze`;
+    ``slices`` are each at most ``actions`` for simgen runs.
     """
     from ermtrace import repetitions as reps
 
@@ -499,42 +437,23 @@ def sweep(
 
         scenario = load_file(Path(scenario_file)).name  # validates the file (InputError)
         scenario_toml = Path(scenario_file).read_text(encoding="utf-8")
-    params = dict(learner_params or {})
-    check_options(
-        learner,
-        params,
-        u=u,
-        n=n,
-        strategies=strategies,
-        gloo_folds=gloo_folds,
-        jobs=jobs,
-        seed=seed,
-    )
+    cfg = _config(config, options)
     if repetitions < 1 or actions < 1:
         raise InputError(None, "repetitions and actions must be at least 1")
-    chosen = None
-    if slices:
+    if cfg.slices:
         from ermtrace.analysis import chosen_slices
 
-        chosen = tuple(chosen_slices(slices, actions if logs is None else max(slices)))
+        chosen_slices(cfg.slices, actions if logs is None else max(cfg.slices))
     if scenario is not None and scenario_toml is None:
         reps.scenario_from_name(scenario)  # an unknown scenario or one that cannot fit
     log_files = reps.logs_in(Path(logs)) if logs is not None else []
     if mapping is not None and not Path(mapping).is_file():
         raise InputError(mapping, "mapping file not found")
     spec = reps.SweepSpec(
-        learner=learner,
-        learner_params=params,
-        u=u,
-        n=n,
-        strategies=tuple(strategies) if strategies else None,
-        exclude_interrupted=exclude_interrupted,
-        gloo_folds=gloo_folds,
-        slices=chosen,
+        config=cfg,
         scenario=scenario,
         scenario_toml=scenario_toml,
         actions=actions,
-        seed=seed,
         repetitions=repetitions if scenario is not None else 0,
         logs=tuple(log_files),
         mapping_file=str(mapping) if mapping else None,
@@ -545,12 +464,11 @@ def sweep(
         cache_dir = None
     else:
         cache_dir = Path(cache)
-    outcome = reps.run_sweep(spec, cache_dir, jobs=jobs, scheduler=scheduler, progress=progress)
+    outcome = reps.run_sweep(spec, cache_dir, jobs=cfg.jobs, scheduler=scheduler, progress=progress)
     return sweep_analysis(
         spec,
         outcome,
         scheduler=scheduler,
-        jobs=jobs,
         scenario_file=None if scenario_file is None else Path(scenario_file),
     )
 
@@ -563,16 +481,15 @@ class SweepAnalysis(Analysis):
 
 
 def sweep_analysis(
-    spec: Any,
-    outcome: Any,
+    spec: SweepSpec,
+    outcome: SweepOutcome,
     *,
     scheduler: str | None = None,
-    jobs: int = 1,
     scenario_file: Path | None = None,
 ) -> SweepAnalysis:
     """The report of a finished sweep (a ``SweepSpec`` and its ``SweepOutcome``)."""
-    from ermtrace.analysis import ALL_STRATEGIES
-    from ermtrace.repetitions import task_key
+    from ermtrace.engine.strategies import ALL_STRATEGIES
+    from ermtrace.repetitions import LogSource, task_key
     from ermtrace.report.build import build_report, input_entry
     from ermtrace.report.curves import runs_table
 
@@ -580,15 +497,15 @@ def sweep_analysis(
     strategies = [s for s in ALL_STRATEGIES if any(s in r["strategies"] for r in outcome.results)]
     repetitions_data = []
     for task, result in zip(outcome.tasks, outcome.results, strict=True):
-        src = dict(task["source"])
+        src = task.source
         source = (
-            {"kind": "simgen", "scenario": src["scenario"], "seed": int(src["seed"])}
-            if src["kind"] == "simgen"
-            else {"kind": "log", "path": src["path"], "sha256": src["sha256"]}
+            {"kind": "log", "path": src.path, "sha256": src.sha256}
+            if isinstance(src, LogSource)
+            else {"kind": "simgen", "scenario": src.scenario, "seed": int(src.seed)}
         )
         repetitions_data.append(
             {
-                "repetition": int(task["repetition"]),
+                "repetition": task.repetition,
                 "source": source,
                 "cache_key": task_key(task),
                 "final_groups": result["final_groups"],
@@ -602,15 +519,15 @@ def sweep_analysis(
     elif sources == {"shipped"}:
         description = "the test set shipped in each log"
     elif sources == {"prequential"}:
-        description = f"prequential: each slice's models predict each object's next {spec.u} steps"
+        description = (
+            f"prequential: each slice's models predict each object's next {spec.config.u} steps"
+        )
     else:
         description = "per log: its shipped test set, else prequential scoring"
     inputs = [
-        input_entry(
-            t["source"]["path"], "log", None, t["source"]["sha256"], t["source"]["size_bytes"]
-        )
+        input_entry(t.source.path, "log", None, t.source.sha256, t.source.size_bytes)
         for t in outcome.tasks
-        if t["source"]["kind"] == "log"
+        if isinstance(t.source, LogSource)
     ]
     if spec.mapping_file is not None:
         inputs.append(input_entry(spec.mapping_file, "mapping", "toml"))
@@ -619,26 +536,20 @@ def sweep_analysis(
     report = build_report(
         command="sweep",
         inputs=inputs,
-        parameters={
-            "learner": spec.learner,
-            "learner_params": dict(spec.learner_params),
-            "u": spec.u,
-            "n": spec.n,
-            "strategies": strategies,
-            "exclude_interrupted": spec.exclude_interrupted,
-            "gloo_folds": spec.gloo_folds,
-            "jobs": jobs,
-            "scenario": scenario,
-            "actions": spec.actions if scenario else None,
-            "repetitions": len(outcome.tasks),
-            "scheduler": scheduler,
-            "slices": None if spec.slices is None else list(spec.slices),
-        },
+        parameters=spec.config.report_parameters(
+            {
+                "scenario": scenario,
+                "actions": spec.actions if scenario else None,
+                "repetitions": len(outcome.tasks),
+                "scheduler": scheduler,
+            },
+            strategies=strategies,
+        ),
         seeds={
-            "analysis": spec.seed,
+            "analysis": spec.config.seed,
             "log": None,
             "repetitions": [
-                int(t["source"]["seed"]) for t in outcome.tasks if t["source"]["kind"] == "simgen"
+                int(t.source.seed) for t in outcome.tasks if not isinstance(t.source, LogSource)
             ],
         },
         evaluation={
@@ -660,35 +571,7 @@ def sweep_analysis(
     return SweepAnalysis(report, runs, computed=outcome.computed)
 
 
-# --------------------------------------------------------------------------- checks
-
-
-def check_options(
-    learner: str,
-    learner_params: Mapping[str, Any],
-    *,
-    u: int = 5,
-    n: int = 5,
-    strategies: Sequence[str] | None = None,
-    gloo_folds: int | None = None,
-    jobs: int = 1,
-    seed: int = 0,
-) -> None:
-    """Reject bad options (InputError) before any log is read."""
-    from ermtrace.analysis import applicable_strategies
-    from ermtrace.learners import make_for_engine
-
-    for label, value, low in (("u", u, 1), ("n", n, 1), ("jobs", jobs, 1), ("seed", seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise InputError(None, f"{label} must be an integer >= {low}, got {value!r}")
-    try:
-        make_for_engine(learner, **dict(learner_params))  # the names and parameters
-    except ValueError as exc:
-        raise InputError(None, str(exc)) from None
-    if gloo_folds is not None and gloo_folds < 2:
-        raise InputError(None, f"gloo_folds (--gloo-folds) must be >= 2, got {gloo_folds}")
-    if strategies:
-        applicable_strategies(strategies, ground_truth=True)  # names, before any work
+# --------------------------------------------------------------------------- helpers
 
 
 def _int_or_none(value: Any) -> int | None:

@@ -1,9 +1,10 @@
 """Sweeps: the LEARNING-LOOP over many repetitions, with mean curves and 95% CIs.
 
 A repetition is either one simgen run (a scenario and a seed) or one log file.
-Each repetition is computed by :func:`run_repetition`, a pure function of its task
-(a JSON-ready dict), so it gives the same numbers in this process, in a local
-worker process (``jobs``) or on a Dask worker (``scheduler``).
+Each repetition is computed by :func:`run_repetition`, a pure function of its
+:class:`Task` (an :class:`~ermtrace.config.AnalysisConfig` and a source, plain
+picklable data), so it gives the same numbers in this process, in a local worker
+process (``jobs``) or on a Dask worker (``scheduler``).
 
 Finished repetitions are cached on disk, content-addressed: the file name is the
 SHA-256 of the task (parameters, seed or log checksum, and the versions of
@@ -20,10 +21,11 @@ import json
 import os
 import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ermtrace.config import AnalysisConfig
 from ermtrace.errors import InputError
 
 CACHE_FORMAT = 3
@@ -52,16 +54,16 @@ def scenario_from_name(name: str) -> Any:
     return scenario
 
 
-def _scenario_of(source: Mapping[str, Any]) -> Any:
+def _scenario_of(source: SimgenSource) -> Any:
     """The task's scenario: by name, or from the scenario file's text it carries."""
-    text = source.get("scenario_toml")
+    text = source.scenario_toml
     if text is None:
-        return scenario_from_name(source["scenario"])
+        return scenario_from_name(source.scenario)
     from simgen.scenarios import load_file
 
     with tempfile.TemporaryDirectory(prefix="ermtrace-scenario-") as tmp:
         # Named after the scenario, which is also the name a file without one gets.
-        path = Path(tmp) / f"{source['scenario']}.toml"
+        path = Path(tmp) / f"{source.scenario}.toml"
         path.write_text(text, encoding="utf-8")
         return load_file(path)
 
@@ -74,46 +76,77 @@ def default_cache_dir() -> Path:
 
 @dataclass(frozen=True)
 class SweepSpec:
-    """What every repetition shares."""
+    """What every repetition shares: the analysis options and where the runs come from."""
 
-    learner: str
-    learner_params: Mapping[str, Any] = field(default_factory=dict)
-    u: int = 5
-    n: int = 5
-    strategies: tuple[str, ...] | None = None  # None: every applicable strategy
-    exclude_interrupted: bool = False
-    gloo_folds: int | None = None  # ERM's GLOO by K-fold CV (None: exact leave-one-out)
-    slices: tuple[int, ...] | None = None  # chosen action counts (None: every u actions)
+    config: AnalysisConfig = field(default_factory=AnalysisConfig)
+    """The analysis options; ``config.seed`` is the first simgen seed (and the learner
+    seed of log repetitions), ``config.jobs`` the sweep's worker processes."""
     # simgen repetitions
     scenario: str | None = None
     scenario_toml: str | None = None  # a scenario file's text (its name is ``scenario``)
     actions: int = 100
-    seed: int = 0
     repetitions: int = 0
     # log repetitions
     logs: tuple[str, ...] = ()
     mapping_file: str | None = None
 
-    def parameters(self) -> dict[str, Any]:
-        """The analysis parameters as they enter the cache key and the report.
 
-        ``gloo_folds`` and ``slices`` enter only when set, so exact-GLOO keys of
-        every-u analyses (and the caches filled before the options existed) stay as
-        they were.
-        """
+@dataclass(frozen=True)
+class SimgenSource:
+    """A repetition that is one simgen run."""
+
+    scenario: str
+    seed: int
+    actions: int
+    scenario_toml: str | None = None  # the scenario file's text, so workers need no file
+
+    def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {
-            "learner": self.learner,
-            "learner_params": dict(sorted(self.learner_params.items())),
-            "u": self.u,
-            "n": self.n,
-            "strategies": None if self.strategies is None else list(self.strategies),
-            "exclude_interrupted": self.exclude_interrupted,
+            "kind": "simgen",
+            "scenario": self.scenario,
+            "seed": self.seed,
+            "actions": self.actions,
         }
-        if self.gloo_folds is not None:
-            out["gloo_folds"] = self.gloo_folds
-        if self.slices is not None:
-            out["slices"] = list(self.slices)
+        if self.scenario_toml is not None:
+            out["scenario_toml"] = self.scenario_toml
         return out
+
+
+@dataclass(frozen=True)
+class LogSource:
+    """A repetition that is one log file (identified by its content)."""
+
+    path: str
+    sha256: str
+    size_bytes: int
+    mapping: str | None = None
+    mapping_sha256: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "log", **asdict(self)}
+
+
+@dataclass(frozen=True)
+class Task:
+    """One repetition: its analysis options and its source. ``config.seed`` is the
+    learner seed; ``config.jobs`` is 1 (the sweep's workers run the repetitions)."""
+
+    repetition: int
+    config: AnalysisConfig
+    source: SimgenSource | LogSource
+    versions: Mapping[str, str] = field(default_factory=dict)
+    format: int = CACHE_FORMAT
+
+    def to_dict(self) -> dict[str, Any]:
+        """The task as JSON data (what its cache key hashes, with the repetition)."""
+        return {
+            "format": self.format,
+            "versions": dict(self.versions),
+            **self.config.task_parameters(),
+            "repetition": self.repetition,
+            "learner_seed": self.config.seed,
+            "source": self.source.to_dict(),
+        }
 
 
 def _versions() -> dict[str, str]:
@@ -128,58 +161,39 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def tasks(spec: SweepSpec) -> list[dict[str, Any]]:
+def tasks(spec: SweepSpec) -> list[Task]:
     """One task per repetition: seeds ``seed, seed+1, ...`` or the given log files."""
-    common = {"format": CACHE_FORMAT, "versions": _versions(), **spec.parameters()}
-    out: list[dict[str, Any]] = []
+    versions = _versions()
+    base = spec.config.with_options(jobs=1)
+    out: list[Task] = []
     if spec.scenario is not None:
         for r in range(spec.repetitions):
             # A simgen repetition's learner seed is its run seed: the same seed is
             # the same computation, whatever its position in the sweep.
-            source = {
-                "kind": "simgen",
-                "scenario": spec.scenario,
-                "seed": spec.seed + r,
-                "actions": spec.actions,
-            }
-            if spec.scenario_toml is not None:
-                source["scenario_toml"] = spec.scenario_toml  # content, so workers need no file
-            out.append({**common, "repetition": r, "learner_seed": spec.seed + r, "source": source})
+            seed = spec.config.seed + r
+            source = SimgenSource(spec.scenario, seed, spec.actions, spec.scenario_toml)
+            out.append(Task(r, base.with_options(seed=seed), source, versions))
     else:
         from ermtrace.files import sha256_file
 
         mapping_sha = sha256_file(Path(spec.mapping_file))[0] if spec.mapping_file else None
         for r, log in enumerate(spec.logs):
             digest, size = sha256_file(Path(log))
-            out.append(
-                {
-                    **common,
-                    "repetition": r,
-                    "learner_seed": spec.seed,
-                    "source": {
-                        "kind": "log",
-                        "path": str(log),
-                        "sha256": digest,
-                        "size_bytes": size,
-                        "mapping": spec.mapping_file,
-                        "mapping_sha256": mapping_sha,
-                    },
-                }
-            )
+            source_log = LogSource(str(log), digest, size, spec.mapping_file, mapping_sha)
+            out.append(Task(r, base, source_log, versions))
     return out
 
 
-def task_key(task: Mapping[str, Any]) -> str:
+def task_key(task: Task) -> str:
     """Content address of a task: SHA-256 of its canonical JSON.
 
     The repetition index and a log's path are left out: the same seed or the same
     file content with the same parameters is the same computation.
     """
-    source = dict(task["source"])
-    source.pop("path", None)
-    source.pop("mapping", None)
-    body = {k: v for k, v in task.items() if k not in ("repetition", "source")}
-    body["source"] = source
+    body = task.to_dict()
+    del body["repetition"]
+    body["source"].pop("path", None)
+    body["source"].pop("mapping", None)
     text = json.dumps(body, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
@@ -248,56 +262,33 @@ class Cache:
 # --------------------------------------------------------------------------- one repetition
 
 
-def run_repetition(task: Mapping[str, Any]) -> dict[str, Any]:
+def run_repetition(task: Task) -> dict[str, Any]:
     """Compute one repetition: its runs rows and each strategy's final groups.
 
     Runs wherever it is called (a local worker, a Dask worker); the learner is built
     here from its name and parameters so nothing unpicklable crosses processes.
     """
-    from ermtrace import analysis, evaluation
+    from ermtrace.analysis import run_analysis
+    from ermtrace.prepare import prepare, prepared_run
 
-    source = task["source"]
-    if source["kind"] == "simgen":
+    source = task.source
+    if isinstance(source, SimgenSource):
         from simgen.run import simulate
 
         run = simulate(
             _scenario_of(source),
-            actions=int(source["actions"]),
-            seed=int(source["seed"]),
+            actions=source.actions,
+            seed=source.seed,
             pose_rate_hz=None,
             testgrid=True,
         )
-        behaviours = dict(run.metadata.get("behaviours") or {}) or None
-        sets = analysis.learning_sets(
-            run.observations, behaviours, task["exclude_interrupted"], None
-        )
-        ev = evaluation.shipped(run.testgrid, f"simgen {source['scenario']} seed {source['seed']}")
+        prepared = prepared_run(run, task.config, f"simgen {source.scenario} seed {source.seed}")
     else:
-        from ermtrace.ingest import build_mapping, load
+        from ermtrace.ingest import build_mapping
 
-        mapping = build_mapping(source.get("mapping"))
-        ingested = load(source["path"], mapping)
-        sets = analysis.learning_sets(
-            ingested.observations, ingested.behaviours, task["exclude_interrupted"], source["path"]
-        )
-        ev = (
-            evaluation.shipped(ingested.test_set, source["path"])
-            if ingested.test_set is not None
-            else evaluation.prequential(task["u"])
-        )
-    result = analysis.analyse(
-        sets,
-        learner=task["learner"],
-        learner_params=task["learner_params"],
-        strategies=task["strategies"],
-        u=task["u"],
-        n=task["n"],
-        evaluation=ev,
-        repetition=int(task["repetition"]),
-        seed=int(task.get("learner_seed", 0)),
-        gloo_folds=task.get("gloo_folds"),
-        slices=task.get("slices"),
-    )
+        prepared = prepare(source.path, task.config, mapping=build_mapping(source.mapping))
+    ev = prepared.evaluation
+    result = run_analysis(prepared.sets, task.config, ev, repetition=task.repetition)
     final: dict[str, list[list[str]]] = {}
     purity: dict[str, float | None] = {}
     for s in result.slices:
@@ -317,13 +308,13 @@ def run_repetition(task: Mapping[str, Any]) -> dict[str, Any]:
 # --------------------------------------------------------------------------- executors
 
 
-Runner = Callable[[Sequence[dict[str, Any]]], Iterator[tuple[dict[str, Any], dict[str, Any]]]]
+Runner = Callable[[Sequence[Task]], Iterator[tuple[Task, dict[str, Any]]]]
 
 
 def local_runner(jobs: int) -> Runner:
     """Run tasks in this process (jobs == 1) or in ``jobs`` worker processes (joblib/loky)."""
 
-    def run(todo: Sequence[dict[str, Any]]) -> Iterator[tuple[dict[str, Any], dict[str, Any]]]:
+    def run(todo: Sequence[Task]) -> Iterator[tuple[Task, dict[str, Any]]]:
         if jobs <= 1 or len(todo) <= 1:
             for task in todo:
                 yield task, run_repetition(task)
@@ -336,7 +327,7 @@ def local_runner(jobs: int) -> Runner:
     return run
 
 
-def _with_task(task: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+def _with_task(task: Task) -> tuple[Task, dict[str, Any]]:
     return task, run_repetition(task)
 
 
@@ -358,7 +349,7 @@ def dask_runner(address: str) -> Runner:
     extra: Dask is imported only here)."""
     _distributed()  # fail before any work when it is not installed
 
-    def run(todo: Sequence[dict[str, Any]]) -> Iterator[tuple[dict[str, Any], dict[str, Any]]]:
+    def run(todo: Sequence[Task]) -> Iterator[tuple[Task, dict[str, Any]]]:
         Client, as_completed = _distributed()
         try:
             client = Client(address, timeout=30, set_as_default=False)
@@ -372,7 +363,7 @@ def dask_runner(address: str) -> Runner:
                     _with_task,
                     task,
                     pure=False,
-                    key=f"ermtrace-rep{task['repetition']}-{task_key(task)}",
+                    key=f"ermtrace-rep{task.repetition}-{task_key(task)}",
                 )
                 for task in todo
             ]
@@ -391,13 +382,13 @@ def dask_runner(address: str) -> Runner:
 class SweepOutcome:
     """All repetitions of a sweep, in repetition order."""
 
-    tasks: list[dict[str, Any]]
+    tasks: list[Task]
     results: list[dict[str, Any]]
     computed: int  # repetitions computed in this call (the rest came from the cache)
 
     def runs_rows(self) -> list[dict[str, Any]]:
         return [
-            {"repetition": int(task["repetition"]), **row}
+            {"repetition": task.repetition, **row}
             for task, result in zip(self.tasks, self.results, strict=True)
             for row in result["rows"]
         ]
@@ -421,7 +412,7 @@ def run_sweep(
     for task in todo_all:
         hit = cache.get(task_key(task))
         if hit is not None:
-            results[int(task["repetition"])] = hit
+            results[task.repetition] = hit
         else:
             pending.append(task)
     runner = dask_runner(scheduler) if scheduler else local_runner(jobs)
@@ -430,12 +421,12 @@ def run_sweep(
         for task, result in runner(pending):
             key = task_key(task)
             cache.put(key, result)
-            results[int(task["repetition"])] = result
+            results[task.repetition] = result
             computed += 1
             advance()
             if on_result is not None:
                 on_result(computed, result)
-    ordered = [results[int(t["repetition"])] for t in todo_all]
+    ordered = [results[t.repetition] for t in todo_all]
     return SweepOutcome(todo_all, ordered, computed)
 
 

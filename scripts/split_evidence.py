@@ -33,12 +33,12 @@ from typing import Any
 import numpy as np
 
 import ermtrace
-from ermtrace import analysis
 from ermtrace.engine.gloo import gloo
 from ermtrace.engine.pairs import one_sided_paired_p
 from ermtrace.engine.split import bonferroni_threshold
 from ermtrace.learners import make
 from ermtrace.learningsets import LearningSets
+from ermtrace.prepare import learning_sets
 
 
 def held_out(sets: LearningSets, learner: Any, part: tuple[str, ...], o: str) -> np.ndarray:
@@ -63,7 +63,7 @@ def evidence(sets: LearningSets, learner: Any, parts: list[tuple[str, ...]]) -> 
 
 def one_run(log: str, learners: list[str], actions: list[int]) -> list[dict[str, Any]]:
     ingested = ermtrace.load(log)
-    sets = analysis.learning_sets(ingested.observations, ingested.behaviours, False, log)
+    sets = learning_sets(ingested.observations, ingested.behaviours, False, log)
     sets.encode()
     beh = sets.behaviours()
     classes = sorted({b for b in beh.values() if b is not None})

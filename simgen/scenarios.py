@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from ermtrace.errors import InputError
-from ermtrace.files import read_toml
+from ermtrace.parsing import read_toml
 from simgen.arena import ArenaParams
 from simgen.bodies import OBJECT_KINDS, OBJECT_PARAMS, RobotParams, footprint_radius
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from ermtrace import files
+from ermtrace import files, parsing
 from ermtrace.errors import ErmtraceError, InputError
 
 
@@ -72,7 +72,7 @@ def test_read_toml_reports_one_line(tmp_path: Path) -> None:
     bad = tmp_path / "m.toml"
     bad.write_text("a = [")
     with pytest.raises(InputError, match="malformed TOML") as caught:
-        files.read_toml(bad, "mapping file")
+        parsing.read_toml(bad, "mapping file")
     assert isinstance(caught.value, ErmtraceError)
     with pytest.raises(InputError, match="mapping file not found"):
-        files.read_toml(tmp_path / "none.toml", "mapping file")
+        parsing.read_toml(tmp_path / "none.toml", "mapping file")

@@ -9,41 +9,16 @@ from __future__ import annotations
 import json
 import re
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from ermtrace.cli.options import echo_warning, with_options
+from ermtrace.cli.options import config_option, config_parameters, echo_warning, with_options
+from ermtrace.config import AnalysisConfig
 from ermtrace.errors import InputError
 
-LearnerOpt = Annotated[
-    str,
-    typer.Option(
-        "--learner",
-        "-l",
-        help="c45, nbc, svm or sklearn:<module>.<Class> (see `ermtrace learners`).",
-    ),
-]
-LearnerParamOpt = Annotated[
-    list[str] | None,
-    typer.Option(
-        "--learner-param", "-p", metavar="KEY=VALUE", help="A learner parameter (repeatable)."
-    ),
-]
-UOpt = Annotated[int, typer.Option("--u", min=1, help="Actions between ERM runs (slice length).")]
-NOpt = Annotated[
-    int, typer.Option("--n", min=1, help="Minimum examples per learning set for a merge.")
-]
-StrategyOpt = Annotated[
-    list[str] | None,
-    typer.Option(
-        "--strategy",
-        "-s",
-        help="NoMerging, MergeAll, Oracle, ERM or Split (repeatable; default: the paper's four, those applicable).",
-    ),
-]
 MapOpt = Annotated[
     Path | None,
     typer.Option("--map", help="TOML mapping file for logs that do not follow simgen's names."),
@@ -56,231 +31,131 @@ TestOpt = Annotated[
     ),
 ]
 ForceOpt = Annotated[bool, typer.Option("--force", help="Replace an existing output folder.")]
-JobsOpt = Annotated[int, typer.Option("--jobs", "-j", min=1, help="Worker processes.")]
-SeedOpt = Annotated[
-    int,
-    typer.Option(
-        "--seed", min=0, help="Seed for every random choice (learners with a random_state)."
-    ),
-]
 QuietOpt = Annotated[
     bool, typer.Option("--quiet", "-q", help="Print nothing but errors (and --json).")
 ]
 JsonOpt = Annotated[
     bool, typer.Option("--json", help="Print a machine-readable summary on stdout.")
 ]
-ExclOpt = Annotated[
-    bool, typer.Option("--exclude-interrupted", help="Drop steps cut short by collision avoidance.")
-]
-SlicesOpt = Annotated[
-    str | None,
-    typer.Option(
-        "--slices",
-        metavar="A,B,...",
-        help="Run the strategies only after these numbers of actions, e.g. 100,500,1000 (default: every u actions); the report says which slices were evaluated.",
-    ),
-]
-StrictOpt = Annotated[
-    bool,
-    typer.Option(
-        "--strict",
-        help="Treat every warning about the log (data lost, gaps, objects dropped) as an error: exit 2, nothing written.",
-    ),
-]
-MaxObjectsOpt = Annotated[
-    int,
-    typer.Option(
-        "--max-objects",
-        min=2,
-        metavar="K",
-        help="Refuse to run ERM's pair search over more than K objects with at least n examples (default 200; its cost grows with the square of the objects, see docs/engine.md).",
-    ),
-]
-GlooFoldsOpt = Annotated[
-    int | None,
-    typer.Option(
-        "--gloo-folds",
-        metavar="K",
-        help="Approximate GLOO by generalized K-fold CV with K folds, seeded by --seed (default: exact leave-one-out; see the user guide on run time).",
-    ),
-]
-
-
-def register(app: typer.Typer) -> None:
-    """Add analyze, compare and sweep to the app."""
-    app.command("analyze")(analyze)
-    app.command("compare")(compare)
-    app.command("sweep")(sweep)
-
-
-# --------------------------------------------------------------------------- analyze / compare
-
-
 LogArg = Annotated[
     Path, typer.Argument(help="The log: MCAP, ROS 1 bag, ROS 2 bag folder, CSV or Parquet.")
 ]
+if TYPE_CHECKING:
+    StrategyOpt = list[str] | None
+else:  # typer reads the option from the config's field
+    StrategyOpt = config_option(AnalysisConfig, "strategies")
 
 
-def _log_options(
-    learner: LearnerOpt = "c45",
-    learner_param: LearnerParamOpt = None,
-    u: UOpt = 5,
-    n: NOpt = 5,
-    map_file: MapOpt = None,
-    test: TestOpt = None,
-    jobs: JobsOpt = 1,
-    strict: StrictOpt = False,
-    max_objects: MaxObjectsOpt = 200,
-) -> None:
-    """The options of analyze and compare (template for ``with_options``)."""
+def _log_inputs(map_file: MapOpt = None, test: TestOpt = None) -> None:
+    """The inputs of analyze and compare beside the log (template for ``with_options``)."""
 
 
-def _run_options(
-    force: ForceOpt = False,
-    seed: SeedOpt = 0,
-    exclude_interrupted: ExclOpt = False,
-    gloo_folds: GlooFoldsOpt = None,
-    slices: SlicesOpt = None,
-    quiet: QuietOpt = False,
-    json_out: JsonOpt = False,
-) -> None:
-    """The options of every report-writing command (template for ``with_options``)."""
+def _force(force: ForceOpt = False) -> None:
+    """Template for ``with_options``."""
 
 
-@with_options(_log_options, _run_options)
-def analyze(
-    log: LogArg,
-    strategy: StrategyOpt = None,
-    out: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Report folder (default: <log name>-report).")
-    ] = None,
-    **options: Any,
-) -> None:
-    """Replay the LEARNING-LOOP over a log and write a report folder.
-
-    The folder holds report.json, curves.csv/.parquet, runs.csv and a self-contained
-    report.html (learning curves, final groups, one merge tree per slice).
-    """
-    _run_log_command("analyze", log, strategy, out, **options)
+def _output(quiet: QuietOpt = False, json_out: JsonOpt = False) -> None:
+    """What every report-writing command prints (template for ``with_options``)."""
 
 
-@with_options(_log_options, _run_options)
-def compare(
-    log: LogArg,
-    out: Annotated[
-        Path | None,
-        typer.Option("--out", "-o", help="Report folder (default: <log name>-compare)."),
-    ] = None,
-    **options: Any,
-) -> None:
-    """All strategies on one log: one plot, one table (Oracle only with ground truth)."""
-    _run_log_command("compare", log, None, out, **options)
+def register(app: typer.Typer, config: type[AnalysisConfig] = AnalysisConfig) -> None:
+    """Add analyze, compare and sweep to the app, their analysis options those of
+    ``config``'s fields (``ermtrace/config.py``): its help, flags and defaults."""
+    for name, command in _commands(config).items():
+        app.command(name)(command)
 
 
-def _run_log_command(
-    command: str,
-    log: Path,
-    strategy: list[str] | None,
-    out: Path | None,
-    *,
-    learner: str,
-    learner_param: list[str] | None,
-    u: int,
-    n: int,
-    map_file: Path | None,
-    test: Path | None,
-    force: bool,
-    jobs: int,
-    seed: int,
-    exclude_interrupted: bool,
-    gloo_folds: int | None,
-    slices: str | None,
-    strict: bool,
-    max_objects: int,
-    quiet: bool,
-    json_out: bool,
-) -> None:
-    from ermtrace import pipeline
-    from ermtrace.analysis import parse_slices
-    from ermtrace.report.writer import check_target
+def _commands(config: type[AnalysisConfig]) -> dict[str, Callable[..., None]]:
+    """The three commands, with ``config``'s fields as their analysis options."""
 
-    if not log.exists():
-        raise InputError(log, "no such file or folder")
-    out = out or Path(f"{_safe_stem(log)}-{'report' if command == 'analyze' else 'compare'}")
-    check_target(out, force)
-    params = _learner_params(learner_param)
-    pipeline.check_options(learner, params, strategies=strategy, gloo_folds=gloo_folds)
-    options: dict[str, Any] = {
-        "learner_params": params,
-        "seed": seed,
-        "jobs": jobs,
-        "exclude_interrupted": exclude_interrupted,
-        "gloo_folds": gloo_folds,
-        "slices": parse_slices(slices),
-        "strict": strict,
-        "max_objects": max_objects,
-        "on_warning": None if quiet else lambda w: echo_warning(log, w),
-    }
-    with _SliceProgress(not quiet) as bar:
-        options.update(progress=bar.slices, search_progress=bar.search)
-        if command == "analyze":
-            result = pipeline.analyze(log, learner, u, n, strategy, map_file, test, **options)
-        else:
-            result = pipeline.compare(log, learner, u, n, map_file, test, **options)
-    result.write(out, force=force)
-    report = result.report
-    if not quiet:
-        log_info = report["log"]
-        from ermtrace.errors import printable
-
-        typer.echo(
-            printable(
-                f"{log}: {len(log_info['objects'])} objects, {log_info['steps']} steps, "
-                f"learner {learner}; evaluation: {report['evaluation']['description']}",
-                limit=1 << 20,
-            ),
-            err=json_out,
+    def options(command: str, before: Sequence[Any], skip: Sequence[str] = ()) -> Any:
+        # the config's sections, with the command's own options between them
+        own_inputs, own_execution = before
+        return with_options(
+            config_parameters(config, command, "model", skip),
+            *own_inputs,
+            config_parameters(config, command, "execution", skip),
+            *own_execution,
+            _force,
+            config_parameters(config, command, "run", skip),
+            _output,
         )
-    _print_summary(report, out, quiet, json_out)
+
+    @options("analyze", ([_log_inputs], []), skip=["strategies"])
+    def analyze(
+        log: LogArg,
+        strategies: StrategyOpt = None,
+        out: Annotated[
+            Path | None,
+            typer.Option("--out", "-o", help="Report folder (default: <log name>-report)."),
+        ] = None,
+        **options: Any,
+    ) -> None:
+        """Replay the LEARNING-LOOP over a log and write a report folder.
+
+        The folder holds report.json, curves.csv/.parquet, runs.csv and a self-contained
+        report.html (learning curves, final groups, one merge tree per slice).
+        """
+        _run_log_command("analyze", config, log, out, strategies=strategies, **options)
+
+    @options("compare", ([_log_inputs], []))
+    def compare(
+        log: LogArg,
+        out: Annotated[
+            Path | None,
+            typer.Option("--out", "-o", help="Report folder (default: <log name>-compare)."),
+        ] = None,
+        **options: Any,
+    ) -> None:
+        """All strategies on one log: one plot, one table (Oracle only with ground truth)."""
+        _run_log_command("compare", config, log, out, **options)
+
+    @options("sweep", ([], [_sweep_runs]))
+    def sweep(
+        scenario: Annotated[
+            str | None,
+            typer.Option(
+                "--scenario",
+                help="simgen scenario: the paper's 1B, 2B, 4B, 4B4R, 4B8R, the conflicting 4B4C, or any <boxes>B[<robots>R][<shadows>C] such as 3B6R; -nofs: a learner without collision foresight.",
+            ),
+        ] = None,
+        scenario_file: Annotated[
+            Path | None,
+            typer.Option(
+                "--scenario-file",
+                help="simgen TOML scenario file (docs/simgen.md) instead of --scenario.",
+            ),
+        ] = None,
+        repetitions: Annotated[
+            int,
+            typer.Option(
+                "--repetitions", "-r", min=1, help="simgen runs (seeds seed, seed+1, ...)."
+            ),
+        ] = 100,
+        actions: Annotated[
+            int, typer.Option("--actions", min=1, help="Actions per simgen run.")
+        ] = 100,
+        logs: Annotated[
+            Path | None,
+            typer.Option(
+                "--logs", help="A folder of logs instead of simgen runs (one repetition per log)."
+            ),
+        ] = None,
+        map_file: MapOpt = None,
+        **options: Any,
+    ) -> None:
+        """Mean learning curves with 95% confidence intervals over many runs.
+
+        Either simgen runs of a scenario across seeds, or every log in a folder; all
+        strategies by default. Finished repetitions are cached, so an interrupted sweep
+        picks up where it stopped.
+        """
+        _run_sweep(config, scenario, scenario_file, repetitions, actions, logs, map_file, options)
+
+    return {"analyze": analyze, "compare": compare, "sweep": sweep}
 
 
-# --------------------------------------------------------------------------- sweep
-
-
-@with_options(_run_options)
-def sweep(
-    scenario: Annotated[
-        str | None,
-        typer.Option(
-            "--scenario",
-            help="simgen scenario: the paper's 1B, 2B, 4B, 4B4R, 4B8R, the conflicting 4B4C, or any <boxes>B[<robots>R][<shadows>C] such as 3B6R; -nofs: a learner without collision foresight.",
-        ),
-    ] = None,
-    scenario_file: Annotated[
-        Path | None,
-        typer.Option(
-            "--scenario-file",
-            help="simgen TOML scenario file (docs/simgen.md) instead of --scenario.",
-        ),
-    ] = None,
-    repetitions: Annotated[
-        int,
-        typer.Option("--repetitions", "-r", min=1, help="simgen runs (seeds seed, seed+1, ...)."),
-    ] = 100,
-    actions: Annotated[int, typer.Option("--actions", min=1, help="Actions per simgen run.")] = 100,
-    logs: Annotated[
-        Path | None,
-        typer.Option(
-            "--logs", help="A folder of logs instead of simgen runs (one repetition per log)."
-        ),
-    ] = None,
-    map_file: MapOpt = None,
-    learner: LearnerOpt = "c45",
-    learner_param: LearnerParamOpt = None,
-    u: UOpt = 5,
-    n: NOpt = 5,
-    strategy: StrategyOpt = None,
-    jobs: JobsOpt = 1,
+def _sweep_runs(
     scheduler: Annotated[
         str | None,
         typer.Option(
@@ -304,36 +179,96 @@ def sweep(
             "--out", "-o", help="Report folder (default: sweep-<scenario or folder>-<learner>)."
         ),
     ] = None,
-    **run_options: Any,
 ) -> None:
-    """Mean learning curves with 95% confidence intervals over many runs.
+    """Where sweep's repetitions run and its report goes (template for ``with_options``)."""
 
-    Either simgen runs of a scenario across seeds, or every log in a folder; all
-    strategies by default. Finished repetitions are cached, so an interrupted sweep
-    picks up where it stopped.
-    """
-    force: bool = run_options["force"]
-    quiet: bool = run_options["quiet"]
-    json_out: bool = run_options["json_out"]
+
+# --------------------------------------------------------------------------- analyze / compare
+
+
+def _run_log_command(
+    command: str,
+    config: type[AnalysisConfig],
+    log: Path,
+    out: Path | None,
+    *,
+    map_file: Path | None,
+    test: Path | None,
+    force: bool,
+    quiet: bool,
+    json_out: bool,
+    **options: Any,
+) -> None:
     from ermtrace import pipeline
     from ermtrace.report.writer import check_target
 
+    if not log.exists():
+        raise InputError(log, "no such file or folder")
+    out = out or Path(f"{_safe_stem(log)}-{'report' if command == 'analyze' else 'compare'}")
+    check_target(out, force)
+    cfg = config.from_cli(options)
+    on_warning = None if quiet else lambda w: echo_warning(log, w)
+    with _SliceProgress(not quiet) as bar:
+        run = pipeline.analyze if command == "analyze" else pipeline.compare
+        result = run(
+            log,
+            mapping=map_file,
+            test=test,
+            config=cfg,
+            progress=bar.slices,
+            search_progress=bar.search,
+            on_warning=on_warning,
+        )
+    result.write(out, force=force)
+    report = result.report
+    if not quiet:
+        log_info = report["log"]
+        from ermtrace.errors import printable
+
+        typer.echo(
+            printable(
+                f"{log}: {len(log_info['objects'])} objects, {log_info['steps']} steps, "
+                f"learner {cfg.learner}; evaluation: {report['evaluation']['description']}",
+                limit=1 << 20,
+            ),
+            err=json_out,
+        )
+    _print_summary(report, out, quiet, json_out)
+
+
+# --------------------------------------------------------------------------- sweep
+
+
+def _run_sweep(
+    config: type[AnalysisConfig],
+    scenario: str | None,
+    scenario_file: Path | None,
+    repetitions: int,
+    actions: int,
+    logs: Path | None,
+    map_file: Path | None,
+    options: dict[str, Any],
+) -> None:
+    from ermtrace import pipeline
+    from ermtrace.report.writer import check_target
+
+    force: bool = options.pop("force")
+    quiet: bool = options.pop("quiet")
+    json_out: bool = options.pop("json_out")
+    scheduler: str | None = options.pop("scheduler")
+    cache: Path | None = options.pop("cache")
+    no_cache: bool = options.pop("no_cache")
+    out: Path | None = options.pop("out")
     if sum(x is not None for x in (scenario, scenario_file, logs)) != 1:
         raise InputError(None, "give one of --scenario, --scenario-file or --logs FOLDER")
-    params = _learner_params(learner_param)
-    pipeline.check_options(
-        learner, params, strategies=strategy, gloo_folds=run_options["gloo_folds"]
-    )
-    from ermtrace.analysis import parse_slices
-
-    chosen = parse_slices(run_options["slices"])
+    cfg = config.from_cli(options)
     if scenario_file is not None:
         from simgen.scenarios import load_file
 
         name = load_file(scenario_file).name  # validates the file (InputError)
     else:
         name = scenario if scenario is not None else Path(logs or ".").name
-    out = out or Path(f"sweep-{_safe(name)}-{_safe(learner)}")
+    out = out or Path(f"sweep-{_safe(name)}-{_safe(cfg.learner)}")
     check_target(out, force)
     result = pipeline.sweep(
         scenario,
@@ -342,19 +277,10 @@ def sweep(
         repetitions=repetitions,
         actions=actions,
         mapping=map_file,
-        learner=learner,
-        learner_params=params,
-        u=u,
-        n=n,
-        strategies=strategy,
-        seed=run_options["seed"],
-        exclude_interrupted=run_options["exclude_interrupted"],
-        gloo_folds=run_options["gloo_folds"],
-        slices=chosen,
-        jobs=jobs,
         scheduler=scheduler,
         cache=False if no_cache else (cache or True),
         progress=not quiet,
+        config=cfg,
     )
     result.write(out, force=force)
     if not quiet:
@@ -419,15 +345,6 @@ class _SliceProgress:
     def __exit__(self, *exc: object) -> None:
         if self._bar is not None:
             self._bar.stop()
-
-
-def _learner_params(items: list[str] | None) -> dict[str, Any]:
-    from ermtrace.learners.registry import LearnerError, parse_params
-
-    try:
-        return parse_params(items or [])
-    except LearnerError as exc:
-        raise InputError(None, str(exc)) from None
 
 
 def _safe(text: str) -> str:

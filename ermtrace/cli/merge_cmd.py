@@ -59,20 +59,17 @@ def run_merge(
 ) -> dict[str, Any]:
     """The merge command without the printing: returns the JSON document."""
     from ermtrace import __version__
+    from ermtrace.config import AnalysisConfig, parse_learner_params
     from ermtrace.engine.erm import merge
     from ermtrace.engine.gloo import KFoldCV
-    from ermtrace.learners import LearnerError, make, parse_params
     from ermtrace.learningsets import LearningSets
 
-    try:
-        params = parse_params(learner_params or [])
-        estimator = make(learner, **params)
-    except LearnerError as exc:
-        raise InputError(None, str(exc)) from None
-    if n < 0:
-        raise InputError(None, f"--n must be >= 0, got {n}")
-    if gloo_folds is not None and gloo_folds < 2:
-        raise InputError(None, f"--gloo-folds must be >= 2, got {gloo_folds}")
+    params = parse_learner_params(learner_params)
+    # the analysis's rules for these options (n >= 1, gloo_folds >= 2, seed >= 0)
+    config = AnalysisConfig(
+        learner=learner, learner_params=params, n=n, gloo_folds=gloo_folds, seed=seed
+    )
+    estimator = config.make_learner(engine=False)
     table = read_table(sets_path, object_column)
     try:
         sets = LearningSets.from_table(
@@ -189,7 +186,12 @@ def register(app: typer.Typer) -> None:
                 help="Approximate GLOO by generalized K-fold CV with K folds (default: exact leave-one-out).",
             ),
         ] = None,
-        seed: Annotated[int, typer.Option("--seed", help="Seed of the K-fold assignment.")] = 0,
+        seed: Annotated[
+            int,
+            typer.Option(
+                "--seed", help="Seed of the K-fold assignment and of learners with a random_state."
+            ),
+        ] = 0,
     ) -> None:
         """Merge objects that behave alike (ERM); print the groups and the merge order."""
         doc = run_merge(

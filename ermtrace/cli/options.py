@@ -2,18 +2,20 @@
 
 typer builds a command's options from its signature. Commands that take the same
 long list of options (``inspect``/``convert``: the mapping options;
-``analyze``/``compare``: the analysis options) declare it once as a *template*
-function and receive it as ``**kwargs``: :func:`with_options` gives the command the
-template's parameters in place of its ``**kwargs``, so ``--help``, parsing and
-defaults come from the one list.
+``analyze``/``compare``/``sweep``: the analysis options) declare it once, as a
+*template* function or as the fields of ``ermtrace.config.AnalysisConfig``
+(:func:`config_parameters`), and receive it as ``**kwargs``: :func:`with_options`
+gives the command those parameters in place of its ``**kwargs``, so ``--help``,
+parsing and defaults come from the one list.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import inspect
-from collections.abc import Callable
-from typing import Any, TypeVar
+from collections.abc import Callable, Sequence
+from typing import Annotated, Any, TypeVar
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -30,10 +32,69 @@ def echo_warning(source: Any, message: str) -> None:
     )
 
 
-def with_options(*templates: Callable[..., Any]) -> Callable[[F], F]:
-    """Decorator: the command's own parameters, then the templates' (for its ``**kwargs``)."""
-    shared = [p for t in templates for p in inspect.signature(t, eval_str=True).parameters.values()]
-    names = ", ".join(t.__name__ for t in templates)
+def config_option(config_cls: type, name: str) -> Any:
+    """The typer annotation of one ``AnalysisConfig`` field, from its metadata."""
+    import typer
+
+    f = next(f for f in dataclasses.fields(config_cls) if f.name == name)
+    spec = f.metadata["option"]
+    kind = spec.cli_type if spec.cli_type is not None else _field_type(config_cls, name)
+    # typer shows and enforces the bound of a plain integer; the config checks it too
+    low = spec.low if kind is int else None
+    return Annotated[kind, typer.Option(*spec.flags, help=spec.help, metavar=spec.metavar, min=low)]
+
+
+def config_default(config_cls: type, name: str) -> Any:
+    """The CLI default of one ``AnalysisConfig`` field."""
+    f = next(f for f in dataclasses.fields(config_cls) if f.name == name)
+    spec = f.metadata["option"]
+    from ermtrace.config import FIELD_DEFAULT
+
+    if spec.cli_default is not FIELD_DEFAULT:
+        return spec.cli_default
+    return f.default
+
+
+def config_parameters(
+    config_cls: type, command: str, section: str, skip: Sequence[str] = ()
+) -> list[inspect.Parameter]:
+    """The CLI options of ``command`` in one section of ``config_cls``'s fields (in field
+    order), as parameters for :func:`with_options`; ``skip``: fields it declares itself."""
+    out = []
+    for f in dataclasses.fields(config_cls):
+        spec = f.metadata["option"]
+        if spec.section != section or command not in spec.commands or f.name in skip:
+            continue
+        out.append(
+            inspect.Parameter(
+                f.name,
+                inspect.Parameter.POSITIONAL_OR_KEYWORD,
+                default=config_default(config_cls, f.name),
+                annotation=config_option(config_cls, f.name),
+            )
+        )
+    return out
+
+
+def _field_type(config_cls: type, name: str) -> Any:
+    import typing
+
+    return typing.get_type_hints(config_cls)[name]
+
+
+def with_options(
+    *templates: Callable[..., Any] | Sequence[inspect.Parameter],
+) -> Callable[[F], F]:
+    """Decorator: the command's own parameters, then the templates' (for its ``**kwargs``);
+    a template is a function (its parameters) or a list of parameters."""
+    shared = [
+        p
+        for t in templates
+        for p in (
+            inspect.signature(t, eval_str=True).parameters.values() if callable(t) else list(t)
+        )
+    ]
+    names = ", ".join(getattr(t, "__name__", "the config's options") for t in templates)
 
     def decorate(command: F) -> F:
         own = inspect.signature(command, eval_str=True)

@@ -30,11 +30,17 @@ import pandas as pd
 
 from ermtrace.engine.gloo import KFoldCV
 from ermtrace.engine.scoring import Score, TestSet, score_own_examples, score_test_set
-from ermtrace.engine.strategies import Strategy, by_name, fit_group_models
+from ermtrace.engine.strategies import (
+    NEEDS_GROUND_TRUTH,
+    PAPER_STRATEGIES,
+    Strategy,
+    by_name,
+    fit_group_models,
+)
 from ermtrace.learners.encoded import supports_encoded
 from ermtrace.learningsets import LearningSets
 
-DEFAULT_STRATEGIES = ("NoMerging", "MergeAll", "Oracle", "ERM")
+DEFAULT_STRATEGIES = PAPER_STRATEGIES
 
 
 def slice_points(total_actions: int, u: int, actions: Sequence[int] | None = None) -> list[int]:
@@ -205,7 +211,9 @@ def replay(
     module doc). ``n_jobs``: joblib workers (processes); -1 for all cores.
     """
     if strategies is None:
-        strategies = [s for s in DEFAULT_STRATEGIES if s != "Oracle" or sets.has_behaviours()]
+        strategies = [
+            s for s in DEFAULT_STRATEGIES if s not in NEEDS_GROUND_TRUTH or sets.has_behaviours()
+        ]
     strats: list[Strategy] = []
     for s in strategies:
         if isinstance(s, str) and s.strip().lower() == "erm":

@@ -7,13 +7,16 @@ original object ids (members in collection order, groups by first member);
 ERM's merge ids such as ``M(box1,M(box2,box3))``). A strategy may hand back fitted
 models (ERM does, from its cache); :func:`fit_group_models` fits the others.
 
-A new strategy::
+A new strategy is a class and one entry in :data:`REGISTRY`, the one table of
+strategy names (the analysis, the CLI and ``ERMClassifier`` read it)::
 
     class EveryOther:
         name = "EveryOther"
         def group(self, sets, learner, n):
             ids = sets.ids
             return Grouping.from_groups([ids[0::2], ids[1::2]])
+
+    StrategyInfo("EveryOther", EveryOther, paper=False)  # in REGISTRY
 """
 
 from __future__ import annotations
@@ -103,7 +106,8 @@ class Oracle:
 class ERM:
     """Error Reduction Merging (``ermtrace.engine.erm.merge``); ``gloo_folds`` selects the
     K-fold approximation of GLOO (None: exact leave-one-out). The record keeps no error
-    vectors (memory: one vector per candidate, not nine per pair evaluated);
+    vectors unless ``vectors`` (memory: one vector per candidate, not nine per pair
+    evaluated);
     ``progress(evaluated, merges)`` follows each run's pair search."""
 
     name = "ERM"
@@ -113,10 +117,12 @@ class ERM:
         gloo_folds: int | None = None,
         seed: int = 0,
         progress: Callable[[int, int], None] | None = None,
+        vectors: bool = False,
     ) -> None:
         self.gloo_folds = gloo_folds
         self.seed = seed
         self.progress = progress
+        self.vectors = vectors
 
     def cv(self) -> KFoldCV | None:
         return KFoldCV(self.gloo_folds, self.seed) if self.gloo_folds else None
@@ -124,7 +130,9 @@ class ERM:
     def group(self, sets: LearningSets, learner: Any, n: int) -> Grouping:
         from ermtrace.engine.erm import merge
 
-        result = merge(sets, learner, n=n, cv=self.cv(), vectors=False, progress=self.progress)
+        result = merge(
+            sets, learner, n=n, cv=self.cv(), vectors=self.vectors, progress=self.progress
+        )
         rec = result.record
         return Grouping(rec.groups, rec.group_ids, record=rec, models=result.models)
 
@@ -154,19 +162,44 @@ class Split:
         return f"Split(alpha={self.alpha!r})"
 
 
-STRATEGIES: dict[str, type] = {
-    "nomerging": NoMerging,
-    "mergeall": MergeAll,
-    "oracle": Oracle,
-    "erm": ERM,
-    "split": Split,
-}
-ALIASES = {
-    "none": "nomerging",
-    "no-merging": "nomerging",
-    "all": "mergeall",
-    "merge-all": "mergeall",
-}
+@dataclass(frozen=True)
+class StrategyInfo:
+    """One strategy of the registry: its name, class and what the analysis must know."""
+
+    name: str
+    make: type
+    aliases: tuple[str, ...] = ()
+    paper: bool = True
+    """One of the paper's four, run when no strategy is named (Split is not, so reports
+    and sweep caches mean what they meant before it existed)."""
+    needs_ground_truth: bool = False
+    pair_search: bool = False
+    """Searches pairs of objects (its cost: docs/engine.md, refused above max_objects)."""
+
+
+REGISTRY: tuple[StrategyInfo, ...] = (
+    StrategyInfo("NoMerging", NoMerging, ("none", "no-merging")),
+    StrategyInfo("MergeAll", MergeAll, ("all", "merge-all")),
+    StrategyInfo("Oracle", Oracle, needs_ground_truth=True),
+    StrategyInfo("ERM", ERM, pair_search=True),
+    StrategyInfo("Split", Split, paper=False, pair_search=True),
+)
+"""Every strategy, in the order reports list them (the paper's four, then Split;
+docs/strategies.md). A new strategy is one entry here."""
+ALL_STRATEGIES = tuple(s.name for s in REGISTRY)
+PAPER_STRATEGIES = tuple(s.name for s in REGISTRY if s.paper)
+NEEDS_GROUND_TRUTH = frozenset(s.name for s in REGISTRY if s.needs_ground_truth)
+PAIR_SEARCH = frozenset(s.name for s in REGISTRY if s.pair_search)
+STRATEGIES: dict[str, type] = {s.name.lower(): s.make for s in REGISTRY}
+_BY_KEY = {key: s for s in REGISTRY for key in (s.name.lower(), *s.aliases)}
+
+
+def lookup(name: str) -> StrategyInfo:
+    """The registry entry of a (case-insensitive) name or alias; ValueError if none."""
+    info = _BY_KEY.get(name.strip().lower()) if isinstance(name, str) else None
+    if info is None:
+        raise ValueError(f"unknown strategy {name!r}; choose from {', '.join(ALL_STRATEGIES)}")
+    return info
 
 
 def by_name(name: str | Strategy, **params: Any) -> Strategy:
@@ -174,13 +207,7 @@ def by_name(name: str | Strategy, **params: Any) -> Strategy:
     instances are returned as they are."""
     if not isinstance(name, str):
         return name
-    key = name.strip().lower()
-    key = ALIASES.get(key, key)
-    if key not in STRATEGIES:
-        raise ValueError(
-            f"unknown strategy {name!r}; choose from NoMerging, MergeAll, Oracle, ERM, Split"
-        )
-    return STRATEGIES[key](**params)
+    return lookup(name).make(**params)
 
 
 def _fit(rt: Runtime, s: Any, encoded: bool) -> Any:
@@ -211,7 +238,12 @@ def fit_group_models(sets: LearningSets, grouping: Grouping, learner: Any) -> di
 
 
 __all__ = [
+    "ALL_STRATEGIES",
     "ERM",
+    "NEEDS_GROUND_TRUTH",
+    "PAIR_SEARCH",
+    "PAPER_STRATEGIES",
+    "REGISTRY",
     "STRATEGIES",
     "Grouping",
     "MergeAll",
@@ -219,7 +251,9 @@ __all__ = [
     "Oracle",
     "Split",
     "Strategy",
+    "StrategyInfo",
     "by_name",
     "default_group_id",
     "fit_group_models",
+    "lookup",
 ]

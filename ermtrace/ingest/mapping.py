@@ -13,8 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ermtrace.errors import InputError
-from ermtrace.files import read_toml
-from ermtrace.parsing import loads_json, loads_toml, read_text
+from ermtrace.parsing import loads_json, loads_toml, read_text, read_toml
 
 ROBOT = "robot"
 DEFAULT_ROBOT_TOPIC = "/robot/pose"

@@ -5,7 +5,6 @@ search reports its progress."""
 
 from __future__ import annotations
 
-import inspect
 from pathlib import Path
 
 import pytest
@@ -90,13 +89,11 @@ def test_pair_search_over_too_many_objects_is_refused() -> None:
 
 
 def test_pipeline_default_is_the_documented_limit() -> None:
-    for fn in (pipeline.analyze, pipeline.compare):
-        default = inspect.signature(fn).parameters.get("max_objects")
-        if default is not None:
-            assert default.default == analysis.MAX_OBJECTS
-    assert inspect.signature(pipeline._analyze_log).parameters["max_objects"].default == (
-        analysis.MAX_OBJECTS
-    )
+    from ermtrace.config import MAX_OBJECTS, AnalysisConfig
+
+    assert AnalysisConfig().max_objects == MAX_OBJECTS == 200
+    with pytest.raises(InputError, match="max_objects"):
+        AnalysisConfig(max_objects=1)
 
 
 def test_cli_refuses_and_names_the_log(tmp_path: Path) -> None:

@@ -72,11 +72,13 @@ def test_bad_slices_are_one_line_errors_and_write_nothing(tmp_path, capsys, text
 
 
 def test_sweep_slices_enter_the_cache_key_only_when_set():
+    from ermtrace.config import AnalysisConfig
     from ermtrace.repetitions import SweepSpec, task_key, tasks
 
-    plain = SweepSpec(learner="nbc", scenario="1B", repetitions=1, actions=20)
-    chosen = SweepSpec(learner="nbc", scenario="1B", repetitions=1, actions=20, slices=(10, 20))
-    assert "slices" not in plain.parameters()
+    nbc = AnalysisConfig(learner="nbc")
+    plain = SweepSpec(nbc, scenario="1B", repetitions=1, actions=20)
+    chosen = SweepSpec(nbc.with_options(slices=(10, 20)), scenario="1B", repetitions=1, actions=20)
+    assert "slices" not in plain.config.task_parameters()
     assert task_key(tasks(plain)[0]) != task_key(tasks(chosen)[0])
     with pytest.raises(InputError, match="beyond"):
         pipeline.sweep("1B", repetitions=1, actions=20, learner="nbc", slices=[30], cache=False)

@@ -7,11 +7,13 @@ from pathlib import Path
 import pytest
 
 from ermtrace import analysis, evaluation
+from ermtrace.config import AnalysisConfig
 from ermtrace.engine.loop import replay
 from ermtrace.errors import InputError
 from ermtrace.ingest import IngestResult, load
 from ermtrace.learners import make
 from ermtrace.learningsets import LearningSets
+from ermtrace.prepare import learning_sets
 from ermtrace.report import build, schema
 from ermtrace.report.curves import runs_table
 
@@ -25,7 +27,7 @@ def ingested() -> IngestResult:
 
 @pytest.fixture(scope="module")
 def sets(ingested: IngestResult) -> LearningSets:
-    return analysis.learning_sets(ingested.observations, ingested.behaviours, False, None)
+    return learning_sets(ingested.observations, ingested.behaviours, False, None)
 
 
 def test_merge_record_entry_matches_the_engine(sets: LearningSets) -> None:
@@ -50,7 +52,7 @@ def test_merge_record_entry_matches_the_engine(sets: LearningSets) -> None:
 
 def test_analysis_slices_follow_the_schema(ingested: IngestResult, sets: LearningSets) -> None:
     ev = evaluation.shipped(ingested.test_set, str(SAMPLE))
-    result = analysis.analyse(sets, "nbc", {}, None, u=15, n=5, evaluation=ev)
+    result = analysis.run_analysis(sets, AnalysisConfig(learner="nbc", u=15, n=5), ev)
     assert result.strategies == ["NoMerging", "MergeAll", "Oracle", "ERM"]
     assert result.scored == "static" and result.scored_objects == ["box1", "box2", "box3", "box4"]
     report = build.build_report(
@@ -122,16 +124,10 @@ def test_progress_replays_slice_by_slice_with_the_same_result(
 ) -> None:
     ev = evaluation.shipped(ingested.test_set, str(SAMPLE))
     calls: list[tuple[int, int]] = []
-    stepwise = analysis.analyse(
-        sets,
-        "nbc",
-        {},
-        ["NoMerging", "ERM"],
-        u=10,
-        n=5,
-        evaluation=ev,
-        progress=lambda k, total: calls.append((k, total)),
+    config = AnalysisConfig(learner="nbc", u=10, n=5, strategies=("NoMerging", "ERM"))
+    stepwise = analysis.run_analysis(
+        sets, config, ev, progress=lambda k, total: calls.append((k, total))
     )
-    at_once = analysis.analyse(sets, "nbc", {}, ["NoMerging", "ERM"], u=10, n=5, evaluation=ev)
+    at_once = analysis.run_analysis(sets, config, ev)
     assert calls == [(1, 3), (2, 3), (3, 3)]
     assert stepwise.slices == at_once.slices and stepwise.runs == at_once.runs

@@ -3,16 +3,23 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
 from ermtrace import repetitions
+from ermtrace.config import AnalysisConfig
 from ermtrace.report import schema
 
 SPEC = repetitions.SweepSpec(
-    learner="nbc", u=5, n=5, scenario="2B", actions=15, repetitions=3, seed=11
+    AnalysisConfig(learner="nbc", u=5, n=5, seed=11), scenario="2B", actions=15, repetitions=3
 )
+
+
+def _with(spec: repetitions.SweepSpec, **options: object) -> repetitions.SweepSpec:
+    """``spec`` with some analysis options changed."""
+    return replace(spec, config=spec.config.with_options(**options))
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +34,7 @@ def test_reference_shape(uninterrupted: repetitions.SweepOutcome) -> None:
     assert {r["repetition"] for r in rows} == {0, 1, 2}
     assert {r["strategy"] for r in rows} == {"NoMerging", "MergeAll", "Oracle", "ERM"}
     assert {r["actions"] for r in rows} == {5, 10, 15}
-    seeds = [t["source"]["seed"] for t in uninterrupted.tasks]
+    seeds = [t.source.seed for t in uninterrupted.tasks]
     assert seeds == [11, 12, 13]
     # Different seeds are different runs.
     by_rep = [[r["ca"] for r in rows if r["repetition"] == k] for k in range(3)]
@@ -78,25 +85,23 @@ def test_interrupted_sweep_resumes(tmp_path: Path, uninterrupted: repetitions.Sw
 
 def test_cache_is_content_addressed(tmp_path: Path) -> None:
     base = repetitions.tasks(SPEC)
-    other_u = repetitions.tasks(repetitions.SweepSpec(**{**SPEC.__dict__, "u": 3}))
-    other_learner = repetitions.tasks(repetitions.SweepSpec(**{**SPEC.__dict__, "learner": "c45"}))
+    other_u = repetitions.tasks(_with(SPEC, u=3))
+    other_learner = repetitions.tasks(_with(SPEC, learner="c45"))
     keys = {repetitions.task_key(t) for t in base}
     assert len(keys) == 3
     assert keys.isdisjoint(repetitions.task_key(t) for t in other_u)
     assert keys.isdisjoint(repetitions.task_key(t) for t in other_learner)
     # K-fold GLOO is another computation (and another K another one again); the
     # default (exact GLOO) keeps the key it had before the option existed.
-    kfold3 = repetitions.tasks(repetitions.SweepSpec(**{**SPEC.__dict__, "gloo_folds": 3}))
-    kfold10 = repetitions.tasks(repetitions.SweepSpec(**{**SPEC.__dict__, "gloo_folds": 10}))
+    kfold3 = repetitions.tasks(_with(SPEC, gloo_folds=3))
+    kfold10 = repetitions.tasks(_with(SPEC, gloo_folds=10))
     assert keys.isdisjoint(repetitions.task_key(t) for t in kfold3)
     assert {repetitions.task_key(t) for t in kfold3}.isdisjoint(
         repetitions.task_key(t) for t in kfold10
     )
-    assert "gloo_folds" not in base[0] and kfold3[0]["gloo_folds"] == 3
+    assert "gloo_folds" not in base[0].to_dict() and kfold3[0].to_dict()["gloo_folds"] == 3
     # The repetition index is not part of the key: the same seed is the same work.
-    shifted = repetitions.tasks(
-        repetitions.SweepSpec(**{**SPEC.__dict__, "seed": 12, "repetitions": 2})
-    )
+    shifted = repetitions.tasks(replace(_with(SPEC, seed=12), repetitions=2))
     assert repetitions.task_key(shifted[0]) == repetitions.task_key(base[1])
     # A damaged cache entry is ignored (recomputed), never trusted.
     cache = repetitions.Cache(tmp_path)
@@ -126,7 +131,7 @@ def test_sweep_over_a_folder_of_logs(tmp_path: Path) -> None:
     # Sidecars are not logs: only the two runs count.
     assert [Path(p).name for p in logs] == ["4b4r-cdr.mcap", "4b4r-parquet.parquet"]
     spec = repetitions.SweepSpec(
-        learner="nbc", u=15, logs=tuple(logs), strategies=("NoMerging", "ERM")
+        AnalysisConfig(learner="nbc", u=15, strategies=("NoMerging", "ERM")), logs=tuple(logs)
     )
     outcome = repetitions.run_sweep(spec, cache_dir=tmp_path / "c", progress=False)
     assert outcome.computed == 2
@@ -268,7 +273,7 @@ def test_killed_sweep_process_resumes(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     resumed = json.loads((out / "report.json").read_text())
     spec = repetitions.SweepSpec(
-        learner="nbc", u=5, scenario="4B4R", actions=20, repetitions=4, seed=40
+        AnalysisConfig(learner="nbc", u=5, seed=40), scenario="4B4R", actions=20, repetitions=4
     )
     reference = repetitions.run_sweep(spec, cache_dir=None, progress=False)
     from ermtrace.report.curves import curves_records, mean_curves, runs_table
@@ -283,18 +288,14 @@ def test_killed_sweep_process_resumes(tmp_path: Path) -> None:
 def test_sweep_of_a_scenario_file_carries_its_content(tmp_path: Path) -> None:
     text = '[[objects]]\nkind = "box"\ncount = 2\n\n[[objects]]\nkind = "ball"\ncount = 1\n'
     spec = repetitions.SweepSpec(
-        learner="nbc",
-        u=5,
+        AnalysisConfig(learner="nbc", u=5, strategies=("NoMerging", "Oracle")),
         scenario="two-boxes-ball",
         scenario_toml=text,
         actions=10,
         repetitions=1,
-        strategies=("NoMerging", "Oracle"),
     )
     (task,) = repetitions.tasks(spec)
-    changed = repetitions.tasks(
-        repetitions.SweepSpec(**{**spec.__dict__, "scenario_toml": text.replace("2", "3")})
-    )
+    changed = repetitions.tasks(replace(spec, scenario_toml=text.replace("2", "3")))
     assert repetitions.task_key(task) != repetitions.task_key(changed[0])
     result = repetitions.run_repetition(task)  # no file needed where it runs
     assert sorted(m for g in result["final_groups"]["NoMerging"] for m in g) == [

@@ -52,7 +52,7 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
     estimator : classifier with ``fit``/``predict_proba``, default
         ``DecisionTreeClassifier(random_state=0)``.
     min_examples : int, default 5
-        ERM's n: both groups of a pair need at least this many rows.
+        ERM's n (at least 1): both groups of a pair need at least this many rows.
     gloo_folds : int or None, default None
         K of the generalized K-fold approximation; None for exact GLOO (ERM only:
         Split's errors are leave-one-object-out).
@@ -99,9 +99,7 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
         return np.asarray([str(v) for v in g], dtype=object)
 
     def fit(self, X: Any, y: Any, groups: Any = None) -> ERMClassifier:
-        from ermtrace.engine.erm import merge
-        from ermtrace.engine.gloo import KFoldCV, Runtime
-        from ermtrace.engine.strategies import by_name
+        from ermtrace.engine.gloo import Runtime
         from ermtrace.learners import as_engine_learner
         from ermtrace.learningsets import LearningSets, normalize_attributes
 
@@ -134,32 +132,23 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
                 if k in raw and not _same(raw[k], v):
                     raise ValueError(f"group values {raw[k]!r} and {v!r} have the same text {k!r}")
                 raw.setdefault(k, v)
-        strategy = _strategy_key(self.strategy)
+        strategy = self._strategy()
         sets = LearningSets.from_arrays(frame, y_enc, keys, classes=list(range(len(self.classes_))))
         base = self.estimator if self.estimator is not None else _default_estimator()
         learner = as_engine_learner(clone(base))
-        if strategy == "erm":
-            cv = KFoldCV(self.gloo_folds, self.random_state) if self.gloo_folds else None
-            result = merge(sets, learner, n=self.min_examples, cv=cv)
-            record, groups, group_ids, models = (
-                result.record,
-                result.record.groups,
-                result.record.group_ids,
-                dict(result.models),
-            )
-        else:
-            grouping = by_name(strategy).group(sets, learner, self.min_examples)
-            record, groups, group_ids = grouping.record, grouping.groups, grouping.group_ids
+        grouping = strategy.group(sets, learner, self.min_examples)
+        record, groups, group_ids = grouping.record, grouping.groups, grouping.group_ids
+        models = dict(grouping.models or {})
+        if not models:
             rt = Runtime(learner, sets.classes)
-            models = {}
             for gid, members in zip(group_ids, groups, strict=True):
                 # members' rows in group order, labels kept as integers (the codes)
                 rows = np.concatenate([np.flatnonzero(keys == k) for k in members])
                 part = frame.iloc[rows].reset_index(drop=True)
                 models[gid] = rt.wrap(rt.fit(rt.prepare(part), y_enc[rows]), part)
         self.record_ = record
-        self.merge_record_ = record if strategy == "erm" else None
-        self.split_record_ = record if strategy == "split" else None
+        self.merge_record_ = record if strategy.name == "ERM" else None
+        self.split_record_ = record if strategy.name == "Split" else None
         self.group_ids_ = list(group_ids)
         self.groups_ = [[raw[k] for k in g] for g in groups]
         self.models_ = models
@@ -170,6 +159,34 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
             rt = Runtime(learner, sets.classes)
             self.fallback_model_ = rt.wrap(rt.fit(rt.prepare(frame), y_enc), frame)
         return self
+
+    def _strategy(self) -> Any:
+        """The strategy, by its name in the engine's registry, with the ERM options
+        checked as the analysis's (``ermtrace/config.py``: n, gloo_folds, seed)."""
+        from ermtrace.config import AnalysisConfig
+        from ermtrace.engine.strategies import REGISTRY, lookup
+        from ermtrace.errors import InputError
+
+        try:
+            AnalysisConfig.check(
+                n=self.min_examples, gloo_folds=self.gloo_folds, seed=self.random_state
+            )
+        except InputError as exc:
+            raise ValueError(exc.message) from None
+        usable = [s for s in REGISTRY if not s.needs_ground_truth]  # no behaviours here
+        try:
+            info = lookup(self.strategy)
+        except ValueError:
+            info = None
+        if info is None or info not in usable:
+            names = [f"'{s.name.lower()}'" for s in usable]
+            raise ValueError(
+                f"strategy must be {', '.join(names[:-1])} or {names[-1]}, got {self.strategy!r}"
+            )
+        if info.name == "ERM":
+            # the meta-estimator keeps the record's error vectors (merge_record_)
+            return info.make(self.gloo_folds, self.random_state, vectors=True)
+        return info.make()
 
     def _predict_frame(self, X: Any) -> pd.DataFrame:
         from ermtrace.learningsets import coerce_like
@@ -207,27 +224,6 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
         tags = super().__sklearn_tags__()
         tags.input_tags.allow_nan = False
         return tags
-
-
-_STRATEGY_KEYS = {
-    "erm": "erm",
-    "split": "split",
-    "mergeall": "mergeall",
-    "merge-all": "mergeall",
-    "all": "mergeall",
-    "nomerging": "nomerging",
-    "no-merging": "nomerging",
-    "none": "nomerging",
-}
-
-
-def _strategy_key(strategy: Any) -> str:
-    key = _STRATEGY_KEYS.get(str(strategy).strip().lower()) if isinstance(strategy, str) else None
-    if key is None:
-        raise ValueError(
-            f"strategy must be 'erm', 'split', 'mergeall' or 'nomerging', got {strategy!r}"
-        )
-    return key
 
 
 def _same(a: Any, b: Any) -> bool:

@@ -1,0 +1,104 @@
+"""A log made ready for an analysis: ingest -> learning sets -> evaluation source.
+
+One chain for ``analyze``/``compare`` (``ermtrace/pipeline.py``) and for each
+repetition of a sweep (``ermtrace/repetitions.py``), so both read, clean and score a
+log the same way. :func:`prepare` reads a log file; :func:`prepared_run` takes a
+simgen run, which has no file (its observations and dense test grid are in memory).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import pandas as pd
+
+from ermtrace import evaluation
+from ermtrace.config import AnalysisConfig
+from ermtrace.errors import InputError
+from ermtrace.evaluation import Evaluation
+from ermtrace.learningsets import LearningSets
+
+if TYPE_CHECKING:
+    from ermtrace.ingest import IngestResult
+    from ermtrace.ingest.mapping import Mapping as LogMapping
+
+
+@dataclass(eq=False)
+class Prepared:
+    """What an analysis of one log starts from."""
+
+    sets: LearningSets
+    evaluation: Evaluation
+    ingested: IngestResult | None = None
+    """The ingest result (None for a simgen run)."""
+
+
+def prepare(
+    log: str | Path,
+    config: AnalysisConfig,
+    *,
+    mapping: LogMapping | None = None,
+    test: str | Path | pd.DataFrame | None = None,
+    on_warning: Callable[[str], None] | None = None,
+) -> Prepared:
+    """Read ``log`` (with ``mapping``), apply ``config.strict``, build its learning sets
+    and its evaluation source: ``test`` (a file or a DataFrame), else the test set
+    the log ships, else prequential scoring. ``on_warning`` gets each warning."""
+    from ermtrace.ingest import load
+
+    ingested = load(Path(log), mapping)
+    ingested.check_strict(config.strict)
+    if on_warning is not None:
+        for warning in ingested.warnings:
+            on_warning(warning)
+    sets = learning_sets(
+        ingested.observations, ingested.behaviours, config.exclude_interrupted, str(log)
+    )
+    ev = evaluation_source(test, mapping, config, ingested.test_set, str(log))
+    return Prepared(sets, ev, ingested)
+
+
+def prepared_run(run: Any, config: AnalysisConfig, label: str) -> Prepared:
+    """A simgen run (``simgen.run.SimRun``) as :func:`prepare` makes a log: its
+    observations, behaviours and dense test grid (``label`` names it in the report)."""
+    behaviours = dict(run.metadata.get("behaviours") or {}) or None
+    sets = learning_sets(run.observations, behaviours, config.exclude_interrupted, None)
+    return Prepared(sets, evaluation.shipped(run.testgrid, label))
+
+
+def learning_sets(
+    observations: Any,
+    behaviours: Mapping[str, str] | None,
+    exclude_interrupted: bool,
+    path: str | None,
+) -> LearningSets:
+    """Learning sets from an observations table, with the log's behaviour labels."""
+    try:
+        return LearningSets.from_observations(
+            observations, exclude_interrupted, behaviours=behaviours
+        )
+    except ValueError as exc:
+        raise InputError(path, str(exc)) from None
+
+
+def evaluation_source(
+    test: str | Path | pd.DataFrame | None,
+    mapping: LogMapping | None,
+    config: AnalysisConfig,
+    shipped: pd.DataFrame | None,
+    label: str,
+) -> Evaluation:
+    """The evaluation source: ``test``, else the log's own test set, else prequential."""
+    if isinstance(test, pd.DataFrame):
+        table = evaluation.check_test_table(None, test)
+        return evaluation.Evaluation(
+            "file", f"a test table given in Python ({len(table)} examples)", table
+        )
+    if test is not None:
+        return evaluation.load_test_file(Path(test), mapping, config.exclude_interrupted)
+    if shipped is not None:
+        return evaluation.shipped(shipped, label)
+    return evaluation.prequential(config.u)
