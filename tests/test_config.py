@@ -66,10 +66,9 @@ def test_an_option_added_to_the_config_alone_reaches_cli_task_and_report(tmp_pat
     assert done.exit_code == 0, done.output
     assert json.loads((out / "report.json").read_text("utf-8"))["parameters"]["dummy"] == 7
     out = tmp_path / "many"
+    sweep = ["sweep", "--scenario", "1B", "-r", "1", "--actions", "10", "-l", "nbc"]
     done = runner.invoke(
-        app,
-        ["sweep", "--scenario", "1B", "-r", "1", "--actions", "10", "-l", "nbc", "-s", "MergeAll"]
-        + ["--dummy", "5", "--no-cache", "-q", "-o", str(out)],
+        app, [*sweep, "-s", "MergeAll", "--dummy", "5", "--no-cache", "-q", "-o", str(out)]
     )
     assert done.exit_code == 0, done.output
     assert json.loads((out / "report.json").read_text("utf-8"))["parameters"]["dummy"] == 5
