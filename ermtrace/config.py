@@ -19,6 +19,7 @@ so caches filled before it existed stay valid.
 from __future__ import annotations
 
 import dataclasses
+import operator
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -243,7 +244,13 @@ class AnalysisConfig:
                 )
             set_(self, "strategies", tuple(self.strategies) or None)
         if self.slices is not None:
-            set_(self, "slices", tuple(sorted({int(a) for a in self.slices})) or None)
+            try:
+                points = {operator.index(a) for a in self.slices}
+            except TypeError:
+                raise InputError(
+                    None, f"slices must be action counts (integers), got {self.slices!r}"
+                ) from None
+            set_(self, "slices", tuple(sorted(points)) or None)
         self.check(**{f.name: getattr(self, f.name) for f in dataclasses.fields(self)})
         if not isinstance(self.learner, str):
             raise InputError(None, f"learner must be a name such as c45, got {self.learner!r}")
@@ -278,21 +285,14 @@ class AnalysisConfig:
                     raise InputError(
                         None, f"{label} must be an integer >= {spec.low}, got {value!r}"
                     )
-            elif f.type == "bool" and not isinstance(value, bool):
-                raise InputError(None, f"{label} must be True or False, got {value!r}")
 
     # ------------------------------------------------------------------ building
-
-    @classmethod
-    def options(cls) -> list[dataclasses.Field[Any]]:
-        """The fields, in order (each with its :class:`Option` as ``metadata["option"]``)."""
-        return list(dataclasses.fields(cls))
 
     def with_options(self, **changes: Any) -> AnalysisConfig:
         """This config with some options changed (validated again); an unknown name is
         a TypeError, as for any Python keyword."""
-        names = {f.name for f in dataclasses.fields(self)}
-        unknown = sorted(set(changes) - names)
+        names = [f.name for f in dataclasses.fields(self)]
+        unknown = sorted(set(changes) - set(names))
         if unknown:
             raise TypeError(f"unknown analysis option {unknown[0]!r}; options: {', '.join(names)}")
         return dataclasses.replace(self, **changes) if changes else self
