@@ -105,21 +105,18 @@ def merge_table(
     generalized K-fold CV seeded with ``seed`` (None: exact leave-one-out). Bad input
     (the file, the options, a learner failing on these sets) raises InputError."""
     from ermtrace import __version__
+    from ermtrace.config import AnalysisConfig
     from ermtrace.engine.erm import merge
     from ermtrace.engine.gloo import KFoldCV
     from ermtrace.files import read_table
-    from ermtrace.learners import LearnerError, make
     from ermtrace.learningsets import LearningSets
 
     params = dict(learner_params or {})
-    try:
-        estimator = make(learner, **params)
-    except LearnerError as exc:
-        raise InputError(None, str(exc)) from None
-    if n < 0:
-        raise InputError(None, f"--n must be >= 0, got {n}")
-    if gloo_folds is not None and gloo_folds < 2:
-        raise InputError(None, f"--gloo-folds must be >= 2, got {gloo_folds}")
+    # the analysis's rules for these options (n >= 1, gloo_folds >= 2, seed >= 0)
+    config = AnalysisConfig(
+        learner=learner, learner_params=params, n=n, gloo_folds=gloo_folds, seed=seed
+    )
+    estimator = config.make_learner(engine=False)
     table = read_table(path, text_columns=(object_column,))
     try:
         sets = LearningSets.from_table(

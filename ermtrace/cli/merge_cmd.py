@@ -7,8 +7,6 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from ermtrace.errors import InputError
-
 if TYPE_CHECKING:
     from ermtrace.merge_table import TableMerge
 
@@ -101,16 +99,18 @@ def register(app: typer.Typer) -> None:
                 help="Approximate GLOO by generalized K-fold CV with K folds (default: exact leave-one-out).",
             ),
         ] = None,
-        seed: Annotated[int, typer.Option("--seed", help="Seed of the K-fold assignment.")] = 0,
+        seed: Annotated[
+            int,
+            typer.Option(
+                "--seed", help="Seed of the K-fold assignment and of learners with a random_state."
+            ),
+        ] = 0,
     ) -> None:
         """Merge objects that behave alike (ERM); print the groups and the merge order."""
-        from ermtrace.learners import LearnerError, parse_params
+        from ermtrace.config import parse_learner_params
         from ermtrace.merge_table import merge_table
 
-        try:
-            params = parse_params(learner_param or [])
-        except LearnerError as exc:
-            raise InputError(None, str(exc)) from None
+        params = parse_learner_params(learner_param)
         result = merge_table(
             sets,
             learner,
