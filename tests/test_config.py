@@ -108,12 +108,12 @@ def test_bad_options_are_one_line_input_errors(options: dict, message: str) -> N
 
 def test_merge_and_the_classifier_follow_the_config_rule_for_n(tmp_path: Path) -> None:
     from ermtrace import ERMClassifier
-    from ermtrace.cli.merge_cmd import run_merge
+    from ermtrace.merge_table import merge_table
 
     sets = tmp_path / "sets.csv"
     sets.write_text("object,x,label\na,1,+\na,2,-\nb,1,+\nb,2,-\n")
     with pytest.raises(InputError, match=r"n must be an integer >= 1, got 0"):
-        run_merge(sets, "nbc", n=0)
+        merge_table(sets, "nbc", n=0)
     X = np.arange(8.0).reshape(-1, 1)
     with pytest.raises(ValueError, match=r"n must be an integer >= 1, got 0"):
         ERMClassifier(min_examples=0).fit(X, [0, 1] * 4, groups=[0] * 4 + [1] * 4)

@@ -179,8 +179,8 @@ class StrategyInfo:
 
 
 REGISTRY: tuple[StrategyInfo, ...] = (
-    StrategyInfo("NoMerging", NoMerging, ("none", "no-merging")),
-    StrategyInfo("MergeAll", MergeAll, ("all", "merge-all")),
+    StrategyInfo("NoMerging", NoMerging, ("no-merging",)),
+    StrategyInfo("MergeAll", MergeAll, ("merge-all",)),
     StrategyInfo("Oracle", Oracle, needs_ground_truth=True),
     StrategyInfo("ERM", ERM, pair_search=True),
     StrategyInfo("Split", Split, paper=False, pair_search=True),
