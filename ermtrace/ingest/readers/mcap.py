@@ -37,7 +37,7 @@ from mcap.decoder import DecoderFactory
 from mcap.exceptions import McapError, UnsupportedCompressionError
 from mcap.reader import McapReader, make_reader
 from mcap.records import Attachment, Channel, Chunk, ChunkIndex, Message, Metadata, Schema
-from mcap.stream_reader import CRCValidationError, breakup_chunk
+from mcap.stream_reader import CRCValidationError
 from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
@@ -75,6 +75,7 @@ _STREAM_PARSERS: dict[int, Callable[[ReadDataStream, int], Any]] = {
     _OPCODE_METADATA: lambda stream, _: Metadata.read(stream),
     _OPCODE_ATTACHMENT: lambda stream, _: Attachment.read(stream),
 }
+_CHUNK_OPCODES = (0x03, 0x04, _OPCODE_MESSAGE)  # schema, channel, message
 _CHUNK_HEAD = struct.Struct("<BQQQQII")  # opcode, length, start, end, uncompressed, crc, len
 MAX_CHUNK_BYTES = 1 << 30
 """Largest uncompressed chunk read (1 GiB; recorders write chunks of a few MiB)."""
@@ -124,6 +125,10 @@ class McapSource:
         self._cut_at: int | None = None
         self._walked_metadata: list[Metadata] = []
         self._walked_attachments: list[Attachment] = []
+        # the summary, when it lists every channel and schema (else None: file order)
+        self._summary: Any = None
+        # chunk indexes cover every chunk: the seeking, indexed read is possible
+        self._seekable = False
         self.warnings: list[str] = []
 
     def close(self) -> None:
@@ -157,12 +162,20 @@ class McapSource:
             summary = None
             self._truncated = True
             self._end_error = exc
-        if summary is None or summary.statistics is None:
+        if summary is not None and not _lists_everything(summary):
+            summary = None  # a valid layout: read in file order, with no warning
+        self._summary = summary
+        if summary is None:
             self._topics = self._scan_topics()
             return self._topics
+        st = summary.statistics
+        assert st is not None  # _lists_everything checked it
+        self._seekable = (
+            bool(summary.chunk_indexes) and len(summary.chunk_indexes) == st.chunk_count
+        )
         self._check_header()
         self._check_chunk_headers(summary.chunk_indexes)
-        counts = summary.statistics.channel_message_counts
+        counts = st.channel_message_counts
         out = []
         for cid, ch in sorted(summary.channels.items()):
             schema = summary.schemas.get(ch.schema_id)
@@ -171,7 +184,6 @@ class McapSource:
                     ch.topic, schema.name if schema else "", counts.get(cid, 0), ch.message_encoding
                 )
             )
-        st = summary.statistics
         if st.message_count:
             self._span = (st.message_start_time, st.message_end_time)
         self._topics = out
@@ -254,12 +266,13 @@ class McapSource:
                     raise McapError(f"message on unknown channel {rec.channel_id}")
                 yield schemas.get(ch.schema_id), ch, rec
 
-    def _stream_records(self) -> Iterator[Schema | Channel | Message]:
+    def _stream_records(self, open_chunks: bool = True) -> Iterator[Schema | Channel | Message]:
         """The data section's schema, channel and message records (metadata and
         attachments are kept aside for :meth:`metadata` and :meth:`test_set`; chunks opened with
         :func:`chunk_records`' limits), each record parsed inside the length it claims,
         so a damaged field inside a record reads short instead of running on; the data
-        section's CRC is checked at its end. A record running past the end of the file
+        section's CRC is checked at its end (``open_chunks=False``: chunks are skipped
+        unopened, for the metadata and attachments alone). A record running past the end of the file
         ends the walk when the file has no readable footer (``_truncated``), and is an
         error otherwise."""
         f, size = self._file, self._size
@@ -295,7 +308,8 @@ class McapSource:
             if parse is not None:
                 stream = ReadDataStream(io.BytesIO(body))
                 if opcode == _OPCODE_CHUNK:
-                    yield from _chunk_contents(Chunk.read(stream))
+                    if open_chunks:
+                        yield from _chunk_contents(Chunk.read(stream))
                 elif opcode == _OPCODE_METADATA:
                     self._walked_metadata.append(Metadata.read(stream))
                 elif opcode == _OPCODE_ATTACHMENT:
@@ -354,11 +368,7 @@ class McapSource:
         out: dict[str, tuple[int, int]] = {}
         self.topics()
         try:
-            if self._truncated:
-                records: Iterator[tuple[Any, Channel, Message]] = self._records()
-            else:
-                records = self._reader.iter_messages(log_time_order=False)
-            for _, channel, message in records:
+            for _, channel, message in self._records():
                 old = out.get(channel.topic)
                 t = message.log_time
                 out[channel.topic] = (t, t) if old is None else (min(old[0], t), max(old[1], t))
@@ -419,12 +429,11 @@ class McapSource:
         self._check_encodings(wanted)
         if not wanted:
             return
-        summary = None if self._truncated else self._reader.get_summary()
         try:
-            if summary is None or not summary.chunk_indexes:
+            if not self._seekable:
                 yield from self._stream_batches(wanted)
                 return
-            yield from self._chunk_batches(summary, wanted)
+            yield from self._chunk_batches(self._summary, wanted)
         except InputError:
             raise
         except Exception as exc:
@@ -580,42 +589,42 @@ class McapSource:
             yield flush(cid)
 
     def messages(self, topics: Collection[str]) -> Iterator[tuple[str, str, int, Any]]:
-        wanted = set(topics)
-        self._check_encodings(wanted)
-        if not wanted:
-            return
-        if self._truncated:
-            yield from self._decode_stream(wanted)
-            return
-        try:
-            for schema, channel, message, decoded in self._reader.iter_decoded_messages(
-                topics=sorted(wanted), log_time_order=True
-            ):
-                yield channel.topic, schema.name if schema else "", message.log_time, decoded
-        except InputError:
-            raise
-        except Exception as exc:
-            raise self._fail(exc) from None
-
-    def _decode_stream(self, wanted: set[str]) -> Iterator[tuple[str, str, int, Any]]:
-        decoders: dict[int, Any] = {}
-        try:
-            for schema, channel, message in self._records():
-                if channel.topic not in wanted:
-                    continue
-                dec = decoders.get(channel.id)
-                if dec is None:
-                    dec = decoders[channel.id] = self._decoder(schema, channel)
-                yield (
-                    channel.topic,
-                    schema.name if schema else "",
-                    message.log_time,
-                    dec(message.data),
+        """The wanted messages as :meth:`batches` reads them (so both agree on every
+        layout), sorted stably by (log time, position in the file), which is the order of
+        the library's time-ordered merge of indexed chunks and of its linear reader; each
+        decoded by the library as it is yielded."""
+        found: list[tuple[int, int, str, str, Callable[[bytes], Any], bytes]] = []
+        for batch in self.batches(topics):
+            for i in range(len(batch)):
+                found.append(
+                    (
+                        int(batch.log_ns[i]),
+                        int(batch.order[i]),
+                        batch.topic,
+                        batch.msgtype,
+                        batch.decode,
+                        batch.raw(i),
+                    )
                 )
-        except InputError:
-            raise
-        except Exception as exc:
-            raise self._fail(exc) from None
+        found.sort(key=lambda m: (m[0], m[1]))
+        for log_time, _, topic, msgtype, decode, data in found:
+            yield topic, msgtype, log_time, decode(data)
+
+    def _side_records(self) -> tuple[list[Metadata], list[Attachment]]:
+        """Metadata and attachment records: through the summary's indexes when they cover
+        every record the statistics count, else those a front-to-back walk meets (before the
+        cut, in a file cut short). Indexes are optional, so a summary may list none."""
+        summary = self._summary
+        if summary is None:  # topics() walked the whole file (or up to its cut)
+            return self._walked_metadata, self._walked_attachments
+        st = summary.statistics
+        if st.metadata_count <= len(summary.metadata_indexes) and st.attachment_count <= len(
+            summary.attachment_indexes
+        ):
+            return list(self._reader.iter_metadata()), list(self._reader.iter_attachments())
+        for _ in self._stream_records(open_chunks=False):
+            pass
+        return self._walked_metadata, self._walked_attachments
 
     def metadata(self) -> dict[str, Any]:
         """Metadata records (of a file without a usable summary: those before the cut). simgen's ``simgen`` record holds the whole metadata as JSON
@@ -624,9 +633,7 @@ class McapSource:
         raw: dict[str, dict[str, str]] = {}
         self.topics()
         try:
-            # without the summary: the records the front-to-back walk met before the cut
-            found = self._walked_metadata if self._truncated else self._reader.iter_metadata()
-            for rec in found:
+            for rec in self._side_records()[0]:
                 raw[rec.name] = dict(rec.metadata)
         except Exception as exc:
             raise self._fail(exc) from None
@@ -645,11 +652,7 @@ class McapSource:
     def test_set(self) -> pd.DataFrame | None:
         self.topics()
         try:
-            attachments = (
-                self._walked_attachments
-                if self._truncated
-                else list(self._reader.iter_attachments())
-            )
+            attachments = self._side_records()[1]
         except Exception as exc:
             raise self._fail(exc) from None
         for att in attachments:
@@ -657,6 +660,23 @@ class McapSource:
             if "testgrid" in name or "test_set" in name or "testset" in name:
                 return read_table_bytes(self.path, att.name, bytes(att.data))
         return None
+
+
+def _lists_everything(summary: Any) -> bool:
+    """The summary section describes the file: it has statistics and repeats every channel
+    the statistics count and every schema those channels name. Repeating them is optional
+    in the MCAP specification; without them the seeking reader cannot map a message to
+    its channel (the library raises ``KeyError``), so the file is read in file order."""
+    st = summary.statistics
+    if st is None or len(summary.channels) < st.channel_count:
+        return False
+    if len(summary.schemas) < st.schema_count:
+        return False
+    if any(cid not in summary.channels for cid in st.channel_message_counts):
+        return False
+    return all(
+        ch.schema_id == 0 or ch.schema_id in summary.schemas for ch in summary.channels.values()
+    )
 
 
 def chunk_records(chunk: Chunk) -> bytes:
@@ -711,17 +731,24 @@ def chunk_records(chunk: Chunk) -> bytes:
 def _chunk_contents(chunk: Chunk) -> list[Any]:
     """The schema, channel and message records inside a chunk, decompressed with
     :func:`chunk_records`' limits (the library would allocate whatever size a damaged
-    chunk header claims)."""
+    chunk header claims), each parsed inside the length it claims: the specification lets
+    a record carry padding after its fields, which the library's chunk reader would read
+    as the next record."""
     data = chunk_records(chunk)
-    plain = Chunk(
-        compression="",
-        data=data,
-        message_start_time=chunk.message_start_time,
-        message_end_time=chunk.message_end_time,
-        uncompressed_crc=0,
-        uncompressed_size=len(data),
-    )
-    return breakup_chunk(plain, validate_crc=False)
+    out: list[Any] = []
+    pos, size = 0, len(data)
+    while pos < size:
+        if pos + _RECORD.size > size:
+            raise McapError(f"record at {pos} of a chunk is cut short")
+        opcode, length = _RECORD.unpack_from(data, pos)
+        end = pos + _RECORD.size + length
+        if end > size:
+            raise McapError(f"record at {pos} of a chunk runs past its end")
+        parse = _STREAM_PARSERS.get(opcode) if opcode in _CHUNK_OPCODES else None
+        if parse is not None:
+            out.append(parse(ReadDataStream(io.BytesIO(data[pos + _RECORD.size : end])), length))
+        pos = end
+    return out
 
 
 def _scan_messages(
