@@ -18,18 +18,20 @@ FORMATS = ("mcap", "ros1bag", "ros2bag", "csv", "parquet")
 def detect_format(path: str | Path) -> str:
     """Return one of :data:`FORMATS` for ``path``, or raise :class:`InputError`.
 
-    A directory holding ``metadata.yaml`` is a ROS 2 bag (either storage); a lone
-    ``.db3`` or ROS 2 ``.mcap`` file is read on its own terms (sqlite files need
-    their bag directory, so they are refused with a hint).
+    A directory holding ``metadata.yaml`` is a ROS 2 bag (either storage), and so is
+    one holding ``.db3`` files without it (a split recording whose metadata.yaml was
+    never written); a lone ``.db3`` (with or without its bag directory) or ROS 2
+    ``.mcap`` file is read on its own terms.
     """
     p = Path(path)
     if p.is_dir():
-        if (p / "metadata.yaml").is_file():
-            for entry in sorted(p.iterdir()):
+        entries = sorted(p.iterdir())
+        if (p / "metadata.yaml").is_file() or any(e.suffix == ".db3" for e in entries):
+            for entry in entries:
                 if not entry.is_dir():
                     require_regular_file(entry, "bag file")
             return "ros2bag"
-        raise InputError(p, "directory is not a ROS 2 bag (no metadata.yaml)")
+        raise InputError(p, "directory is not a ROS 2 bag (no metadata.yaml, no .db3 file)")
     require_regular_file(p, "log")
     try:
         with p.open("rb") as f:
@@ -45,9 +47,7 @@ def detect_format(path: str | Path) -> str:
     if head.startswith(PARQUET_MAGIC):
         return "parquet"
     if head.startswith(SQLITE_MAGIC):
-        if (p.parent / "metadata.yaml").is_file():
-            return "ros2bag"
-        raise InputError(p, "SQLite file without its ROS 2 bag directory (metadata.yaml)")
+        return "ros2bag"  # without metadata.yaml: a recording whose recorder was killed
     if head.startswith(b"#ROSBAG"):
         raise InputError(p, "unsupported ROS bag version (only V2.0 is read)")
     if _looks_like_text(head):
