@@ -24,8 +24,10 @@ import pandas as pd
 import pytest
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
+from mcap.reader import make_reader
 from mcap.writer import CompressionType, IndexType
 from mcap.writer import Writer as McapWriter
+from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from ermtrace.ingest import inspect, load
 from ermtrace.ingest.readers.mcap import McapSource
@@ -237,3 +239,39 @@ def test_padded_records(tmp_path: Path, padded_records: None, options: dict[str,
     check_layout(path, {"chunk_size": 2048, **options})
     data = path.read_bytes()
     assert b"\x00\xff\x00\xff\x00" in data  # the padding is there (in chunks, uncompressed)
+
+
+@pytest.mark.parametrize("repeat_channels", [True, False])
+def test_messages_in_the_library_merge_order(tmp_path: Path, repeat_channels: bool) -> None:
+    """Recording times jumping back and forth across many chunks (overlapping time ranges,
+    ties on two topics): the order of (log time, position in the file), which is the
+    library's time-ordered merge, whether the chunks are merged as they are read
+    (indexed) or the file is read in file order and sorted."""
+    path = tmp_path / "shuffled.mcap"
+    m = Msgs(ros1=False)
+    text, _ = m.store.generate_msgdef("std_msgs/msg/String", ros_version=2)
+    rng = np.random.default_rng(3)
+    written = []
+    with path.open("wb") as f:
+        w = McapWriter(f, chunk_size=300, repeat_channels=repeat_channels)
+        w.start()
+        sid = w.register_schema("std_msgs/msg/String", "ros2msg", text.encode())
+        chans = {t: w.register_channel(t, "cdr", sid) for t in ("/a", "/b")}
+        for k in range(400):
+            topic, t = ("/a", "/b")[k % 2], int(rng.integers(0, 60)) * NS // 10
+            w.add_message(chans[topic], t, m.ser(m.string(f"m{k}"), "std_msgs/msg/String"), t)
+            written.append((topic, t, f"m{k}"))
+        w.finish()
+    want = sorted(written, key=lambda r: r[1])  # stable: ties in the order written
+    with McapSource(path) as src:
+        assert src.topics() and src._seekable == repeat_channels
+        got = [(t, ns, msg.data) for t, _, ns, msg in src.messages(["/a", "/b"])]
+    assert got == want
+    if repeat_channels:  # the library's own merge agrees
+        with path.open("rb") as f:
+            reader = make_reader(f, decoder_factories=[Ros2DecoderFactory()])
+            library = [
+                (c.topic, msg.log_time, d.data)
+                for _, c, msg, d in reader.iter_decoded_messages(log_time_order=True)
+            ]
+        assert library == want

@@ -19,6 +19,7 @@ of what it claims.
 
 from __future__ import annotations
 
+import heapq
 import io
 import json
 import os
@@ -77,6 +78,7 @@ _STREAM_PARSERS: dict[int, Callable[[ReadDataStream, int], Any]] = {
 }
 _CHUNK_OPCODES = (0x03, 0x04, _OPCODE_MESSAGE)  # schema, channel, message
 _CHUNK_HEAD = struct.Struct("<BQQQQII")  # opcode, length, start, end, uncompressed, crc, len
+_NEVER = 1 << 64  # after every uint64 log time
 MAX_CHUNK_BYTES = 1 << 30
 """Largest uncompressed chunk read (1 GiB; recorders write chunks of a few MiB)."""
 
@@ -439,8 +441,14 @@ class McapSource:
         except Exception as exc:
             raise self._fail(exc) from None
 
-    def _chunk_batches(self, summary: Any, wanted: set[str]) -> Iterator[RawBatch]:
-        """Chunks in file order, each decompressed once and scanned for the wanted channels."""
+    def _chunk_batches(
+        self, summary: Any, wanted: set[str], horizon: list[int] | None = None
+    ) -> Iterator[RawBatch]:
+        """Chunks in file order, each decompressed once and scanned for the wanted channels.
+
+        ``horizon``, if given, is set before each chunk's batches to ``[chunk number, the
+        earliest start time of the chunks after it]``: no later batch holds an earlier
+        message, which lets :meth:`messages` merge as it goes."""
         channels = {cid: ch for cid, ch in summary.channels.items() if ch.topic in wanted}
         decoders = {
             cid: self._lazy_decoder(summary.schemas.get(ch.schema_id), ch)
@@ -452,8 +460,14 @@ class McapSource:
             if not ci.message_index_offsets
             or not channels.keys().isdisjoint(ci.message_index_offsets)
         ]
+        chunks.sort(key=lambda c: c.chunk_start_offset)
+        later = [_NEVER] * (len(chunks) + 1)  # earliest start of the chunks after each
+        for k in range(len(chunks) - 1, -1, -1):
+            later[k] = min(later[k + 1], chunks[k].message_start_time)
         base = 0  # file order: position in the concatenation of the chunks read
-        for ci in sorted(chunks, key=lambda c: c.chunk_start_offset):
+        for k, ci in enumerate(chunks):
+            if horizon is not None:
+                horizon[:] = [k, later[k + 1]]
             data = self._chunk_data(ci)
             view = np.frombuffer(data, dtype=np.uint8)
             found: dict[int, tuple[Any, Any, Any]] | None = self._indexed_messages(
@@ -590,25 +604,45 @@ class McapSource:
 
     def messages(self, topics: Collection[str]) -> Iterator[tuple[str, str, int, Any]]:
         """The wanted messages as :meth:`batches` reads them (so both agree on every
-        layout), sorted stably by (log time, position in the file), which is the order of
+        layout), in the order of (log time, position in the file), which is the order of
         the library's time-ordered merge of indexed chunks and of its linear reader; each
-        decoded by the library as it is yielded."""
-        found: list[tuple[int, int, str, str, Callable[[bytes], Any], bytes]] = []
-        for batch in self.batches(topics):
-            for i in range(len(batch)):
-                found.append(
-                    (
-                        int(batch.log_ns[i]),
-                        int(batch.order[i]),
-                        batch.topic,
-                        batch.msgtype,
-                        batch.decode,
-                        batch.raw(i),
+        decoded by the library as it is yielded. Indexed chunks are merged as they are
+        read (what is held is the messages no later chunk can precede); a file-order read
+        is sorted at its end, as the library's linear reader does."""
+        wanted = set(topics)
+        self._check_encodings(wanted)
+        if not wanted:
+            return
+        pending: list[tuple[int, int, str, str, Callable[[bytes], Any], bytes]] = []
+        horizon: list[int] = [-1, _NEVER]
+        chunk, bound = -1, -1
+        try:
+            batches = (
+                self._chunk_batches(self._summary, wanted, horizon)
+                if self._seekable
+                else self._stream_batches(wanted)
+            )
+            for batch in batches:
+                if horizon[0] != chunk:  # the previous chunk is complete
+                    yield from _pop_until(pending, bound)
+                    chunk, bound = horizon[0], horizon[1]
+                for i in range(len(batch)):
+                    heapq.heappush(
+                        pending,
+                        (
+                            int(batch.log_ns[i]),
+                            int(batch.order[i]),
+                            batch.topic,
+                            batch.msgtype,
+                            batch.decode,
+                            batch.raw(i),
+                        ),
                     )
-                )
-        found.sort(key=lambda m: (m[0], m[1]))
-        for log_time, _, topic, msgtype, decode, data in found:
-            yield topic, msgtype, log_time, decode(data)
+        except InputError:
+            raise
+        except Exception as exc:
+            raise self._fail(exc) from None
+        yield from _pop_until(pending, _NEVER)
 
     def _side_records(self) -> tuple[list[Metadata], list[Attachment]]:
         """Metadata and attachment records: through the summary's indexes when they cover
@@ -660,6 +694,16 @@ class McapSource:
             if "testgrid" in name or "test_set" in name or "testset" in name:
                 return read_table_bytes(self.path, att.name, bytes(att.data))
         return None
+
+
+def _pop_until(
+    pending: list[tuple[int, int, str, str, Callable[[bytes], Any], bytes]], bound: int
+) -> Iterator[tuple[str, str, int, Any]]:
+    """Decoded messages off the heap, in (log time, position) order, while their log time is
+    at most ``bound`` (later chunks start no earlier, and lie after them in the file)."""
+    while pending and pending[0][0] <= bound:
+        log_time, _, topic, msgtype, decode, data = heapq.heappop(pending)
+        yield topic, msgtype, log_time, decode(data)
 
 
 def _lists_everything(summary: Any) -> bool:
