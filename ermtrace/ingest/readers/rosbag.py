@@ -21,6 +21,7 @@ import sqlite3
 from collections.abc import Collection, Iterator
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 import numpy as np
 import pandas as pd
@@ -380,7 +381,7 @@ def _database_custom_data(files: list[Path]) -> dict[str, Any] | None:
 
     for db in reversed(files):  # the last file is closed last
         try:
-            con = sqlite3.connect(f"file:{db}?immutable=1", uri=True)
+            con = sqlite3.connect(f"file:{quote(str(db))}?immutable=1", uri=True)
             try:
                 row = con.execute(
                     "SELECT metadata FROM metadata ORDER BY id DESC LIMIT 1"
