@@ -131,6 +131,7 @@ class McapSource:
         self._summary: Any = None
         # chunk indexes cover every chunk: the seeking, indexed read is possible
         self._seekable = False
+        self._side: tuple[list[Metadata], list[Attachment]] | None = None
         self.warnings: list[str] = []
 
     def close(self) -> None:
@@ -651,14 +652,20 @@ class McapSource:
         summary = self._summary
         if summary is None:  # topics() walked the whole file (or up to its cut)
             return self._walked_metadata, self._walked_attachments
-        st = summary.statistics
-        if st.metadata_count <= len(summary.metadata_indexes) and st.attachment_count <= len(
-            summary.attachment_indexes
-        ):
-            return list(self._reader.iter_metadata()), list(self._reader.iter_attachments())
-        for _ in self._stream_records(open_chunks=False):
-            pass
-        return self._walked_metadata, self._walked_attachments
+        if self._side is None:
+            st = summary.statistics
+            if st.metadata_count <= len(summary.metadata_indexes) and (
+                st.attachment_count <= len(summary.attachment_indexes)
+            ):
+                self._side = (
+                    list(self._reader.iter_metadata()),
+                    list(self._reader.iter_attachments()),
+                )
+            else:
+                for _ in self._stream_records(open_chunks=False):
+                    pass
+                self._side = self._walked_metadata, self._walked_attachments
+        return self._side
 
     def metadata(self) -> dict[str, Any]:
         """Metadata records (of a file without a usable summary: those before the cut). simgen's ``simgen`` record holds the whole metadata as JSON
