@@ -50,6 +50,12 @@ class WarningKind(StrEnum):
     UNUSED_MAPPING = "unused_mapping"
     """Entries of the mapping that match nothing in the log: ``[actions]`` labels never
     seen, behaviour labels of objects the log does not have."""
+    MISSING_METADATA = "missing_metadata"
+    """The log's own description is missing and the data were read without it (a ROS 2
+    bag whose metadata.yaml was never written: the recorder was stopped)."""
+    UNREADABLE_TOPIC = "unreadable_topic"
+    """A topic whose message type cannot be parsed, skipped (an error only when the
+    mapping names it)."""
     UNLABELLED = "unlabelled"
     """Objects without a behaviour label (the ground truth is incomplete)."""
 

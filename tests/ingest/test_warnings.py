@@ -8,6 +8,7 @@ these tests fail if matching words comes back.
 
 from __future__ import annotations
 
+import shutil
 import warnings
 from pathlib import Path
 
@@ -173,7 +174,22 @@ def test_every_emitted_warning_has_its_kind(tmp_path: Path) -> None:
     (tmp_path / "cut.mcap").write_bytes(data[: len(data) * 3 // 4])
     cut = load(tmp_path / "cut.mcap").warnings
     assert cut[0].kind is WarningKind.TRUNCATED and cut[0].message.startswith("MCAP is cut short")
-    everything = got + table + cut
+    # a ROS 2 bag without its metadata.yaml, and one of its topics of a type that cannot
+    # be parsed (tests/ingest/test_crashed_bags.py builds such a topic)
+    from .test_crashed_bags import SAMPLE as ROS2_SAMPLE
+    from .test_crashed_bags import SERVICE_TOPIC, SERVICE_TYPE, SRV_TEXT, add_topic
+
+    bag = tmp_path / "bag"
+    shutil.copytree(ROS2_SAMPLE, bag)
+    add_topic(bag, SERVICE_TOPIC, SERVICE_TYPE, SRV_TEXT)
+    (bag / "metadata.yaml").unlink()
+    crashed = load(bag).warnings
+    assert [w.kind for w in crashed] == [
+        WarningKind.MISSING_METADATA,
+        WarningKind.UNREADABLE_TOPIC,
+    ]
+    assert crashed[1].source == SERVICE_TOPIC
+    everything = got + table + cut + crashed
     assert all(isinstance(w, IngestWarning) for w in everything)
     # every kind has an emitter (a new kind without one, or a kind no longer emitted, fails)
     assert {w.kind for w in everything} == set(WarningKind)

@@ -19,6 +19,7 @@ of what it claims.
 
 from __future__ import annotations
 
+import heapq
 import io
 import json
 import os
@@ -37,7 +38,7 @@ from mcap.decoder import DecoderFactory
 from mcap.exceptions import McapError, UnsupportedCompressionError
 from mcap.reader import McapReader, make_reader
 from mcap.records import Attachment, Channel, Chunk, ChunkIndex, Message, Metadata, Schema
-from mcap.stream_reader import CRCValidationError, breakup_chunk
+from mcap.stream_reader import CRCValidationError
 from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
@@ -76,7 +77,9 @@ _STREAM_PARSERS: dict[int, Callable[[ReadDataStream, int], Any]] = {
     _OPCODE_METADATA: lambda stream, _: Metadata.read(stream),
     _OPCODE_ATTACHMENT: lambda stream, _: Attachment.read(stream),
 }
+_CHUNK_OPCODES = (0x03, 0x04, _OPCODE_MESSAGE)  # schema, channel, message
 _CHUNK_HEAD = struct.Struct("<BQQQQII")  # opcode, length, start, end, uncompressed, crc, len
+_NEVER = 1 << 64  # after every uint64 log time
 MAX_CHUNK_BYTES = 1 << 30
 """Largest uncompressed chunk read (1 GiB; recorders write chunks of a few MiB)."""
 
@@ -125,6 +128,11 @@ class McapSource:
         self._cut_at: int | None = None
         self._walked_metadata: list[Metadata] = []
         self._walked_attachments: list[Attachment] = []
+        # the summary, when it lists every channel and schema (else None: file order)
+        self._summary: Any = None
+        # chunk indexes cover every chunk: the seeking, indexed read is possible
+        self._seekable = False
+        self._side: tuple[list[Metadata], list[Attachment]] | None = None
         self.warnings: list[IngestWarning] = []
 
     def close(self) -> None:
@@ -158,12 +166,20 @@ class McapSource:
             summary = None
             self._truncated = True
             self._end_error = exc
-        if summary is None or summary.statistics is None:
+        if summary is not None and not _lists_everything(summary):
+            summary = None  # a valid layout: read in file order, with no warning
+        self._summary = summary
+        if summary is None:
             self._topics = self._scan_topics()
             return self._topics
+        st = summary.statistics
+        assert st is not None  # _lists_everything checked it
+        self._seekable = (
+            bool(summary.chunk_indexes) and len(summary.chunk_indexes) == st.chunk_count
+        )
         self._check_header()
         self._check_chunk_headers(summary.chunk_indexes)
-        counts = summary.statistics.channel_message_counts
+        counts = st.channel_message_counts
         out = []
         for cid, ch in sorted(summary.channels.items()):
             schema = summary.schemas.get(ch.schema_id)
@@ -172,7 +188,6 @@ class McapSource:
                     ch.topic, schema.name if schema else "", counts.get(cid, 0), ch.message_encoding
                 )
             )
-        st = summary.statistics
         if st.message_count:
             self._span = (st.message_start_time, st.message_end_time)
         self._topics = out
@@ -255,12 +270,13 @@ class McapSource:
                     raise McapError(f"message on unknown channel {rec.channel_id}")
                 yield schemas.get(ch.schema_id), ch, rec
 
-    def _stream_records(self) -> Iterator[Schema | Channel | Message]:
+    def _stream_records(self, open_chunks: bool = True) -> Iterator[Schema | Channel | Message]:
         """The data section's schema, channel and message records (metadata and
         attachments are kept aside for :meth:`metadata` and :meth:`test_set`; chunks opened with
         :func:`chunk_records`' limits), each record parsed inside the length it claims,
         so a damaged field inside a record reads short instead of running on; the data
-        section's CRC is checked at its end. A record running past the end of the file
+        section's CRC is checked at its end (``open_chunks=False``: chunks are skipped
+        unopened, for the metadata and attachments alone). A record running past the end of the file
         ends the walk when the file has no readable footer (``_truncated``), and is an
         error otherwise."""
         f, size = self._file, self._size
@@ -296,7 +312,8 @@ class McapSource:
             if parse is not None:
                 stream = ReadDataStream(io.BytesIO(body))
                 if opcode == _OPCODE_CHUNK:
-                    yield from _chunk_contents(Chunk.read(stream))
+                    if open_chunks:
+                        yield from _chunk_contents(Chunk.read(stream))
                 elif opcode == _OPCODE_METADATA:
                     self._walked_metadata.append(Metadata.read(stream))
                 elif opcode == _OPCODE_ATTACHMENT:
@@ -359,11 +376,7 @@ class McapSource:
         out: dict[str, tuple[int, int]] = {}
         self.topics()
         try:
-            if self._truncated:
-                records: Iterator[tuple[Any, Channel, Message]] = self._records()
-            else:
-                records = self._reader.iter_messages(log_time_order=False)
-            for _, channel, message in records:
+            for _, channel, message in self._records():
                 old = out.get(channel.topic)
                 t = message.log_time
                 out[channel.topic] = (t, t) if old is None else (min(old[0], t), max(old[1], t))
@@ -424,19 +437,24 @@ class McapSource:
         self._check_encodings(wanted)
         if not wanted:
             return
-        summary = None if self._truncated else self._reader.get_summary()
         try:
-            if summary is None or not summary.chunk_indexes:
+            if not self._seekable:
                 yield from self._stream_batches(wanted)
                 return
-            yield from self._chunk_batches(summary, wanted)
+            yield from self._chunk_batches(self._summary, wanted)
         except InputError:
             raise
         except Exception as exc:
             raise self._fail(exc) from None
 
-    def _chunk_batches(self, summary: Any, wanted: set[str]) -> Iterator[RawBatch]:
-        """Chunks in file order, each decompressed once and scanned for the wanted channels."""
+    def _chunk_batches(
+        self, summary: Any, wanted: set[str], horizon: list[int] | None = None
+    ) -> Iterator[RawBatch]:
+        """Chunks in file order, each decompressed once and scanned for the wanted channels.
+
+        ``horizon``, if given, is set before each chunk's batches to ``[chunk number, the
+        earliest start time of the chunks after it]``: no later batch holds an earlier
+        message, which lets :meth:`messages` merge as it goes."""
         channels = {cid: ch for cid, ch in summary.channels.items() if ch.topic in wanted}
         decoders = {
             cid: self._lazy_decoder(summary.schemas.get(ch.schema_id), ch)
@@ -448,8 +466,14 @@ class McapSource:
             if not ci.message_index_offsets
             or not channels.keys().isdisjoint(ci.message_index_offsets)
         ]
+        chunks.sort(key=lambda c: c.chunk_start_offset)
+        later = [_NEVER] * (len(chunks) + 1)  # earliest start of the chunks after each
+        for k in range(len(chunks) - 1, -1, -1):
+            later[k] = min(later[k + 1], chunks[k].message_start_time)
         base = 0  # file order: position in the concatenation of the chunks read
-        for ci in sorted(chunks, key=lambda c: c.chunk_start_offset):
+        for k, ci in enumerate(chunks):
+            if horizon is not None:
+                horizon[:] = [k, later[k + 1]]
             data = self._chunk_data(ci)
             view = np.frombuffer(data, dtype=np.uint8)
             found: dict[int, tuple[Any, Any, Any]] | None = self._indexed_messages(
@@ -585,42 +609,68 @@ class McapSource:
             yield flush(cid)
 
     def messages(self, topics: Collection[str]) -> Iterator[tuple[str, str, int, Any]]:
+        """The wanted messages as :meth:`batches` reads them (so both agree on every
+        layout), in the order of (log time, position in the file), which is the order of
+        the library's time-ordered merge of indexed chunks and of its linear reader; each
+        decoded by the library as it is yielded. Indexed chunks are merged as they are
+        read (what is held is the messages no later chunk can precede); a file-order read
+        is sorted at its end, as the library's linear reader does."""
         wanted = set(topics)
         self._check_encodings(wanted)
         if not wanted:
             return
-        if self._truncated:
-            yield from self._decode_stream(wanted)
-            return
+        pending: list[tuple[int, int, str, str, Callable[[bytes], Any], bytes]] = []
+        horizon: list[int] = [-1, _NEVER]
+        chunk, bound = -1, -1
         try:
-            for schema, channel, message, decoded in self._reader.iter_decoded_messages(
-                topics=sorted(wanted), log_time_order=True
-            ):
-                yield channel.topic, schema.name if schema else "", message.log_time, decoded
+            batches = (
+                self._chunk_batches(self._summary, wanted, horizon)
+                if self._seekable
+                else self._stream_batches(wanted)
+            )
+            for batch in batches:
+                if horizon[0] != chunk:  # the previous chunk is complete
+                    yield from _pop_until(pending, bound)
+                    chunk, bound = horizon[0], horizon[1]
+                for i in range(len(batch)):
+                    heapq.heappush(
+                        pending,
+                        (
+                            int(batch.log_ns[i]),
+                            int(batch.order[i]),
+                            batch.topic,
+                            batch.msgtype,
+                            batch.decode,
+                            batch.raw(i),
+                        ),
+                    )
         except InputError:
             raise
         except Exception as exc:
             raise self._fail(exc) from None
+        yield from _pop_until(pending, _NEVER)
 
-    def _decode_stream(self, wanted: set[str]) -> Iterator[tuple[str, str, int, Any]]:
-        decoders: dict[int, Any] = {}
-        try:
-            for schema, channel, message in self._records():
-                if channel.topic not in wanted:
-                    continue
-                dec = decoders.get(channel.id)
-                if dec is None:
-                    dec = decoders[channel.id] = self._decoder(schema, channel)
-                yield (
-                    channel.topic,
-                    schema.name if schema else "",
-                    message.log_time,
-                    dec(message.data),
+    def _side_records(self) -> tuple[list[Metadata], list[Attachment]]:
+        """Metadata and attachment records: through the summary's indexes when they cover
+        every record the statistics count, else those a front-to-back walk meets (before the
+        cut, in a file cut short). Indexes are optional, so a summary may list none."""
+        summary = self._summary
+        if summary is None:  # topics() walked the whole file (or up to its cut)
+            return self._walked_metadata, self._walked_attachments
+        if self._side is None:
+            st = summary.statistics
+            if st.metadata_count <= len(summary.metadata_indexes) and (
+                st.attachment_count <= len(summary.attachment_indexes)
+            ):
+                self._side = (
+                    list(self._reader.iter_metadata()),
+                    list(self._reader.iter_attachments()),
                 )
-        except InputError:
-            raise
-        except Exception as exc:
-            raise self._fail(exc) from None
+            else:
+                for _ in self._stream_records(open_chunks=False):
+                    pass
+                self._side = self._walked_metadata, self._walked_attachments
+        return self._side
 
     def metadata(self) -> dict[str, Any]:
         """Metadata records (of a file without a usable summary: those before the cut). simgen's ``simgen`` record holds the whole metadata as JSON
@@ -629,9 +679,7 @@ class McapSource:
         raw: dict[str, dict[str, str]] = {}
         self.topics()
         try:
-            # without the summary: the records the front-to-back walk met before the cut
-            found = self._walked_metadata if self._truncated else self._reader.iter_metadata()
-            for rec in found:
+            for rec in self._side_records()[0]:
                 raw[rec.name] = dict(rec.metadata)
         except Exception as exc:
             raise self._fail(exc) from None
@@ -650,11 +698,7 @@ class McapSource:
     def test_set(self) -> pd.DataFrame | None:
         self.topics()
         try:
-            attachments = (
-                self._walked_attachments
-                if self._truncated
-                else list(self._reader.iter_attachments())
-            )
+            attachments = self._side_records()[1]
         except Exception as exc:
             raise self._fail(exc) from None
         for att in attachments:
@@ -662,6 +706,33 @@ class McapSource:
             if "testgrid" in name or "test_set" in name or "testset" in name:
                 return read_table_bytes(self.path, att.name, bytes(att.data))
         return None
+
+
+def _pop_until(
+    pending: list[tuple[int, int, str, str, Callable[[bytes], Any], bytes]], bound: int
+) -> Iterator[tuple[str, str, int, Any]]:
+    """Decoded messages off the heap, in (log time, position) order, while their log time is
+    at most ``bound`` (later chunks start no earlier, and lie after them in the file)."""
+    while pending and pending[0][0] <= bound:
+        log_time, _, topic, msgtype, decode, data = heapq.heappop(pending)
+        yield topic, msgtype, log_time, decode(data)
+
+
+def _lists_everything(summary: Any) -> bool:
+    """The summary section describes the file: it has statistics and repeats every channel
+    the statistics count and every schema those channels name. Repeating them is optional
+    in the MCAP specification; without them the seeking reader cannot map a message to
+    its channel (the library raises ``KeyError``), so the file is read in file order."""
+    st = summary.statistics
+    if st is None or len(summary.channels) < st.channel_count:
+        return False
+    if len(summary.schemas) < st.schema_count:
+        return False
+    if any(cid not in summary.channels for cid in st.channel_message_counts):
+        return False
+    return all(
+        ch.schema_id == 0 or ch.schema_id in summary.schemas for ch in summary.channels.values()
+    )
 
 
 def chunk_records(chunk: Chunk) -> bytes:
@@ -716,17 +787,24 @@ def chunk_records(chunk: Chunk) -> bytes:
 def _chunk_contents(chunk: Chunk) -> list[Any]:
     """The schema, channel and message records inside a chunk, decompressed with
     :func:`chunk_records`' limits (the library would allocate whatever size a damaged
-    chunk header claims)."""
+    chunk header claims), each parsed inside the length it claims: the specification lets
+    a record carry padding after its fields, which the library's chunk reader would read
+    as the next record."""
     data = chunk_records(chunk)
-    plain = Chunk(
-        compression="",
-        data=data,
-        message_start_time=chunk.message_start_time,
-        message_end_time=chunk.message_end_time,
-        uncompressed_crc=0,
-        uncompressed_size=len(data),
-    )
-    return breakup_chunk(plain, validate_crc=False)
+    out: list[Any] = []
+    pos, size = 0, len(data)
+    while pos < size:
+        if pos + _RECORD.size > size:
+            raise McapError(f"record at {pos} of a chunk is cut short")
+        opcode, length = _RECORD.unpack_from(data, pos)
+        end = pos + _RECORD.size + length
+        if end > size:
+            raise McapError(f"record at {pos} of a chunk runs past its end")
+        parse = _STREAM_PARSERS.get(opcode) if opcode in _CHUNK_OPCODES else None
+        if parse is not None:
+            out.append(parse(ReadDataStream(io.BytesIO(data[pos + _RECORD.size : end])), length))
+        pos = end
+    return out
 
 
 def _scan_messages(
