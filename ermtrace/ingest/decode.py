@@ -193,11 +193,16 @@ def _library(
 ) -> None:
     """A batch message by message through the library decoder."""
     topic, msgtype = batch.topic, batch.msgtype
+    multi = m.is_multi_pose_type(msgtype)
     for log_ns, order, msg in zip(
         batch.log_ns.tolist(), batch.order.tolist(), batch.decoded(), strict=True
     ):
         try:
-            if kind == "pose":
+            if kind == "pose" and multi:
+                for s in m.pose_samples(msg, msgtype, log_ns, use_header):
+                    body = m.element_object(name or "", msgtype, s.frame or "")
+                    poses[body].add(s, log_ns, order)
+            elif kind == "pose":
                 rows = poses[name or ""]
                 for s in m.pose_samples(msg, msgtype, log_ns, use_header):
                     rows.add(s, log_ns, order)

@@ -49,6 +49,13 @@ TF_CARRIERS = frozenset(_TF_TYPES | _TRANSFORM_TYPES)  # may sit on a tf topic
 TOPIC_POSE_TYPES = (
     POSE_TYPES - TF_TYPES
 )  # one body per topic (TransformStamped: vicon_bridge style)
+INDEXED_POSE_TYPES: frozenset[str] = frozenset()
+"""Types carrying several bodies without ids (an array of poses): :func:`pose_samples`
+gives one sample per element, its ``frame`` the element's index, and the body is named
+``<the topic's object name>/<index>`` (:func:`element_object`)."""
+ID_POSE_TYPES: frozenset[str] = frozenset()
+"""Types carrying several bodies with ids (markers, entities, detections): one sample per
+element, its ``frame`` the element's id, which names the body."""
 STRING_TYPES = frozenset({"std_msgs/String"})
 BOOL_TYPES = frozenset({"std_msgs/Bool"})
 TWIST_TYPES = frozenset({"geometry_msgs/Twist", "geometry_msgs/TwistStamped"})
@@ -56,6 +63,20 @@ TWIST_TYPES = frozenset({"geometry_msgs/Twist", "geometry_msgs/TwistStamped"})
 
 def is_pose_type(msgtype: str) -> bool:
     return normalise_type(msgtype) in POSE_TYPES
+
+
+def is_multi_pose_type(msgtype: str) -> bool:
+    """Does one message of this type carry several bodies (many objects on one topic)?"""
+    kind = normalise_type(msgtype)
+    return kind in INDEXED_POSE_TYPES or kind in ID_POSE_TYPES
+
+
+def element_object(topic_object: str, msgtype: str, element: str) -> str:
+    """The object one element of a many-bodies message is: ``topic_object/index`` for an
+    array without ids, the element's own id otherwise."""
+    if normalise_type(msgtype) in INDEXED_POSE_TYPES:
+        return f"{topic_object}/{element}"
+    return element
 
 
 def stamp_ns(stamp: Any) -> int | None:
