@@ -1,6 +1,6 @@
 """A SimRun as the time-ordered message stream every log format carries.
 
-Topics follow ``spec/logs.md``: ``/robot/pose`` and ``/objects/<name>/pose``
+Topics follow docs/ingest.md ("simgen's files"): ``/robot/pose`` and ``/objects/<name>/pose``
 (PoseStamped in frame ``world``), ``/robot/action`` (String, at each action start),
 ``/robot/bumper`` (Bool), ``/robot/cmd_vel`` (Twist).
 """

@@ -1,6 +1,6 @@
 """MCAP with ROS 2 messages (cdr encoding, schemas, zstd chunks, indexes and summary).
 
-Topics and types as in spec/logs.md: `/robot/pose` and `/objects/<name>/pose`
+Topics and types as in docs/ingest.md ("simgen's files"): `/robot/pose` and `/objects/<name>/pose`
 (geometry_msgs/msg/PoseStamped, frame `world`), `/robot/cmd_vel`
 (geometry_msgs/msg/Twist), `/robot/action` (std_msgs/msg/String, at every action
 start), `/robot/bumper` (std_msgs/msg/Bool, true while the avoidance manoeuvre runs).

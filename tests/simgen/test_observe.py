@@ -1,4 +1,4 @@
-"""dist/ang follow REP-103 and the label rule of spec/erm.md."""
+"""dist/ang follow REP-103 and the label rule of docs/architecture.md (observations table)."""
 
 from __future__ import annotations
 
