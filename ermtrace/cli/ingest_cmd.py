@@ -36,6 +36,13 @@ TfTopic = Annotated[
 ActionTopic = Annotated[
     str | None, typer.Option(help="std_msgs/String action topic (default /robot/action).")
 ]
+ActionField = Annotated[
+    str | None,
+    typer.Option(
+        help="Field of the action topic's messages holding the label (default data); "
+        "any schema (a JSON or protobuf channel) then carries actions."
+    ),
+]
 CmdVelTopic = Annotated[
     str | None, typer.Option(help="Twist topic to discretise into actions instead.")
 ]
@@ -54,6 +61,10 @@ StepPeriod = Annotated[
 BumperTopic = Annotated[
     str | None,
     typer.Option(help="std_msgs/Bool collision-avoidance topic (default /robot/bumper)."),
+]
+BumperField = Annotated[
+    str | None,
+    typer.Option(help="Field of the bumper topic's messages holding the state (default data)."),
 ]
 Rename = Annotated[list[str] | None, typer.Option(help="Rename an object: 'raw=new'; repeatable.")]
 Behaviours = Annotated[
@@ -93,11 +104,13 @@ def _build(**kw: Any) -> Any:
         world_frame=kw.get("world_frame"),
         tf_topics=tuple(kw.get("tf_topic") or ()) or None,
         action_topic=kw.get("action_topic"),
+        action_field=kw.get("action_field"),
         cmd_vel_topic=kw.get("cmd_vel_topic"),
         dead_band=kw.get("dead_band"),
         cmd_vel_steps=kw.get("cmd_vel_steps"),
         step_period=kw.get("step_period"),
         bumper_topic=kw.get("bumper_topic"),
+        bumper_field=kw.get("bumper_field"),
         renames=renames,
         behaviours_file=str(behaviours) if behaviours else None,
         max_age=kw.get("max_age"),
@@ -292,11 +305,13 @@ def _mapping_options(
     world_frame: WorldFrame = None,
     tf_topic: TfTopic = None,
     action_topic: ActionTopic = None,
+    action_field: ActionField = None,
     cmd_vel_topic: CmdVelTopic = None,
     dead_band: DeadBand = None,
     cmd_vel_steps: CmdVelSteps = None,
     step_period: StepPeriod = None,
     bumper_topic: BumperTopic = None,
+    bumper_field: BumperField = None,
     rename: Rename = None,
     behaviours: Behaviours = None,
     max_age: MaxAge = None,

@@ -45,9 +45,16 @@ class Messages:
     bumper: list[tuple[int, bool]]
 
 
-def read_messages(source: MessageSource, plan: TopicPlan, use_header: bool) -> Messages:
+def read_messages(
+    source: MessageSource,
+    plan: TopicPlan,
+    use_header: bool,
+    fields: dict[str, str] | None = None,
+) -> Messages:
     """Decode the planned topics of ``source`` (``use_header``: pose times from header
-    stamps, else recording times)."""
+    stamps, else recording times; ``fields``: the field holding the value of the
+    ``"action"`` and ``"bumper"`` roles, ``data`` unless given)."""
+    fields = {"action": "data", "bumper": "data", **(fields or {})}
     role = _roles(plan)
     static_topics = {t for t in plan.tf_topics if tf.is_static_topic(t)}
     names = {**plan.object_topics, **({plan.robot_topic: ROBOT} if plan.robot_topic else {})}
@@ -59,7 +66,7 @@ def read_messages(source: MessageSource, plan: TopicPlan, use_header: bool) -> M
     for batch in source.batches(set(role)):
         edges = tf_static_edges if batch.topic in static_topics else tf_edges
         kind, name = role[batch.topic], names.get(batch.topic)
-        _decode(batch, kind, name, poses, edges, timed, use_header, source.path)
+        _decode(batch, kind, name, poses, edges, timed, use_header, source.path, fields)
     for rows in (*poses.values(), *tf_edges.values(), *tf_static_edges.values()):
         rows.sort()
     for items in timed.values():
@@ -99,19 +106,22 @@ def _decode(
     timed: Timed,
     use_header: bool,
     path: Path,
+    fields: dict[str, str],
 ) -> None:
     """One batch into the store of its role ``kind``: in bulk when
     :mod:`ermtrace.ingest.bulk` reads its layout, else message by message through the
     library decoder (what bulk declines: another type or encoding, a batch that does
-    not fit the layout; see the bulk module)."""
+    not fit the layout, a value in another field than ``data``; see the bulk module)."""
     if kind == "pose":
         done = _bulk_poses(batch, poses, name or "", use_header)
     elif kind == "tf":
         done = _bulk_tf(batch, edges, use_header)
-    else:
+    elif fields.get(kind, "data") == "data":
         done = _bulk_timed(batch, kind, timed[kind], use_header)
+    else:
+        done = False
     if not done:
-        _library(batch, kind, name, poses, edges, timed, use_header, path)
+        _library(batch, kind, name, poses, edges, timed, use_header, path, fields)
 
 
 # ---------------------------------------------------------------- bulk
@@ -190,6 +200,7 @@ def _library(
     timed: Timed,
     use_header: bool,
     path: Path,
+    fields: dict[str, str],
 ) -> None:
     """A batch message by message through the library decoder."""
     topic, msgtype = batch.topic, batch.msgtype
@@ -212,14 +223,15 @@ def _library(
                         s, log_ns, order
                     )
             elif kind == "action":
-                timed[kind].append((log_ns, order, m.string_data(msg)))
+                timed[kind].append((log_ns, order, m.string_data(msg, fields["action"])))
             elif kind == "cmd_vel":
                 timed[kind].append(
                     (log_ns, order, m.twist_sample(msg, msgtype, log_ns, use_header))
                 )
             else:
-                timed[kind].append((log_ns, order, (log_ns, m.bool_data(msg))))
+                timed[kind].append((log_ns, order, (log_ns, m.bool_data(msg, fields["bumper"]))))
         except (AttributeError, TypeError, ValueError) as exc:
+            hint = f"; {kind}_field names the field to read" if kind in fields else ""
             raise InputError(
-                path, f"topic {topic}: message does not fit type {msgtype} ({exc})"
+                path, f"topic {topic}: message does not fit type {msgtype} ({exc}{hint})"
             ) from None

@@ -194,6 +194,14 @@ def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discov
             )
         )
     kinds = {t.topic: _kind(t) for t in infos}
+    by_topic = {t.topic: t for t in infos}
+    named = by_topic.get(mapping.action_topic or "")
+    if (
+        named is not None
+        and kinds[named.topic] == "other"
+        and (mapping.action_field != "data" or named.encoding in m.FIELD_ENCODINGS)
+    ):
+        kinds[named.topic] = "string"  # labels in the mapping's action_field, any schema
     decode = [
         t.topic
         for t in infos
@@ -202,7 +210,7 @@ def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discov
     tree = tf.Tree()
     labels: dict[str, Counter[str]] = {}
     twists: dict[str, list[tuple[int, float, float]]] = {}
-    readable = {t.topic for t in infos if t.encoding in ("cdr", "ros1", "json")}
+    readable = {t.topic for t in infos if t.encoding in ("cdr", "ros1", "protobuf", "json")}
     for topic, msgtype, log_ns, msg in source.messages([t for t in decode if t in readable]):
         try:
             k = kinds[topic]
@@ -221,8 +229,11 @@ def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discov
                     )
             elif k == "string":
                 c = labels.setdefault(topic, Counter())
-                if len(c) < MAX_LABELS or m.string_data(msg) in c:
-                    c[m.string_data(msg)] += 1
+                label = m.string_data(
+                    msg, mapping.action_field if topic == mapping.action_topic else "data"
+                )
+                if len(c) < MAX_LABELS or label in c:
+                    c[label] += 1
             elif k == "twist":
                 twists.setdefault(topic, []).append(m.twist_sample(msg, msgtype, log_ns, True))
         except (AttributeError, TypeError, ValueError):

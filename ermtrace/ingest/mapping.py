@@ -57,6 +57,7 @@ class LogMapping:
     world_frame: str | None = None
     tf_topics: tuple[str, ...] | None = None
     action_topic: str | None = None
+    action_field: str = "data"
     cmd_vel_topic: str | None = None
     dead_band: float = 0.05
     cmd_vel_steps: str = "change"
@@ -64,6 +65,7 @@ class LogMapping:
     step_tolerance: float | None = None
     min_step: float | None = None
     bumper_topic: str | None = None
+    bumper_field: str = "data"
     renames: dict[str, str] = field(default_factory=dict)
     actions: dict[str, str] = field(default_factory=dict)
     behaviours: dict[str, str] = field(default_factory=dict)
@@ -158,6 +160,10 @@ def value_problems(values: dict[str, Any]) -> list[str]:
         out.append(f"cmd_vel_steps must be 'change' or 'message', got {values['cmd_vel_steps']!r}")
     if values.get("stamp", "header") not in ("header", "log"):
         out.append(f"stamp must be 'header' or 'log', got {values['stamp']!r}")
+    for key in ("action_field", "bumper_field"):
+        name = values.get(key, "data")
+        if not isinstance(name, str) or not all(p.isidentifier() for p in name.split(".")):
+            out.append(f"{key} must be a field name (a.b for a nested one), got {name!r}")
     for label, action in (values.get("actions") or {}).items():
         if action not in ACTIONS:
             out.append(f"[actions] {label} = {action!r}: must be one of {', '.join(ACTIONS)}")
@@ -171,9 +177,11 @@ _STR_KEYS = {
     "robot_frame",
     "world_frame",
     "action_topic",
+    "action_field",
     "cmd_vel_topic",
     "cmd_vel_steps",
     "bumper_topic",
+    "bumper_field",
     "behaviours_file",
     "stamp",
 }

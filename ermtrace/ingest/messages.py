@@ -1,9 +1,12 @@
 """Decoded ROS messages → plain numbers.
 
 Works on whatever the decoders hand back: rosbags dataclasses, mcap-ros2 / mcap-ros1
-dynamic objects, or JSON decoded to namespaces; they all expose fields as attributes.
-ROS 1 (``geometry_msgs/PoseStamped``) and ROS 2 (``geometry_msgs/msg/PoseStamped``)
-type names are both accepted.
+dynamic objects, protobuf messages (mcap-protobuf-support), or JSON decoded to
+namespaces; they all expose fields as attributes. ROS 1 (``geometry_msgs/PoseStamped``)
+and ROS 2 (``geometry_msgs/msg/PoseStamped``) type names are both accepted, and
+Foxglove's schemas (``foxglove.FrameTransforms``, ...) in protobuf or JSON, whose field
+names are the same in both encodings (only the time differs: protobuf
+``google.protobuf.Timestamp`` ``seconds/nanos``, JSON ``sec/nsec``).
 """
 
 from __future__ import annotations
@@ -60,6 +63,36 @@ STRING_TYPES = frozenset({"std_msgs/String"})
 BOOL_TYPES = frozenset({"std_msgs/Bool"})
 TWIST_TYPES = frozenset({"geometry_msgs/Twist", "geometry_msgs/TwistStamped"})
 
+# Foxglove's schemas (protobuf or JSON): FrameTransform(s) are tf (in the tree, static on
+# a ``tf_static`` topic as ROS's), PoseInFrame one body, PosesInFrame one body per element
+# (by index), SceneUpdate one body per entity (by id). Times: each message's ``timestamp``,
+# read as ROS's header stamps (the mapping's ``stamp``).
+_FOXGLOVE_TF_TYPES = {"foxglove.FrameTransform", "foxglove.FrameTransforms"}
+_FOXGLOVE_POSE_TYPES = {"foxglove.PoseInFrame"}
+_FOXGLOVE_INDEXED_TYPES = {"foxglove.PosesInFrame"}
+_FOXGLOVE_ID_TYPES = {"foxglove.SceneUpdate"}
+INDEXED_POSE_TYPES = INDEXED_POSE_TYPES | _FOXGLOVE_INDEXED_TYPES
+ID_POSE_TYPES = ID_POSE_TYPES | _FOXGLOVE_ID_TYPES
+TF_TYPES = TF_TYPES | _FOXGLOVE_TF_TYPES
+TF_CARRIERS = TF_CARRIERS | _FOXGLOVE_TF_TYPES
+TOPIC_POSE_TYPES = TOPIC_POSE_TYPES | _FOXGLOVE_POSE_TYPES | INDEXED_POSE_TYPES | ID_POSE_TYPES
+POSE_TYPES = POSE_TYPES | TF_TYPES | TOPIC_POSE_TYPES
+SCENE_PRIMITIVES = (
+    "cubes",
+    "spheres",
+    "cylinders",
+    "arrows",
+    "models",
+    "texts",
+    "triangles",
+    "lines",
+)
+"""The SceneEntity fields whose first element's pose is the entity's pose (see
+:func:`_scene_samples`)."""
+FIELD_ENCODINGS = frozenset({"json", "protobuf"})
+"""Self-describing encodings: any schema may carry the actions or the bumper in the field
+the mapping names (``action_field``, ``bumper_field``), whatever the schema's name."""
+
 
 def is_pose_type(msgtype: str) -> bool:
     return normalise_type(msgtype) in POSE_TYPES
@@ -90,8 +123,8 @@ def stamp_ns(stamp: Any) -> int | None:
         return _in_range(int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec))
     except AttributeError:
         pass
-    sec = _first(stamp, ("sec", "secs"))
-    nsec = _first(stamp, ("nanosec", "nsecs", "nsec"))
+    sec = _first(stamp, ("sec", "secs", "seconds"))  # seconds/nanos: google.protobuf.Timestamp
+    nsec = _first(stamp, ("nanosec", "nsecs", "nsec", "nanos"))
     if sec is None:
         to_nsec = getattr(stamp, "to_nsec", None)
         return _in_range(int(to_nsec())) if callable(to_nsec) else None
@@ -177,6 +210,13 @@ def pose_samples(
         items = [msg]
     elif kind in _TF_TYPES:
         items = list(msg.transforms)
+    elif (
+        kind in _FOXGLOVE_TF_TYPES
+        or kind in _FOXGLOVE_POSE_TYPES
+        or kind in _FOXGLOVE_INDEXED_TYPES
+        or kind in _FOXGLOVE_ID_TYPES
+    ):
+        return _foxglove_samples(msg, kind, log_t, use_header, parent)
     else:
         raise TypeError(f"{msgtype} is not a pose carrier")
     out = []
@@ -187,16 +227,95 @@ def pose_samples(
     return out
 
 
+def _stamped(obj: Any, log_t: int, use_header: bool) -> int:
+    """A Foxglove message's ``timestamp`` (as a ROS header stamp), else ``log_t``."""
+    if use_header:
+        t = stamp_ns(getattr(obj, "timestamp", None))
+        if t is not None:
+            return t
+    return log_t
+
+
+def _foxglove_samples(
+    msg: Any, kind: str, log_t: int, use_header: bool, parent: str | None
+) -> list[PoseSample]:
+    """Poses of Foxglove's schemas (protobuf messages or JSON namespaces alike)."""
+    if kind in _FOXGLOVE_POSE_TYPES:
+        return [_from_pose(None, _stamped(msg, log_t, use_header), msg.pose)]
+    if kind in _FOXGLOVE_INDEXED_TYPES:
+        t = _stamped(msg, log_t, use_header)
+        return [_from_pose(str(i), t, p) for i, p in enumerate(msg.poses)]
+    if kind in _FOXGLOVE_ID_TYPES:
+        return _scene_samples(msg, log_t, use_header)
+    items = list(msg.transforms) if kind == "foxglove.FrameTransforms" else [msg]
+    out = []
+    for tr in items:
+        frame_parent = _strip_slash(str(tr.parent_frame_id))
+        if parent is not None and frame_parent != _strip_slash(parent):
+            continue
+        p, q = tr.translation, tr.rotation
+        qx, qy, qz, qw = float(q.x), float(q.y), float(q.z), float(q.w)
+        norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+        out.append(
+            PoseSample(
+                str(tr.child_frame_id),
+                _stamped(tr, log_t, use_header),
+                float(p.x),
+                float(p.y),
+                yaw_from_quaternion(qx, qy, qz, qw),
+                norm,
+                frame_parent,
+            )
+        )
+    return out
+
+
+def _scene_samples(msg: Any, log_t: int, use_header: bool) -> list[PoseSample]:
+    """One sample per SceneEntity, ``frame`` its ``id``: the pose of its first primitive
+    (in :data:`SCENE_PRIMITIVES` order) in the entity's frame. A SceneEntity has no pose
+    of its own (its ``frame_id`` places it; the primitives are posed in that frame), and a
+    tracked object is drawn as one primitive at the object (a box as a cube), so the
+    first primitive's pose is the object's. An entity without a primitive carries no
+    pose (a gap, as a missing message)."""
+    out = []
+    for entity in msg.entities:
+        for name in SCENE_PRIMITIVES:
+            prims: Any = getattr(entity, name, None) or ()
+            if len(prims):
+                out.append(
+                    _from_pose(str(entity.id), _stamped(entity, log_t, use_header), prims[0].pose)
+                )
+                break
+    return out
+
+
 def _strip_slash(frame: str) -> str:
     return frame.lstrip("/")
 
 
-def string_data(msg: Any) -> str:
-    return str(msg.data)
+def field_value(msg: Any, field: str) -> Any:
+    """The field ``field`` of ``msg`` (``a.b`` for a nested one)."""
+    value = msg
+    for name in field.split("."):
+        try:
+            value = getattr(value, name)
+        except AttributeError:
+            raise AttributeError(f"no field {field!r} in the message") from None
+    return value
 
 
-def bool_data(msg: Any) -> bool:
-    return bool(msg.data)
+def string_data(msg: Any, field: str = "data") -> str:
+    """The action label: std_msgs/String's ``data``, or the mapping's ``action_field``."""
+    return str(field_value(msg, field))
+
+
+def bool_data(msg: Any, field: str = "data") -> bool:
+    """The bumper state: std_msgs/Bool's ``data``, or the mapping's ``bumper_field``
+    (a boolean, or a number 0/1; a text "false" is not taken as true)."""
+    value = field_value(msg, field)
+    if isinstance(value, str) or value not in (True, False):
+        raise ValueError(f"field {field!r} is {value!r}, not a boolean")
+    return bool(value)
 
 
 def twist_sample(

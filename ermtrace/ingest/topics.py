@@ -278,11 +278,13 @@ def _plan_actions(plan: TopicPlan, mapping: LogMapping, log: _LogTopics) -> None
     """Action labels (String) or velocity commands (Twist): the mapping's choice, else
     the default action topic, else the default cmd_vel topic."""
     if mapping.action_topic is not None:
-        plan.action_topic = log.need(mapping.action_topic, "action", m.STRING_TYPES)
+        kinds = _field_kinds(log, mapping.action_topic, mapping.action_field, m.STRING_TYPES)
+        plan.action_topic = log.need(mapping.action_topic, "action", kinds)
     elif mapping.cmd_vel_topic is not None:
         plan.cmd_vel_topic = log.need(mapping.cmd_vel_topic, "cmd_vel", m.TWIST_TYPES)
     elif DEFAULT_ACTION_TOPIC in log:
-        plan.action_topic = log.need(DEFAULT_ACTION_TOPIC, "action", m.STRING_TYPES)
+        kinds = _field_kinds(log, DEFAULT_ACTION_TOPIC, mapping.action_field, m.STRING_TYPES)
+        plan.action_topic = log.need(DEFAULT_ACTION_TOPIC, "action", kinds)
     elif DEFAULT_CMD_VEL_TOPIC in log:
         plan.cmd_vel_topic = log.need(DEFAULT_CMD_VEL_TOPIC, "cmd_vel", m.TWIST_TYPES)
         plan.warnings.append(
@@ -317,7 +319,8 @@ def _plan_bumper(plan: TopicPlan, mapping: LogMapping, log: _LogTopics) -> None:
                 )
             )
         else:
-            plan.bumper_topic = log.need(mapping.bumper_topic, "bumper", m.BOOL_TYPES)
+            kinds = _field_kinds(log, mapping.bumper_topic, mapping.bumper_field, m.BOOL_TYPES)
+            plan.bumper_topic = log.need(mapping.bumper_topic, "bumper", kinds)
     elif log.has_type(DEFAULT_BUMPER_TOPIC, m.BOOL_TYPES):
         plan.bumper_topic = DEFAULT_BUMPER_TOPIC
     elif bools:
@@ -329,6 +332,18 @@ def _plan_bumper(plan: TopicPlan, mapping: LogMapping, log: _LogTopics) -> None:
                 f"Bool topics that could be one: {', '.join(bools)} (set bumper_topic)",
             )
         )
+
+
+def _field_kinds(
+    log: _LogTopics, topic: str, field_name: str, kinds: frozenset[str]
+) -> frozenset[str] | None:
+    """The types an action or bumper ``topic`` may have: any (``None``) when the mapping
+    names another field than ``data`` (``action_field``, ``bumper_field``) or the channel
+    is self-describing (json, protobuf: its schema's name says nothing), else ``kinds``."""
+    info = log.by_topic.get(topic)
+    if field_name != "data" or (info is not None and info.encoding in m.FIELD_ENCODINGS):
+        return None
+    return kinds
 
 
 # ---------------------------------------------------------------- messages

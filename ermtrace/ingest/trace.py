@@ -16,6 +16,7 @@ from typing import Any
 
 import pandas as pd
 
+from ermtrace.ingest import messages as m
 from ermtrace.ingest import tf
 from ermtrace.ingest.actions import actions_of, mark_interrupted
 from ermtrace.ingest.clean import poses_frame
@@ -53,7 +54,12 @@ def trace_from_source(source: MessageSource, mapping: LogMapping) -> Trace:
     path = source.path
     topics = source.topics()
     plan = resolve(mapping, topics, path)
-    msgs = read_messages(source, plan, mapping.stamp == "header")
+    msgs = read_messages(
+        source,
+        plan,
+        mapping.stamp == "header",
+        {"action": mapping.action_field, "bumper": mapping.bumper_field},
+    )
     tree = tf.tree_of(msgs.tf_edges, msgs.tf_static_edges)
     warnings = list(plan.warnings)
     frames = tf.add_world_bodies(tree, mapping, msgs.poses, warnings) if plan.tf_topics else None
@@ -72,7 +78,7 @@ def trace_from_source(source: MessageSource, mapping: LogMapping) -> Trace:
         topics=topics,
         resolved=_resolved(plan, mapping, seg, frames, poses),
         warnings=warnings,
-        expected_objects=_expected_objects(plan, mapping),
+        expected_objects=_expected_objects(plan, mapping, {t.topic: t.msgtype for t in topics}),
         static_objects=static,
     )
 
@@ -86,9 +92,13 @@ def _no_robot_pose(
     return tf.no_robot_frame(mapping.robot_frame or "", tree, world)
 
 
-def _expected_objects(plan: TopicPlan, mapping: LogMapping) -> list[str]:
-    """The bodies the mapping asks for by name (globs excepted), robot first."""
-    expected = [ROBOT, *plan.object_topics.values()]
+def _expected_objects(plan: TopicPlan, mapping: LogMapping, types: dict[str, str]) -> list[str]:
+    """The bodies the mapping asks for by name (globs excepted; a topic of many bodies
+    names none of them), robot first."""
+    expected = [
+        ROBOT,
+        *(n for t, n in plan.object_topics.items() if not m.is_multi_pose_type(types.get(t, ""))),
+    ]
     if mapping.object_frames:
         expected += [f.lstrip("/") for f in mapping.object_frames if not is_glob(f)]
     return list(dict.fromkeys(mapping.display_name(e) for e in expected))

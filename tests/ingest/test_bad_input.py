@@ -137,9 +137,17 @@ def test_csv_that_is_not_a_log(tmp_path: Path) -> None:
 
 def test_unknown_message_encoding_on_a_mapped_topic(tmp_path: Path) -> None:
     s = Synth(seconds=2)
+    path = tmp_path / "fb.mcap"
+    write_pose_mcap(path, synth_samples(s), s.actions, encoding="flatbuffer")
+    expect_error(path, match="message encoding 'flatbuffer'; readable encodings are")
+
+
+def test_message_encoding_that_does_not_fit_its_schema(tmp_path: Path) -> None:
+    """A protobuf channel whose schema is a ROS message definition (ros2msg)."""
+    s = Synth(seconds=2)
     path = tmp_path / "pb.mcap"
     write_pose_mcap(path, synth_samples(s), s.actions, encoding="protobuf")
-    expect_error(path, match="protobuf")
+    expect_error(path, match="message encoding 'protobuf' with schema encoding 'ros2msg'")
 
 
 def test_unknown_encoding_on_an_unmapped_topic_is_ignored(tmp_path: Path) -> None:

@@ -1,4 +1,4 @@
-"""MCAP files with ``cdr`` (ROS 2), ``ros1`` or ``json`` message encodings.
+"""MCAP files with ``cdr`` (ROS 2), ``ros1``, ``protobuf`` or ``json`` message encodings.
 
 Messages are filtered by topic before decoding, so image or point-cloud channels cost
 only the bytes the chunk reader skips over. :meth:`McapSource.batches` hands the mapped
@@ -39,6 +39,7 @@ from mcap.exceptions import McapError, UnsupportedCompressionError
 from mcap.reader import McapReader, make_reader
 from mcap.records import Attachment, Channel, Chunk, ChunkIndex, Message, Metadata, Schema
 from mcap.stream_reader import CRCValidationError
+from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
@@ -52,7 +53,7 @@ from ermtrace.ingest.readers.base import (
 )
 from ermtrace.ingest.warning import IngestWarning, WarningKind
 
-ENCODINGS = ("cdr", "ros1", "json")
+ENCODINGS = ("cdr", "ros1", "protobuf", "json")
 _RECORD = struct.Struct("<BQ")  # opcode, length
 _MESSAGE = struct.Struct("<HIQ")  # channel id, sequence, log time
 _MESSAGE_DATA = 9 + 2 + 4 + 8 + 8  # record header, channel, sequence, log and publish time
@@ -85,7 +86,9 @@ MAX_CHUNK_BYTES = 1 << 30
 
 
 class JsonDecoderFactory(DecoderFactory):
-    """``json`` messages → nested namespaces (attribute access, like the ROS decoders)."""
+    """``json`` messages → nested namespaces (attribute access, like the ROS decoders),
+    whatever the schema (a ``jsonschema`` of Foxglove's or the writer's own, or none):
+    the schema is not needed to read JSON."""
 
     def decoder_for(self, message_encoding: str, schema: Schema | None) -> Any:
         if message_encoding != "json":
@@ -111,6 +114,7 @@ class McapSource:
         self._factories: list[DecoderFactory] = [
             Ros2DecoderFactory(),
             Ros1DecoderFactory(),
+            ProtobufDecoderFactory(),  # Foxglove's schemas, or any other protobuf schema
             JsonDecoderFactory(),
         ]
         self._decoders: dict[tuple[Any, ...], Callable[[bytes], Any]] = {}
@@ -415,7 +419,12 @@ class McapSource:
             if dec is not None:
                 self._decoders[key] = dec
                 return dec
-        raise InputError(self.path, f"no decoder for topic {channel.topic}")
+        how = schema.encoding if schema is not None and schema.encoding else "no schema"
+        raise InputError(
+            self.path,
+            f"no decoder for topic {channel.topic}: message encoding "
+            f"{channel.message_encoding!r} with schema encoding {how!r}",
+        )
 
     def _lazy_decoder(self, schema: Schema | None, channel: Channel) -> Callable[[bytes], Any]:
         """The library decoder, built on first use (bulk-decoded topics rarely need it); a
