@@ -61,6 +61,7 @@ def trace_from_source(source: MessageSource, mapping: LogMapping) -> Trace:
         {"action": mapping.action_field, "bumper": mapping.bumper_field},
     )
     tree = tf.tree_of(msgs.tf_edges, msgs.tf_static_edges)
+    topic_bodies = {mapping.display_name(n) for n in msgs.poses}  # before tf adds its own
     warnings = list(plan.warnings)
     frames = tf.add_world_bodies(tree, mapping, msgs.poses, warnings) if plan.tf_topics else None
     static = frames.static if frames is not None else set()
@@ -76,7 +77,7 @@ def trace_from_source(source: MessageSource, mapping: LogMapping) -> Trace:
         poses=poses,
         actions=actions,
         topics=topics,
-        resolved=_resolved(plan, mapping, seg, frames, poses),
+        resolved=_resolved(plan, mapping, seg, frames, poses, topic_bodies),
         warnings=warnings,
         expected_objects=_expected_objects(plan, mapping, {t.topic: t.msgtype for t in topics}),
         static_objects=static,
@@ -110,8 +111,10 @@ def _resolved(
     seg: Segmentation | None,
     frames: tf.TfBodies | None,
     poses: pd.DataFrame,
+    topic_bodies: set[str],
 ) -> dict[str, Any]:
-    """What the mapping resolved to, as reports and ``ermtrace inspect`` show it."""
+    """What the mapping resolved to, as reports and ``ermtrace inspect`` show it
+    (``topic_bodies``: the bodies pose topics carried, not tf)."""
     resolved: dict[str, Any] = {
         "robot": plan.robot_topic
         or f"tf frame {mapping.robot_frame} on {', '.join(plan.tf_topics)}",
@@ -136,7 +139,7 @@ def _resolved(
     if frames is not None:
         resolved["world_frame"] = frames.world
         resolved["tf_objects"] = sorted(
-            set(poses["object"].unique()) - {ROBOT} - set(resolved["objects"])
+            set(poses["object"].unique()) - {ROBOT} - set(resolved["objects"]) - topic_bodies
         )
         resolved["tf_chains"] = {
             (k if k == ROBOT else mapping.display_name(k)): v
