@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -211,3 +212,29 @@ def test_bumper_field_missing_from_the_messages(tmp_path: Path) -> None:
 def test_action_field_must_be_a_field_name(bad: str) -> None:
     with pytest.raises(InputError, match="action_field must be a field name"):
         build_mapping(action_field=bad)
+
+
+def test_single_frame_transform_and_the_parent_filter() -> None:
+    """``foxglove.FrameTransform`` (one a message, as ``FrameTransformChannel`` writes
+    it) is tf as FrameTransforms is; ``parent`` keeps the transforms under that frame."""
+
+    def ns(**kw: object) -> SimpleNamespace:
+        return SimpleNamespace(**kw)
+
+    def tr(parent: str, child: str, x: float, yaw: float) -> SimpleNamespace:
+        qx, qy, qz, qw = quat(yaw)
+        return ns(
+            timestamp=ns(sec=3, nsec=7),
+            parent_frame_id=parent,
+            child_frame_id=child,
+            translation=ns(x=x, y=-x, z=0.0),
+            rotation=ns(x=qx, y=qy, z=qz, w=qw),
+        )
+
+    (one,) = messages.pose_samples(tr("/world", "cart", 1.5, 0.4), "foxglove.FrameTransform", 0)
+    assert (one.frame, one.parent, one.t) == ("cart", "world", 3 * NS + 7)
+    np.testing.assert_allclose([one.x, one.y, one.yaw, one.quat_norm], [1.5, -1.5, 0.4, 1.0])
+    both = ns(transforms=[tr("world", "a", 1.0, 0.0), tr("odom", "b", 2.0, 0.0)])
+    kept = messages.pose_samples(both, "foxglove.FrameTransforms", 0, parent="world")
+    assert [s.frame for s in kept] == ["a"]
+    assert {"foxglove.FrameTransform", "foxglove.FrameTransforms"} <= messages.TF_TYPES
