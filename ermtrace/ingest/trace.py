@@ -16,6 +16,7 @@ from typing import Any
 
 import pandas as pd
 
+from ermtrace.ingest import messages as m
 from ermtrace.ingest import tf
 from ermtrace.ingest.actions import actions_of, mark_interrupted
 from ermtrace.ingest.clean import poses_frame
@@ -53,8 +54,14 @@ def trace_from_source(source: MessageSource, mapping: LogMapping) -> Trace:
     path = source.path
     topics = source.topics()
     plan = resolve(mapping, topics, path)
-    msgs = read_messages(source, plan, mapping.stamp == "header")
+    msgs = read_messages(
+        source,
+        plan,
+        mapping.stamp == "header",
+        {"action": mapping.action_field, "bumper": mapping.bumper_field},
+    )
     tree = tf.tree_of(msgs.tf_edges, msgs.tf_static_edges)
+    topic_bodies = {mapping.display_name(n) for n in msgs.poses}  # before tf adds its own
     warnings = list(plan.warnings)
     frames = tf.add_world_bodies(tree, mapping, msgs.poses, warnings) if plan.tf_topics else None
     static = frames.static if frames is not None else set()
@@ -70,9 +77,9 @@ def trace_from_source(source: MessageSource, mapping: LogMapping) -> Trace:
         poses=poses,
         actions=actions,
         topics=topics,
-        resolved=_resolved(plan, mapping, seg, frames, poses),
+        resolved=_resolved(plan, mapping, seg, frames, poses, topic_bodies),
         warnings=warnings,
-        expected_objects=_expected_objects(plan, mapping),
+        expected_objects=_expected_objects(plan, mapping, {t.topic: t.msgtype for t in topics}),
         static_objects=static,
     )
 
@@ -86,9 +93,13 @@ def _no_robot_pose(
     return tf.no_robot_frame(mapping.robot_frame or "", tree, world)
 
 
-def _expected_objects(plan: TopicPlan, mapping: LogMapping) -> list[str]:
-    """The bodies the mapping asks for by name (globs excepted), robot first."""
-    expected = [ROBOT, *plan.object_topics.values()]
+def _expected_objects(plan: TopicPlan, mapping: LogMapping, types: dict[str, str]) -> list[str]:
+    """The bodies the mapping asks for by name (globs excepted; a topic of many bodies
+    names none of them), robot first."""
+    expected = [
+        ROBOT,
+        *(n for t, n in plan.object_topics.items() if not m.is_multi_pose_type(types.get(t, ""))),
+    ]
     if mapping.object_frames:
         expected += [f.lstrip("/") for f in mapping.object_frames if not is_glob(f)]
     return list(dict.fromkeys(mapping.display_name(e) for e in expected))
@@ -100,8 +111,10 @@ def _resolved(
     seg: Segmentation | None,
     frames: tf.TfBodies | None,
     poses: pd.DataFrame,
+    topic_bodies: set[str],
 ) -> dict[str, Any]:
-    """What the mapping resolved to, as reports and ``ermtrace inspect`` show it."""
+    """What the mapping resolved to, as reports and ``ermtrace inspect`` show it
+    (``topic_bodies``: the bodies pose topics carried, not tf)."""
     resolved: dict[str, Any] = {
         "robot": plan.robot_topic
         or f"tf frame {mapping.robot_frame} on {', '.join(plan.tf_topics)}",
@@ -126,7 +139,7 @@ def _resolved(
     if frames is not None:
         resolved["world_frame"] = frames.world
         resolved["tf_objects"] = sorted(
-            set(poses["object"].unique()) - {ROBOT} - set(resolved["objects"])
+            set(poses["object"].unique()) - {ROBOT} - set(resolved["objects"]) - topic_bodies
         )
         resolved["tf_chains"] = {
             (k if k == ROBOT else mapping.display_name(k)): v
