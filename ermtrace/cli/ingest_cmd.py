@@ -200,6 +200,8 @@ def _print_discovery(d: dict[str, Any]) -> None:
             cands = r["candidates"]
             more = f", ... {len(cands) - 10} more" if len(cands) > 10 else ""
             _echo(f"    candidates: {', '.join(cands[:10])}{more}")
+        if name == "robot" and r.get("ranked"):
+            _print_ranked(r)
         if name == "actions":
             for topic, labels in (r.get("labels") or {}).items():
                 shown = ", ".join(f"{k} ({n})" for k, n in list(labels.items())[:10])
@@ -216,6 +218,23 @@ def _print_discovery(d: dict[str, Any]) -> None:
                     else ""
                 )
             )
+
+
+def _print_ranked(r: dict[str, Any], limit: int = 10) -> None:
+    """The robot's candidates best first, each with its score and evidence."""
+    ranked = r["ranked"]
+    sure = r.get("confidence")
+    cmds = ", ".join(r.get("commands") or []) or "none found"
+    _echo(
+        f"    ranked by evidence ({'confidence ' + sure if sure else 'no choice'}; commands: {cmds}):"
+    )
+    w = max(len(c["candidate"]) for c in ranked[:limit])
+    for i, c in enumerate(ranked[:limit], 1):
+        _echo(
+            f"      {i:>2}. {c['candidate']:<{w}}  {c['score']:5.2f}  {'; '.join(c['evidence']) or '-'}"
+        )
+    if len(ranked) > limit:
+        _echo(f"      ... {len(ranked) - limit} more (--json lists them all)")
 
 
 def _print_summary(s: dict[str, Any], header: bool = True) -> None:

@@ -5,18 +5,22 @@ tree's edges, and for each role (robot pose, objects, actions, cmd_vel, bumper) 
 candidate topics or frames, which one it would choose and why (or why none).
 :func:`suggest_mapping` turns that into a commented starter mapping TOML.
 
-Only small topics are decoded: tf, String, Twist and Bool topics. Pose topics are
-classified by their type and name, never read here.
+Small topics are decoded: tf, String, Twist and Bool topics. When neither the mapping
+nor simgen's name gives the robot, the pose topics are read too (once, bounded) so
+that :mod:`ermtrace.ingest.evidence` can rank the candidates by how their motion
+follows the commands; :func:`evidence_mapping` lets ``load`` take a confident choice.
 """
 
 from __future__ import annotations
 
 import re
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from ermtrace.errors import InputError
+from ermtrace.ingest import evidence as ev
 from ermtrace.ingest import messages as m
 from ermtrace.ingest import tf
 from ermtrace.ingest.cmdvel import segment
@@ -25,30 +29,16 @@ from ermtrace.ingest.mapping import (
     DEFAULT_ACTION_TOPIC,
     DEFAULT_BUMPER_TOPIC,
     DEFAULT_CMD_VEL_TOPIC,
+    DEFAULT_OBJECTS,
     DEFAULT_ROBOT_TOPIC,
     METADATA_TOPIC,
     LogMapping,
 )
 from ermtrace.ingest.readers.base import MessageSource, TopicInfo
-from ermtrace.ingest.topics import POSE_LEAVES, _name_from_topic, glob_name
+from ermtrace.ingest.topics import POSE_LEAVES, TopicPlan, _name_from_topic, glob_name
+from ermtrace.ingest.warning import IngestWarning, WarningKind
 
 NS = 1_000_000_000
-ROBOT_HINTS = (
-    "robot",
-    "base_link",
-    "base_footprint",
-    "turtlebot",
-    "amcl",
-    "jackal",
-    "husky",
-    "pioneer",
-    "kobuki",
-    "create3",
-    "tiago",
-    "fetch",
-    "ego",
-    "self",
-)
 LABEL_HINTS = {
     "left": ("left", "ccw", "counterclockwise", "turn_l", "rotate_l"),
     "right": ("right", "cw", "clockwise", "turn_r", "rotate_r"),
@@ -152,14 +142,6 @@ def _tokens(name: str) -> list[str]:
     return [p for p in re.split(r"[/_\-.\s]+", name.lower()) if p]
 
 
-def _robot_score(name: str) -> int:
-    low = name.lower()
-    score = sum(3 for h in ROBOT_HINTS if h in low)
-    if low.strip("/") in ("odom", "odometry", "pose", "amcl_pose", "robot_pose"):
-        score += 2
-    return score
-
-
 def guess_label(label: str) -> str | None:
     """A likely canonical action for a log's label (``turn_left`` → ``left``), or None."""
     low = label.strip().lower()
@@ -176,7 +158,8 @@ def guess_label(label: str) -> str | None:
 
 
 def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discovery:
-    """Index the log's topics, decode its small ones, and propose a role for each."""
+    """Index the log's topics, decode its small ones, and propose a role for each; the
+    robot, when nothing names it, by evidence (its pose topics read once)."""
     mapping = mapping or LogMapping()
     infos = source.topics()
     times = source.message_times() if hasattr(source, "message_times") else {}
@@ -201,6 +184,7 @@ def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discov
     ]
     tree = tf.Tree()
     labels: dict[str, Counter[str]] = {}
+    label_times: dict[str, list[tuple[int, str]]] = {}
     twists: dict[str, list[tuple[int, float, float]]] = {}
     readable = {t.topic for t in infos if t.encoding in ("cdr", "ros1", "json")}
     for topic, msgtype, log_ns, msg in source.messages([t for t in decode if t in readable]):
@@ -221,8 +205,12 @@ def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discov
                     )
             elif k == "string":
                 c = labels.setdefault(topic, Counter())
-                if len(c) < MAX_LABELS or m.string_data(msg) in c:
-                    c[m.string_data(msg)] += 1
+                text = m.string_data(msg)
+                if len(c) < MAX_LABELS or text in c:
+                    c[text] += 1
+                timed = label_times.setdefault(topic, [])
+                if len(timed) < ev.MAX_LABELS_TIMED:
+                    timed.append((log_ns, text))
             elif k == "twist":
                 twists.setdefault(topic, []).append(m.twist_sample(msg, msgtype, log_ns, True))
         except (AttributeError, TypeError, ValueError):
@@ -231,23 +219,99 @@ def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discov
         FrameEdge(e.parent, e.child, len(e), e.static)
         for e in sorted(tree.edges.values(), key=lambda e: (e.parent, e.child))
     ]
-    roles: dict[str, Role] = {}
     by_kind: dict[str, list[str]] = {}
     for t in infos:
         by_kind.setdefault(kinds[t.topic], []).append(t.topic)
     parents = tree.parents()
-    roles["robot"], world = _robot_role(mapping, by_kind.get("pose", []), tree, parents)
-    roles["objects"] = _objects_role(
-        mapping, by_kind.get("pose", []), roles["robot"], tree, parents, world
-    )
-    roles["actions"] = _actions_role(mapping, labels)
-    roles["cmd_vel"] = _cmd_vel_role(mapping, twists, roles["actions"])
-    roles["bumper"] = _bumper_role(mapping, by_kind.get("bool", []))
+    actions = _actions_role(mapping, labels)
+    cmd_vel = _cmd_vel_role(mapping, twists, actions)
+    poses = [p for p in by_kind.get("pose", []) if not m.is_multi_pose_type(_type_of(infos, p))]
+    commands = _Commands(mapping, actions, cmd_vel, label_times, twists)
+    robot, world = _robot_role(mapping, poses, tree, parents, source, infos, readable, commands)
+    roles = {
+        "robot": robot,
+        "objects": _objects_role(mapping, by_kind.get("pose", []), robot, tree, parents, world),
+        "actions": actions,
+        "cmd_vel": cmd_vel,
+        "bumper": _bumper_role(mapping, by_kind.get("bool", [])),
+    }
     return Discovery(stats, frames, roles, world)
 
 
+def _type_of(infos: list[TopicInfo], topic: str) -> str:
+    return next((t.msgtype for t in infos if t.topic == topic), "")
+
+
+@dataclass
+class _Commands:
+    """The command streams a candidate's motion is compared with: the chosen action
+    topic (or every String topic whose labels all read as actions) and the chosen
+    cmd_vel topic (or every Twist topic, up to three)."""
+
+    mapping: LogMapping
+    actions: Role
+    cmd_vel: Role
+    label_times: dict[str, list[tuple[int, str]]]
+    twists: dict[str, list[tuple[int, float, float]]]
+
+    def label_topics(self) -> list[str]:
+        if self.actions.chosen in self.label_times:
+            return [self.actions.chosen or ""]
+        if self.mapping.action_topic is not None or self.mapping.cmd_vel_topic is not None:
+            return []
+        return [
+            t
+            for t, c in self.actions.detail.get("labels", {}).items()
+            if t in self.label_times and all(self.translate(lab) for lab in c)
+        ][:3]
+
+    def twist_topics(self) -> list[str]:
+        if self.cmd_vel.chosen in self.twists:
+            return [self.cmd_vel.chosen or ""]
+        if self.mapping.cmd_vel_topic is not None or self.mapping.action_topic is not None:
+            return []
+        return sorted(self.twists)[:3] if len(self.twists) <= 3 else []
+
+    def translate(self, label: str) -> str | None:
+        return self.mapping.action_label(label) or guess_label(label)
+
+    def names(self) -> list[str]:
+        return [*self.label_topics(), *self.twist_topics()]
+
+    def tests(self) -> list[Any]:
+        """One test per stream: ``motion -> Follow | None``."""
+        out: list[Any] = []
+        for t in self.label_topics():
+            starts = _action_starts(self.label_times[t])
+            out.append(lambda mo, t=t, s=starts: ev.follows_labels(mo, t, s, self.translate))
+        for t in self.twist_topics():
+            out.append(lambda mo, t=t: ev.follows_twists(mo, t, self.twists[t]))
+        return out
+
+
+def _action_starts(timed: list[tuple[int, str]]) -> list[tuple[int, str]]:
+    """Labels sorted by recording time."""
+    return sorted(timed, key=lambda r: r[0])
+
+
+def needs_robot(mapping: LogMapping, topics: list[TopicInfo]) -> bool:
+    """Neither the mapping nor simgen's default name gives the robot."""
+    return (
+        mapping.robot_topic is None
+        and mapping.robot_frame is None
+        and DEFAULT_ROBOT_TOPIC not in {t.topic for t in topics}
+    )
+
+
 def _robot_role(
-    mapping: LogMapping, poses: list[str], tree: tf.Tree, parents: dict[str, tf.Edge]
+    mapping: LogMapping,
+    poses: list[str],
+    tree: tf.Tree,
+    parents: dict[str, tf.Edge],
+    source: MessageSource,
+    infos: list[TopicInfo],
+    readable: set[str],
+    commands: _Commands,
 ) -> tuple[Role, str | None]:
     role = Role("robot")
     frames = sorted(parents)
@@ -277,28 +341,142 @@ def _robot_role(
         role.chosen, role.why = DEFAULT_ROBOT_TOPIC, "simgen's default name"
         role.detail["kind"] = "topic"
         return role, world
-    scored = sorted(((_robot_score(p), p, "topic") for p in poses), reverse=True)
-    scored += sorted(((_robot_score(f), f, "frame") for f in frames), reverse=True)
-    scored.sort(key=lambda s: -s[0])
-    if not scored:
-        role.why = "the log has no pose topic and no tf frame"
-        return role, world
-    best = [s for s in scored if s[0] == scored[0][0]]
-    if scored[0][0] > 0 and len(best) == 1:
-        _, name, kind = best[0]
-        role.chosen = name if kind == "topic" else f"tf frame {name}"
-        role.why = "its name looks like a robot's (guess: check it)"
-        role.detail["kind"] = kind
-        if kind == "frame":
-            world = world or tree.root(name, parents)
-    elif len(role.candidates) == 1:
-        _, name, kind = scored[0]
-        role.chosen = name if kind == "topic" else f"tf frame {name}"
-        role.why = "the only candidate"
-        role.detail["kind"] = kind
-    else:
-        role.why = f"{len(role.candidates)} candidates and no name that says robot: set robot_topic or robot_frame"
+    ranking = _rank_robots(poses, tree, parents, source, infos, readable, commands)
+    role.why = ranking.why
+    role.detail["confidence"] = ranking.confidence
+    role.detail["commands"] = commands.names()
+    role.detail["ranked"] = [c.to_dict() for c in ranking.ranked]
+    best = ranking.chosen
+    if best is not None:
+        role.chosen = best.label
+        role.detail["kind"] = best.kind
+        if best.kind == "frame":
+            world = world or tree.root(best.name, parents)
     return role, world
+
+
+def _rank_robots(
+    poses: list[str],
+    tree: tf.Tree,
+    parents: dict[str, tf.Edge],
+    source: MessageSource,
+    infos: list[TopicInfo],
+    readable: set[str],
+    commands: _Commands,
+) -> ev.Ranking:
+    """Every pose topic and tf child frame scored by its evidence, best first."""
+    counts = {t.topic: t.count for t in infos}
+    odometry = [p for p in poses if m.normalise_type(_type_of(infos, p)) == "nav_msgs/Odometry"]
+    motions = _topic_motions(source, poses, counts, readable)
+    tests = commands.tests()
+    cands: list[ev.Candidate] = []
+    for p in poses:
+        c = ev.Candidate(p, "topic")
+        ev.name_evidence(c, [])
+        if odometry == [p]:
+            c.evidence.append((ev.W_ODOMETRY, "the only nav_msgs/Odometry"))
+        ev.motion_evidence(c, motions.get(p), tests)
+        cands.append(c)
+    for f in sorted(parents):
+        c = ev.Candidate(f, "frame")
+        path = tree.path(f, parents)
+        ev.name_evidence(c, [e.parent for e in path])
+        edge = parents[f]
+        if all(e.static for e in path):
+            c.static, c.moving = True, False
+        elif edge.static and edge.parent in parents:
+            c.attached_to = edge.parent
+        else:
+            ev.motion_evidence(c, ev.frame_motion(tree, parents, f), tests)
+        cands.append(c)
+    return ev.rank(cands, commands.names())
+
+
+def _topic_motions(
+    source: MessageSource, poses: list[str], counts: dict[str, int], readable: set[str]
+) -> dict[str, ev.Motion]:
+    """The pose topics' motions by recording time, read once together (topics with too
+    few messages to show motion, and beyond the busiest ``MAX_READ``, are not read)."""
+    wanted = [p for p in poses if p in readable and counts.get(p, 0) >= ev.MIN_MESSAGES]
+    wanted = sorted(wanted, key=lambda p: -counts.get(p, 0))[: ev.MAX_READ]
+    if not wanted:
+        return {}
+    from ermtrace.ingest.decode import read_messages
+
+    try:
+        msgs = read_messages(source, TopicPlan(object_topics={p: p for p in wanted}), False)
+    except InputError:
+        return {}  # a pose topic that does not decode: the full read reports it
+    out = {}
+    for p in wanted:
+        s = msgs.poses.get(p)
+        if s is not None and len(s):
+            out[p] = ev.Motion.of(s.column("log"), s.column("x"), s.column("y"), s.column("yaw"))
+    return out
+
+
+def evidence_mapping(
+    d: Discovery, mapping: LogMapping, topics: list[TopicInfo]
+) -> tuple[LogMapping, list[IngestWarning]]:
+    """The mapping with the robot the evidence chose with high confidence (its motion
+    follows the commands), when nothing names one; with it the command stream it
+    follows and the other pose topics as objects, when the mapping and simgen's names
+    give none. A warning says what was taken and why."""
+    robot = d.roles["robot"]
+    if not needs_robot(mapping, topics) or robot.detail.get("confidence") != "high":
+        return mapping, []
+    best = (robot.detail.get("ranked") or [{}])[0]
+    names = {t.topic for t in topics}
+    changes: dict[str, Any] = {}
+    took = [f"{robot.chosen} as the robot ({robot.why.removesuffix(' (evidence: check it)')})"]
+    if best.get("kind") == "frame":
+        changes["robot_frame"] = (robot.chosen or "").removeprefix("tf frame ")
+        if mapping.world_frame is None and d.world:
+            changes["world_frame"] = d.world
+    else:
+        changes["robot_topic"] = robot.chosen
+    follows = best.get("follows") or {}
+    cmd = follows.get("commands")
+    no_actions = mapping.action_topic is None and mapping.cmd_vel_topic is None
+    if no_actions and cmd and not names & {DEFAULT_ACTION_TOPIC, DEFAULT_CMD_VEL_TOPIC}:
+        key = "action_topic" if cmd in d.roles["actions"].candidates else "cmd_vel_topic"
+        changes[key] = cmd
+        took.append(f"{cmd} as its commands")
+    objects = _evidence_objects(d, mapping, names)
+    if objects:
+        changes["objects"] = objects
+        took.append(f"{', '.join(objects.values())} as the objects")
+    text = (
+        f"no robot_topic or robot_frame and no {DEFAULT_ROBOT_TOPIC}: took "
+        + "; ".join(took)
+        + " (name them in a mapping to silence this; ermtrace inspect ranks the candidates)"
+    )
+    return replace(mapping, **changes), [IngestWarning(WarningKind.GUESSED, "robot", text)]
+
+
+def _evidence_objects(d: Discovery, mapping: LogMapping, names: set[str]) -> dict[str, str]:
+    """``{name: topic}``: the pose topics other than the robot's and other than those
+    that follow the commands too (the robot seen again), when nothing names objects
+    and simgen's pattern matches no topic."""
+    if mapping.objects is not None or mapping.object_frames is not None:
+        return {}
+    if any(glob_name(g, t) is not None for g in DEFAULT_OBJECTS for t in names):
+        return {}
+    ranked = d.roles["robot"].detail.get("ranked") or []
+    following = {c["candidate"] for c in ranked if (c.get("follows") or {}).get("significant")}
+    topics = [t for t in d.roles["objects"].detail.get("topics", []) if t not in following]
+    return _object_names(topics)
+
+
+def robot_by_evidence(
+    source: MessageSource, mapping: LogMapping
+) -> tuple[LogMapping, list[IngestWarning]]:
+    """For ``load``: when nothing names the robot, the discovery's confident choice
+    (:func:`evidence_mapping`); otherwise the mapping as it is, nothing read."""
+    topics = source.topics()
+    if not needs_robot(mapping, topics):
+        return mapping, []
+    return evidence_mapping(discover(source, mapping), mapping, topics)
 
 
 def infer_glob(topics: list[str]) -> str | None:
@@ -496,14 +674,23 @@ def suggest_mapping(d: Discovery, log: str | Path) -> str:
     ]
     robot = r["robot"]
     lines.append(f"# robot: {robot.why}; candidates: {', '.join(robot.candidates) or 'none'}")
+    ranked = robot.detail.get("ranked") or []
+    if ranked:
+        lines.append("# robot candidates by evidence (score: evidence):")
+        for i, c in enumerate(ranked[:5], 1):
+            lines.append(
+                f"#   {i}. {c['candidate']} ({c['score']:g}: {'; '.join(c['evidence']) or 'none'})"
+            )
+    sure = robot.detail.get("confidence")
+    note = f"   # guess ({sure} confidence): check it" if sure else ""
     if robot.chosen is None:
         lines.append('# robot_topic = "/..."   # or robot_frame = "base_link"')
     elif robot.detail.get("kind") == "frame":
-        lines.append(f"robot_frame = {_q(robot.chosen.removeprefix('tf frame '))}")
+        lines.append(f"robot_frame = {_q(robot.chosen.removeprefix('tf frame '))}{note}")
         if d.world:
             lines.append(f"world_frame = {_q(d.world)}")
     else:
-        lines.append(f"robot_topic = {_q(robot.chosen)}")
+        lines.append(f"robot_topic = {_q(robot.chosen)}{note}")
     obj = r["objects"]
     table = _object_table(obj.detail.get("topics") or [])
     lines.append("")
@@ -585,11 +772,16 @@ def suggest_mapping(d: Discovery, log: str | Path) -> str:
 
 
 def _object_table(topics: list[str]) -> list[str]:
-    out, seen = [], set()
+    return [f"{_key(name)} = {_q(t)}" for name, t in _object_names(topics).items()]
+
+
+def _object_names(topics: list[str]) -> dict[str, str]:
+    """``{object name: topic}``, each name from its topic (the whole topic where two
+    would share a name or the name would be a bare ``pose``)."""
+    out: dict[str, str] = {}
     for t in topics:
         name = _name_from_topic(t)
-        if name in seen or name in POSE_LEAVES:
+        if name in out or name in POSE_LEAVES:
             name = t.strip("/").replace("/", "_")
-        seen.add(name)
-        out.append(f"{_key(name)} = {_q(t)}")
+        out[name] = t
     return out

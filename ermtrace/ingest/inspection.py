@@ -13,7 +13,7 @@ from typing import Any
 
 from ermtrace.errors import InputError
 from ermtrace.ingest.detect import detect_format, open_messages
-from ermtrace.ingest.discover import Discovery, discover
+from ermtrace.ingest.discover import Discovery, discover, evidence_mapping
 from ermtrace.ingest.loading import load
 from ermtrace.ingest.mapping import LogMapping, MappingError
 from ermtrace.ingest.result import IngestResult, source_entry
@@ -43,12 +43,17 @@ def inspect(path: str | Path, mapping: LogMapping | None = None) -> Inspection:
     source = source_entry(p, fmt)
     discovery = None
     container: list[IngestWarning] = []
+    guessed: list[IngestWarning] = []
     if fmt not in ("csv", "parquet"):
         with open_messages(p, fmt) as src:
             discovery = discover(src, mapping)
             container = list(src.warnings)
+            # the robot the evidence chose, as load would take it (without a second look)
+            mapping, guessed = evidence_mapping(discovery, mapping, src.topics())
     try:
-        return Inspection(source, discovery, load(p, mapping), [], container)
+        result = load(p, mapping)
+        result.warnings[len(container) : len(container)] = guessed
+        return Inspection(source, discovery, result, [], container)
     except MappingError as exc:
         return Inspection(source, discovery, None, exc.problems, container)
     except InputError as exc:

@@ -3,7 +3,9 @@
 The format is sniffed from the file's bytes (:mod:`ermtrace.ingest.detect`). A message
 log (MCAP, ROS bags) is opened with its reader and made a trace
 (:func:`ermtrace.ingest.trace.trace_from_source`: plan, read/decode, tf, clean,
-actions), then observed at its step starts (:func:`ermtrace.ingest.result.from_trace`);
+actions), then observed at its step starts; when nothing names the robot, the body
+whose motion follows the commands is taken, with a warning
+(:func:`ermtrace.ingest.discover.robot_by_evidence`) (:func:`ermtrace.ingest.result.from_trace`);
 a CSV or Parquet table is read by :mod:`ermtrace.ingest.readers.tabular`, in the poses
 shape as a trace, in the observations shape as it is.
 """
@@ -14,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from ermtrace.ingest.detect import detect_format, open_messages
+from ermtrace.ingest.discover import robot_by_evidence
 from ermtrace.ingest.mapping import LogMapping, MappingError
 from ermtrace.ingest.result import IngestResult, from_observations, from_trace, source_entry
 from ermtrace.ingest.trace import trace_from_source
@@ -32,11 +35,12 @@ def load(path: str | Path, mapping: LogMapping | None = None) -> IngestResult:
             raise MappingError(p, mapping.problems)
         return _load_table(p, fmt, mapping, source)
     with open_messages(p, fmt) as src:
+        mapping, guessed = robot_by_evidence(src, mapping)
         trace = trace_from_source(src, mapping)
         trace.metadata = src.metadata()
         trace.test_set = src.test_set()
         span = src.time_span()
-        trace.warnings[:0] = src.warnings
+        trace.warnings[:0] = [*src.warnings, *guessed]
     time_span = None if span is None else (span[0] / 1e9, span[1] / 1e9)
     return from_trace(trace, mapping, source, time_span)
 

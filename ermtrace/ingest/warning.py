@@ -56,6 +56,10 @@ class WarningKind(StrEnum):
     UNREADABLE_TOPIC = "unreadable_topic"
     """A topic whose message type cannot be parsed, skipped (an error only when the
     mapping names it)."""
+    GUESSED = "guessed"
+    """A role nothing names filled from the log's evidence: the robot taken as the body
+    whose motion follows the commands (with those commands and the other pose topics
+    as objects when nothing names them either)."""
     UNLABELLED = "unlabelled"
     """Objects without a behaviour label (the ground truth is incomplete)."""
 

@@ -189,7 +189,17 @@ def test_every_emitted_warning_has_its_kind(tmp_path: Path) -> None:
         WarningKind.UNREADABLE_TOPIC,
     ]
     assert crashed[1].source == SERVICE_TOPIC
-    everything = got + table + cut + crashed
+    # a log where nothing names the robot: the body driven by the labels is taken
+    from .robotlogs import DrivenRun, write_pose_topics_bag
+
+    driven = tmp_path / "driven.bag"
+    write_pose_topics_bag(
+        DrivenRun(n_actions=12), driven, {"/mocap/unit7/pose": "driven", "/crate": "static"}
+    )
+    guessed = [w for w in load(driven).warnings if w.source == "robot"]
+    assert [w.kind for w in guessed] == [WarningKind.GUESSED]
+    assert guessed[0].message.startswith("no robot_topic or robot_frame and no /robot/pose")
+    everything = got + table + cut + crashed + guessed
     assert all(isinstance(w, IngestWarning) for w in everything)
     # every kind has an emitter (a new kind without one, or a kind no longer emitted, fails)
     assert {w.kind for w in everything} == set(WarningKind)
