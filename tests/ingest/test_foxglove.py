@@ -96,9 +96,13 @@ def test_inspect_names_the_pose_topics_and_frames(tmp_path: Path, variant: str) 
         }
         assert "tf frame base_link" in cands
     else:
-        topics = {"pose": [f"/tracked/{n}/pose" for n in OBJECTS], "poses": ["/tracked"]}
-        for t in ["/learner/pose", *topics.get(variant, ["/scene"])]:
+        for t in [
+            "/learner/pose",
+            *([f"/tracked/{n}/pose" for n in OBJECTS] * (variant == "pose")),
+        ]:
             assert t in cands
+        # a topic of many bodies (PosesInFrame, SceneUpdate) is never the robot
+        assert {"/tracked", "/scene"}.isdisjoint(cands)
     assert d.roles["actions"].chosen == "/planner/action"
     labels = d.roles["actions"].detail["labels"]["/planner/action"]
     assert set(labels) <= {"left", "straight", "right"} and sum(labels.values()) == 8
