@@ -24,7 +24,7 @@ from ermtrace.ingest import messages as m
 from ermtrace.ingest.mapping import ROBOT
 from ermtrace.ingest.readers.base import MessageSource, RawBatch
 from ermtrace.ingest.samples import Samples
-from ermtrace.ingest.topics import TopicPlan
+from ermtrace.ingest.topics import TopicPlan, element_name
 
 Timed = dict[str, list[tuple[int, int, Any]]]
 """``{"action" | "cmd_vel" | "bumper": [(log time, read order, value), ...]}``."""
@@ -43,6 +43,23 @@ class Messages:
     actions: list[tuple[int, str]]
     twists: list[tuple[int, float, float]]
     bumper: list[tuple[int, bool]]
+    elements: dict[str, dict[str, int]]
+    """``{array topic: {raw object name: samples}}``: the bodies many-bodies topics held."""
+
+
+@dataclass
+class _Elements:
+    """Names the bodies of many-bodies topics and counts what each topic held; a body
+    named like the robot is counted but not kept (the trace reports it)."""
+
+    plan: TopicPlan
+    seen: dict[str, dict[str, int]]
+
+    def body(self, topic: str, msgtype: str, element: str) -> str | None:
+        name = element_name(self.plan, topic, msgtype, element)
+        counts = self.seen.setdefault(topic, {})
+        counts[name] = counts.get(name, 0) + 1
+        return None if name == ROBOT else name
 
 
 def read_messages(source: MessageSource, plan: TopicPlan, use_header: bool) -> Messages:
@@ -56,10 +73,11 @@ def read_messages(source: MessageSource, plan: TopicPlan, use_header: bool) -> M
     tf_static_edges: dict[tuple[str, str], Samples] = defaultdict(Samples)
     # batches come in file order; (log time, read order) keys restore the time order
     timed: Timed = {"action": [], "cmd_vel": [], "bumper": []}
+    elements = _Elements(plan, {})
     for batch in source.batches(set(role)):
         edges = tf_static_edges if batch.topic in static_topics else tf_edges
         kind, name = role[batch.topic], names.get(batch.topic)
-        _decode(batch, kind, name, poses, edges, timed, use_header, source.path)
+        _decode(batch, kind, name, poses, edges, timed, use_header, source.path, elements)
     for rows in (*poses.values(), *tf_edges.values(), *tf_static_edges.values()):
         rows.sort()
     for items in timed.values():
@@ -71,6 +89,7 @@ def read_messages(source: MessageSource, plan: TopicPlan, use_header: bool) -> M
         [(t, v) for t, _, v in timed["action"]],
         [v for _, _, v in timed["cmd_vel"]],
         [v for _, _, v in timed["bumper"]],
+        elements.seen,
     )
 
 
@@ -99,6 +118,7 @@ def _decode(
     timed: Timed,
     use_header: bool,
     path: Path,
+    elements: _Elements,
 ) -> None:
     """One batch into the store of its role ``kind``: in bulk when
     :mod:`ermtrace.ingest.bulk` reads its layout, else message by message through the
@@ -111,7 +131,7 @@ def _decode(
     else:
         done = _bulk_timed(batch, kind, timed[kind], use_header)
     if not done:
-        _library(batch, kind, name, poses, edges, timed, use_header, path)
+        _library(batch, kind, name, poses, edges, timed, use_header, path, elements)
 
 
 # ---------------------------------------------------------------- bulk
@@ -190,6 +210,7 @@ def _library(
     timed: Timed,
     use_header: bool,
     path: Path,
+    elements: _Elements,
 ) -> None:
     """A batch message by message through the library decoder."""
     topic, msgtype = batch.topic, batch.msgtype
@@ -200,8 +221,9 @@ def _library(
         try:
             if kind == "pose" and multi:
                 for s in m.pose_samples(msg, msgtype, log_ns, use_header):
-                    body = m.element_object(name or "", msgtype, s.frame or "")
-                    poses[body].add(s, log_ns, order)
+                    body = elements.body(topic, msgtype, s.frame or "")
+                    if body is not None:
+                        poses[body].add(s, log_ns, order)
             elif kind == "pose":
                 rows = poses[name or ""]
                 for s in m.pose_samples(msg, msgtype, log_ns, use_header):

@@ -46,12 +46,15 @@ class LogMapping:
 
     ``None`` for a topic field means "use the default name if the log has it".
     ``actions`` translates a log's own action labels (``forward = "straight"``);
+    ``array_names`` names the elements of an array topic without ids
+    (``geometry_msgs/PoseArray``) in order (``"/mocap/poses" = ["box1", "box2"]``);
     ``problems`` holds what was wrong with a leniently built mapping (see
     :func:`build_mapping`), so one run can report every problem at once.
     """
 
     robot_topic: str | None = None
     objects: tuple[str, ...] | dict[str, str] | None = None
+    array_names: dict[str, tuple[str, ...]] = field(default_factory=dict)
     robot_frame: str | None = None
     object_frames: tuple[str, ...] | None = None
     world_frame: str | None = None
@@ -125,6 +128,8 @@ class LogMapping:
             if f.name == "problems":
                 continue
             v = getattr(self, f.name)
+            if isinstance(v, dict):
+                v = {k: list(x) if isinstance(x, tuple) else x for k, x in v.items()}
             out[f.name] = list(v) if isinstance(v, tuple) else v
         return out
 
@@ -241,6 +246,15 @@ def _coerce(key: str, value: Any) -> Any:
         items = [value] if isinstance(value, str) else list(value)
         # "a,b" and ["a", "b"] alike (topic names and frames never contain commas)
         return tuple(p.strip() for v in items for p in _str(v).split(",") if p.strip())
+    if key == "array_names":
+        if not isinstance(value, dict):
+            raise TypeError('expected a table of "topic" = ["name", ...]')
+        out = {}
+        for topic, names in value.items():
+            if isinstance(names, str) or not isinstance(names, list | tuple):
+                raise TypeError(f"array_names {topic!r}: expected a list of names, got {names!r}")
+            out[str(topic)] = tuple(_str(n).strip() for n in names)
+        return out
     if key in ("renames", "behaviours"):
         if not isinstance(value, dict):
             raise TypeError("expected a table of name = value")

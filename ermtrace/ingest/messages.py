@@ -41,7 +41,7 @@ _POSE_PATHS: dict[str, tuple[tuple[str, ...], bool]] = {
 }
 _TF_TYPES = {"tf2_msgs/TFMessage", "tf/tfMessage"}
 _TRANSFORM_TYPES = {"geometry_msgs/TransformStamped"}
-_POSE2D_TYPES = {"geometry_msgs/Pose2D"}
+_POSE2D_TYPES = {"geometry_msgs/Pose2D", "turtlesim/Pose"}  # x, y, theta; no header
 
 POSE_TYPES = frozenset(_POSE_PATHS) | _TF_TYPES | _TRANSFORM_TYPES | _POSE2D_TYPES
 TF_TYPES = frozenset(_TF_TYPES)
@@ -49,13 +49,24 @@ TF_CARRIERS = frozenset(_TF_TYPES | _TRANSFORM_TYPES)  # may sit on a tf topic
 TOPIC_POSE_TYPES = (
     POSE_TYPES - TF_TYPES
 )  # one body per topic (TransformStamped: vicon_bridge style)
-INDEXED_POSE_TYPES: frozenset[str] = frozenset()
+INDEXED_POSE_TYPES: frozenset[str] = frozenset(
+    {
+        "geometry_msgs/PoseArray",
+    }
+)
 """Types carrying several bodies without ids (an array of poses): :func:`pose_samples`
 gives one sample per element, its ``frame`` the element's index, and the body is named
 ``<the topic's object name>/<index>`` (:func:`element_object`)."""
-ID_POSE_TYPES: frozenset[str] = frozenset()
+ID_POSE_TYPES: frozenset[str] = frozenset(
+    {
+        "visualization_msgs/MarkerArray",
+        "vision_msgs/Detection3DArray",
+    }
+)
 """Types carrying several bodies with ids (markers, entities, detections): one sample per
 element, its ``frame`` the element's id, which names the body."""
+OBJECT_POSE_TYPES = TOPIC_POSE_TYPES | INDEXED_POSE_TYPES | ID_POSE_TYPES
+"""What an object topic may carry: one body a message, or many (the two tables above)."""
 STRING_TYPES = frozenset({"std_msgs/String"})
 BOOL_TYPES = frozenset({"std_msgs/Bool"})
 TWIST_TYPES = frozenset({"geometry_msgs/Twist", "geometry_msgs/TwistStamped"})
@@ -69,6 +80,11 @@ def is_multi_pose_type(msgtype: str) -> bool:
     """Does one message of this type carry several bodies (many objects on one topic)?"""
     kind = normalise_type(msgtype)
     return kind in INDEXED_POSE_TYPES or kind in ID_POSE_TYPES
+
+
+def is_object_pose_type(msgtype: str) -> bool:
+    """May a topic of this type carry objects (one body a message or several)?"""
+    return normalise_type(msgtype) in OBJECT_POSE_TYPES
 
 
 def element_object(topic_object: str, msgtype: str, element: str) -> str:
@@ -173,6 +189,8 @@ def pose_samples(
         return [_from_pose(None, _time(msg, has_header, log_t, use_header), pose)]
     if kind in _POSE2D_TYPES:
         return [PoseSample(None, log_t, float(msg.x), float(msg.y), float(msg.theta), 1.0)]
+    if kind in _ARRAYS:
+        return _ARRAYS[kind](msg, log_t, use_header)
     if kind in _TRANSFORM_TYPES:
         items = [msg]
     elif kind in _TF_TYPES:
@@ -185,6 +203,81 @@ def pose_samples(
             continue
         out.append(_from_transform(ts, log_t, use_header))
     return out
+
+
+# ---------------------------------------------------------------- many bodies a message
+
+MARKER_DELETE = 2
+MARKER_DELETEALL = 3
+"""``visualization_msgs/Marker`` actions that remove markers (ROS 1 and 2 alike)."""
+
+
+def _pose_array(msg: Any, log_t: int, use_header: bool) -> list[PoseSample]:
+    """``geometry_msgs/PoseArray``: element ``i`` is the body of index ``i``, at the
+    array's header stamp."""
+    t = _time(msg, True, log_t, use_header)
+    return [_from_pose(str(i), t, pose) for i, pose in enumerate(msg.poses)]
+
+
+def marker_id(marker: Any) -> str:
+    """``ns/id``, or ``id`` when the namespace is empty."""
+    ns = str(marker.ns)
+    return f"{ns}/{int(marker.id)}" if ns else str(int(marker.id))
+
+
+def _marker_array(msg: Any, log_t: int, use_header: bool) -> list[PoseSample]:
+    """``visualization_msgs/MarkerArray``: one body per marker id (``ns/id``), at the
+    marker's header stamp. A DELETE or DELETEALL marker gives no sample: the body is
+    absent from then, so its later steps are gaps once ``max_age`` has passed."""
+    out = []
+    for mk in msg.markers:
+        if int(mk.action) in (MARKER_DELETE, MARKER_DELETEALL):
+            continue
+        out.append(_from_pose(marker_id(mk), _time(mk, True, log_t, use_header), mk.pose))
+    return out
+
+
+def detection_id(det: Any) -> str | None:
+    """A ``vision_msgs/Detection3D``'s identity: its ``id`` (ROS 2, vision_msgs 3 and
+    later), else its ``tracking_id`` (vision_msgs 2, ROS 1 releases that have one), else
+    its first hypothesis' id (ROS 1 ``results[0].id``; ROS 2 ``results[0].hypothesis.class_id``).
+    ``None`` when it has none of them."""
+    for name in ("id", "tracking_id"):
+        v = getattr(det, name, None)
+        if isinstance(v, str) and v:
+            return v
+    results = list(getattr(det, "results", None) or ())
+    if not results:
+        return None
+    first = results[0]
+    hyp = getattr(first, "hypothesis", None)
+    v = getattr(hyp, "class_id", None) if hyp is not None else getattr(first, "id", None)
+    return None if v is None or v == "" else str(v)
+
+
+def _detection_array(msg: Any, log_t: int, use_header: bool) -> list[PoseSample]:
+    """``vision_msgs/Detection3DArray``: one body per detection id, at the centre of its
+    bounding box, stamped by the detection's header (the array's when that is zero).
+    A detection without an id gives no sample."""
+    t_array = _time(msg, True, log_t, use_header)
+    out = []
+    for det in msg.detections:
+        name = detection_id(det)
+        if name is None:
+            continue
+        t = t_array
+        if use_header:
+            own = stamp_ns(getattr(getattr(det, "header", None), "stamp", None))
+            t = own if own else t_array
+        out.append(_from_pose(name, t, det.bbox.center))
+    return out
+
+
+_ARRAYS = {
+    "geometry_msgs/PoseArray": _pose_array,
+    "visualization_msgs/MarkerArray": _marker_array,
+    "vision_msgs/Detection3DArray": _detection_array,
+}
 
 
 def _strip_slash(frame: str) -> str:

@@ -106,10 +106,14 @@ def is_glob(s: str) -> bool:
 @dataclass
 class TopicPlan:
     """The topic of each role (``None``: the log or the mapping gives none), the
-    ``object_topics`` as ``{topic: raw object name}``, and what matching found."""
+    ``object_topics`` as ``{topic: raw object name}`` (for a topic of many bodies, the
+    name its elements are named under), ``element_names`` the mapping's names for the
+    elements of array topics (``array_names``), and what matching found."""
 
     robot_topic: str | None = None
     object_topics: dict[str, str] = field(default_factory=dict)
+    element_names: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    array_topics: set[str] = field(default_factory=set)
     tf_topics: list[str] = field(default_factory=list)
     action_topic: str | None = None
     cmd_vel_topic: str | None = None
@@ -169,7 +173,11 @@ def plan_topics(mapping: LogMapping, topics: list[TopicInfo]) -> TopicPlan:
     if mapping.robot_frame is None:
         plan.robot_topic = _robot_topic(mapping, log)
     plan.object_topics = _object_topics(mapping, log, plan)
-    _check_object_names(plan.object_topics, plan.problems)
+    plan.array_topics = {
+        t for t in plan.object_topics if t in log and m.is_multi_pose_type(log.by_topic[t].msgtype)
+    }
+    plan.element_names = _element_names(mapping, log, plan)
+    _check_object_names(plan, log)
     _plan_actions(plan, mapping, log)
     _plan_bumper(plan, mapping, log)
     return plan
@@ -225,13 +233,13 @@ def _object_topics(mapping: LogMapping, log: _LogTopics, plan: TopicPlan) -> dic
     found: dict[str, str] = {}
     if isinstance(objects, dict):
         for name, topic in objects.items():
-            got = log.need(topic, f"object {name!r} pose", m.TOPIC_POSE_TYPES)
+            got = log.need(topic, f"object {name!r} pose", m.OBJECT_POSE_TYPES)
             if got:
                 found[got] = name
         return found
     for pattern in objects or ():
         if not is_glob(pattern):
-            got = log.need(pattern, "object pose", m.TOPIC_POSE_TYPES)
+            got = log.need(pattern, "object pose", m.OBJECT_POSE_TYPES)
             if got:
                 found[got] = _name_from_topic(pattern)
             continue
@@ -240,18 +248,18 @@ def _object_topics(mapping: LogMapping, log: _LogTopics, plan: TopicPlan) -> dic
         if not hits and (mapping.objects is not None or not mapping.uses_tf):
             log.problems.append(
                 f"no pose topic matches the object pattern {pattern} "
-                f"({_topic_list(log.typed(m.TOPIC_POSE_TYPES), 'pose topics')})"
+                f"({_topic_list(log.typed(m.OBJECT_POSE_TYPES), 'pose topics')})"
             )
     return found
 
 
 def _glob_objects(pattern: str, topics: list[TopicInfo], plan: TopicPlan) -> dict[str, str]:
-    """The pose topics (not the robot's, not tf) that ``pattern`` matches, with the
-    object name each gives."""
+    """The pose topics (one body a message or many; not the robot's, not tf) that
+    ``pattern`` matches, with the object name each gives."""
     hits: dict[str, str] = {}
     for t in topics:
         name = glob_name(pattern, t.topic)
-        if name is None or t.topic == plan.robot_topic or not m.is_pose_type(t.msgtype):
+        if name is None or t.topic == plan.robot_topic or not m.is_object_pose_type(t.msgtype):
             continue
         if m.normalise_type(t.msgtype) in m.TF_TYPES or t.topic in plan.tf_topics:
             continue
@@ -259,19 +267,88 @@ def _glob_objects(pattern: str, topics: list[TopicInfo], plan: TopicPlan) -> dic
     return hits
 
 
-def _check_object_names(object_topics: dict[str, str], problems: list[str]) -> None:
-    """An object may not take the robot's name, nor two topics one name."""
+def _element_names(
+    mapping: LogMapping, log: _LogTopics, plan: TopicPlan
+) -> dict[str, tuple[str, ...]]:
+    """The mapping's ``array_names`` for the planned array topics; a topic that is not a
+    mapped object topic of an array type without ids is a problem."""
+    out: dict[str, tuple[str, ...]] = {}
+    for topic, names in mapping.array_names.items():
+        if topic not in plan.object_topics:
+            log.problems.append(
+                f"array_names names {topic}, which is not an object topic of the mapping "
+                f"({_topic_list(log.typed(m.INDEXED_POSE_TYPES), 'array topics')})"
+            )
+        elif not log.has_type(topic, m.INDEXED_POSE_TYPES):
+            log.problems.append(
+                f"array_names names {topic}, of type {log.by_topic[topic].msgtype}: only arrays "
+                f"without ids ({', '.join(sorted(m.INDEXED_POSE_TYPES))}) take names; "
+                "the others are named by their ids"
+            )
+        elif "" in names or len(set(names)) != len(names):
+            log.problems.append(f"array_names {topic}: names must be distinct and not empty")
+        else:
+            out[topic] = names
+    return out
+
+
+def element_name(plan: TopicPlan, topic: str, msgtype: str, element: str) -> str:
+    """The raw object name of one element of a many-bodies topic: the mapping's name for
+    its index (``array_names``), else :func:`~ermtrace.ingest.messages.element_object`."""
+    names = plan.element_names.get(topic)
+    if names is not None and element.isdigit() and int(element) < len(names):
+        return names[int(element)]
+    return m.element_object(plan.object_topics.get(topic, ""), msgtype, element)
+
+
+def _check_object_names(plan: TopicPlan, log: _LogTopics) -> None:
+    """An object may not take the robot's name, nor two topics (or named array elements)
+    one name. A topic of many bodies names none itself: its elements are checked when
+    they are read (:func:`element_problems`), except those ``array_names`` names."""
     by_name: dict[str, str] = {}
-    for topic, name in object_topics.items():
+    problems = plan.problems
+    named: list[tuple[str, str]] = []
+    for topic, name in plan.object_topics.items():
+        if topic in plan.array_topics:
+            named += [(topic, n) for n in plan.element_names.get(topic, ())]
+        else:
+            named.append((topic, name))
+    for topic, name in named:
         if name == ROBOT:
             problems.append(
                 f"object topic {topic} is named {ROBOT!r}, the learner's name; rename it"
             )
-        elif name in by_name:
+        elif name in by_name and by_name[name] != topic:
             problems.append(
                 f"topics {by_name[name]} and {topic} both name object {name!r}; list them as a table name = topic"
             )
         by_name[name] = topic
+
+
+def element_problems(plan: TopicPlan, elements: dict[str, dict[str, int]]) -> list[str]:
+    """What the bodies read from many-bodies topics (``{topic: {object: samples}}``) get
+    wrong as names: the robot's name, or a name that another topic (or another array)
+    gives too. Checked after reading, since only the messages hold the ids."""
+    owner: dict[str, str] = {}
+    for topic, name in plan.object_topics.items():
+        if topic not in plan.array_topics:
+            owner[name] = topic
+    problems = []
+    for topic, names in elements.items():
+        for name in names:
+            if name == ROBOT:
+                problems.append(
+                    f"object {name!r} of {topic} takes the learner's name {ROBOT!r}; "
+                    "it cannot be read as an object"
+                )
+            elif name in owner and owner[name] != topic:
+                problems.append(
+                    f"object {name!r} is named by both {owner[name]} and {topic}; "
+                    "map only one of them"
+                )
+            else:
+                owner[name] = topic
+    return problems
 
 
 def _plan_actions(plan: TopicPlan, mapping: LogMapping, log: _LogTopics) -> None:

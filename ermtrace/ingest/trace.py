@@ -23,7 +23,7 @@ from ermtrace.ingest.cmdvel import Segmentation
 from ermtrace.ingest.decode import read_messages
 from ermtrace.ingest.mapping import ROBOT, LogMapping, MappingError
 from ermtrace.ingest.readers.base import MessageSource, TopicInfo
-from ermtrace.ingest.topics import TopicPlan, is_glob, resolve
+from ermtrace.ingest.topics import TopicPlan, element_problems, is_glob, resolve
 from ermtrace.ingest.warning import IngestWarning
 
 
@@ -59,7 +59,8 @@ def trace_from_source(source: MessageSource, mapping: LogMapping) -> Trace:
     frames = tf.add_world_bodies(tree, mapping, msgs.poses, warnings) if plan.tf_topics else None
     static = frames.static if frames is not None else set()
     poses = poses_frame(msgs.poses, mapping, path, warnings, static)
-    problems = []  # what the mapping got wrong that only the messages show, reported together
+    # what the mapping got wrong that only the messages show, reported together
+    problems = element_problems(plan, msgs.elements)
     if ROBOT not in set(poses["object"].unique()):
         problems.append(_no_robot_pose(plan, mapping, tree, frames))
     actions, seg = actions_of(plan, mapping, msgs.actions, msgs.twists, path, warnings, problems)
@@ -70,7 +71,7 @@ def trace_from_source(source: MessageSource, mapping: LogMapping) -> Trace:
         poses=poses,
         actions=actions,
         topics=topics,
-        resolved=_resolved(plan, mapping, seg, frames, poses),
+        resolved=_resolved(plan, mapping, seg, frames, poses, msgs.elements),
         warnings=warnings,
         expected_objects=_expected_objects(plan, mapping),
         static_objects=static,
@@ -87,8 +88,11 @@ def _no_robot_pose(
 
 
 def _expected_objects(plan: TopicPlan, mapping: LogMapping) -> list[str]:
-    """The bodies the mapping asks for by name (globs excepted), robot first."""
-    expected = [ROBOT, *plan.object_topics.values()]
+    """The bodies the mapping asks for by name (globs excepted; an array topic's
+    elements only where ``array_names`` names them), robot first."""
+    expected = [ROBOT]
+    for topic, name in plan.object_topics.items():
+        expected += plan.element_names.get(topic, ()) if topic in plan.array_topics else [name]
     if mapping.object_frames:
         expected += [f.lstrip("/") for f in mapping.object_frames if not is_glob(f)]
     return list(dict.fromkeys(mapping.display_name(e) for e in expected))
@@ -100,12 +104,23 @@ def _resolved(
     seg: Segmentation | None,
     frames: tf.TfBodies | None,
     poses: pd.DataFrame,
+    elements: dict[str, dict[str, int]],
 ) -> dict[str, Any]:
-    """What the mapping resolved to, as reports and ``ermtrace inspect`` show it."""
+    """What the mapping resolved to, as reports and ``ermtrace inspect`` show it (an array
+    topic once per body it held)."""
+    objects: dict[str, str] = {}
+    for topic, name in plan.object_topics.items():
+        if topic not in plan.array_topics:
+            objects[mapping.display_name(name)] = topic
+            continue
+        bodies = [*plan.element_names.get(topic, ()), *elements.get(topic, {})]
+        for body in dict.fromkeys(bodies):
+            if body != ROBOT:
+                objects[mapping.display_name(body)] = topic
     resolved: dict[str, Any] = {
         "robot": plan.robot_topic
         or f"tf frame {mapping.robot_frame} on {', '.join(plan.tf_topics)}",
-        "objects": {mapping.display_name(v): k for k, v in plan.object_topics.items()},
+        "objects": objects,
         "tf_topics": plan.tf_topics,
         "actions": plan.action_topic
         or f"{plan.cmd_vel_topic} (dead band {mapping.dead_band} rad/s)",

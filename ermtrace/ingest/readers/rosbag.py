@@ -38,6 +38,7 @@ from ermtrace.ingest.readers.base import (
     sidecar_metadata,
     sidecar_test_set,
 )
+from ermtrace.ingest.readers.known_types import ros2_store
 from ermtrace.ingest.warning import IngestWarning, WarningKind
 from ermtrace.parsing import MAX_TEXT_BYTES, loads_json
 
@@ -56,9 +57,7 @@ class RosbagSource:
         self.path = Path(path)
         self.warnings: list[IngestWarning] = []
         files, self._bag, self.format = _bag_files(self.path)
-        default = get_typestore(
-            Stores.ROS2_HUMBLE if self.format == "ros2bag" else Stores.ROS1_NOETIC
-        )
+        default = ros2_store() if self.format == "ros2bag" else get_typestore(Stores.ROS1_NOETIC)
         try:
             self._reader = _TolerantReader(files, default_typestore=default)
             self._reader.open()
