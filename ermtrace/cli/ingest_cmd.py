@@ -192,6 +192,13 @@ def _print_discovery(d: dict[str, Any]) -> None:
         for e in d["tf_frames"]:
             edge = f"{e['parent']} -> {e['child']}"
             _echo(f"  {edge:<{w}}  {e['count']} msgs{'  static' if e['static'] else ''}")
+    for topic, a in (d.get("arrays") or {}).items():
+        ids = a["ids"]
+        more = f", ... {a['more_ids']} more" if a["more_ids"] else ""
+        _echo(
+            f"objects on {topic} (up to {a['most_per_message']} a message): "
+            + (", ".join(ids) + more if ids else "none seen")
+        )
     _echo("roles (candidates, choice):")
     for name, r in d["roles"].items():
         label = {"robot": "robot pose"}.get(name, name)

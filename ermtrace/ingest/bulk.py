@@ -187,7 +187,8 @@ class Poses:
 
     ``stamp_ns`` is the header stamp (``None`` for carriers without a header). For
     transforms, ``child`` and ``parent`` are codes into ``frames`` (``child_frame_id`` and
-    ``header.frame_id`` as decoded, slashes kept).
+    ``header.frame_id`` as decoded, slashes kept). For an array of poses, ``element`` is
+    each sample's index in its message.
     """
 
     msg: np.ndarray
@@ -199,6 +200,7 @@ class Poses:
     child: np.ndarray | None = None
     parent: np.ndarray | None = None
     frames: list[str] | None = None
+    element: np.ndarray | None = None
 
     def times(self, log_ns: np.ndarray, use_header: bool) -> np.ndarray:
         """Each sample's time, as :mod:`ermtrace.ingest.messages` picks it."""
@@ -256,6 +258,29 @@ def _pose2d(c: _Cursor) -> Poses:
     c.finish()
     n = len(c)
     return Poses(np.arange(n), None, v[:, 0].copy(), v[:, 1].copy(), v[:, 2].copy(), np.ones(n))
+
+
+def _pose_array(c: _Cursor) -> Poses:
+    """``geometry_msgs/PoseArray``: a header, then ``count`` poses of 7 float64 each,
+    contiguous (56 bytes keep every one 8-aligned), so each pose's position is
+    computed, not walked."""
+    stamp, _ = _header(c)
+    count = c.u32()
+    if c.cdr:  # the first float64 is aligned; an empty sequence has no padding
+        aligned = c.pos + (-(c.pos - c.origin)) % 8
+        c.pos = np.where(count > 0, aligned, c.pos)
+    if len(count) and (c.pos + 56 * count > c.end).any():
+        raise NotBulk("message shorter than its layout")
+    msg = np.repeat(np.arange(len(c)), count)
+    first = np.cumsum(count) - count
+    element = np.arange(len(msg)) - first[msg]
+    at = c.pos[msg] + 56 * element
+    v = c.data[at[:, None] + np.arange(56)].view(c.order + "f8").astype(np.float64)
+    c.pos = c.pos + 56 * count
+    c.finish()
+    out = _planar(msg, stamp[msg], v[:, :3], v[:, 3:])
+    out.element = element
+    return out
 
 
 def _transform(c: _Cursor) -> tuple[np.ndarray, tuple, tuple, np.ndarray]:
@@ -327,6 +352,7 @@ def _reorder(p: Poses, order: np.ndarray) -> Poses:
         pick(p.child),
         pick(p.parent),
         p.frames,
+        pick(p.element),
     )
 
 
@@ -340,6 +366,7 @@ _POSE_LAYOUTS: dict[str, Callable[[_Cursor], Poses]] = {
     "geometry_msgs/TransformStamped": _transform_stamped,
     "tf2_msgs/TFMessage": _tf_message,
     "tf/tfMessage": _tf_message,
+    "geometry_msgs/PoseArray": _pose_array,
 }
 
 BULK_POSE_TYPES = frozenset(_POSE_LAYOUTS)
@@ -419,6 +446,7 @@ def _merge(parts: list[Poses]) -> Poses:
         cat_optional("child"),
         cat_optional("parent"),
         frames if parts[0].frames is not None else None,
+        cat_optional("element"),
     )
     return _reorder(merged, np.argsort(merged.msg, kind="stable"))
 
@@ -453,6 +481,8 @@ def _agrees(batch: RawBatch, p: Poses) -> bool:
         if int(t[i]) != s.t or not same_bits((p.x[i], p.y[i]), (s.x, s.y)):
             return False
         if not same_value((p.yaw[i], p.norm[i]), (s.yaw, s.quat_norm)):
+            return False
+        if p.element is not None and str(int(p.element[i])) != s.frame:
             return False
         if (
             p.frames is not None

@@ -55,10 +55,10 @@ class _Elements:
     plan: TopicPlan
     seen: dict[str, dict[str, int]]
 
-    def body(self, topic: str, msgtype: str, element: str) -> str | None:
+    def body(self, topic: str, msgtype: str, element: str, samples: int = 1) -> str | None:
         name = element_name(self.plan, topic, msgtype, element)
         counts = self.seen.setdefault(topic, {})
-        counts[name] = counts.get(name, 0) + 1
+        counts[name] = counts.get(name, 0) + samples
         return None if name == ROBOT else name
 
 
@@ -125,7 +125,7 @@ def _decode(
     library decoder (what bulk declines: another type or encoding, a batch that does
     not fit the layout; see the bulk module)."""
     if kind == "pose":
-        done = _bulk_poses(batch, poses, name or "", use_header)
+        done = _bulk_poses(batch, poses, name or "", use_header, elements)
     elif kind == "tf":
         done = _bulk_tf(batch, edges, use_header)
     else:
@@ -137,14 +137,28 @@ def _decode(
 # ---------------------------------------------------------------- bulk
 
 
-def _bulk_poses(batch: RawBatch, poses: dict[str, Samples], name: str, use_header: bool) -> bool:
+def _bulk_poses(
+    batch: RawBatch, poses: dict[str, Samples], name: str, use_header: bool, elements: _Elements
+) -> bool:
+    """One body's samples, or an array's, each element index into the body it names."""
     p = bulk.poses(batch)
-    if p is None:
+    multi = m.is_multi_pose_type(batch.msgtype)
+    if p is None or (multi and p.element is None):
         return False
     log, order = batch.log_ns, batch.order
-    poses[name].add_arrays(
-        p.times(log, use_header), log[p.msg], order[p.msg], p.x, p.y, p.yaw, p.norm
-    )
+    t = p.times(log, use_header)
+    if p.element is None:
+        poses[name].add_arrays(t, log[p.msg], order[p.msg], p.x, p.y, p.yaw, p.norm)
+        return True
+    for k in np.unique(p.element).tolist():
+        sel = p.element == k
+        body = elements.body(batch.topic, batch.msgtype, str(k), int(sel.sum()))
+        if body is None:
+            continue
+        msg = p.msg[sel]
+        poses[body].add_arrays(
+            t[sel], log[msg], order[msg], p.x[sel], p.y[sel], p.yaw[sel], p.norm[sel]
+        )
     return True
 
 

@@ -5,8 +5,9 @@ tree's edges, and for each role (robot pose, objects, actions, cmd_vel, bumper) 
 candidate topics or frames, which one it would choose and why (or why none).
 :func:`suggest_mapping` turns that into a commented starter mapping TOML.
 
-Only small topics are decoded: tf, String, Twist and Bool topics. Pose topics are
-classified by their type and name, never read here.
+Only small topics are decoded: tf, String, Twist and Bool topics, and the topics of
+many objects (PoseArray, MarkerArray, ...) for the object ids they hold. Other pose
+topics are classified by their type and name, never read here.
 """
 
 from __future__ import annotations
@@ -17,8 +18,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from ermtrace.ingest import bulk, tf
 from ermtrace.ingest import messages as m
-from ermtrace.ingest import tf
 from ermtrace.ingest.cmdvel import segment
 from ermtrace.ingest.mapping import (
     ACTIONS,
@@ -56,6 +59,8 @@ LABEL_HINTS = {
 }
 BUMPER_HINTS = ("bump", "collision", "contact", "crash", "cliff", "avoid", "interrupt")
 MAX_LABELS = 50
+MAX_IDS = 200
+"""Object ids listed per array topic; more are counted, not kept."""
 
 
 @dataclass
@@ -101,11 +106,57 @@ class Role:
 
 
 @dataclass
+class ArrayIds:
+    """The bodies one topic of many objects held: ``ids`` (the element's index for an
+    array without ids, else its id) with their sample counts, the most in one message,
+    and how many ids were seen beyond :data:`MAX_IDS`."""
+
+    ids: dict[str, int] = field(default_factory=dict)
+    most_per_message: int = 0
+    more: int = 0
+
+    def add(self, elements: list[str], samples: list[int] | None = None) -> None:
+        """One message's element ids (or, with ``samples``, distinct ids and their counts)."""
+        if samples is None:
+            self.most_per_message = max(self.most_per_message, len(elements))
+        for e, n in zip(elements, samples or [1] * len(elements), strict=True):
+            if e in self.ids:
+                self.ids[e] += n
+            elif len(self.ids) < MAX_IDS:
+                self.ids[e] = n
+            else:
+                self.more += 1
+
+
+def _array_ids(source: MessageSource, arrays: dict[str, ArrayIds], readable: set[str]) -> None:
+    """The element ids of each array topic: in bulk where :mod:`ermtrace.ingest.bulk` reads
+    the type (PoseArray), else message by message through the library decoder."""
+    wanted = {t for t in arrays if t in readable}
+    if not wanted:
+        return
+    for batch in source.batches(wanted):
+        ids = arrays[batch.topic]
+        p = bulk.poses(batch)
+        if p is not None and p.element is not None:
+            idx, n = np.unique(p.element, return_counts=True)
+            ids.add([str(k) for k in idx.tolist()], n.tolist())
+            if len(p.msg):
+                ids.most_per_message = max(ids.most_per_message, int(np.bincount(p.msg).max()))
+            continue
+        for log_ns, msg in zip(batch.log_ns.tolist(), batch.decoded(), strict=True):
+            try:
+                ids.add([s.frame or "" for s in m.pose_samples(msg, batch.msgtype, log_ns)])
+            except (AttributeError, TypeError, ValueError):
+                continue  # a message that does not fit its type: the full read reports it
+
+
+@dataclass
 class Discovery:
     topics: list[TopicStats]
     frames: list[FrameEdge]
     roles: dict[str, Role]
     world: str | None = None
+    arrays: dict[str, ArrayIds] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -126,6 +177,15 @@ class Discovery:
                 for e in self.frames
             ],
             "world_frame": self.world,
+            "arrays": {
+                topic: {
+                    "ids": list(a.ids),
+                    "samples": a.ids,
+                    "most_per_message": a.most_per_message,
+                    "more_ids": a.more,
+                }
+                for topic, a in self.arrays.items()
+            },
             "roles": {
                 k: {"candidates": r.candidates, "chosen": r.chosen, "why": r.why, **r.detail}
                 for k, r in self.roles.items()
@@ -137,6 +197,8 @@ def _kind(info: TopicInfo) -> str:
     t = m.normalise_type(info.msgtype) if info.msgtype else ""
     if t in m.TF_TYPES:
         return "tf"
+    if m.is_multi_pose_type(t):
+        return "array"
     if t in m.TOPIC_POSE_TYPES:
         return "pose"
     if t in m.STRING_TYPES:
@@ -202,6 +264,7 @@ def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discov
     tree = tf.Tree()
     labels: dict[str, Counter[str]] = {}
     twists: dict[str, list[tuple[int, float, float]]] = {}
+    arrays = {t.topic: ArrayIds() for t in infos if kinds[t.topic] == "array"}
     readable = {t.topic for t in infos if t.encoding in ("cdr", "ros1", "json")}
     for topic, msgtype, log_ns, msg in source.messages([t for t in decode if t in readable]):
         try:
@@ -227,6 +290,7 @@ def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discov
                 twists.setdefault(topic, []).append(m.twist_sample(msg, msgtype, log_ns, True))
         except (AttributeError, TypeError, ValueError):
             continue  # a message that does not fit its type: the full read reports it
+    _array_ids(source, arrays, readable)
     frames = [
         FrameEdge(e.parent, e.child, len(e), e.static)
         for e in sorted(tree.edges.values(), key=lambda e: (e.parent, e.child))
@@ -238,12 +302,17 @@ def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discov
     parents = tree.parents()
     roles["robot"], world = _robot_role(mapping, by_kind.get("pose", []), tree, parents)
     roles["objects"] = _objects_role(
-        mapping, by_kind.get("pose", []), roles["robot"], tree, parents, world
+        mapping,
+        by_kind.get("pose", []) + by_kind.get("array", []),
+        roles["robot"],
+        tree,
+        parents,
+        world,
     )
     roles["actions"] = _actions_role(mapping, labels)
     roles["cmd_vel"] = _cmd_vel_role(mapping, twists, roles["actions"])
     roles["bumper"] = _bumper_role(mapping, by_kind.get("bool", []))
-    return Discovery(stats, frames, roles, world)
+    return Discovery(stats, frames, roles, world, arrays)
 
 
 def _robot_role(

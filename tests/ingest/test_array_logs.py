@@ -237,3 +237,44 @@ def test_detection3d_array_ids(tmp_path: Path, writer: str) -> None:
     )
     assert_observations(result, expected(s, ids))
     assert sorted(result.resolved["objects"]) == ["11", "12", "13"]
+
+
+def test_inspect_lists_the_object_ids_of_each_array_topic(tmp_path: Path) -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from ermtrace.cli.main import _register_commands, app
+
+    _register_commands()
+    s = Synth(seed=20, seconds=6)
+    m = ArrayMsgs(ros1=False)
+    path = tmp_path / "markers.mcap"
+    write_mcap_ros2(path, m, marker_events(m, s) + pose_array_events(m, s, ["box_a", "ball"]))
+    runner = CliRunner()
+    res = runner.invoke(
+        app,
+        [
+            "inspect",
+            str(path),
+            "--robot-topic",
+            "/robot_pose",
+            "--objects",
+            "/markers",
+            "--action-topic",
+            "/planner/action",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert "objects on /markers (up to 3 a message): objects/0, objects/1, 7" in res.output
+    assert "objects on /mocap/poses (up to 2 a message): 0, 1" in res.output
+    assert "objects/1 <- /markers" in res.output
+    res = runner.invoke(app, ["inspect", str(path), "--json"])
+    arrays = json.loads(res.stdout)["discovery"]["arrays"]
+    assert arrays["/markers"]["ids"] == ["objects/0", "objects/1", "7"]
+    assert arrays["/markers"]["samples"]["objects/1"] < arrays["/markers"]["samples"]["7"]
+    assert arrays["/mocap/poses"]["most_per_message"] == 2
+    # array topics are object candidates, never the robot's
+    roles = json.loads(res.stdout)["discovery"]["roles"]
+    assert "/markers" in roles["objects"]["candidates"]
+    assert "/markers" not in roles["robot"]["candidates"]

@@ -40,6 +40,7 @@ POSE_TYPES = [
     "geometry_msgs/msg/Pose2D",
     "geometry_msgs/msg/Pose",
     "geometry_msgs/msg/PoseWithCovariance",
+    "geometry_msgs/msg/PoseArray",
 ]
 
 _decoders: dict[tuple[str, str], Callable[[bytes], Any]] = {}
@@ -157,6 +158,10 @@ def message(draw: st.DrawFn, typ: str, ros1: bool) -> Any:
         return T[typ](x=draw(floats), y=draw(floats), theta=draw(floats))
     if typ == "geometry_msgs/msg/Pose":
         return draw(pose(store))
+    if typ == "geometry_msgs/msg/PoseArray":
+        return T[typ](
+            header=draw(header(store, ros1)), poses=draw(st.lists(pose(store), max_size=4))
+        )
     raise AssertionError(typ)
 
 
@@ -208,6 +213,8 @@ def assert_same_as_library(batch: RawBatch, got: bulk.Poses | None) -> None:
             if got.frames is not None:
                 assert got.frames[got.child[i]] == s.frame
                 assert got.frames[got.parent[i]].lstrip("/") == s.parent
+            if got.element is not None:
+                assert str(got.element[i]) == s.frame
             i += 1
     assert i == len(got.msg)
 
