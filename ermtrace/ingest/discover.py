@@ -159,7 +159,7 @@ class Discovery:
     arrays: dict[str, ArrayIds] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "topics": [
                 {
                     "topic": t.topic,
@@ -177,7 +177,13 @@ class Discovery:
                 for e in self.frames
             ],
             "world_frame": self.world,
-            "arrays": {
+            "roles": {
+                k: {"candidates": r.candidates, "chosen": r.chosen, "why": r.why, **r.detail}
+                for k, r in self.roles.items()
+            },
+        }
+        if self.arrays:  # only logs with array topics carry the key
+            out["arrays"] = {
                 topic: {
                     "ids": list(a.ids),
                     "samples": a.ids,
@@ -185,12 +191,8 @@ class Discovery:
                     "more_ids": a.more,
                 }
                 for topic, a in self.arrays.items()
-            },
-            "roles": {
-                k: {"candidates": r.candidates, "chosen": r.chosen, "why": r.why, **r.detail}
-                for k, r in self.roles.items()
-            },
-        }
+            }
+        return out
 
 
 def _kind(info: TopicInfo) -> str:
