@@ -24,7 +24,7 @@ from ermtrace.ingest import messages as m
 from ermtrace.ingest.mapping import ROBOT
 from ermtrace.ingest.readers.base import MessageSource, RawBatch
 from ermtrace.ingest.samples import Samples
-from ermtrace.ingest.topics import TopicPlan
+from ermtrace.ingest.topics import TopicPlan, element_name
 
 Timed = dict[str, list[tuple[int, int, Any]]]
 """``{"action" | "cmd_vel" | "bumper": [(log time, read order, value), ...]}``."""
@@ -43,6 +43,23 @@ class Messages:
     actions: list[tuple[int, str]]
     twists: list[tuple[int, float, float]]
     bumper: list[tuple[int, bool]]
+    elements: dict[str, dict[str, int]]
+    """``{array topic: {raw object name: samples}}``: the bodies many-bodies topics held."""
+
+
+@dataclass
+class _Elements:
+    """Names the bodies of many-bodies topics and counts what each topic held; a body
+    named like the robot is counted but not kept (the trace reports it)."""
+
+    plan: TopicPlan
+    seen: dict[str, dict[str, int]]
+
+    def body(self, topic: str, msgtype: str, element: str, samples: int = 1) -> str | None:
+        name = element_name(self.plan, topic, msgtype, element)
+        counts = self.seen.setdefault(topic, {})
+        counts[name] = counts.get(name, 0) + samples
+        return None if name == ROBOT else name
 
 
 def read_messages(
@@ -63,10 +80,11 @@ def read_messages(
     tf_static_edges: dict[tuple[str, str], Samples] = defaultdict(Samples)
     # batches come in file order; (log time, read order) keys restore the time order
     timed: Timed = {"action": [], "cmd_vel": [], "bumper": []}
+    elements = _Elements(plan, {})
     for batch in source.batches(set(role)):
         edges = tf_static_edges if batch.topic in static_topics else tf_edges
         kind, name = role[batch.topic], names.get(batch.topic)
-        _decode(batch, kind, name, poses, edges, timed, use_header, source.path, fields)
+        _decode(batch, kind, name, poses, edges, timed, use_header, source.path, fields, elements)
     for rows in (*poses.values(), *tf_edges.values(), *tf_static_edges.values()):
         rows.sort()
     for items in timed.values():
@@ -78,6 +96,7 @@ def read_messages(
         [(t, v) for t, _, v in timed["action"]],
         [v for _, _, v in timed["cmd_vel"]],
         [v for _, _, v in timed["bumper"]],
+        elements.seen,
     )
 
 
@@ -107,13 +126,14 @@ def _decode(
     use_header: bool,
     path: Path,
     fields: dict[str, str],
+    elements: _Elements,
 ) -> None:
     """One batch into the store of its role ``kind``: in bulk when
     :mod:`ermtrace.ingest.bulk` reads its layout, else message by message through the
     library decoder (what bulk declines: another type or encoding, a batch that does
     not fit the layout, a value in another field than ``data``; see the bulk module)."""
     if kind == "pose":
-        done = _bulk_poses(batch, poses, name or "", use_header)
+        done = _bulk_poses(batch, poses, name or "", use_header, elements)
     elif kind == "tf":
         done = _bulk_tf(batch, edges, use_header)
     elif fields.get(kind, "data") == "data":
@@ -121,20 +141,34 @@ def _decode(
     else:
         done = False
     if not done:
-        _library(batch, kind, name, poses, edges, timed, use_header, path, fields)
+        _library(batch, kind, name, poses, edges, timed, use_header, path, fields, elements)
 
 
 # ---------------------------------------------------------------- bulk
 
 
-def _bulk_poses(batch: RawBatch, poses: dict[str, Samples], name: str, use_header: bool) -> bool:
+def _bulk_poses(
+    batch: RawBatch, poses: dict[str, Samples], name: str, use_header: bool, elements: _Elements
+) -> bool:
+    """One body's samples, or an array's, each element index into the body it names."""
     p = bulk.poses(batch)
-    if p is None:
+    multi = m.is_multi_pose_type(batch.msgtype)
+    if p is None or (multi and p.element is None):
         return False
     log, order = batch.log_ns, batch.order
-    poses[name].add_arrays(
-        p.times(log, use_header), log[p.msg], order[p.msg], p.x, p.y, p.yaw, p.norm
-    )
+    t = p.times(log, use_header)
+    if p.element is None:
+        poses[name].add_arrays(t, log[p.msg], order[p.msg], p.x, p.y, p.yaw, p.norm)
+        return True
+    for k in np.unique(p.element).tolist():
+        sel = p.element == k
+        body = elements.body(batch.topic, batch.msgtype, str(k), int(sel.sum()))
+        if body is None:
+            continue
+        msg = p.msg[sel]
+        poses[body].add_arrays(
+            t[sel], log[msg], order[msg], p.x[sel], p.y[sel], p.yaw[sel], p.norm[sel]
+        )
     return True
 
 
@@ -201,6 +235,7 @@ def _library(
     use_header: bool,
     path: Path,
     fields: dict[str, str],
+    elements: _Elements,
 ) -> None:
     """A batch message by message through the library decoder."""
     topic, msgtype = batch.topic, batch.msgtype
@@ -211,8 +246,9 @@ def _library(
         try:
             if kind == "pose" and multi:
                 for s in m.pose_samples(msg, msgtype, log_ns, use_header):
-                    body = m.element_object(name or "", msgtype, s.frame or "")
-                    poses[body].add(s, log_ns, order)
+                    body = elements.body(topic, msgtype, s.frame or "")
+                    if body is not None:
+                        poses[body].add(s, log_ns, order)
             elif kind == "pose":
                 rows = poses[name or ""]
                 for s in m.pose_samples(msg, msgtype, log_ns, use_header):

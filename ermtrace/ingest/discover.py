@@ -5,10 +5,12 @@ tree's edges, and for each role (robot pose, objects, actions, cmd_vel, bumper) 
 candidate topics or frames, which one it would choose and why (or why none).
 :func:`suggest_mapping` turns that into a commented starter mapping TOML.
 
-Small topics are decoded: tf, String, Twist and Bool topics. When neither the mapping
-nor simgen's name gives the robot, the pose topics are read too (once, bounded) so
-that :mod:`ermtrace.ingest.evidence` can rank the candidates by how their motion
-follows the commands; :func:`evidence_mapping` lets ``load`` take a confident choice.
+Small topics are decoded: tf, String, Twist and Bool topics, and the topics of many
+objects (PoseArray, MarkerArray, ...) for the object ids they hold. When neither the
+mapping nor simgen's name gives the robot, the one-body pose topics are read too (once,
+bounded) so that :mod:`ermtrace.ingest.evidence` can rank the candidates by how their
+motion follows the commands; :func:`evidence_mapping` lets ``load`` take a confident
+choice.
 """
 
 from __future__ import annotations
@@ -19,10 +21,12 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ermtrace.errors import InputError
+from ermtrace.ingest import bulk, tf
 from ermtrace.ingest import evidence as ev
 from ermtrace.ingest import messages as m
-from ermtrace.ingest import tf
 from ermtrace.ingest.cmdvel import segment
 from ermtrace.ingest.mapping import (
     ACTIONS,
@@ -46,6 +50,8 @@ LABEL_HINTS = {
 }
 BUMPER_HINTS = ("bump", "collision", "contact", "crash", "cliff", "avoid", "interrupt")
 MAX_LABELS = 50
+MAX_IDS = 200
+"""Object ids listed per array topic; more are counted, not kept."""
 
 
 @dataclass
@@ -91,14 +97,60 @@ class Role:
 
 
 @dataclass
+class ArrayIds:
+    """The bodies one topic of many objects held: ``ids`` (the element's index for an
+    array without ids, else its id) with their sample counts, the most in one message,
+    and how many ids were seen beyond :data:`MAX_IDS`."""
+
+    ids: dict[str, int] = field(default_factory=dict)
+    most_per_message: int = 0
+    more: int = 0
+
+    def add(self, elements: list[str], samples: list[int] | None = None) -> None:
+        """One message's element ids (or, with ``samples``, distinct ids and their counts)."""
+        if samples is None:
+            self.most_per_message = max(self.most_per_message, len(elements))
+        for e, n in zip(elements, samples or [1] * len(elements), strict=True):
+            if e in self.ids:
+                self.ids[e] += n
+            elif len(self.ids) < MAX_IDS:
+                self.ids[e] = n
+            else:
+                self.more += 1
+
+
+def _array_ids(source: MessageSource, arrays: dict[str, ArrayIds], readable: set[str]) -> None:
+    """The element ids of each array topic: in bulk where :mod:`ermtrace.ingest.bulk` reads
+    the type (PoseArray), else message by message through the library decoder."""
+    wanted = {t for t in arrays if t in readable}
+    if not wanted:
+        return
+    for batch in source.batches(wanted):
+        ids = arrays[batch.topic]
+        p = bulk.poses(batch)
+        if p is not None and p.element is not None:
+            idx, n = np.unique(p.element, return_counts=True)
+            ids.add([str(k) for k in idx.tolist()], n.tolist())
+            if len(p.msg):
+                ids.most_per_message = max(ids.most_per_message, int(np.bincount(p.msg).max()))
+            continue
+        for log_ns, msg in zip(batch.log_ns.tolist(), batch.decoded(), strict=True):
+            try:
+                ids.add([s.frame or "" for s in m.pose_samples(msg, batch.msgtype, log_ns)])
+            except (AttributeError, TypeError, ValueError):
+                continue  # a message that does not fit its type: the full read reports it
+
+
+@dataclass
 class Discovery:
     topics: list[TopicStats]
     frames: list[FrameEdge]
     roles: dict[str, Role]
     world: str | None = None
+    arrays: dict[str, ArrayIds] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "topics": [
                 {
                     "topic": t.topic,
@@ -121,12 +173,25 @@ class Discovery:
                 for k, r in self.roles.items()
             },
         }
+        if self.arrays:  # only logs with array topics carry the key
+            out["arrays"] = {
+                topic: {
+                    "ids": list(a.ids),
+                    "samples": a.ids,
+                    "most_per_message": a.most_per_message,
+                    "more_ids": a.more,
+                }
+                for topic, a in self.arrays.items()
+            }
+        return out
 
 
 def _kind(info: TopicInfo) -> str:
     t = m.normalise_type(info.msgtype) if info.msgtype else ""
     if t in m.TF_TYPES:
         return "tf"
+    if m.is_multi_pose_type(t):
+        return "array"
     if t in m.TOPIC_POSE_TYPES:
         return "pose"
     if t in m.STRING_TYPES:
@@ -194,6 +259,7 @@ def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discov
     labels: dict[str, Counter[str]] = {}
     label_times: dict[str, list[tuple[int, str]]] = {}
     twists: dict[str, list[tuple[int, float, float]]] = {}
+    arrays = {t.topic: ArrayIds() for t in infos if kinds[t.topic] == "array"}
     readable = {t.topic for t in infos if t.encoding in ("cdr", "ros1", "protobuf", "json")}
     for topic, msgtype, log_ns, msg in source.messages([t for t in decode if t in readable]):
         try:
@@ -225,6 +291,7 @@ def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discov
                 twists.setdefault(topic, []).append(m.twist_sample(msg, msgtype, log_ns, True))
         except (AttributeError, TypeError, ValueError):
             continue  # a message that does not fit its type: the full read reports it
+    _array_ids(source, arrays, readable)
     frames = [
         FrameEdge(e.parent, e.child, len(e), e.static)
         for e in sorted(tree.edges.values(), key=lambda e: (e.parent, e.child))
@@ -240,12 +307,19 @@ def discover(source: MessageSource, mapping: LogMapping | None = None) -> Discov
     robot, world = _robot_role(mapping, poses, tree, parents, source, infos, readable, commands)
     roles = {
         "robot": robot,
-        "objects": _objects_role(mapping, by_kind.get("pose", []), robot, tree, parents, world),
+        "objects": _objects_role(
+            mapping,
+            by_kind.get("pose", []) + by_kind.get("array", []),
+            robot,
+            tree,
+            parents,
+            world,
+        ),
         "actions": actions,
         "cmd_vel": cmd_vel,
         "bumper": _bumper_role(mapping, by_kind.get("bool", [])),
     }
-    return Discovery(stats, frames, roles, world)
+    return Discovery(stats, frames, roles, world, arrays)
 
 
 def _type_of(infos: list[TopicInfo], topic: str) -> str:
