@@ -846,6 +846,31 @@ class CorpusBuilder:
             p.write_text("\n".join(lines) + "\n")
             self.add(d.name, "scale", p)
 
+    def regressions(self) -> None:
+        """Issue 21's damaged inputs, each once a traceback, hang, silent exit or
+        multi-line error (named ``regress-...``; ``make test`` runs them all)."""
+        s = self.sources
+        if s.parquet is not None:
+            d = self._dir("regress-parquet-simgen-poses-no-yaw")
+            for f in sorted(s.parquet.parent.glob(s.parquet.stem + ".*")):
+                shutil.copy(f, d / f.name)
+            poses = d / f"{s.parquet.stem}.poses.parquet"
+            pq.write_table(pq.read_table(poses).drop(["yaw"]), poses)
+            files = tuple(sorted(p for p in d.iterdir() if p.name != s.parquet.name))
+            self.add(d.name, "parquet", d / s.parquet.name, (), files)
+        if s.csv is not None:
+            lines = s.csv.read_text().splitlines()
+            header = lines[0].split(",")
+            body = [lines[0]]
+            for line in lines[1:]:
+                row = line.split(",")
+                if row[header.index("action")] == "":
+                    row[header.index("interrupted")] = "maybe"
+                body.append(",".join(row))
+            d = self._dir("regress-csv-interrupted-maybe")
+            (d / "log.csv").write_text("\n".join(body) + "\n")
+            self.add(d.name, "csv", d / "log.csv")
+
     def build_damage_only(self) -> list[Case]:
         """Only the damaged-log cases (for a second source, e.g. a fresh simgen run)."""
         s = self.sources
@@ -876,6 +901,7 @@ class CorpusBuilder:
         self.test_sets(s.mcap_cdr, grid if grid is not None and grid.exists() else None)
         self.special(s.mcap_cdr)
         self.scale()
+        self.regressions()
         return self.cases
 
 

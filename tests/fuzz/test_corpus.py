@@ -32,6 +32,7 @@ QUICK = (
     "behaviours-",
     "testset-",
     "mcap-json-metadata",
+    "regress-",
 )
 
 

@@ -147,8 +147,11 @@ def trace_from_poses_table(
         zip(acts["t_ns"].to_numpy().tolist(), acts["action"].astype(str).tolist(), strict=True)
     )
     actions = actions_from_labels(msgs, path, warnings, source="action column")
+    if "interrupted" in df.columns:
+        # every row is checked, not only the action rows: a 'maybe' anywhere is refused
+        every_flag = _flags(path, df["interrupted"])
     if "interrupted" in df.columns and not actions.empty:
-        flags = acts.assign(i=_flags(path, acts["interrupted"])).groupby("t_ns")["i"].any()
+        flags = acts.assign(i=every_flag[act_mask.to_numpy()]).groupby("t_ns")["i"].any()
         actions["interrupted"] = actions["t_ns"].map(flags).fillna(False).astype(bool).to_numpy()
     named = df["object"].notna() & (df["object"].astype(str) != "")
     pose_rows = df[named & df["x"].notna()]
@@ -297,7 +300,19 @@ def simgen_siblings(path: Path) -> tuple[pd.DataFrame, pd.DataFrame] | None:
         return None
     poses, _ = read_table(poses_p, "parquet")
     actions, _ = read_table(acts_p, "parquet")
-    return poses[["t", "object", "x", "y", "yaw"]], actions[["t", "step", "action", "interrupted"]]
+    wanted = {
+        poses_p: ["t", "object", "x", "y", "yaw"],
+        acts_p: ["t", "step", "action", "interrupted"],
+    }
+    for table_path, table in ((poses_p, poses), (acts_p, actions)):
+        missing = [c for c in wanted[table_path] if c not in table.columns]
+        if missing:
+            raise InputError(
+                table_path,
+                f"simgen {'poses' if table_path == poses_p else 'actions'} table (named in "
+                f"{printable(path.name)}'s 'simgen.tables') lacks column(s) {', '.join(missing)}",
+            )
+    return poses[wanted[poses_p]], actions[wanted[acts_p]]
 
 
 def observations_from_table(
