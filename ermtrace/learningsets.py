@@ -434,9 +434,12 @@ class LearningSets(Mapping[str, LearningSet]):
         if missing:
             raise ValueError(f"observations table lacks column(s): {', '.join(missing)}")
         df = obs.reset_index(drop=True)
-        objects = pd.unique(df["object"].astype(str))
-        obj_col = df["object"].astype(str).to_numpy()
+        # each object's rows by one sort (by object code, then step; stable), not a scan
+        # of the whole table per object: 10^5 objects would take hours
+        codes, objects = pd.factorize(df["object"].astype(str), sort=False)
         step = df["step"].to_numpy(dtype=np.int64)
+        order = np.lexsort((step, codes))
+        bounds = np.concatenate([[0], np.cumsum(np.bincount(codes, minlength=len(objects)))])
         dist = df["dist"].to_numpy(dtype=np.float64)
         ang = df["ang"].to_numpy(dtype=np.float64)
         action = df["action"].astype(str).to_numpy()
@@ -451,9 +454,8 @@ class LearningSets(Mapping[str, LearningSet]):
             raise ValueError(f"unknown action(s) {sorted(bad)}; expected {list(ACTIONS)}")
         action_codes = pd.Categorical(action, dtype=ACTION_DTYPE).codes.astype(np.int64)
         sets = []
-        for obj in objects:
-            rows = np.flatnonzero(obj_col == obj)
-            rows = rows[np.argsort(step[rows], kind="stable")]
+        for k, obj in enumerate(objects):
+            rows = order[bounds[k] : bounds[k + 1]]
             s = step[rows]
             if len(s) > 1 and np.any(np.diff(s) == 0):
                 raise ValueError(f"object {obj!r} has more than one row for a step")

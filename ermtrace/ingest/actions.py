@@ -37,7 +37,11 @@ def actions_of(
     velocity commands ``twists`` (then with their segmentation); a label problem joins
     ``problems``, to be reported with the mapping's other problems."""
     if not plan.action_topic:
-        seg = segment(twists, mapping)
+        try:
+            seg = segment(twists, mapping)
+        except InputError as exc:  # a step_period the commands cannot hold
+            problems.append(exc.message)
+            return empty_actions(), None
         warnings += seg.warnings
         return actions_frame(seg.starts_ns, seg.labels), seg
     try:

@@ -30,11 +30,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ermtrace.errors import InputError
 from ermtrace.ingest.mapping import LogMapping
 from ermtrace.ingest.warning import IngestWarning, WarningKind
 
 NS = 1_000_000_000
 SILENCE_PERIODS = 3
+MAX_STEPS_PER_COMMAND = 2
+"""A ``step_period`` cutting the runs into more steps than this per command is refused."""
 
 
 @dataclass
@@ -271,13 +274,13 @@ def segment(twists: list[tuple[int, float, float]], mapping: LogMapping) -> Segm
     ends: list[int] = []
     labs: list[str] = []
     period = mapping.step_period
+    if period is not None:
+        _check_step_count(runs, period, mapping.min_step_s, len(t_ns), cp)
     off: list[float] = []
     for r in runs:
         n, spacing = 1, 0.0
         if period is not None and r.open_end:
-            # the log (or the commands) stopped during the run: count the periods begun,
-            # not counting a last one shorter than min_step
-            n = max(1, math.floor((r.duration_s - mapping.min_step_s) / period + 1e-9) + 1)
+            n = _open_run_steps(r, period, mapping.min_step_s)
             spacing = period * NS
         elif period is not None:
             n = max(1, math.floor(r.duration_s / period + 0.5))
@@ -342,6 +345,31 @@ def segment(twists: list[tuple[int, float, float]], mapping: LogMapping) -> Segm
                 )
             )
     return out
+
+
+def _open_run_steps(r: Run, period: float, min_step: float) -> int:
+    """Steps in a run the log (or a silence) cut: the periods begun, not counting a last
+    one shorter than ``min_step``."""
+    return max(1, math.floor((r.duration_s - min_step) / period + 1e-9) + 1)
+
+
+def _check_step_count(
+    runs: list[Run], period: float, min_step: float, commands: int, command_period: float | None
+) -> None:
+    """Refuse a ``step_period`` that would cut the runs into more steps than
+    :data:`MAX_STEPS_PER_COMMAND` per command, before any is made: each step starts at a
+    command, and a period of 1e-300 s would otherwise loop for ever."""
+    wanted = 0.0
+    for r in runs:  # in floats: a period of 1e-320 s makes the count overflow an int
+        wanted += max(1.0, (r.duration_s - min_step if r.open_end else r.duration_s) / period)
+    if wanted > MAX_STEPS_PER_COMMAND * max(commands, 1):
+        shortest = f" (the commands come every {command_period:.3g} s)" if command_period else ""
+        raise InputError(
+            None,
+            f"step_period = {period:g} s would cut the {commands:,} cmd_vel commands into "
+            f"{wanted:.3g} steps, more than {MAX_STEPS_PER_COMMAND} per command: a step starts "
+            f"at a command, so step_period cannot be shorter than the command period{shortest}",
+        )
 
 
 def _merge_short(

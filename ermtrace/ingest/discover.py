@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ermtrace.errors import InputError
 from ermtrace.ingest import messages as m
 from ermtrace.ingest import tf
 from ermtrace.ingest.cmdvel import segment
@@ -430,7 +431,11 @@ def _cmd_vel_role(
             if mapping.cmd_vel_topic
             else "no action topic; the only Twist topic"
         )
-        seg = segment(twists[wanted], mapping)
+        try:
+            seg = segment(twists[wanted], mapping)
+        except InputError as exc:  # a step_period the commands cannot hold: load reports it
+            role.why = exc.message
+            return role
         role.detail.update(
             dead_band=mapping.dead_band,
             commands=len(twists[wanted]),

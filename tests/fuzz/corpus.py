@@ -130,6 +130,30 @@ def ros1_record_offsets(data: bytes) -> list[int]:
     return offsets
 
 
+def ros1_index_swapped(data: bytes) -> bytes:
+    """The bag with its first chunk's first two index records' first offsets swapped:
+    each points at the other connection's message."""
+    buf = bytearray(data)
+    firsts: list[int] = []
+    for pos in ros1_record_offsets(data)[:-1]:
+        (hlen,) = struct.unpack_from("<I", data, pos)
+        header, i = {}, pos + 4
+        while i < pos + 4 + hlen:
+            (n,) = struct.unpack_from("<I", data, i)
+            key, value = data[i + 4 : i + 4 + n].split(b"=", 1)
+            header[key] = value
+            i += 4 + n
+        if header.get(b"op") == b"\x04":  # index data: (sec, nsec, offset) entries
+            firsts.append(pos + 4 + hlen + 4 + 8)
+        elif firsts:
+            break
+    a, b = firsts[0], firsts[1]
+    (oa,), (ob,) = struct.unpack_from("<I", data, a), struct.unpack_from("<I", data, b)
+    struct.pack_into("<I", buf, a, ob)
+    struct.pack_into("<I", buf, b, oa)
+    return bytes(buf)
+
+
 def _spread(items: list[int], k: int) -> list[int]:
     """At most ``k`` items, evenly spread, first and last kept."""
     if len(items) <= k:
@@ -699,6 +723,7 @@ class CorpusBuilder:
             "max-age-text": 'max_age = "soon"',
             "step-period-inf": 'cmd_vel_topic = "/robot/cmd_vel"\nstep_period = inf',
             "step-period-zero": 'cmd_vel_topic = "/robot/cmd_vel"\nstep_period = 0',
+            "step-period-1e-300": 'cmd_vel_topic = "/robot/cmd_vel"\nstep_period = 1e-300',
             "dead-band-nan": 'cmd_vel_topic = "/robot/cmd_vel"\ndead_band = nan',
             "huge-value": 'robot_topic = "' + "x" * 10_000_000 + '"',
             "unknown-key": "no_such_key = 1\nalso_not = 2",
@@ -719,6 +744,7 @@ class CorpusBuilder:
                 "huge-value",
                 "rename-onto-robot",
                 "wrong-types",
+                "step-period-1e-300",
             ):
                 continue
             with_file(f"mapping-{label}", "mapping", "--map", "map.toml", body)
@@ -870,6 +896,22 @@ class CorpusBuilder:
             d = self._dir("regress-csv-interrupted-maybe")
             (d / "log.csv").write_text("\n".join(body) + "\n")
             self.add(d.name, "csv", d / "log.csv")
+        if s.ros1bag is not None:
+            self.bytes_case(
+                "regress-bag-index-points-at-another-connection",
+                "ros1bag",
+                ros1_index_swapped(s.ros1bag.read_bytes()),
+                "log.bag",
+            )
+        d = self._dir("regress-observations-100000-objects")
+        rng = random.Random(100_000)
+        rows = ["step,object,dist,ang,action"]
+        rows += [
+            f"{k % 12},o{k},{rng.uniform(0.1, 2):.4f},{rng.uniform(-179, 179):.3f},left"
+            for k in range(100_000)
+        ]
+        (d / "log.csv").write_text("\n".join(rows) + "\n")
+        self.add(d.name, "scale", d / "log.csv")
 
     def build_damage_only(self) -> list[Case]:
         """Only the damaged-log cases (for a second source, e.g. a fresh simgen run)."""

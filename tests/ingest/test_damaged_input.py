@@ -4,22 +4,31 @@ multi-line error; each is now one line naming the file (InputError) or a typed w
 from __future__ import annotations
 
 import shutil
+import time
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
 from ermtrace.errors import InputError
-from ermtrace.ingest import load
+from ermtrace.ingest import build_mapping, load
+from ermtrace.ingest.cmdvel import MAX_STEPS_PER_COMMAND
+from ermtrace.ingest.inspection import inspect
+from ermtrace.ingest.mapping import LogMapping
+from ermtrace.ingest.readers.tabular import MAX_OBSERVATION_OBJECTS
+from ermtrace.learningsets import LearningSets
+from tests.fuzz.corpus import ros1_index_swapped
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_logs"
 
 
-def one_line_error(path: Path, **load_kw) -> str:
+def one_line_error(path: Path, mapping: LogMapping | None = None) -> str:
     """``load(path)`` raises an InputError of one line; its text."""
     with pytest.raises(InputError) as info:
-        load(path, **load_kw)
+        load(path, mapping)
     line = info.value.one_line()
     assert "\n" not in line
     return line
@@ -46,3 +55,60 @@ def test_non_boolean_interrupted_on_an_object_row_is_refused(tmp_path: Path) -> 
     path.write_text("\n".join(lines) + "\n")
     line = one_line_error(path)
     assert line.startswith(str(path)) and "column 'interrupted' has 'maybe'" in line
+
+
+@pytest.mark.parametrize("period", [1e-300, 5e-324, 1e-3])
+def test_step_period_far_below_the_command_period_is_refused_at_once(
+    tmp_path: Path, period: float
+) -> None:
+    mapping = build_mapping(cmd_vel_topic="/robot/cmd_vel", step_period=period)
+    log = SAMPLES / "4b4r-cdr.mcap"
+    started = time.monotonic()
+    line = one_line_error(log, mapping)
+    assert time.monotonic() - started < 30  # was: never returned
+    assert line.startswith(str(log)) and f"more than {MAX_STEPS_PER_COMMAND} per command" in line
+    report = inspect(log, mapping)  # inspect reports it as a mapping problem
+    assert any("step_period" in p for p in report.problems)
+
+
+def test_step_period_at_the_command_period_still_segments() -> None:
+    mapping = build_mapping(cmd_vel_topic="/robot/cmd_vel", step_period=1 / 30)
+    result = load(SAMPLES / "4b4r-cdr.mcap", mapping)
+    assert result.observations["step"].nunique() > 100
+
+
+def test_observations_table_naming_too_many_objects_is_refused_at_once(tmp_path: Path) -> None:
+    n = MAX_OBSERVATION_OBJECTS + 1
+    rows = ["step,object,dist,ang,action", *(f"{k % 12},o{k},1.0,10,left" for k in range(n))]
+    path = tmp_path / "log.csv"
+    path.write_text("\n".join(rows) + "\n")
+    line = one_line_error(path)
+    assert line.startswith(str(path)) and f"names {n:,} objects" in line
+
+
+def test_learning_sets_of_many_objects_are_made_in_one_pass() -> None:
+    """Was one scan of the whole table per object (quadratic: hours for 10^5 objects)."""
+    n = 40_000
+    obs = pd.DataFrame(
+        {
+            "step": np.tile([2, 3], n),
+            "object": np.repeat([f"o{k}" for k in range(n)], 2),
+            "dist": np.tile([1.0, 0.5], n),
+            "ang": 10.0,
+            "action": "left",
+        }
+    ).iloc[::-1]  # reversed: each object's rows come step 3 first, and the last object first
+    started = time.monotonic()
+    sets = LearningSets.from_observations(obs)
+    assert time.monotonic() - started < 20
+    assert [s.object_id for s in sets.sets[:2]] == [f"o{n - 1}", f"o{n - 2}"]
+    assert all(len(s.y) == 1 for s in sets.sets)
+    assert sets.sets[0].y[0] == "-"  # the distance fell from step 2 to 3
+
+
+def test_ros1_index_pointing_at_another_connections_message(tmp_path: Path) -> None:
+    data = ros1_index_swapped((SAMPLES / "4b4r.bag").read_bytes())
+    path = tmp_path / "log.bag"
+    path.write_bytes(data)
+    line = one_line_error(path)  # was KeyError: '/simgen/metadata'
+    assert line.startswith(str(path)) and "a damaged index" in line

@@ -29,7 +29,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.interfaces import MessageDefinitionFormat
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 
-from ermtrace.errors import InputError, describe
+from ermtrace.errors import InputError, describe, printable
 from ermtrace.ingest.mapping import METADATA_TOPIC
 from ermtrace.ingest.readers.base import (
     RawBatch,
@@ -185,7 +185,10 @@ class RosbagSource:
 
         seen = 0  # read order, which is rosbags' time order
         try:
+            asked = {id(c) for c in conns}
             for conn, timestamp, raw in self._reader.messages(connections=conns):
+                if id(conn) not in asked:
+                    raise self._not_asked(conn, conns)
                 entry = pending.get(id(conn))
                 if entry is None:
                     entry = pending[id(conn)] = (conn, [], [], [])
@@ -202,6 +205,16 @@ class RosbagSource:
         except Exception as exc:
             raise self._fail(exc) from None
 
+    def _not_asked(self, conn: Any, asked: list[Any]) -> InputError:
+        """rosbags names a message's connection by the message's own header: a ROS 1
+        index entry that points at another connection's message yields a topic that was
+        not asked for (the index is damaged)."""
+        return InputError(
+            self.path,
+            f"the bag's index points at a message of topic {printable(conn.topic)} where "
+            f"it lists one of the {len(asked)} topic(s) read (a damaged index)",
+        )
+
     def _deserialize(self, raw: bytes, msgtype: str) -> Any:
         try:
             return self._reader.deserialize(raw, msgtype)
@@ -216,7 +229,10 @@ class RosbagSource:
         if not conns:
             return
         try:
+            asked = {id(c) for c in conns}
             for conn, timestamp, raw in self._reader.messages(connections=conns):
+                if id(conn) not in asked:
+                    raise self._not_asked(conn, conns)
                 yield (
                     conn.topic,
                     conn.msgtype,

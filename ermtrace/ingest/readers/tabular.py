@@ -37,6 +37,10 @@ MAX_POSE_OBJECTS = 5_000
 """Most objects a poses table may name (each costs milliseconds of resampling; a table
 of 100,000 one-sample objects would otherwise read for an hour without a word)."""
 
+MAX_OBSERVATION_OBJECTS = 5_000
+"""Most objects an observations table may name (each becomes a learning set of its own;
+10^5 of them would take minutes to hold, for a learner that searches 200)."""
+
 POSE_COLUMNS = ("t", "object", "x", "y", "yaw")
 OBS_COLUMNS = ("step", "object", "dist", "ang", "action")
 
@@ -329,6 +333,13 @@ def observations_from_table(
     if steps.isna().any() or (steps != np.round(steps)).any():
         raise InputError(path, "column 'step' must hold whole numbers")
     df["step"] = steps.astype(np.int64)
+    n_objects = df["object"].nunique()
+    if n_objects > MAX_OBSERVATION_OBJECTS:
+        raise InputError(
+            path,
+            f"the observations table names {n_objects:,} objects; at most "
+            f"{MAX_OBSERVATION_OBJECTS:,} are read (each is a learning set of its own)",
+        )
     df["object"] = df["object"].astype(str).map(mapping.display_name).astype(str)
     if (df["object"] == ROBOT).any():
         raise InputError(
