@@ -33,8 +33,10 @@ def printable(text: str, limit: int = MAX_MESSAGE) -> str:
 
 def describe(exc: BaseException) -> str:
     """``Type: message`` of a library's exception, for the parenthesis of an error line;
-    one raised without a message (a bare ``assert`` in a reader) says where it came from."""
-    text = str(exc).strip()
+    one raised without a message (a bare ``assert`` in a reader) says where it came from.
+    On one line: a parser's message quoting a multi-line definition would otherwise split
+    a warning (which, unlike an error line, is not escaped)."""
+    text = " ".join(str(exc).split())
     if not text:
         return f"{type(exc).__name__} raised by the reading library, without a message"
     return f"{type(exc).__name__}: {text}"

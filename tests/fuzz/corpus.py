@@ -154,6 +154,29 @@ def ros1_index_swapped(data: bytes) -> bytes:
     return bytes(buf)
 
 
+def ros1_redefined(src: Path, dst: Path, msgtype: str, msgdef: str, md5sum: str | None) -> None:
+    """A copy of the bag (written anew, in 64 KiB chunks) whose ``msgtype`` connections
+    carry ``msgdef`` and ``md5sum`` (None: the bag's own) instead of their definition."""
+    from rosbags.rosbag1 import Reader, Writer
+
+    writer = Writer(dst)
+    writer.chunk_threshold = 64 * 1024
+    with Reader(src) as reader, writer:
+        conns = {}
+        for c in reader.connections:
+            mine = c.msgtype == msgtype
+            conns[c.id] = writer.add_connection(
+                c.topic,
+                c.msgtype,
+                msgdef=(msgdef or c.msgdef.data) if mine else c.msgdef.data,
+                md5sum=(md5sum or c.digest) if mine else c.digest,
+                callerid=c.ext.callerid,
+                latching=c.ext.latching,
+            )
+        for c, t, raw in reader.messages():
+            writer.write(conns[c.id], t, raw)
+
+
 def _spread(items: list[int], k: int) -> list[int]:
     """At most ``k`` items, evenly spread, first and last kept."""
     if len(items) <= k:
@@ -903,6 +926,21 @@ class CorpusBuilder:
                 ros1_index_swapped(s.ros1bag.read_bytes()),
                 "log.bag",
             )
+            pose = "geometry_msgs/msg/PoseStamped"
+            for label, msgdef, md5 in (
+                ("garbage", "garbage ### not a definition\n", None),
+                ("other-layout", "float64 x\nfloat64 y\n", None),
+                ("wrong-md5", "", "0123456789abcdef0123456789abcdef"),
+            ):
+                d = self._dir(f"regress-bag-posestamped-definition-{label}")
+                full = d / "full.bag"
+                ros1_redefined(s.ros1bag, full, pose, msgdef, md5)
+                self.add(d.name, "ros1bag", full)
+                # cut short: read by the recovery reader, which checks the definition too
+                cut = self._dir(f"regress-bag-cut-posestamped-definition-{label}") / "log.bag"
+                data = full.read_bytes()
+                cut.write_bytes(data[: len(data) * 2 // 3])
+                self.add(cut.parent.name, "ros1bag", cut, expect_warning=True)
         d = self._dir("regress-observations-100000-objects")
         rng = random.Random(100_000)
         rows = ["step,object,dist,ang,action"]

@@ -18,8 +18,9 @@ from ermtrace.ingest.cmdvel import MAX_STEPS_PER_COMMAND
 from ermtrace.ingest.inspection import inspect
 from ermtrace.ingest.mapping import LogMapping
 from ermtrace.ingest.readers.tabular import MAX_OBSERVATION_OBJECTS
+from ermtrace.ingest.warning import WarningKind
 from ermtrace.learningsets import LearningSets
-from tests.fuzz.corpus import ros1_index_swapped
+from tests.fuzz.corpus import ros1_index_swapped, ros1_redefined
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_logs"
@@ -112,3 +113,30 @@ def test_ros1_index_pointing_at_another_connections_message(tmp_path: Path) -> N
     path.write_bytes(data)
     line = one_line_error(path)  # was KeyError: '/simgen/metadata'
     assert line.startswith(str(path)) and "a damaged index" in line
+
+
+@pytest.mark.parametrize(
+    ("msgdef", "md5", "why"),
+    [
+        ("garbage ### not a definition\n", None, "TypesysError"),
+        ("float64 x\nfloat64 y\n", None, "its definition hashes to"),
+        ("", "0123456789abcdef0123456789abcdef", "the bag says 0123456789abcdef"),
+    ],
+)
+@pytest.mark.parametrize("cut", [False, True])
+def test_ros1_pose_definition_is_checked_before_its_layout_is_trusted(
+    tmp_path: Path, msgdef: str, md5: str | None, why: str, cut: bool
+) -> None:
+    """A bag whose PoseStamped definition is not the one its bytes follow: every pose
+    topic skipped with a warning, and the log refused (no robot pose). The cut-short bag
+    (read by ermtrace/ingest/readers/ros1_recover.py) was decoded as the standard type."""
+    path = tmp_path / "log.bag"
+    ros1_redefined(SAMPLES / "4b4r.bag", path, "geometry_msgs/msg/PoseStamped", msgdef, md5)
+    if cut:
+        data = path.read_bytes()
+        path.write_bytes(data[: len(data) * 2 // 3])
+    line = one_line_error(path)
+    assert line.startswith(str(path)) and "cannot be parsed" in line and why in line
+    report = inspect(path)
+    warned = [str(w) for w in report.container_warnings if w.kind is WarningKind.UNREADABLE_TOPIC]
+    assert len(warned) == 9 and all("\n" not in w for w in warned)

@@ -14,7 +14,6 @@ definition the bag carries.
 from __future__ import annotations
 
 import bz2
-import contextlib
 import functools
 import mmap
 import struct
@@ -37,6 +36,9 @@ from ermtrace.ingest.readers.base import (
 from ermtrace.ingest.warning import IngestWarning, WarningKind
 
 MAGIC = b"#ROSBAG V2.0\n"
+UNPARSED = "unparsed"
+"""The encoding a topic whose definition cannot be trusted is listed with (as in
+:mod:`ermtrace.ingest.readers.rosbag`): no reader decodes it."""
 OP_MSG, OP_BAG, OP_CHUNK, OP_CONN = 0x02, 0x03, 0x05, 0x07
 
 
@@ -118,6 +120,9 @@ class RecoveredRos1Bag:
         self.path = Path(path)
         self.warnings: list[IngestWarning] = []
         self.store = get_typestore(Stores.ROS1_NOETIC)
+        self._types: dict[str, Any] = dict(self.store.fielddefs)  # the bag's own win
+        self.unparsed: dict[str, tuple[str, str]] = {}  # topic -> (type, why)
+        self._parsed: dict[tuple[str, str], tuple[dict[str, Any] | str, str]] = {}
         self.conns: dict[int, tuple[str, str]] = {}  # id -> (topic, type)
         self.index: list[tuple[int, int]] = []  # (time_ns, conn) of every message, in file order
         self.chunks: list[
@@ -149,6 +154,16 @@ class RecoveredRos1Bag:
             self.close()
             raise InputError(
                 path, "ROS 1 bag cut short before its first complete chunk: no message can be read"
+            )
+        self.store = get_typestore(Stores.EMPTY)
+        self.store.register(self._types)
+        for topic, (typ, why) in sorted(self.unparsed.items()):
+            self.warnings.append(
+                IngestWarning(
+                    WarningKind.UNREADABLE_TOPIC,
+                    topic,
+                    f"topic {topic} skipped: its type {typ} cannot be parsed ({why})",
+                )
             )
         last = max(t for t, _ in self.index) / 1e9
         self.warnings.append(
@@ -187,9 +202,34 @@ class RecoveredRos1Bag:
         )  # rosbags' spelling
         self.conns[cid] = (topic, typ)
         msgdef = info.get("message_definition", b"").decode("utf-8", "replace")
-        # already known, or a definition rosbags cannot parse: decoding says so if it is used
-        with contextlib.suppress(Exception):
-            self.store.register(get_types_from_msg(msgdef, typ))
+        md5 = info.get("md5sum", b"").decode("ascii", "replace")
+        if not msgdef:
+            return  # no definition: the standard type of that name, if there is one
+        # the bag's definition, checked against its md5sum, decides the layout (the bulk
+        # decoder and the library alike), never the standard type of the same name
+        key = (typ, msgdef)
+        if key not in self._parsed:  # topics of one type share one definition: parse once
+            self._parsed[key] = self._parse(typ, msgdef)
+        found, have = self._parsed[key]
+        if isinstance(found, str):
+            self.unparsed[topic] = (typ, found)
+            return
+        if md5 and have != md5:
+            self.unparsed[topic] = (typ, f"its definition hashes to {have}, the bag says {md5}")
+            return
+        self._types.update(found)
+
+    def _parse(self, typ: str, msgdef: str) -> tuple[dict[str, Any] | str, str]:
+        """The types a definition defines and its md5sum, or why it cannot be read."""
+        try:
+            found = dict(get_types_from_msg(msgdef, typ))
+            if typ not in found:
+                return f"its definition defines {', '.join(sorted(found)) or 'nothing'}", ""
+            store = get_typestore(Stores.EMPTY)
+            store.register({**self._types, **found})
+            return found, store.generate_msgdef(typ)[1]
+        except Exception as exc:  # rosbags' parsers raise several kinds
+            return describe(exc), ""
 
     def close(self) -> None:
         if getattr(self, "_map", None) is not None:
@@ -208,7 +248,8 @@ class RecoveredRos1Bag:
             counts[cid] = counts.get(cid, 0) + 1
         merged: dict[tuple[str, str], list[Any]] = {}
         for cid, (topic, typ) in sorted(self.conns.items()):
-            e = merged.setdefault((topic, typ), [topic, typ, 0, "ros1"])
+            enc = UNPARSED if topic in self.unparsed else "ros1"
+            e = merged.setdefault((topic, typ), [topic, typ, 0, enc])
             e[2] += counts.get(cid, 0)
         return [TopicInfo(*v) for v in merged.values()]
 
@@ -226,6 +267,15 @@ class RecoveredRos1Bag:
 
     def _picked(self, topics: Collection[str]) -> list[tuple[int, int, int, bytes]]:
         """``(time, read rank, conn, raw)`` of the wanted messages of the complete chunks."""
+        if unparsed := sorted(set(topics) & self.unparsed.keys()):
+            raise InputError(
+                self.path,
+                "; ".join(
+                    f"topic {t}: its type {self.unparsed[t][0]} cannot be parsed "
+                    f"({self.unparsed[t][1]})"
+                    for t in unparsed
+                ),
+            )
         wanted = {cid for cid, (topic, _) in self.conns.items() if topic in set(topics)}
         picked: list[tuple[int, int, int, bytes]] = []
         if not wanted:
