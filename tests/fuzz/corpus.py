@@ -177,6 +177,40 @@ def ros1_redefined(src: Path, dst: Path, msgtype: str, msgdef: str, md5sum: str 
             writer.write(conns[c.id], t, raw)
 
 
+def mcap_schema_edited(src: Path, dst: Path, edit: Callable[[str, bytes], bytes]) -> None:
+    """A copy of the MCAP (written anew) whose schema texts went through ``edit(name, text)``."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with src.open("rb") as fin, dst.open("wb") as fout:
+        reader = make_reader(fin)
+        summary = reader.get_summary()
+        assert summary is not None
+        w = Writer(fout)
+        w.start(profile=reader.get_header().profile, library="ermtrace-fuzz")
+        sids = {
+            sid: w.register_schema(sc.name, sc.encoding, edit(sc.name, sc.data))
+            for sid, sc in summary.schemas.items()
+        }
+        cids = {
+            cid: w.register_channel(
+                c.topic, c.message_encoding, sids.get(c.schema_id, 0), dict(c.metadata)
+            )
+            for cid, c in summary.channels.items()
+        }
+        for _, channel, message in reader.iter_messages():
+            w.add_message(
+                cids[channel.id],
+                message.log_time,
+                message.data,
+                message.publish_time,
+                message.sequence,
+            )
+        for rec in reader.iter_metadata():
+            w.add_metadata(rec.name, dict(rec.metadata))
+        w.finish()
+
+
 def _spread(items: list[int], k: int) -> list[int]:
     """At most ``k`` items, evenly spread, first and last kept."""
     if len(items) <= k:
@@ -941,6 +975,14 @@ class CorpusBuilder:
                 data = full.read_bytes()
                 cut.write_bytes(data[: len(data) * 2 // 3])
                 self.add(cut.parent.name, "ros1bag", cut, expect_warning=True)
+        # a schema line without a field name: mcap_ros2's parser printed "Error with: ..."
+        d = self._dir("regress-mcap-schema-field-without-name")
+        mcap_schema_edited(
+            s.mcap_cdr,
+            d / "log.mcap",
+            lambda name, text: text.replace(b"float64 x", b"float64_x", 1),
+        )
+        self.add(d.name, "mcap", d / "log.mcap")
         d = self._dir("regress-observations-100000-objects")
         rng = random.Random(100_000)
         rows = ["step,object,dist,ang,action"]

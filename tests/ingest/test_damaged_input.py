@@ -20,7 +20,7 @@ from ermtrace.ingest.mapping import LogMapping
 from ermtrace.ingest.readers.tabular import MAX_OBSERVATION_OBJECTS
 from ermtrace.ingest.warning import WarningKind
 from ermtrace.learningsets import LearningSets
-from tests.fuzz.corpus import ros1_index_swapped, ros1_redefined
+from tests.fuzz.corpus import mcap_schema_edited, ros1_index_swapped, ros1_redefined
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_logs"
@@ -140,3 +140,19 @@ def test_ros1_pose_definition_is_checked_before_its_layout_is_trusted(
     report = inspect(path)
     warned = [str(w) for w in report.container_warnings if w.kind is WarningKind.UNREADABLE_TOPIC]
     assert len(warned) == 9 and all("\n" not in w for w in warned)
+
+
+def test_schema_parser_prints_nothing_of_its_own(tmp_path: Path, capfd) -> None:
+    """mcap_ros2's rosidl parser printed "Error with: geometry_msgs Point float64_x"
+    before ermtrace's error line; the error line alone remains."""
+    path = tmp_path / "log.mcap"
+    mcap_schema_edited(
+        SAMPLES / "4b4r-cdr.mcap",
+        path,
+        lambda name, text: text.replace(b"float64 x", b"float64_x", 1),
+    )
+    capfd.readouterr()
+    line = one_line_error(path)
+    assert line.startswith(str(path)) and "InvalidFieldDefinition: float64_x" in line
+    out, err = capfd.readouterr()
+    assert "Error with" not in out + err

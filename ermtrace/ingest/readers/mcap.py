@@ -19,6 +19,7 @@ of what it claims.
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 import io
 import json
@@ -405,7 +406,12 @@ class McapSource:
             return dec
         for factory in self._factories:
             try:
-                dec = factory.decoder_for(channel.message_encoding, schema)
+                # mcap_ros2's vendored rosidl parser prints "Error with: <pkg> <msg> <line>"
+                # to stderr before it raises: the error line below says it, once
+                with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(
+                    io.StringIO()
+                ):
+                    dec = factory.decoder_for(channel.message_encoding, schema)
             except Exception as exc:  # a damaged schema text: the libraries raise their own
                 name = schema.name if schema is not None else "?"
                 raise InputError(
