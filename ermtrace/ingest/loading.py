@@ -13,10 +13,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
+
 from ermtrace.ingest.detect import detect_format, open_messages
 from ermtrace.ingest.mapping import LogMapping, MappingError
+from ermtrace.ingest.readers.base import test_set_problem
 from ermtrace.ingest.result import IngestResult, from_observations, from_trace, source_entry
 from ermtrace.ingest.trace import trace_from_source
+from ermtrace.ingest.warning import IngestWarning, WarningKind
 
 
 def load(path: str | Path, mapping: LogMapping | None = None) -> IngestResult:
@@ -37,6 +41,7 @@ def load(path: str | Path, mapping: LogMapping | None = None) -> IngestResult:
         trace.test_set = src.test_set()
         span = src.time_span()
         trace.warnings[:0] = src.warnings
+        trace.warnings += _test_set_warnings(trace.test_set)
     time_span = None if span is None else (span[0] / 1e9, span[1] / 1e9)
     return from_trace(trace, mapping, source, time_span)
 
@@ -51,6 +56,25 @@ def _load_table(p: Path, fmt: str, mapping: LogMapping, source: dict[str, Any]) 
     if shape == "poses":
         trace = tabular.trace_from_poses_table(p, df, meta, mapping)
         trace.test_set = test_set
+        trace.warnings += _test_set_warnings(test_set)
         return from_trace(trace, mapping, source, None)
     obs, warnings = tabular.observations_from_table(p, df, mapping)
+    warnings += _test_set_warnings(test_set)
     return from_observations(obs, warnings, meta, test_set, mapping, source)
+
+
+def _test_set_warnings(test_set: pd.DataFrame | None) -> list[IngestWarning]:
+    """A warning when the log's own test set cannot be used. Only a warning: the log's
+    data are fine, and inspect and convert do not use the test set; analyze, which
+    evaluates on it, refuses it (``ermtrace.evaluation.shipped``)."""
+    why = None if test_set is None else test_set_problem(test_set)
+    if why is None:
+        return []
+    return [
+        IngestWarning(
+            WarningKind.UNUSABLE_TEST_SET,
+            "test set",
+            f"the log's own test set cannot be used for evaluation: {why} "
+            "(analyze refuses it; give another with --test)",
+        )
+    ]

@@ -58,6 +58,10 @@ class WarningKind(StrEnum):
     mapping names it)."""
     UNLABELLED = "unlabelled"
     """Objects without a behaviour label (the ground truth is incomplete)."""
+    UNUSABLE_TEST_SET = "unusable_test_set"
+    """The log's own test set (a testgrid sidecar or attachment) cannot be used: a
+    column missing, no rows, labels other than ``+``/``-``, NaN distances (analyze,
+    which evaluates on it, refuses it)."""
 
 
 STRICT_KINDS = frozenset(WarningKind)

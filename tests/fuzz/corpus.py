@@ -26,6 +26,7 @@ Kinds of damage, per input kind:
 
 from __future__ import annotations
 
+import io
 import itertools
 import json
 import os
@@ -37,6 +38,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -206,6 +208,54 @@ def mcap_schema_edited(src: Path, dst: Path, edit: Callable[[str, bytes], bytes]
                 message.publish_time,
                 message.sequence,
             )
+        for rec in reader.iter_metadata():
+            w.add_metadata(rec.name, dict(rec.metadata))
+        w.finish()
+
+
+def unusable_test_sets(grid: pd.DataFrame) -> dict[str, pd.DataFrame]:
+    """A log's own test set made unusable each way issue 21 found: no label column,
+    labels other than +/-, no rows, NaN distances."""
+    return {
+        "no-label": grid.drop(columns=["label"]),
+        "labels-xy": grid.assign(label=["x", "y"] * (len(grid) // 2) + ["x"] * (len(grid) % 2)),
+        "empty": grid.iloc[:0],
+        "nan-dist": grid.assign(dist=[float("nan"), *grid["dist"].iloc[1:]]),
+    }
+
+
+def mcap_attachment_replaced(src: Path, dst: Path, name: str, data: bytes) -> None:
+    """A copy of the MCAP whose attachment ``name`` holds ``data`` instead."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with src.open("rb") as fin, dst.open("wb") as fout:
+        reader = make_reader(fin)
+        summary = reader.get_summary()
+        assert summary is not None
+        w = Writer(fout)
+        w.start(profile=reader.get_header().profile, library="ermtrace-fuzz")
+        sids = {
+            sid: w.register_schema(sc.name, sc.encoding, sc.data)
+            for sid, sc in summary.schemas.items()
+        }
+        cids = {
+            cid: w.register_channel(
+                c.topic, c.message_encoding, sids.get(c.schema_id, 0), dict(c.metadata)
+            )
+            for cid, c in summary.channels.items()
+        }
+        for _, channel, message in reader.iter_messages():
+            w.add_message(
+                cids[channel.id],
+                message.log_time,
+                message.data,
+                message.publish_time,
+                message.sequence,
+            )
+        for rec in reader.iter_attachments():
+            body = data if rec.name == name else rec.data
+            w.add_attachment(rec.create_time, rec.log_time, rec.name, rec.media_type, body)
         for rec in reader.iter_metadata():
             w.add_metadata(rec.name, dict(rec.metadata))
         w.finish()
@@ -983,6 +1033,33 @@ class CorpusBuilder:
             lambda name, text: text.replace(b"float64 x", b"float64_x", 1),
         )
         self.add(d.name, "mcap", d / "log.mcap")
+        # a log's own test set that cannot be used: a warning (inspect, convert), an
+        # error in analyze, which evaluates on it
+        if s.csv is not None:
+            grid_path = s.csv.with_name(s.csv.stem + ".testgrid.parquet")
+            meta = s.csv.with_name(s.csv.stem + ".meta.json")
+            if grid_path.exists():
+                for label, bad in unusable_test_sets(pd.read_parquet(grid_path)).items():
+                    d = self._dir(f"regress-testgrid-sidecar-{label}")
+                    shutil.copy(s.csv, d / "log.csv")
+                    extra = [d / "log.testgrid.parquet"]
+                    bad.to_parquet(extra[0])
+                    if meta.exists():
+                        shutil.copy(meta, d / "log.meta.json")
+                        extra.append(d / "log.meta.json")
+                    self.add(d.name, "testset", d / "log.csv", (), tuple(extra), True)
+        grid = _attachment(s.mcap_cdr, "testgrid.parquet")
+        if grid is not None:
+            for label, bad in unusable_test_sets(pd.read_parquet(io.BytesIO(grid))).items():
+                if self.quick and label != "no-label":
+                    continue
+                d = self._dir(f"regress-testgrid-attachment-{label}")
+                buf = io.BytesIO()
+                bad.to_parquet(buf)
+                mcap_attachment_replaced(
+                    s.mcap_cdr, d / "log.mcap", "testgrid.parquet", buf.getvalue()
+                )
+                self.add(d.name, "testset", d / "log.mcap", expect_warning=True)
         d = self._dir("regress-observations-100000-objects")
         rng = random.Random(100_000)
         rows = ["step,object,dist,ang,action"]
@@ -1025,6 +1102,16 @@ class CorpusBuilder:
         self.scale()
         self.regressions()
         return self.cases
+
+
+def _attachment(path: Path, name: str) -> bytes | None:
+    from mcap.reader import make_reader
+
+    with path.open("rb") as f:
+        for rec in make_reader(f).iter_attachments():
+            if rec.name == name:
+                return bytes(rec.data)
+    return None
 
 
 def build_corpus(

@@ -13,6 +13,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from ermtrace.errors import InputError
+from ermtrace.evaluation import shipped
 from ermtrace.ingest import build_mapping, load
 from ermtrace.ingest.cmdvel import MAX_STEPS_PER_COMMAND
 from ermtrace.ingest.inspection import inspect
@@ -20,7 +21,14 @@ from ermtrace.ingest.mapping import LogMapping
 from ermtrace.ingest.readers.tabular import MAX_OBSERVATION_OBJECTS
 from ermtrace.ingest.warning import WarningKind
 from ermtrace.learningsets import LearningSets
-from tests.fuzz.corpus import mcap_schema_edited, ros1_index_swapped, ros1_redefined
+from tests.fuzz.corpus import (
+    _attachment,
+    mcap_attachment_replaced,
+    mcap_schema_edited,
+    ros1_index_swapped,
+    ros1_redefined,
+    unusable_test_sets,
+)
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_logs"
@@ -156,3 +164,37 @@ def test_schema_parser_prints_nothing_of_its_own(tmp_path: Path, capfd) -> None:
     assert line.startswith(str(path)) and "InvalidFieldDefinition: float64_x" in line
     out, err = capfd.readouterr()
     assert "Error with" not in out + err
+
+
+@pytest.mark.parametrize("label", ["no-label", "labels-xy", "empty", "nan-dist"])
+def test_unusable_own_test_set_warns_when_read_and_fails_analyze(
+    tmp_path: Path, label: str
+) -> None:
+    grid = unusable_test_sets(pd.read_parquet(SAMPLES / "4b4r-csv.testgrid.parquet"))[label]
+    shutil.copy(SAMPLES / "4b4r-csv.csv", tmp_path / "log.csv")
+    grid.to_parquet(tmp_path / "log.testgrid.parquet")
+    result = load(tmp_path / "log.csv")  # inspect and convert read it this way
+    warned = [w for w in result.warnings if w.kind is WarningKind.UNUSABLE_TEST_SET]
+    assert len(warned) == 1 and "cannot be used for evaluation" in warned[0].message
+    with pytest.raises(InputError, match="test set"):  # analyze evaluates on it: refused
+        shipped(result.test_set, str(tmp_path / "log.csv"))
+
+
+def test_unusable_test_set_attachment_of_an_mcap_warns(tmp_path: Path) -> None:
+    import io
+
+    grid = _attachment(SAMPLES / "4b4r-cdr.mcap", "testgrid.parquet")
+    assert grid is not None
+    buf = io.BytesIO()
+    unusable_test_sets(pd.read_parquet(io.BytesIO(grid)))["no-label"].to_parquet(buf)
+    path = tmp_path / "log.mcap"
+    mcap_attachment_replaced(SAMPLES / "4b4r-cdr.mcap", path, "testgrid.parquet", buf.getvalue())
+    warned = [w for w in load(path).warnings if w.kind is WarningKind.UNUSABLE_TEST_SET]
+    assert len(warned) == 1 and "lacks column(s) label" in warned[0].message
+
+
+def test_the_shipped_test_sets_are_usable() -> None:
+    for log in ("4b4r-csv.csv", "4b4r-cdr.mcap"):
+        assert not [
+            w for w in load(SAMPLES / log).warnings if w.kind is WarningKind.UNUSABLE_TEST_SET
+        ]

@@ -189,7 +189,14 @@ def test_every_emitted_warning_has_its_kind(tmp_path: Path) -> None:
         WarningKind.UNREADABLE_TOPIC,
     ]
     assert crashed[1].source == SERVICE_TOPIC
-    everything = got + table + cut + crashed
+    # a log whose own test set (testgrid sidecar) has no label column
+    logs = Path(__file__).resolve().parents[2] / "sample_logs"
+    shutil.copy(logs / "4b4r-csv.csv", tmp_path / "grid.csv")
+    grid = pd.read_parquet(logs / "4b4r-csv.testgrid.parquet").drop(columns=["label"])
+    grid.to_parquet(tmp_path / "grid.testgrid.parquet")
+    unusable = load(tmp_path / "grid.csv").warnings
+    assert [w.kind for w in unusable] == [WarningKind.UNUSABLE_TEST_SET]
+    everything = got + table + cut + crashed + unusable
     assert all(isinstance(w, IngestWarning) for w in everything)
     # every kind has an emitter (a new kind without one, or a kind no longer emitted, fails)
     assert {w.kind for w in everything} == set(WarningKind)

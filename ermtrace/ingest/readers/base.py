@@ -148,6 +148,31 @@ def sidecar_test_set(path: Path) -> pd.DataFrame | None:
     return None
 
 
+TEST_SET_COLUMNS = ("dist", "ang", "action", "label")
+
+
+def test_set_problem(table: pd.DataFrame) -> str | None:
+    """Why a log's own test set (a testgrid sidecar or attachment) cannot be used for
+    evaluation, or None: the checks ``ermtrace.evaluation.check_test_table`` makes when
+    analyze uses it, made where it is read so inspect and convert can say so too."""
+    missing = [c for c in TEST_SET_COLUMNS if c not in table.columns]
+    if missing:
+        return f"it lacks column(s) {', '.join(missing)}"
+    if table.empty:
+        return "it is empty"
+    bad = sorted(set(table["label"].astype(str)) - {"+", "-"})
+    if bad:
+        return f"its labels must be '+' or '-', found {bad[:5]}"
+    for col in ("dist", "ang"):
+        values = pd.to_numeric(table[col], errors="coerce").to_numpy(dtype=float)
+        if not np.isfinite(values).all():
+            return f"its column {col!r} has missing or non-finite values"
+    unknown = set(table["action"].astype(str)) - {"left", "straight", "right"}
+    if unknown:
+        return f"it has unknown action(s) {sorted(unknown)[:5]}"
+    return None
+
+
 def sidecar_metadata(path: Path) -> dict[str, Any]:
     """``<log>.meta.json`` next to a file (for formats without a metadata record)."""
     c = path.with_name(path.name.split(".")[0] + ".meta.json")

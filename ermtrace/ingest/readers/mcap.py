@@ -408,8 +408,9 @@ class McapSource:
             try:
                 # mcap_ros2's vendored rosidl parser prints "Error with: <pkg> <msg> <line>"
                 # to stderr before it raises: the error line below says it, once
-                with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(
-                    io.StringIO()
+                with (
+                    contextlib.redirect_stderr(io.StringIO()),
+                    contextlib.redirect_stdout(io.StringIO()),
                 ):
                     dec = factory.decoder_for(channel.message_encoding, schema)
             except Exception as exc:  # a damaged schema text: the libraries raise their own
