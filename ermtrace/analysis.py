@@ -70,12 +70,29 @@ def applicable_strategies(
     return out
 
 
+RECORDED_OBJECTS = 400
+"""At most this many objects in all, however few their examples (or twice
+``max_objects`` if that is more): ERM's record holds every pair of them at every slice,
+so the run and its report grow with their square (1,000 one-sample objects: 500,000
+pair records per slice, a report of gigabytes)."""
+
+
 def check_pair_search(sets: LearningSets, n: int, actions: int, max_objects: int | None) -> None:
     """Refuse a pair search over more than ``max_objects`` objects: one with k objects
     of at least n examples evaluates k(k-1)/2 pairs, and more after each merge, each
     a leave-one-out over the pair's merged examples (objects below n never enter it)."""
     if max_objects is None:
         return
+    recorded, limit = len(sets.ids), max(RECORDED_OBJECTS, 2 * max_objects)
+    if recorded > limit:
+        # every pair is evaluated and recorded (a pair below n as failed): the record and
+        # the report grow with the square of all objects, seen often or not
+        raise InputError(
+            None,
+            f"{recorded:,} objects: ERM records each of their {recorded * (recorded - 1) // 2:,} "
+            f"pairs per slice, those below n = {n} examples included (limit: {limit:,} "
+            "objects in all, or twice --max-objects; map fewer objects)",
+        )
     searched = sum(size >= max(n, 1) for size in sets.upto(actions).sizes().values())
     if searched > max_objects:
         raise InputError(

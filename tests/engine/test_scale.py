@@ -116,3 +116,13 @@ def test_cli_refuses_and_names_the_log(tmp_path: Path) -> None:
         str(tmp_path / "r"),
     )
     assert done.returncode == 0, done.stderr
+
+
+def test_pair_record_over_too_many_objects_in_all_is_refused() -> None:
+    """Objects below n are not searched but every pair of them is recorded: 1,008 objects
+    of one sample each (issue 21's MCAP with 1,000 extra channels) never finished."""
+    many = _sets(analysis.RECORDED_OBJECTS + 1, 1)
+    with pytest.raises(InputError, match=r"ERM records each of their [\d,]+ pairs per slice"):
+        analysis.check_pair_search(many, 5, 1, 200)
+    analysis.check_pair_search(many, 5, 1, analysis.RECORDED_OBJECTS)  # twice it: allowed
+    analysis.check_pair_search(many, 5, 1, None)

@@ -376,6 +376,7 @@ class CorpusBuilder:
         edit: Callable[[str, bytes], bytes] | None = None,
         extra_channels: int = 0,
         metadata: dict[str, str] | None = None,
+        extra_topic: str = "/extra/obj{k}/pose",
     ) -> None:
         """A copy of ``src`` written anew by the mcap library, with messages edited."""
         from mcap.reader import make_reader
@@ -416,7 +417,7 @@ class CorpusBuilder:
                 schema, channel, message = first_pose
                 for k in range(extra_channels):
                     cid = w.register_channel(
-                        f"/extra/obj{k}/pose",
+                        extra_topic.format(k=k),
                         channel.message_encoding,
                         schema_ids.get(channel.schema_id, 0),
                     )
@@ -1060,6 +1061,14 @@ class CorpusBuilder:
                     s.mcap_cdr, d / "log.mcap", "testgrid.parquet", buf.getvalue()
                 )
                 self.add(d.name, "testset", d / "log.mcap", expect_warning=True)
+        if s.mcap_json is not None and not self.quick:
+            # 1,000 more objects of one message each: ERM recorded every pair of them
+            self.rewritten_mcap(
+                "regress-mcap-1000-extra-object-channels",
+                s.mcap_json,
+                extra_channels=1000,
+                extra_topic="/objects/extra{k}/pose",
+            )
         d = self._dir("regress-observations-100000-objects")
         rng = random.Random(100_000)
         rows = ["step,object,dist,ang,action"]
