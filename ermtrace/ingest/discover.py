@@ -692,7 +692,11 @@ def _cmd_vel_role(
             if mapping.cmd_vel_topic
             else "no action topic; the only Twist topic"
         )
-        seg = segment(twists[wanted], mapping)
+        try:
+            seg = segment(twists[wanted], mapping)
+        except InputError as exc:  # a step_period the commands cannot hold: load reports it
+            role.why = exc.message
+            return role
         role.detail.update(
             dead_band=mapping.dead_band,
             commands=len(twists[wanted]),

@@ -26,6 +26,7 @@ Kinds of damage, per input kind:
 
 from __future__ import annotations
 
+import io
 import itertools
 import json
 import os
@@ -37,6 +38,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -128,6 +130,135 @@ def ros1_record_offsets(data: bytes) -> list[int]:
         pos = dpos + 4 + dlen
     offsets.append(min(pos, len(data)))
     return offsets
+
+
+def ros1_index_swapped(data: bytes) -> bytes:
+    """The bag with its first chunk's first two index records' first offsets swapped:
+    each points at the other connection's message."""
+    buf = bytearray(data)
+    firsts: list[int] = []
+    for pos in ros1_record_offsets(data)[:-1]:
+        (hlen,) = struct.unpack_from("<I", data, pos)
+        header, i = {}, pos + 4
+        while i < pos + 4 + hlen:
+            (n,) = struct.unpack_from("<I", data, i)
+            key, value = data[i + 4 : i + 4 + n].split(b"=", 1)
+            header[key] = value
+            i += 4 + n
+        if header.get(b"op") == b"\x04":  # index data: (sec, nsec, offset) entries
+            firsts.append(pos + 4 + hlen + 4 + 8)
+        elif firsts:
+            break
+    a, b = firsts[0], firsts[1]
+    (oa,), (ob,) = struct.unpack_from("<I", data, a), struct.unpack_from("<I", data, b)
+    struct.pack_into("<I", buf, a, ob)
+    struct.pack_into("<I", buf, b, oa)
+    return bytes(buf)
+
+
+def ros1_redefined(src: Path, dst: Path, msgtype: str, msgdef: str, md5sum: str | None) -> None:
+    """A copy of the bag (written anew, in 64 KiB chunks) whose ``msgtype`` connections
+    carry ``msgdef`` and ``md5sum`` (None: the bag's own) instead of their definition."""
+    from rosbags.rosbag1 import Reader, Writer
+
+    writer = Writer(dst)
+    writer.chunk_threshold = 64 * 1024
+    with Reader(src) as reader, writer:
+        conns = {}
+        for c in reader.connections:
+            mine = c.msgtype == msgtype
+            conns[c.id] = writer.add_connection(
+                c.topic,
+                c.msgtype,
+                msgdef=(msgdef or c.msgdef.data) if mine else c.msgdef.data,
+                md5sum=(md5sum or c.digest) if mine else c.digest,
+                callerid=c.ext.callerid,
+                latching=c.ext.latching,
+            )
+        for c, t, raw in reader.messages():
+            writer.write(conns[c.id], t, raw)
+
+
+def mcap_schema_edited(src: Path, dst: Path, edit: Callable[[str, bytes], bytes]) -> None:
+    """A copy of the MCAP (written anew) whose schema texts went through ``edit(name, text)``."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with src.open("rb") as fin, dst.open("wb") as fout:
+        reader = make_reader(fin)
+        summary = reader.get_summary()
+        assert summary is not None
+        w = Writer(fout)
+        w.start(profile=reader.get_header().profile, library="ermtrace-fuzz")
+        sids = {
+            sid: w.register_schema(sc.name, sc.encoding, edit(sc.name, sc.data))
+            for sid, sc in summary.schemas.items()
+        }
+        cids = {
+            cid: w.register_channel(
+                c.topic, c.message_encoding, sids.get(c.schema_id, 0), dict(c.metadata)
+            )
+            for cid, c in summary.channels.items()
+        }
+        for _, channel, message in reader.iter_messages():
+            w.add_message(
+                cids[channel.id],
+                message.log_time,
+                message.data,
+                message.publish_time,
+                message.sequence,
+            )
+        for rec in reader.iter_metadata():
+            w.add_metadata(rec.name, dict(rec.metadata))
+        w.finish()
+
+
+def unusable_test_sets(grid: pd.DataFrame) -> dict[str, pd.DataFrame]:
+    """A log's own test set made unusable each way issue 21 found: no label column,
+    labels other than +/-, no rows, NaN distances."""
+    return {
+        "no-label": grid.drop(columns=["label"]),
+        "labels-xy": grid.assign(label=["x", "y"] * (len(grid) // 2) + ["x"] * (len(grid) % 2)),
+        "empty": grid.iloc[:0],
+        "nan-dist": grid.assign(dist=[float("nan"), *grid["dist"].iloc[1:]]),
+    }
+
+
+def mcap_attachment_replaced(src: Path, dst: Path, name: str, data: bytes) -> None:
+    """A copy of the MCAP whose attachment ``name`` holds ``data`` instead."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with src.open("rb") as fin, dst.open("wb") as fout:
+        reader = make_reader(fin)
+        summary = reader.get_summary()
+        assert summary is not None
+        w = Writer(fout)
+        w.start(profile=reader.get_header().profile, library="ermtrace-fuzz")
+        sids = {
+            sid: w.register_schema(sc.name, sc.encoding, sc.data)
+            for sid, sc in summary.schemas.items()
+        }
+        cids = {
+            cid: w.register_channel(
+                c.topic, c.message_encoding, sids.get(c.schema_id, 0), dict(c.metadata)
+            )
+            for cid, c in summary.channels.items()
+        }
+        for _, channel, message in reader.iter_messages():
+            w.add_message(
+                cids[channel.id],
+                message.log_time,
+                message.data,
+                message.publish_time,
+                message.sequence,
+            )
+        for rec in reader.iter_attachments():
+            body = data if rec.name == name else rec.data
+            w.add_attachment(rec.create_time, rec.log_time, rec.name, rec.media_type, body)
+        for rec in reader.iter_metadata():
+            w.add_metadata(rec.name, dict(rec.metadata))
+        w.finish()
 
 
 def _spread(items: list[int], k: int) -> list[int]:
@@ -245,6 +376,7 @@ class CorpusBuilder:
         edit: Callable[[str, bytes], bytes] | None = None,
         extra_channels: int = 0,
         metadata: dict[str, str] | None = None,
+        extra_topic: str = "/extra/obj{k}/pose",
     ) -> None:
         """A copy of ``src`` written anew by the mcap library, with messages edited."""
         from mcap.reader import make_reader
@@ -285,7 +417,7 @@ class CorpusBuilder:
                 schema, channel, message = first_pose
                 for k in range(extra_channels):
                     cid = w.register_channel(
-                        f"/extra/obj{k}/pose",
+                        extra_topic.format(k=k),
                         channel.message_encoding,
                         schema_ids.get(channel.schema_id, 0),
                     )
@@ -699,6 +831,7 @@ class CorpusBuilder:
             "max-age-text": 'max_age = "soon"',
             "step-period-inf": 'cmd_vel_topic = "/robot/cmd_vel"\nstep_period = inf',
             "step-period-zero": 'cmd_vel_topic = "/robot/cmd_vel"\nstep_period = 0',
+            "step-period-1e-300": 'cmd_vel_topic = "/robot/cmd_vel"\nstep_period = 1e-300',
             "dead-band-nan": 'cmd_vel_topic = "/robot/cmd_vel"\ndead_band = nan',
             "huge-value": 'robot_topic = "' + "x" * 10_000_000 + '"',
             "unknown-key": "no_such_key = 1\nalso_not = 2",
@@ -719,6 +852,7 @@ class CorpusBuilder:
                 "huge-value",
                 "rename-onto-robot",
                 "wrong-types",
+                "step-period-1e-300",
             ):
                 continue
             with_file(f"mapping-{label}", "mapping", "--map", "map.toml", body)
@@ -846,6 +980,105 @@ class CorpusBuilder:
             p.write_text("\n".join(lines) + "\n")
             self.add(d.name, "scale", p)
 
+    def regressions(self) -> None:
+        """Issue 21's damaged inputs, each once a traceback, hang, silent exit or
+        multi-line error (named ``regress-...``; ``make test`` runs them all)."""
+        s = self.sources
+        if s.parquet is not None:
+            d = self._dir("regress-parquet-simgen-poses-no-yaw")
+            for f in sorted(s.parquet.parent.glob(s.parquet.stem + ".*")):
+                shutil.copy(f, d / f.name)
+            poses = d / f"{s.parquet.stem}.poses.parquet"
+            pq.write_table(pq.read_table(poses).drop(["yaw"]), poses)
+            files = tuple(sorted(p for p in d.iterdir() if p.name != s.parquet.name))
+            self.add(d.name, "parquet", d / s.parquet.name, (), files)
+        if s.csv is not None:
+            lines = s.csv.read_text().splitlines()
+            header = lines[0].split(",")
+            body = [lines[0]]
+            for line in lines[1:]:
+                row = line.split(",")
+                if row[header.index("action")] == "":
+                    row[header.index("interrupted")] = "maybe"
+                body.append(",".join(row))
+            d = self._dir("regress-csv-interrupted-maybe")
+            (d / "log.csv").write_text("\n".join(body) + "\n")
+            self.add(d.name, "csv", d / "log.csv")
+        if s.ros1bag is not None:
+            self.bytes_case(
+                "regress-bag-index-points-at-another-connection",
+                "ros1bag",
+                ros1_index_swapped(s.ros1bag.read_bytes()),
+                "log.bag",
+            )
+            pose = "geometry_msgs/msg/PoseStamped"
+            for label, msgdef, md5 in (
+                ("garbage", "garbage ### not a definition\n", None),
+                ("other-layout", "float64 x\nfloat64 y\n", None),
+                ("wrong-md5", "", "0123456789abcdef0123456789abcdef"),
+            ):
+                d = self._dir(f"regress-bag-posestamped-definition-{label}")
+                full = d / "full.bag"
+                ros1_redefined(s.ros1bag, full, pose, msgdef, md5)
+                self.add(d.name, "ros1bag", full)
+                # cut short: read by the recovery reader, which checks the definition too
+                cut = self._dir(f"regress-bag-cut-posestamped-definition-{label}") / "log.bag"
+                data = full.read_bytes()
+                cut.write_bytes(data[: len(data) * 2 // 3])
+                self.add(cut.parent.name, "ros1bag", cut, expect_warning=True)
+        # a schema line without a field name: mcap_ros2's parser printed "Error with: ..."
+        d = self._dir("regress-mcap-schema-field-without-name")
+        mcap_schema_edited(
+            s.mcap_cdr,
+            d / "log.mcap",
+            lambda name, text: text.replace(b"float64 x", b"float64_x", 1),
+        )
+        self.add(d.name, "mcap", d / "log.mcap")
+        # a log's own test set that cannot be used: a warning (inspect, convert), an
+        # error in analyze, which evaluates on it
+        if s.csv is not None:
+            grid_path = s.csv.with_name(s.csv.stem + ".testgrid.parquet")
+            meta = s.csv.with_name(s.csv.stem + ".meta.json")
+            if grid_path.exists():
+                for label, bad in unusable_test_sets(pd.read_parquet(grid_path)).items():
+                    d = self._dir(f"regress-testgrid-sidecar-{label}")
+                    shutil.copy(s.csv, d / "log.csv")
+                    extra = [d / "log.testgrid.parquet"]
+                    bad.to_parquet(extra[0])
+                    if meta.exists():
+                        shutil.copy(meta, d / "log.meta.json")
+                        extra.append(d / "log.meta.json")
+                    self.add(d.name, "testset", d / "log.csv", (), tuple(extra), True)
+        grid = _attachment(s.mcap_cdr, "testgrid.parquet")
+        if grid is not None:
+            for label, bad in unusable_test_sets(pd.read_parquet(io.BytesIO(grid))).items():
+                if self.quick and label != "no-label":
+                    continue
+                d = self._dir(f"regress-testgrid-attachment-{label}")
+                buf = io.BytesIO()
+                bad.to_parquet(buf)
+                mcap_attachment_replaced(
+                    s.mcap_cdr, d / "log.mcap", "testgrid.parquet", buf.getvalue()
+                )
+                self.add(d.name, "testset", d / "log.mcap", expect_warning=True)
+        if s.mcap_json is not None and not self.quick:
+            # 1,000 more objects of one message each: ERM recorded every pair of them
+            self.rewritten_mcap(
+                "regress-mcap-1000-extra-object-channels",
+                s.mcap_json,
+                extra_channels=1000,
+                extra_topic="/objects/extra{k}/pose",
+            )
+        d = self._dir("regress-observations-100000-objects")
+        rng = random.Random(100_000)
+        rows = ["step,object,dist,ang,action"]
+        rows += [
+            f"{k % 12},o{k},{rng.uniform(0.1, 2):.4f},{rng.uniform(-179, 179):.3f},left"
+            for k in range(100_000)
+        ]
+        (d / "log.csv").write_text("\n".join(rows) + "\n")
+        self.add(d.name, "scale", d / "log.csv")
+
     def build_damage_only(self) -> list[Case]:
         """Only the damaged-log cases (for a second source, e.g. a fresh simgen run)."""
         s = self.sources
@@ -876,7 +1109,18 @@ class CorpusBuilder:
         self.test_sets(s.mcap_cdr, grid if grid is not None and grid.exists() else None)
         self.special(s.mcap_cdr)
         self.scale()
+        self.regressions()
         return self.cases
+
+
+def _attachment(path: Path, name: str) -> bytes | None:
+    from mcap.reader import make_reader
+
+    with path.open("rb") as f:
+        for rec in make_reader(f).iter_attachments():
+            if rec.name == name:
+                return bytes(rec.data)
+    return None
 
 
 def build_corpus(

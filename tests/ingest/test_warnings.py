@@ -199,7 +199,14 @@ def test_every_emitted_warning_has_its_kind(tmp_path: Path) -> None:
     guessed = [w for w in load(driven).warnings if w.source == "robot"]
     assert [w.kind for w in guessed] == [WarningKind.GUESSED]
     assert guessed[0].message.startswith("no robot_topic or robot_frame and no /robot/pose")
-    everything = got + table + cut + crashed + guessed
+    # a log whose own test set (testgrid sidecar) has no label column
+    logs = Path(__file__).resolve().parents[2] / "sample_logs"
+    shutil.copy(logs / "4b4r-csv.csv", tmp_path / "grid.csv")
+    grid = pd.read_parquet(logs / "4b4r-csv.testgrid.parquet").drop(columns=["label"])
+    grid.to_parquet(tmp_path / "grid.testgrid.parquet")
+    unusable = load(tmp_path / "grid.csv").warnings
+    assert [w.kind for w in unusable] == [WarningKind.UNUSABLE_TEST_SET]
+    everything = got + table + cut + crashed + guessed + unusable
     assert all(isinstance(w, IngestWarning) for w in everything)
     # every kind has an emitter (a new kind without one, or a kind no longer emitted, fails)
     assert {w.kind for w in everything} == set(WarningKind)

@@ -37,6 +37,10 @@ MAX_POSE_OBJECTS = 5_000
 """Most objects a poses table may name (each costs milliseconds of resampling; a table
 of 100,000 one-sample objects would otherwise read for an hour without a word)."""
 
+MAX_OBSERVATION_OBJECTS = 5_000
+"""Most objects an observations table may name (each becomes a learning set of its own;
+10^5 of them would take minutes to hold, for a learner that searches 200)."""
+
 POSE_COLUMNS = ("t", "object", "x", "y", "yaw")
 OBS_COLUMNS = ("step", "object", "dist", "ang", "action")
 
@@ -147,8 +151,11 @@ def trace_from_poses_table(
         zip(acts["t_ns"].to_numpy().tolist(), acts["action"].astype(str).tolist(), strict=True)
     )
     actions = actions_from_labels(msgs, path, warnings, source="action column")
+    if "interrupted" in df.columns:
+        # every row is checked, not only the action rows: a 'maybe' anywhere is refused
+        every_flag = _flags(path, df["interrupted"])
     if "interrupted" in df.columns and not actions.empty:
-        flags = acts.assign(i=_flags(path, acts["interrupted"])).groupby("t_ns")["i"].any()
+        flags = acts.assign(i=every_flag[act_mask.to_numpy()]).groupby("t_ns")["i"].any()
         actions["interrupted"] = actions["t_ns"].map(flags).fillna(False).astype(bool).to_numpy()
     named = df["object"].notna() & (df["object"].astype(str) != "")
     pose_rows = df[named & df["x"].notna()]
@@ -297,7 +304,19 @@ def simgen_siblings(path: Path) -> tuple[pd.DataFrame, pd.DataFrame] | None:
         return None
     poses, _ = read_table(poses_p, "parquet")
     actions, _ = read_table(acts_p, "parquet")
-    return poses[["t", "object", "x", "y", "yaw"]], actions[["t", "step", "action", "interrupted"]]
+    wanted = {
+        poses_p: ["t", "object", "x", "y", "yaw"],
+        acts_p: ["t", "step", "action", "interrupted"],
+    }
+    for table_path, table in ((poses_p, poses), (acts_p, actions)):
+        missing = [c for c in wanted[table_path] if c not in table.columns]
+        if missing:
+            raise InputError(
+                table_path,
+                f"simgen {'poses' if table_path == poses_p else 'actions'} table (named in "
+                f"{printable(path.name)}'s 'simgen.tables') lacks column(s) {', '.join(missing)}",
+            )
+    return poses[wanted[poses_p]], actions[wanted[acts_p]]
 
 
 def observations_from_table(
@@ -314,6 +333,13 @@ def observations_from_table(
     if steps.isna().any() or (steps != np.round(steps)).any():
         raise InputError(path, "column 'step' must hold whole numbers")
     df["step"] = steps.astype(np.int64)
+    n_objects = df["object"].nunique()
+    if n_objects > MAX_OBSERVATION_OBJECTS:
+        raise InputError(
+            path,
+            f"the observations table names {n_objects:,} objects; at most "
+            f"{MAX_OBSERVATION_OBJECTS:,} are read (each is a learning set of its own)",
+        )
     df["object"] = df["object"].astype(str).map(mapping.display_name).astype(str)
     if (df["object"] == ROBOT).any():
         raise InputError(
