@@ -48,7 +48,15 @@ INDEXES = {
 }
 SUMMARY = ("repeat_channels", "repeat_schemas", "use_statistics", "use_summary_offsets")
 OPTIONS = (*INDEXES, *SUMMARY)
-TEST_SET = pd.DataFrame({"object": ["ball", "rover"], "dist": [1.5, 0.5], "label": ["+", "-"]})
+TEST_SET = pd.DataFrame(
+    {
+        "object": ["ball", "rover"],
+        "dist": [1.5, 0.5],
+        "ang": [10.0, -20.0],
+        "action": ["left", "right"],
+        "label": ["+", "-"],
+    }
+)  # a usable test set: one lacking columns is warned about (unusable_test_set)
 SYNTH = Synth(seed=11, seconds=3)
 
 
