@@ -62,6 +62,20 @@ class _Elements:
         return None if name == ROBOT else name
 
 
+@dataclass
+class _Stores:
+    """Where one read puts what it decodes, and how: the pose samples per body, the
+    timed values per role, the many-bodies names, the time source, the field of the
+    action and bumper values, and the log (for errors). One per :func:`read_messages`."""
+
+    poses: dict[str, Samples]
+    timed: Timed
+    elements: _Elements
+    use_header: bool
+    fields: dict[str, str]
+    path: Path
+
+
 def read_messages(
     source: MessageSource,
     plan: TopicPlan,
@@ -81,10 +95,10 @@ def read_messages(
     # batches come in file order; (log time, read order) keys restore the time order
     timed: Timed = {"action": [], "cmd_vel": [], "bumper": []}
     elements = _Elements(plan, {})
+    stores = _Stores(poses, timed, elements, use_header, fields, source.path)
     for batch in source.batches(set(role)):
         edges = tf_static_edges if batch.topic in static_topics else tf_edges
-        kind, name = role[batch.topic], names.get(batch.topic)
-        _decode(batch, kind, name, poses, edges, timed, use_header, source.path, fields, elements)
+        _decode(batch, role[batch.topic], names.get(batch.topic), edges, stores)
     for rows in (*poses.values(), *tf_edges.values(), *tf_static_edges.values()):
         rows.sort()
     for items in timed.values():
@@ -120,28 +134,24 @@ def _decode(
     batch: RawBatch,
     kind: str,
     name: str | None,
-    poses: dict[str, Samples],
     edges: dict[tuple[str, str], Samples],
-    timed: Timed,
-    use_header: bool,
-    path: Path,
-    fields: dict[str, str],
-    elements: _Elements,
+    stores: _Stores,
 ) -> None:
     """One batch into the store of its role ``kind``: in bulk when
     :mod:`ermtrace.ingest.bulk` reads its layout, else message by message through the
     library decoder (what bulk declines: another type or encoding, a batch that does
     not fit the layout, a value in another field than ``data``; see the bulk module)."""
+    use_header = stores.use_header
     if kind == "pose":
-        done = _bulk_poses(batch, poses, name or "", use_header, elements)
+        done = _bulk_poses(batch, stores.poses, name or "", use_header, stores.elements)
     elif kind == "tf":
         done = _bulk_tf(batch, edges, use_header)
-    elif fields.get(kind, "data") == "data":
-        done = _bulk_timed(batch, kind, timed[kind], use_header)
+    elif stores.fields.get(kind, "data") == "data":
+        done = _bulk_timed(batch, kind, stores.timed[kind], use_header)
     else:
         done = False
     if not done:
-        _library(batch, kind, name, poses, edges, timed, use_header, path, fields, elements)
+        _library(batch, kind, name, edges, stores)
 
 
 # ---------------------------------------------------------------- bulk
@@ -229,15 +239,12 @@ def _library(
     batch: RawBatch,
     kind: str,
     name: str | None,
-    poses: dict[str, Samples],
     edges: dict[tuple[str, str], Samples],
-    timed: Timed,
-    use_header: bool,
-    path: Path,
-    fields: dict[str, str],
-    elements: _Elements,
+    stores: _Stores,
 ) -> None:
     """A batch message by message through the library decoder."""
+    poses, timed, elements = stores.poses, stores.timed, stores.elements
+    use_header, fields, path = stores.use_header, stores.fields, stores.path
     topic, msgtype = batch.topic, batch.msgtype
     multi = m.is_multi_pose_type(msgtype)
     for log_ns, order, msg in zip(
