@@ -7,7 +7,6 @@ standard stores have no turtlesim, vision_msgs or ROS 1 ``tf/tfMessage``)."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -19,7 +18,7 @@ from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag2 import Writer as Writer2
 from rosbags.typesys import get_types_from_msg
 
-from .synth import NS, Msgs, Synth
+from .synth import NS, Msgs, Synth, observation
 
 TURTLE_POSE = (
     "float32 x\nfloat32 y\nfloat32 theta\n\nfloat32 linear_velocity\nfloat32 angular_velocity\n"
@@ -71,22 +70,11 @@ def expected(
 
     rows = []
     for step, (t_ns, action) in enumerate(s.actions):
-        rx, ry, ryaw = pose(robot, t_ns)
+        robot_pose = pose(robot, t_ns)
         for name in sorted(objects):
             if missing(name, step):
                 continue
-            ox, oy, _ = pose(objects[name], t_ns)
-            ang = math.degrees(math.atan2(oy - ry, ox - rx) - ryaw)
-            ang = (ang + 180.0) % 360.0 - 180.0
-            rows.append(
-                {
-                    "step": step,
-                    "object": name,
-                    "dist": math.hypot(ox - rx, oy - ry),
-                    "ang": ang if ang != -180.0 else 180.0,
-                    "action": action,
-                }
-            )
+            rows.append(observation(step, name, robot_pose, pose(objects[name], t_ns), action))
     return pd.DataFrame(rows)
 
 

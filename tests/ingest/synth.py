@@ -42,6 +42,27 @@ OBJECTS = {
 }
 
 
+def observation(
+    step: int,
+    name: str,
+    robot: tuple[float, float, float],
+    obj: tuple[float, float, float],
+    action: str,
+) -> dict[str, Any]:
+    """One row of the observations table, computed here from the poses with the math
+    module (independently of ermtrace.geometry): dist, and ang in (-180, 180]."""
+    (rx, ry, ryaw), (ox, oy, _) = robot, obj
+    ang = math.degrees(math.atan2(oy - ry, ox - rx) - ryaw)
+    ang = (ang + 180.0) % 360.0 - 180.0
+    return {
+        "step": step,
+        "object": name,
+        "dist": math.hypot(ox - rx, oy - ry),
+        "ang": ang if ang != -180.0 else 180.0,
+        "action": action,
+    }
+
+
 @dataclass
 class Synth:
     """A run as plain data: sample times (ns), poses per body, action starts."""
@@ -68,20 +89,9 @@ class Synth:
         """Observations computed straight from the analytic trajectories."""
         rows = []
         for step, (t_ns, action) in enumerate(self.actions):
-            rx, ry, ryaw = self.pose("robot", t_ns)
+            robot = self.pose("robot", t_ns)
             for name in sorted(OBJECTS):
-                ox, oy, _ = self.pose(name, t_ns)
-                ang = math.degrees(math.atan2(oy - ry, ox - rx) - ryaw)
-                ang = (ang + 180.0) % 360.0 - 180.0
-                rows.append(
-                    {
-                        "step": step,
-                        "object": name,
-                        "dist": math.hypot(ox - rx, oy - ry),
-                        "ang": ang if ang != -180.0 else 180.0,
-                        "action": action,
-                    }
-                )
+                rows.append(observation(step, name, robot, self.pose(name, t_ns), action))
         return pd.DataFrame(rows)
 
     def cmd_vel(self) -> list[tuple[int, float, float]]:
