@@ -25,6 +25,7 @@ from ermtrace.errors import AnalysisError, InputError
 from ermtrace.evaluation import Evaluation, scored_objects
 from ermtrace.learningsets import LearningSets
 from ermtrace.report.build import SliceReport, slice_report
+from ermtrace.report.pair_table import PairSpool
 
 
 @dataclass
@@ -42,6 +43,8 @@ class AnalysisResult:
     """The action counts the strategies ran at (every u-th, or the chosen ``slices``)."""
     chosen: bool = False
     """True when ``slices`` chose them (``--slices``), False for every u actions."""
+    pairs: PairSpool | None = None
+    """Every pair ERM evaluated, slice by slice (None: not kept, ``keep_pairs=False``)."""
 
 
 def applicable_strategies(
@@ -114,6 +117,7 @@ def run_analysis(
     every: bool = False,
     progress: Callable[[int, int], None] | None = None,
     search_progress: Callable[[int, int], None] | None = None,
+    keep_pairs: bool = True,
 ) -> AnalysisResult:
     """Replay the LEARNING-LOOP over ``sets`` with ``config``'s options and score each
     slice per ``evaluation``.
@@ -133,6 +137,11 @@ def run_analysis(
     runs the paper's four, or with ``every`` all strategies (Split too).
     ``config.max_objects``: refuse (InputError) when more objects than this enter the
     pair search (None: no limit).
+
+    Each slice is kept as its report entry as soon as it is done: ERM's record
+    summarized (``config.top_rejected`` rejected pairs listed) and, with
+    ``keep_pairs``, every pair it evaluated appended to the result's ``pairs`` spool
+    (on disk), so memory holds one slice's pairs at a time.
     """
     from ermtrace.engine.loop import replay, slice_points
     from ermtrace.engine.strategies import ERM
@@ -162,41 +171,25 @@ def run_analysis(
     )
     if PAIR_SEARCH & set(names):
         check_pair_search(sets, n, max(points), config.max_objects)
-    entries: list[SliceReport] = []
-    runs: list[dict[str, Any]] = []
-    scored, boxes = scored_objects(behaviours, sets.ids)
-    last = 0
+    pairs = PairSpool() if keep_pairs else None
+    done: dict[tuple[int, str], tuple[SliceReport, Any]] = {}
 
-    def report(slices: Sequence[Any]) -> None:
-        # each slice keeps only what the report shows (its record, without error
-        # vectors, and no models), as soon as it is done
-        nonlocal scored, boxes, last
-        for sl in slices:
-            score = sl.prequential if prequential else sl.score
-            ca = None if score is None else score.ca
-            box = None if score is None else score.box_average
-            if score is not None:
-                scored, boxes = score.averaged_over, list(score.scored)
-            entries.append(
-                slice_report(
-                    sl.strategy,
-                    sl.actions,
-                    sl.groups,
-                    sl.record,
-                    ca,
-                    box,
-                    behaviours if ground_truth else None,
-                )
-            )
-            runs.append(
-                {
-                    "repetition": repetition,
-                    "strategy": sl.strategy,
-                    "actions": sl.actions,
-                    "ca": box,
-                }
-            )
-            last = max(last, sl.actions)
+    def take(sl: Any) -> None:
+        # each slice keeps only what the report shows (its record summarized, its
+        # pairs spooled to disk, no models), as soon as it is done
+        score = sl.prequential if prequential else sl.score
+        entry = slice_report(
+            sl.strategy,
+            sl.actions,
+            sl.groups,
+            sl.record,
+            None if score is None else score.ca,
+            None if score is None else score.box_average,
+            behaviours if ground_truth else None,
+            top_rejected=config.top_rejected,
+            pairs=pairs,
+        )
+        done[(sl.actions, sl.strategy)] = (entry, score)
 
     try:
         if n_jobs == 1:
@@ -204,38 +197,36 @@ def run_analysis(
                 ERM(gloo_folds, seed, search_progress) if s == "ERM" else s for s in names
             ]
             for k, a in enumerate(points, start=1):
-                report(
-                    replay(
-                        sets,
-                        estimator,
-                        run,
-                        u=u,
-                        n=n,
-                        test=test,
-                        n_jobs=1,
-                        actions=[a],
-                        seed=seed,
-                        keep_models=False,
-                        gloo_folds=gloo_folds,
-                    ).slices
+                replay(
+                    sets,
+                    estimator,
+                    run,
+                    u=u,
+                    n=n,
+                    test=test,
+                    n_jobs=1,
+                    actions=[a],
+                    seed=seed,
+                    keep_models=False,
+                    gloo_folds=gloo_folds,
+                    on_result=take,
                 )
                 if progress is not None:
                     progress(k, len(points))
         else:
-            report(
-                replay(
-                    sets,
-                    estimator,
-                    names,
-                    u=u,
-                    n=n,
-                    test=test,
-                    n_jobs=n_jobs,
-                    actions=points,
-                    seed=seed,
-                    keep_models=False,
-                    gloo_folds=gloo_folds,
-                ).slices
+            replay(
+                sets,
+                estimator,
+                names,
+                u=u,
+                n=n,
+                test=test,
+                n_jobs=n_jobs,
+                actions=points,
+                seed=seed,
+                keep_models=False,
+                gloo_folds=gloo_folds,
+                on_result=take,
             )
             if progress is not None:
                 progress(len(points), len(points))
@@ -243,7 +234,32 @@ def run_analysis(
         raise
     except ValueError as exc:
         raise AnalysisError(f"the analysis failed: {exc}") from exc
-    return AnalysisResult(entries, runs, names, sets.ids, scored, boxes, last, list(points), chosen)
+    finally:
+        if pairs is not None:
+            pairs.close()
+    # back to task order (slices, then strategies), whatever order they finished in
+    rank = {name: k for k, name in enumerate(names)}
+    entries: list[SliceReport] = []
+    runs: list[dict[str, Any]] = []
+    scored, boxes = scored_objects(behaviours, sets.ids)
+    last = 0
+    for key in sorted(done, key=lambda key: (key[0], rank.get(key[1], len(rank)))):
+        entry, score = done[key]
+        if score is not None:
+            scored, boxes = score.averaged_over, list(score.scored)
+        entries.append(entry)
+        runs.append(
+            {
+                "repetition": repetition,
+                "strategy": entry.strategy,
+                "actions": entry.actions,
+                "ca": None if score is None else score.box_average,
+            }
+        )
+        last = max(last, entry.actions)
+    return AnalysisResult(
+        entries, runs, names, sets.ids, scored, boxes, last, list(points), chosen, pairs
+    )
 
 
 def chosen_slices(slices: Sequence[int], n_actions: int) -> list[int]:

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from ermtrace.errors import InputError
+from ermtrace.report.schema import TOP_REJECTED
 
 MAX_OBJECTS = 200
 """Default limit on the objects entering ERM's (or Split's) pair search: those with at
@@ -231,6 +232,18 @@ class AnalysisConfig:
         section="execution",
         report=None,
         task=None,
+    )
+
+    top_rejected: int = option(
+        TOP_REJECTED,
+        help="Rejected pairs each ERM slice lists in report.json and report.html, those closest to a merge first (every evaluated pair is in pairs.parquet).",
+        flags=("--top-rejected",),
+        low=0,
+        metavar="K",
+        commands=frozenset({"analyze", "compare"}),
+        section="execution",
+        report=None,  # report.json's pairs.top_rejected
+        task=None,  # a sweep keeps no pairs
     )
 
     def __post_init__(self) -> None:

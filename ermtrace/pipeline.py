@@ -10,8 +10,9 @@ line writes:
   and 95% confidence intervals.
 
 An :class:`Analysis` holds the typed report (the content of ``report.json``, its
-slices as typed results) and pandas tables of it; ``.write(folder)`` writes the same
-report folder as the CLI, :meth:`Analysis.read` reads one back. Bad input
+slices as typed results), every pair ERM evaluated (``pairs.parquet``, on disk) and
+pandas tables of them; ``.write(folder)`` writes the same report folder as the CLI,
+:meth:`Analysis.read` reads one back. Bad input
 raises :class:`ermtrace.errors.InputError`, a failed analysis
 :class:`ermtrace.errors.AnalysisError`.
 """
@@ -34,6 +35,7 @@ if TYPE_CHECKING:
     from ermtrace.ingest.mapping import LogMapping
     from ermtrace.repetitions import SweepOutcome, SweepSpec
     from ermtrace.report.build import SliceReport
+    from ermtrace.report.pair_table import Pairs
 
 PathLike = str | Path
 
@@ -50,7 +52,7 @@ EVALUATION_COLUMNS = (
     "strategy", "actions", "evaluation", "object_i", "object_j", "size_i", "size_j",
     "er", "p_i", "p_j", "passed", "failed",
 )  # fmt: skip
-"""Columns of ``Analysis.evaluations``, in order."""
+"""Columns of ``Analysis.evaluations``, in order (a part of ``Analysis.pairs``)."""
 
 
 @dataclass(eq=False, repr=False)
@@ -62,12 +64,16 @@ class Analysis:
     ``report`` is the same as plain JSON data (schema: ``docs/report-schema.md``).
     ``runs`` has one row per (repetition, strategy, actions) with that slice's
     box-average CA; ``curves`` the mean per (strategy, actions) with a 95% t
-    interval (empty for a single run), exactly ``curves.csv``. The tables are built
-    from the typed slices; :meth:`read` builds an Analysis from a report folder.
+    interval (empty for a single run), exactly ``curves.csv``. ``pair_source`` holds
+    every pair ERM evaluated (a spool on disk while the analysis is in memory, the
+    folder's pairs.parquet once read back; None for a sweep), read as ``pairs``. The
+    tables are built from the typed slices; :meth:`read` builds an Analysis from a
+    report folder.
     """
 
     document: dict[str, Any]
     runs: pd.DataFrame
+    pair_source: Pairs | None = None
     curves: pd.DataFrame = field(init=False)
 
     def __post_init__(self) -> None:
@@ -78,9 +84,12 @@ class Analysis:
     @classmethod
     def read(cls, folder: PathLike) -> Analysis:
         """The Analysis of a report folder written by :meth:`write` (or the CLI):
-        report.json read back typed, runs.csv as ``runs``."""
-        from ermtrace.report.build import read_document
+        report.json read back typed, runs.csv as ``runs``, pairs.parquet as ``pairs``.
+        A folder of schema version 1 (every pair in report.json, no pairs.parquet) is
+        read too, its pairs spooled from report.json; a newer version is refused."""
+        from ermtrace.report.build import read_document, schema_version
         from ermtrace.report.curves import runs_table
+        from ermtrace.report.pair_table import PairFile, PairSpool
 
         folder = Path(folder)
         try:
@@ -89,7 +98,21 @@ class Analysis:
         except (OSError, ValueError) as exc:
             raise InputError(folder, f"not a readable report folder: {exc}") from None
         runs = runs_table([{**r, "ca": None if pd.isna(r["ca"]) else float(r["ca"])} for r in rows])
-        return cls(read_document(data), runs)
+        source: Pairs | None = None
+        if schema_version(data, folder / "report.json") == 1:
+            spool = PairSpool()
+            document = read_document(data, spool, folder / "report.json")
+            source = spool.close()
+        else:
+            document = read_document(data, where=folder / "report.json")
+            entry = document.get("pairs")
+            if entry is not None:
+                path = folder / str(entry["file"])
+                try:
+                    source = PairFile(path)
+                except (OSError, ValueError) as exc:
+                    raise InputError(path, f"not a readable pairs table: {exc}") from None
+        return cls(document, runs, source)
 
     @property
     def report(self) -> dict[str, Any]:
@@ -181,30 +204,24 @@ class Analysis:
         return pd.DataFrame(rows, columns=list(MERGE_COLUMNS))
 
     @property
-    def evaluations(self) -> pd.DataFrame:
-        """Every pair ERM evaluated, per slice, in order (passed or the criterion it failed)."""
-        from ermtrace.engine.pairs import finite
+    def pairs(self) -> pd.DataFrame:
+        """Every pair ERM evaluated (pairs.parquet): one row per pair, slices in the
+        report's order, each slice's pairs in evaluation order; columns
+        ``ermtrace.report.pair_table.PAIR_COLUMNS`` (docs/report-schema.md). Read from
+        disk on each call."""
+        from ermtrace.report.pair_table import empty_frame
 
-        rows = [
-            (
-                s.strategy,
-                s.actions,
-                k,
-                e.i,
-                e.j,
-                e.n_i,
-                e.n_j,
-                finite(e.er),
-                finite(e.p_i),
-                finite(e.p_j),
-                e.passed,
-                e.failed,
-            )
-            for s in self.document["slices"]
-            if s.merge_record is not None
-            for k, e in enumerate(s.merge_record.evaluations, start=1)
-        ]
-        return pd.DataFrame(rows, columns=list(EVALUATION_COLUMNS))
+        if self.pair_source is None:
+            return empty_frame()
+        order = [(s.strategy, s.actions) for s in self.document["slices"] if s.merge_record]
+        return self.pair_source.frame(order)
+
+    @property
+    def evaluations(self) -> pd.DataFrame:
+        """Every pair ERM evaluated, per slice, in order (passed or the criterion it
+        failed): the columns ``EVALUATION_COLUMNS`` of :attr:`pairs`."""
+        frame = self.pairs[list(EVALUATION_COLUMNS)]
+        return frame.astype({"failed": object}).reset_index(drop=True)
 
     def _final_groups(self) -> list[tuple[int, str, list[list[str]]]]:
         if self.document.get("repetitions"):
@@ -226,12 +243,21 @@ class Analysis:
         return render_html(self.document)
 
     def write(self, folder: PathLike, force: bool = False) -> Path:
-        """Write the report folder (report.json, curves.csv/.parquet, runs.csv,
-        report.html) atomically; an existing folder is replaced only with ``force``."""
+        """Write the report folder (report.json, pairs.parquet, curves.csv/.parquet,
+        runs.csv, report.html) atomically; an existing folder is replaced only with
+        ``force``."""
         from ermtrace.report.writer import write_report_folder
 
+        source = self.pair_source
+        order = [(s.strategy, s.actions) for s in self.document["slices"] if s.merge_record]
         return write_report_folder(
-            Path(folder), self.document, self.curves, self.runs, self.html(), force=force
+            Path(folder),
+            self.document,
+            self.curves,
+            self.runs,
+            self.html(),
+            force=force,
+            pairs=None if source is None else lambda path: source.write(path, order),
         )
 
     def _repr_html_(self) -> str:
@@ -379,7 +405,7 @@ def _analyze_log(
 ) -> Analysis:
     from ermtrace import analysis, evaluation
     from ermtrace.prepare import prepare
-    from ermtrace.report.build import build_report, input_entry
+    from ermtrace.report.build import build_report, input_entry, pairs_entry
     from ermtrace.report.curves import runs_table
 
     log = Path(log)
@@ -435,9 +461,10 @@ def _analyze_log(
             "warnings": [str(w) for w in ingested.warnings],
         },
         slices=result.slices,
+        pairs=pairs_entry(result.pairs.rows if result.pairs else 0, config.top_rejected),
         runs=runs,
     )
-    return Analysis(report, runs)
+    return Analysis(report, runs, result.pairs)
 
 
 # --------------------------------------------------------------------------- many runs

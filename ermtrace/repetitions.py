@@ -288,7 +288,10 @@ def run_repetition(task: Task) -> dict[str, Any]:
 
         prepared = prepare(source.path, task.config, mapping=build_mapping(source.mapping))
     ev = prepared.evaluation
-    result = run_analysis(prepared.sets, task.config, ev, repetition=task.repetition)
+    # a repetition keeps its runs rows and final groups, not ERM's evaluated pairs
+    result = run_analysis(
+        prepared.sets, task.config, ev, repetition=task.repetition, keep_pairs=False
+    )
     final: dict[str, list[list[str]]] = {}
     purity: dict[str, float | None] = {}
     for s in result.slices:

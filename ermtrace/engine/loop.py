@@ -22,7 +22,7 @@ Scoring (``test=``):
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -207,6 +207,7 @@ def replay(
     seed: int = 0,
     keep_models: bool = True,
     label_column: str = "label",
+    on_result: Callable[[SliceResult], None] | None = None,
 ) -> LoopResult:
     """Replay the LEARNING-LOOP over ``sets``.
 
@@ -214,6 +215,10 @@ def replay(
     when the sets have behaviour labels. ``gloo_folds``/``seed`` configure ERM
     strategies given by name. ``test``: a DataFrame, ``"prequential"`` or None (see
     module doc). ``n_jobs``: joblib workers (processes); -1 for all cores.
+    ``on_result(slice result)``: called with each (slice, strategy) result as soon as
+    it is done instead of keeping it (the returned ``slices`` are then empty), so a
+    caller can keep what it needs of each record and let the rest go; with several
+    workers in the order they are dispatched (heaviest first), else in task order.
     """
     if strategies is None:
         strategies = [
@@ -245,9 +250,11 @@ def replay(
         for a, cut, nxt in cuts():
             with sharing(cut):
                 for st in strats:
-                    results.append(
-                        run_slice(cut, a, st, learner, n, table, nxt, keep_models, label_column)
-                    )
+                    done = run_slice(cut, a, st, learner, n, table, nxt, keep_models, label_column)
+                    if on_result is not None:
+                        on_result(done)
+                    else:
+                        results.append(done)
     else:
         tasks = [(cut, a, st, nxt) for a, cut, nxt in cuts() for st in strats]
         from joblib import Parallel, delayed
@@ -255,7 +262,9 @@ def replay(
         # heaviest first (ERM's cost grows with the square of the set sizes), one task
         # per dispatch, then back to task order: the results do not depend on it
         order = sorted(range(len(tasks)), key=lambda k: -_cost(tasks[k][2], tasks[k][1]))
-        done = Parallel(n_jobs=n_jobs, backend="loky", batch_size=1)(
+        # results as they come back (in dispatch order): each can be handed on and
+        # dropped before the next, rather than all held at once
+        arriving = Parallel(n_jobs=n_jobs, backend="loky", batch_size=1, return_as="generator")(
             delayed(run_slice)(
                 tasks[k][0],
                 tasks[k][1],
@@ -269,8 +278,13 @@ def replay(
             )
             for k in order
         )
-        by_task = dict(zip(order, done, strict=True))
-        results = [by_task[k] for k in range(len(tasks))]
+        by_task: dict[int, SliceResult] = {}
+        for k, result in zip(order, arriving, strict=True):
+            if on_result is not None:
+                on_result(result)
+            else:
+                by_task[k] = result
+        results = [by_task[k] for k in sorted(by_task)]
     gloo = KFoldCV(gloo_folds, seed).describe() if gloo_folds else "leave-one-out"
     return LoopResult(
         u=u,

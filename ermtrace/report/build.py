@@ -1,9 +1,11 @@
 """Build the report document (the content of report.json) from typed slice results.
 
 A report document is report.json's fields in order with its ``slices`` typed
-(:class:`SliceReport`, holding the engine's records); each record has one JSON form
-(its ``to_dict``), which report.json, the HTML page and the command-line summary all
-show, so what a user sees and what a script reads cannot disagree.
+(:class:`SliceReport`, holding ERM's :class:`~ermtrace.report.merge_summary.MergeSummary`
+or Split's record); each record has one JSON form (its ``to_dict``), which report.json,
+the HTML page and the command-line summary all show, so what a user sees and what a
+script reads cannot disagree. Every pair ERM evaluated is in pairs.parquet instead
+(``ermtrace/report/pair_table.py``).
 """
 
 from __future__ import annotations
@@ -22,9 +24,12 @@ import pandas as pd
 from ermtrace.engine.erm import MergeRecord
 from ermtrace.engine.pairs import finite
 from ermtrace.engine.split import SplitRecord
+from ermtrace.errors import InputError
 from ermtrace.files import sha256_file
 from ermtrace.report.curves import curves_records, mean_curves
-from ermtrace.report.schema import SCHEMA_NAME, SCHEMA_VERSION
+from ermtrace.report.merge_summary import MergeSummary
+from ermtrace.report.pair_table import PAIRS_FILE, PairSpool
+from ermtrace.report.schema import SCHEMA_NAME, SCHEMA_VERSION, TOP_REJECTED
 
 #: Packages whose versions can change the numbers of a report.
 VERSIONED_PACKAGES = (
@@ -117,8 +122,11 @@ def group_purity(group: Sequence[str], behaviours: Mapping[str, str | None] | No
 @dataclass
 class SliceReport:
     """One ``slices[]`` entry of report.json, typed: a strategy's groups, scores and
-    record at one slice. ``record`` is ERM's :class:`~ermtrace.engine.erm.MergeRecord`,
-    Split's :class:`~ermtrace.engine.split.SplitRecord`, or None.
+    record at one slice. ``record`` is ERM's
+    :class:`~ermtrace.report.merge_summary.MergeSummary` (a full
+    :class:`~ermtrace.engine.erm.MergeRecord` given here is summarized with the default
+    number of rejected pairs), Split's :class:`~ermtrace.engine.split.SplitRecord`, or
+    None.
 
     :meth:`to_dict` is its one JSON form (``split_record`` only for Split's slices);
     :meth:`from_dict` reads it back. ``analysis`` makes these slice by slice, the
@@ -131,11 +139,15 @@ class SliceReport:
     purity: float | None
     ca: dict[str, float | None] | None
     box_average: float | None
-    record: MergeRecord | SplitRecord | None = None
+    record: MergeSummary | SplitRecord | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.record, MergeRecord):
+            self.record = MergeSummary.of(self.record)
 
     @property
-    def merge_record(self) -> MergeRecord | None:
-        return self.record if isinstance(self.record, MergeRecord) else None
+    def merge_record(self) -> MergeSummary | None:
+        return self.record if isinstance(self.record, MergeSummary) else None
 
     @property
     def split_record(self) -> SplitRecord | None:
@@ -157,15 +169,29 @@ class SliceReport:
 
     @classmethod
     def from_dict(
-        cls, data: Mapping[str, Any], objects: Sequence[str] | None = None, n: int = 5
+        cls,
+        data: Mapping[str, Any],
+        objects: Sequence[str] | None = None,
+        n: int = 5,
+        *,
+        version: int = SCHEMA_VERSION,
+        pairs: PairSpool | None = None,
     ) -> SliceReport:
         """The slice :meth:`to_dict` wrote; ``objects`` (the log's, in order) and ``n``
-        describe the run its record came from."""
-        record: MergeRecord | SplitRecord | None = None
+        describe the run its record came from. ``version`` 1 (every evaluated pair in
+        ``merge_record``): the record is read whole, summarized, and its pairs go to
+        ``pairs`` when given."""
+        record: MergeSummary | SplitRecord | None = None
+        merge_record = data["merge_record"]
         if data.get("split_record") is not None:
             record = SplitRecord.from_dict(data["split_record"], objects=objects, n=n)
-        elif data["merge_record"] is not None:
-            record = MergeRecord.from_dict(data["merge_record"], objects=objects, n=n)
+        elif merge_record is not None and version == 1:
+            full = MergeRecord.from_dict(merge_record, objects=objects, n=n)
+            if pairs is not None:
+                pairs.add(str(data["strategy"]), int(data["actions"]), full)
+            record = MergeSummary.of(full)
+        elif merge_record is not None:
+            record = MergeSummary.from_dict(merge_record)
         ca = data["ca"]
         return cls(
             strategy=str(data["strategy"]),
@@ -186,9 +212,21 @@ def slice_report(
     ca: Mapping[str, float | None] | None,
     box_average: float | None,
     behaviours: Mapping[str, str | None] | None,
+    *,
+    top_rejected: int = TOP_REJECTED,
+    pairs: PairSpool | None = None,
 ) -> SliceReport:
-    """A :class:`SliceReport`, its purity computed from the ground truth (None: none)."""
+    """A :class:`SliceReport`, its purity computed from the ground truth (None: none).
+    ERM's record is summarized (its ``top_rejected`` closest rejected pairs listed) and
+    its evaluated pairs go to ``pairs`` when given: the full record is not kept."""
     groups = [list(g) for g in groups]
+    kept: MergeSummary | SplitRecord | None
+    if isinstance(record, MergeRecord):
+        if pairs is not None:
+            pairs.add(strategy, int(actions), record)
+        kept = MergeSummary.of(record, top_rejected)
+    else:
+        kept = record
     return SliceReport(
         strategy,
         int(actions),
@@ -196,7 +234,7 @@ def slice_report(
         purity(groups, behaviours),
         None if ca is None else {str(k): finite(v) for k, v in ca.items()},
         finite(box_average),
-        record,
+        kept,
     )
 
 
@@ -207,15 +245,62 @@ def report_data(document: Mapping[str, Any]) -> dict[str, Any]:
     return {k: [s.to_dict() for s in v] if k == "slices" else v for k, v in document.items()}
 
 
-def read_document(data: Mapping[str, Any]) -> dict[str, Any]:
+READABLE_VERSIONS = (1, SCHEMA_VERSION)
+"""The report.json schema versions :func:`read_document` reads (docs/report-schema.md)."""
+
+
+def schema_version(data: Mapping[str, Any], where: Path | str | None = None) -> int:
+    """report.json's schema version, checked readable (InputError naming ``where``)."""
+    if not isinstance(data, Mapping) or data.get("schema") != SCHEMA_NAME:
+        raise InputError(where, f"not an ermtrace report (its schema is not {SCHEMA_NAME!r})")
+    version = data.get("schema_version")
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise InputError(where, f"not an ermtrace report (no {SCHEMA_NAME!r} schema version)")
+    if version not in READABLE_VERSIONS:
+        raise InputError(
+            where,
+            f"report schema version {version}: this ermtrace reads versions "
+            f"{', '.join(map(str, READABLE_VERSIONS))} (a newer ermtrace wrote it?)",
+        )
+    return version
+
+
+def read_document(
+    data: Mapping[str, Any], pairs: PairSpool | None = None, where: Path | str | None = None
+) -> dict[str, Any]:
     """A report document from report.json's content: its slices read back typed
-    (:meth:`SliceReport.from_dict`), everything else as it is."""
+    (:meth:`SliceReport.from_dict`), everything else as it is. A version-1 report
+    (every pair in report.json) becomes a current one: its pairs go to ``pairs``
+    (when given) and the document says the current version and where they are."""
+    version = schema_version(data, where)
     objects = (data.get("log") or {}).get("objects")
     n = int((data.get("parameters") or {}).get("n", 5))
-    return {
-        k: [SliceReport.from_dict(s, objects, n) for s in v] if k == "slices" else v
+    document = {
+        k: [SliceReport.from_dict(s, objects, n, version=version, pairs=pairs) for s in v]
+        if k == "slices"
+        else v
         for k, v in data.items()
     }
+    if version == 1:
+        document["schema_version"] = SCHEMA_VERSION
+        document = _with_pairs_entry(document, pairs_entry(pairs.rows if pairs else 0))
+    return document
+
+
+def pairs_entry(rows: int, top_rejected: int = TOP_REJECTED) -> dict[str, Any]:
+    """report.json's ``pairs``: the pairs table beside it, its rows, and how many
+    rejected pairs each ERM slice lists."""
+    return {"file": PAIRS_FILE, "rows": int(rows), "top_rejected": int(top_rejected)}
+
+
+def _with_pairs_entry(document: Mapping[str, Any], entry: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in document.items():
+        if k == "curves":
+            out["pairs"] = entry
+        out[k] = v
+    out.setdefault("pairs", entry)
+    return out
 
 
 def build_report(
@@ -229,12 +314,14 @@ def build_report(
     log: Mapping[str, Any] | None,
     slices: Sequence[SliceReport],
     runs: pd.DataFrame,
+    pairs: Mapping[str, Any] | None = None,
     repetitions: Sequence[Mapping[str, Any]] | None = None,
     created: datetime | None = None,
 ) -> dict[str, Any]:
     """Assemble the report document: report.json's fields in order, ``slices`` as
     typed :class:`SliceReport` (:func:`report_data` gives the plain JSON data);
-    ``runs`` is the runs table of ``report.curves``."""
+    ``pairs`` is :func:`pairs_entry` (None: no pairs table, a sweep); ``runs`` is the
+    runs table of ``report.curves``."""
     created = created or datetime.now(UTC)
     versions = package_versions()
     report: dict[str, Any] = {
@@ -251,6 +338,7 @@ def build_report(
         "ground_truth": bool(ground_truth),
         "log": None if log is None else dict(log),
         "slices": list(slices),
+        "pairs": None if pairs is None else dict(pairs),
         "curves": curves_records(mean_curves(runs)),
     }
     if repetitions is not None:

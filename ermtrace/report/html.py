@@ -1,8 +1,10 @@
 """report.html: one self-contained page rendered from a report document (Jinja2 templates).
 
 The templates read report.json's data: each typed slice
-(``ermtrace.report.build.SliceReport``) in its JSON form, its evaluated pairs made
-into that form only as the page reads them.
+(``ermtrace.report.build.SliceReport``) in its JSON form. An ERM slice shows its merge
+tree, its merges and the rejected pairs report.json lists (the closest to a merge,
+``top_rejected`` of them), never every evaluated pair (those are in pairs.parquet), so
+the page grows with slices x objects, not with pairs.
 
 Self-contained means no network and no script: the plots are inline SVG
 (matplotlib for the learning curves, a small SVG template for each merge tree),
@@ -25,10 +27,9 @@ import json
 import math
 import re
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import replace
 from functools import cache
 from html import escape
-from typing import Any, overload
+from typing import Any
 
 from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
@@ -36,15 +37,12 @@ from matplotlib import rc_context
 from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
 
-from ermtrace.engine.pairs import PairEstimate
 from ermtrace.report.build import SliceReport, group_purity
+from ermtrace.report.merge_summary import MERGED, OUTRANKED
 from ermtrace.report.curves import curves_from_records, strategy_sort_key
 
 #: Longest object name shown in full; longer ones are cut, with the whole name on hover.
 NAME_LIMIT = 48
-#: Rows of a slice's table of evaluated pairs on the page: a few hundred objects give
-#: 10^5 pairs per slice, too many for a browser; report.json keeps them all.
-PAIRS_SHOWN = 2000
 
 COLOURS = {
     "NoMerging": "#1f77b4",
@@ -375,41 +373,12 @@ def _scoped_css(scope: str) -> str:
 
 
 def _view(document: Mapping[str, Any]) -> dict[str, Any]:
-    """What the templates read: report.json's data, with each slice's evaluated pairs
-    turned into JSON data only as the page shows them (a few hundred objects give
-    10^5 pairs per slice; the page counts them all and lists the first PAIRS_SHOWN)."""
-    return {**document, "slices": [_slice_view(s) for s in document["slices"]]}
+    """What the templates read: report.json's data (each slice in its JSON form)."""
+    return {**document, "slices": [_slice_data(s) for s in document["slices"]]}
 
 
-def _slice_view(s: SliceReport) -> dict[str, Any]:
-    record = s.merge_record
-    data = replace(s, record=None if record is not None else s.record).to_dict()
-    if record is not None:
-        data["merge_record"] = {
-            "evaluations": _Pairs(record.evaluations),
-            "merges": [m.to_dict() for m in record.merges],
-            "groups": [list(g) for g in record.groups],
-        }
-    return data
-
-
-class _Pairs(Sequence[dict[str, Any]]):
-    """A record's evaluated pairs in their JSON form, each made when it is read."""
-
-    def __init__(self, estimates: Sequence[PairEstimate]) -> None:
-        self.estimates = estimates
-
-    def __len__(self) -> int:
-        return len(self.estimates)
-
-    @overload
-    def __getitem__(self, k: int) -> dict[str, Any]: ...
-    @overload
-    def __getitem__(self, k: slice) -> list[dict[str, Any]]: ...
-    def __getitem__(self, k: int | slice) -> dict[str, Any] | list[dict[str, Any]]:
-        if isinstance(k, slice):
-            return [e.to_dict() for e in self.estimates[k]]
-        return self.estimates[k].to_dict()
+def _slice_data(s: SliceReport | Mapping[str, Any]) -> Mapping[str, Any]:
+    return s.to_dict() if isinstance(s, SliceReport) else s
 
 
 # --------------------------------------------------------------------------- template helpers
@@ -454,6 +423,17 @@ def _last_slices(slices: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]
     return [last[k] for k in sorted(last, key=strategy_sort_key)]
 
 
+def _outcome_texts(outcomes: Mapping[str, int]) -> list[str]:
+    """How the rejected pairs of an ERM slice were decided, e.g. ``3 outranked``,
+    ``40 failed er`` (decisions without pairs left out)."""
+    texts = []
+    for decision, count in outcomes.items():
+        if decision == MERGED or not count:
+            continue
+        texts.append(f"{count} {decision}" if decision == OUTRANKED else f"{count} failed {decision}")
+    return texts
+
+
 def _failed_counts(evaluations: Sequence[Mapping[str, Any]]) -> list[tuple[str, int]]:
     counts: dict[str, int] = {}
     for e in evaluations:
@@ -483,6 +463,7 @@ def _environment() -> Environment:
         last_slices=_last_slices,
         group_purity=group_purity,
         failed_counts=_failed_counts,
+        outcome_texts=_outcome_texts,
         by_strategy_and_actions=lambda ss: sorted(
             ss, key=lambda s: (strategy_sort_key(s["strategy"]), s["actions"])
         ),
@@ -491,7 +472,6 @@ def _environment() -> Environment:
         ),
     )
     env.filters.update(split_slices=lambda ss: [s for s in ss if s.get("split_record")])
-    env.globals.update(pairs_shown=PAIRS_SHOWN)
     env.globals.update(
         name_limit=NAME_LIMIT, tree_layout=tree_layout, split_tree_layout=split_tree_layout
     )

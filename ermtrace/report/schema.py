@@ -17,7 +17,11 @@ from typing import Any
 # own report (the tests do), so the analyze path does not pay its import.
 
 SCHEMA_NAME = "ermtrace-report"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+
+TOP_REJECTED = 10
+"""Rejected pairs each ERM slice lists in report.json (``merge_record.rejected``) unless
+``AnalysisConfig.top_rejected`` says otherwise; every pair is in pairs.parquet."""
 
 
 @cache

@@ -22,7 +22,15 @@ from ermtrace.errors import InputError
 from ermtrace.report.build import SliceReport
 
 #: The files of a report folder, in the order they are written.
-REPORT_FILES = ("report.json", "curves.csv", "curves.parquet", "runs.csv", "report.html")
+REPORT_FILES = (
+    "report.json",
+    "pairs.parquet",
+    "curves.csv",
+    "curves.parquet",
+    "runs.csv",
+    "report.html",
+)
+"""pairs.parquet only where the report has a pairs table (not a sweep's)."""
 
 
 def check_target(out: Path, force: bool) -> None:
@@ -97,14 +105,17 @@ def write_report_folder(
     runs: pd.DataFrame,
     html: str,
     force: bool = False,
+    pairs: Callable[[Path], object] | None = None,
 ) -> Path:
-    """Write report.json, curves.csv/.parquet, runs.csv and report.html into ``out``.
+    """Write report.json, pairs.parquet (``pairs(path)`` writes it; None: none),
+    curves.csv/.parquet, runs.csv and report.html into ``out``.
 
     Returns the final folder. Raises ``InputError`` if ``out`` exists and ``force``
     is false.
     """
     writers: dict[str, Callable[[Path], object]] = {
         "report.json": lambda p: write_json(p, report),
+        **({"pairs.parquet": pairs} if pairs is not None else {}),
         "curves.csv": lambda p: curves.to_csv(p, index=False),
         "curves.parquet": lambda p: curves.to_parquet(p, index=False),
         "runs.csv": lambda p: runs.to_csv(p, index=False),

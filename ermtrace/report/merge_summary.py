@@ -1,0 +1,184 @@
+"""What report.json keeps of one ERM slice: the merges, the closest rejected pairs, counts.
+
+ERM's :class:`~ermtrace.engine.erm.MergeRecord` holds every pair it evaluated: k(k-1)/2
+and more per slice, so a report listing them all grows with pairs x slices (1.39 GB for
+300 objects x 100 actions). :class:`MergeSummary` is the part a reader of the report
+needs: the merges in order (each with its pair's errors), the ``top_rejected`` rejected
+pairs that came closest to a merge (:func:`rejection_key`) with why each was rejected,
+how many pairs were evaluated and how each was decided, and the final groups. Every
+evaluated pair goes to ``pairs.parquet`` instead (``ermtrace/report/pair_table.py``).
+
+Each pair's *decision*: ``merged``; ``outranked`` (it passed every criterion, but a pair
+sharing one of its objects was merged first, which dropped it); or the criterion it
+failed (``min_examples``, ``er``, ``complement``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from ermtrace.engine.erm import Merge, MergeRecord
+from ermtrace.engine.pairs import (
+    FAILED_COMPLEMENT,
+    FAILED_ER,
+    FAILED_MIN_EXAMPLES,
+    PairEstimate,
+)
+from ermtrace.report.schema import TOP_REJECTED
+
+MERGED = "merged"
+OUTRANKED = "outranked"
+DECISIONS = (MERGED, OUTRANKED, FAILED_MIN_EXAMPLES, FAILED_ER, FAILED_COMPLEMENT)
+"""Every decision a pair can get, in the order ``outcomes`` lists them."""
+
+
+def decisions(record: MergeRecord) -> tuple[list[str], list[int | None]]:
+    """Per evaluated pair (in evaluation order): its decision, and the order of the
+    merge it made (None: not merged)."""
+    merged = {m.pair: m.order for m in record.merges}
+    out, orders = [], []
+    for e in record.evaluations:
+        order = merged.get(e.pair) if e.passed else None
+        orders.append(order)
+        if order is not None:
+            out.append(MERGED)
+        else:
+            out.append(OUTRANKED if e.passed else str(e.failed))
+    return out, orders
+
+
+def _low(v: float | None) -> float:
+    return math.inf if v is None or math.isnan(v) else float(v)
+
+
+def rejection_key(e: PairEstimate, evaluation: int) -> tuple[float, float, float, int]:
+    """The order rejected pairs are listed in, closest to a merge first: ERM's own rank
+    of candidates, the larger p-value ``max(p_i, p_j)`` then the smaller, ascending;
+    then the larger ER; then evaluation order. Pairs without p-values (criterion 1,
+    ``min_examples``) or ER come after those with them."""
+    p = [_low(e.p_i), _low(e.p_j)]
+    larger_er_first = _low(None if e.er is None else -e.er)
+    return (max(p), min(p), larger_er_first, evaluation)
+
+
+@dataclass
+class RejectedPair:
+    """One rejected pair: its position in the slice's evaluation order (1, 2, ...,
+    the ``evaluation`` column of pairs.parquet), its decision and its estimate."""
+
+    evaluation: int
+    decision: str
+    estimate: PairEstimate
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"evaluation": self.evaluation, "decision": self.decision, **self.estimate.to_dict()}
+
+
+@dataclass
+class MergeSummary:
+    """report.json's ``merge_record`` (schema version 2) of one ERM slice, typed.
+
+    ``merges`` are ERM's merges (each with its pair's estimate), ``merged_at`` the
+    evaluation position of each merge's pair, ``rejected`` the listed rejected pairs
+    in :func:`rejection_key` order, ``evaluated`` how many pairs ERM evaluated and
+    ``outcomes`` how many got each decision."""
+
+    evaluated: int
+    outcomes: dict[str, int]
+    merges: list[Merge] = field(default_factory=list)
+    merged_at: list[int] = field(default_factory=list)
+    rejected: list[RejectedPair] = field(default_factory=list)
+    groups: list[list[str]] = field(default_factory=list)
+    group_ids: list[str] = field(default_factory=list)
+
+    @classmethod
+    def of(cls, record: MergeRecord, top_rejected: int = TOP_REJECTED) -> MergeSummary:
+        """The summary of a full record, listing its ``top_rejected`` closest rejected pairs."""
+        decided, _ = decisions(record)
+        position = {e.pair: k for k, e in enumerate(record.evaluations, start=1)}
+        rejected = [
+            (rejection_key(e, k), RejectedPair(k, d, e))
+            for k, (e, d) in enumerate(zip(record.evaluations, decided, strict=True), start=1)
+            if d != MERGED
+        ]
+        rejected.sort(key=lambda item: item[0])
+        return cls(
+            evaluated=len(record.evaluations),
+            outcomes={d: decided.count(d) for d in DECISIONS},
+            merges=list(record.merges),
+            merged_at=[position[m.pair] for m in record.merges],
+            rejected=[r for _, r in rejected[: max(top_rejected, 0)]],
+            groups=[list(g) for g in record.groups],
+            group_ids=list(record.group_ids),
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "evaluated": self.evaluated,
+            "outcomes": dict(self.outcomes),
+            "merges": [
+                {
+                    **m.to_dict(),
+                    "evaluation": k,
+                    "sizes": [int(m.estimate.n_i), int(m.estimate.n_j)],
+                    "errors": m.estimate.to_dict()["errors"],
+                }
+                for m, k in zip(self.merges, self.merged_at, strict=True)
+            ],
+            "rejected": [r.to_dict() for r in self.rejected],
+            "groups": [list(g) for g in self.groups],
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> MergeSummary:
+        """The summary :meth:`to_dict` wrote. Each side's original objects come from
+        the merges (an id not merged is one original object); ``group_ids`` are the
+        ids ERM gave the final groups."""
+        members: dict[str, tuple[str, ...]] = {}
+        merges, merged_at = [], []
+        for m in data["merges"]:
+            left, right = (tuple(str(x) for x in side) for side in m["members"])
+            estimate = PairEstimate.from_dict({**m, "passed": True, "failed": None}, (left, right))
+            merges.append(Merge.from_dict(m, estimate))
+            merged_at.append(int(m["evaluation"]))
+            members[str(m["merged"])] = left + right
+
+        def of(block: str) -> tuple[str, ...]:
+            return members.get(block, (block,))
+
+        rejected = []
+        for r in data["rejected"]:
+            i, j = (str(x) for x in r["pair"])
+            estimate = PairEstimate.from_dict(r, (of(i), of(j)))
+            rejected.append(RejectedPair(int(r["evaluation"]), str(r["decision"]), estimate))
+        groups = [[str(o) for o in g] for g in data["groups"]]
+        made = {frozenset(of(m.merged)): m.merged for m in merges}
+        return cls(
+            evaluated=int(data["evaluated"]),
+            outcomes={str(k): int(v) for k, v in data["outcomes"].items()},
+            merges=merges,
+            merged_at=merged_at,
+            rejected=rejected,
+            groups=groups,
+            group_ids=[g[0] if len(g) == 1 else made[frozenset(g)] for g in groups],
+        )
+
+    def failed_counts(self) -> list[tuple[str, int]]:
+        """``[(criterion, pairs)]`` of the criteria some pair failed, by name."""
+        return sorted(
+            (d, c) for d, c in self.outcomes.items() if d not in (MERGED, OUTRANKED) and c
+        )
+
+
+__all__ = [
+    "DECISIONS",
+    "MERGED",
+    "OUTRANKED",
+    "MergeSummary",
+    "RejectedPair",
+    "decisions",
+    "rejection_key",
+]
