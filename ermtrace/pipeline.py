@@ -221,7 +221,7 @@ class Analysis:
         """Every pair ERM evaluated, per slice, in order (passed or the criterion it
         failed): the columns ``EVALUATION_COLUMNS`` of :attr:`pairs`."""
         frame = self.pairs[list(EVALUATION_COLUMNS)]
-        return frame.astype({"failed": object}).reset_index(drop=True)
+        return frame.reset_index(drop=True)
 
     def _final_groups(self) -> list[tuple[int, str, list[list[str]]]]:
         if self.document.get("repetitions"):

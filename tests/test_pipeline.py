@@ -31,10 +31,9 @@ def test_tables_follow_the_report(result: ermtrace.Analysis) -> None:
     merges = [m for s in report["slices"] if s["merge_record"] for m in s["merge_record"]["merges"]]
     assert len(result.merges) == len(merges)
     assert result.merges["merged"].tolist() == [m["merged"] for m in merges]
-    evaluations = sum(
-        len(s["merge_record"]["evaluations"]) for s in report["slices"] if s["merge_record"]
-    )
-    assert len(result.evaluations) == evaluations > 0
+    evaluations = sum(s["merge_record"]["evaluated"] for s in report["slices"] if s["merge_record"])
+    assert len(result.evaluations) == len(result.pairs) == evaluations > 0
+    assert report["pairs"] == {"file": "pairs.parquet", "rows": evaluations, "top_rejected": 10}
     # Every object sits in exactly one final group per strategy, with its behaviour.
     groups = result.groups
     for _, part in groups.groupby("strategy"):
@@ -47,7 +46,7 @@ def test_tables_follow_the_report(result: ermtrace.Analysis) -> None:
 def test_write_gives_the_cli_folder(result: ermtrace.Analysis, tmp_path: Path) -> None:
     out = result.write(tmp_path / "rep")
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["report.json", "curves.csv", "curves.parquet", "runs.csv", "report.html"]
+        ["report.json", "pairs.parquet", "curves.csv", "curves.parquet", "runs.csv", "report.html"]
     )
     assert json.loads((out / "report.json").read_text("utf-8"))["curves"] == result.report["curves"]
     pd.testing.assert_frame_equal(

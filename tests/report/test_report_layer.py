@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -15,8 +16,9 @@ from scipy import stats
 from ermtrace.errors import InputError
 from ermtrace.report import build, html, schema, writer
 from ermtrace.report.curves import mean_curves, runs_table, t_interval
+from ermtrace.report.merge_summary import MergeSummary
 
-from .report_helpers import HOSTILE, sample_report
+from .report_helpers import HOSTILE, record, sample_report
 
 
 def test_sample_report_follows_schema() -> None:
@@ -109,7 +111,9 @@ def test_writer_is_atomic_and_refuses_existing(tmp_path: Path) -> None:
     report = sample_report()
     curves = pd.DataFrame(report["curves"])
     out = tmp_path / "rep"
-    writer.write_report_folder(out, report, curves, curves, "<html></html>")
+    writer.write_report_folder(
+        out, report, curves, curves, "<html></html>", pairs=lambda p: p.write_bytes(b"")
+    )
     assert sorted(p.name for p in out.iterdir()) == sorted(writer.REPORT_FILES)
     with pytest.raises(InputError, match="--force"):
         writer.write_report_folder(out, report, curves, curves, "<html>2</html>")
@@ -152,16 +156,26 @@ def test_json_written_in_pieces_is_the_same_text(tmp_path: Path) -> None:
     assert writer._finite(report["slices"]) is report["slices"]
 
 
-def test_page_shows_the_first_pairs_of_a_big_slice() -> None:
-    report = sample_report()
-    record = next(s.merge_record for s in report["slices"] if s.merge_record)
-    record.evaluations = [record.evaluations[0]] * (html.PAIRS_SHOWN + 5)
-    page = html.render_html(report)
-    total = html.PAIRS_SHOWN + 5
-    assert f"The first {html.PAIRS_SHOWN} of {total} evaluated pairs" in page
-    assert f"({total} pairs evaluated" in page  # the summary counts them all
+def test_a_big_slice_lists_its_closest_rejected_pairs_not_all() -> None:
+    small, big = sample_report(), sample_report()
+    pair = record(["box1", "box2", "box3", "robot1"]).evaluations[1]  # failed er
+    for report, extra in ((small, 10), (big, 5000)):
+        for k, s in enumerate(report["slices"]):
+            if s.merge_record is not None:
+                full = record(["box1", "box2", "box3", "robot1"])
+                full.evaluations += [pair] * extra
+                report["slices"][k] = replace(s, record=MergeSummary.of(full, top_rejected=3))
+    page, text = html.render_html(big), writer.dumps_json(big)
+    assert "(5003 pairs evaluated; 5001 failed er)" in page  # the summary counts them all
+    assert "The 3 rejected pairs closest to a merge, of 11 rejected" in html.render_html(small)
+    assert "The 3 rejected pairs closest to a merge, of 5001 rejected" in page
     table = page.split("class='pairs-table'")[1].split("</table>")[0]
-    assert table.count("<tr>") == html.PAIRS_SHOWN + 1  # and the header row
+    assert table.count("<tr>") == 3 + 1  # and the header row
+    # the page and report.json do not grow with the pairs: 11 or 5001 rejected, the
+    # same length but for the counts' digits
+    assert 0 < len(page) - len(html.render_html(small)) < 100
+    assert 0 < len(text) - len(writer.dumps_json(small)) < 100
+    assert '"evaluations"' not in text
 
 
 def test_templates_escape_everything_they_are_given() -> None:

@@ -19,6 +19,7 @@ from ermtrace.engine.split import SplitRecord, SplitStep, SplitTest, split
 from ermtrace.learners import make
 from ermtrace.pipeline import EVALUATION_COLUMNS, MERGE_COLUMNS, Analysis, compare
 from ermtrace.report.build import SliceReport, read_document, report_data
+from ermtrace.report.merge_summary import MergeSummary
 from ermtrace.report.writer import dumps_json
 
 from ..engine.test_split import behaviour_sets, spec_of
@@ -97,11 +98,41 @@ def without(report: dict[str, Any], keys: tuple[str, ...]) -> dict[str, Any]:
     return {k: v for k, v in report.items() if k not in keys}
 
 
-def test_report_json_is_the_one_written_before(now: Analysis, before: dict[str, Any]) -> None:
+CHANGED = ("schema_version", "pairs", "slices")
+"""What schema version 2 changed: the version, the pairs table, ERM's merge records."""
+
+
+def test_report_json_is_the_one_written_before_but_its_pairs(
+    now: Analysis, before: dict[str, Any]
+) -> None:
     report = json.loads(dumps_json(now.document))
     report["inputs"][0]["path"] = before["inputs"][0]["path"]  # absolute here, relative there
-    assert without(report, UNSTABLE) == without(before, UNSTABLE)
+    assert before["schema_version"] == 1 and report["schema_version"] == 2
+    assert without(report, UNSTABLE + CHANGED) == without(before, UNSTABLE + CHANGED)
+    assert report["pairs"] == {
+        "file": "pairs.parquet",
+        "rows": sum(len(s["merge_record"]["evaluations"]) for s in erm_slices(before)),
+        "top_rejected": 10,
+    }
+    assert len(report["slices"]) == len(before["slices"])
+    for got, want in zip(report["slices"], before["slices"], strict=True):
+        assert without(got, ("merge_record",)) == without(want, ("merge_record",))
+        if want["merge_record"] is None:
+            assert got["merge_record"] is None
+            continue
+        old, new = want["merge_record"], got["merge_record"]
+        assert new["groups"] == old["groups"] and new["evaluated"] == len(old["evaluations"])
+        assert [without(m, ("evaluation", "sizes", "errors")) for m in new["merges"]] == old["merges"]
+        for m in new["merges"]:  # each merge with its pair's whole evaluation
+            pair = old["evaluations"][m["evaluation"] - 1]
+            assert [m["pair"], m["sizes"], m["errors"]] == [pair["pair"], pair["sizes"], pair["errors"]]
+        for r in new["rejected"]:
+            assert without(r, ("evaluation", "decision")) == old["evaluations"][r["evaluation"] - 1]
     assert report_data(now.document) == json.loads(dumps_json(now.document))
+
+
+def erm_slices(report: dict[str, Any]) -> list[dict[str, Any]]:
+    return [s for s in report["slices"] if s["merge_record"] is not None]
 
 
 def old_tables(report: dict[str, Any]) -> dict[str, pd.DataFrame]:
@@ -191,7 +222,7 @@ def test_a_report_folder_reads_back_typed(now: Analysis, tmp_path: Path) -> None
     read = Analysis.read(BEFORE)
     assert [s.strategy for s in read.results] == [s.strategy for s in now.results]
     erm = [s for s in read.results if s.strategy == "ERM"]
-    assert erm and all(isinstance(s.record, MergeRecord) for s in erm)
+    assert erm and all(isinstance(s.record, MergeSummary) for s in erm)
     assert [s.record for s in read.results] == [s.record for s in now.results]
     assert [s.record.group_ids for s in erm] == [
         s.record.group_ids for s in now.results if s.strategy == "ERM"
