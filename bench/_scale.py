@@ -146,7 +146,7 @@ def analysis_cost(log: Path, out: Path, n: int = 5) -> dict[str, object]:
             {
                 "actions": s.actions,
                 "objects": searched,
-                "pairs": len(record.evaluations),
+                "pairs": record.evaluated,
                 "merges": len(record.merges),
                 "seconds": marks[k] - (marks[k - 1] if k else start),
             }
@@ -159,6 +159,7 @@ def analysis_cost(log: Path, out: Path, n: int = 5) -> dict[str, object]:
         "cpu_s": _cpu_s() - cpu,
         "peak_rss_mb": _peak_rss_mb(),
         "report_json_bytes": (out / "report.json").stat().st_size,
+        "report_folder_bytes": sum(p.stat().st_size for p in out.iterdir()),
     }
 
 

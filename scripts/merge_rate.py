@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 import ermtrace
 from ermtrace.engine.pairs import FAILED_COMPLEMENT, FAILED_ER
@@ -37,6 +38,7 @@ def one_run(log: str, learner: str, exclude_interrupted: bool) -> list[dict[str,
         exclude_interrupted=exclude_interrupted,
     )
     by = {(s["strategy"], s["actions"]): s for s in result.report["slices"]}
+    pairs = result.pairs
     rows = []
     for (strategy, actions), s in sorted(by.items()):
         if strategy != "ERM":
@@ -44,15 +46,15 @@ def one_run(log: str, learner: str, exclude_interrupted: bool) -> list[dict[str,
         oracle = by[("Oracle", actions)]
         alone = by[("NoMerging", actions)]
         same = sorted(map(sorted, s["groups"])) == sorted(map(sorted, oracle["groups"]))
-        evaluations = (s["merge_record"] or {}).get("evaluations", [])
+        evaluations = pairs[pairs["actions"] == actions]
         rows.append(
             {
                 "actions": actions,
                 "same": same,
                 "rejected": [
-                    (e["failed"], e["er"])
-                    for e in evaluations
-                    if e["failed"] in (FAILED_ER, FAILED_COMPLEMENT)
+                    (e.failed, None if pd.isna(e.er) else float(e.er))
+                    for e in evaluations.itertuples()
+                    if e.failed in (FAILED_ER, FAILED_COMPLEMENT)
                 ],
                 "gain": oracle["box_average"] - alone["box_average"],
                 "loss": s["box_average"] - oracle["box_average"],

@@ -95,8 +95,9 @@ def _commands(config: type[AnalysisConfig]) -> dict[str, Callable[..., None]]:
     ) -> None:
         """Replay the LEARNING-LOOP over a log and write a report folder.
 
-        The folder holds report.json, curves.csv/.parquet, runs.csv and a self-contained
-        report.html (learning curves, final groups, one merge tree per slice).
+        The folder holds report.json, pairs.parquet (every pair ERM evaluated),
+        curves.csv/.parquet, runs.csv and a self-contained report.html (learning
+        curves, final groups, one merge tree per slice).
         """
         _run_log_command("analyze", config, log, out, strategies=strategies, **options)
 

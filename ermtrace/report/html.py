@@ -38,8 +38,8 @@ from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
 
 from ermtrace.report.build import SliceReport, group_purity
-from ermtrace.report.merge_summary import MERGED, OUTRANKED
 from ermtrace.report.curves import curves_from_records, strategy_sort_key
+from ermtrace.report.merge_summary import MERGED, OUTRANKED
 
 #: Longest object name shown in full; longer ones are cut, with the whole name on hover.
 NAME_LIMIT = 48
@@ -430,7 +430,9 @@ def _outcome_texts(outcomes: Mapping[str, int]) -> list[str]:
     for decision, count in outcomes.items():
         if decision == MERGED or not count:
             continue
-        texts.append(f"{count} {decision}" if decision == OUTRANKED else f"{count} failed {decision}")
+        texts.append(
+            f"{count} {decision}" if decision == OUTRANKED else f"{count} failed {decision}"
+        )
     return texts
 
 

@@ -16,7 +16,7 @@ failed (``min_examples``, ``er``, ``complement``).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 

@@ -19,6 +19,7 @@ for a merged pair). Non-finite numbers are null, as in report.json.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import tempfile
@@ -125,9 +126,7 @@ class PairSpool:
         os.close(fd)
         self.path = Path(name)
         self._finalizer = weakref.finalize(self, _unlink, self.path)
-        self._writer: pa.ipc.RecordBatchFileWriter | None = pa.ipc.new_file(
-            str(self.path), SCHEMA
-        )
+        self._writer: pa.ipc.RecordBatchFileWriter | None = pa.ipc.new_file(str(self.path), SCHEMA)
         self._batches: dict[tuple[str, int], int] = {}
         self._rows = 0
 
@@ -189,10 +188,8 @@ class PairSpool:
 
 
 def _unlink(path: Path) -> None:
-    try:
+    with contextlib.suppress(OSError):
         path.unlink()
-    except OSError:
-        pass
 
 
 class PairFile:

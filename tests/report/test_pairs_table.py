@@ -141,7 +141,9 @@ def test_the_listed_rejected_pairs_are_the_closest_to_a_merge(result: Analysis, 
             )
 
 
-def test_several_workers_write_the_same_pairs(result: Analysis, folder: Path, tmp_path: Path) -> None:
+def test_several_workers_write_the_same_pairs(
+    result: Analysis, folder: Path, tmp_path: Path
+) -> None:
     two = ermtrace.analyze(SAMPLE, learner="nbc", strategies=["ERM"], slices=list(SLICES), jobs=2)
     pd.testing.assert_frame_equal(two.pairs, result.pairs)
     out = two.write(tmp_path / "two")
@@ -171,7 +173,7 @@ def test_a_newer_or_foreign_report_is_refused(tmp_path: Path) -> None:
     shutil.copytree(BEFORE, folder)
     data = json.loads((folder / "report.json").read_text("utf-8"))
     (folder / "report.json").write_text(json.dumps({**data, "schema_version": 3}))
-    with pytest.raises(InputError, match="schema version 3: this ermtrace reads versions 1, 2"):
+    with pytest.raises(InputError, match=r"schema version 3: this ermtrace reads versions 1, 2"):
         Analysis.read(folder)
     (folder / "report.json").write_text(json.dumps({**data, "schema": "other"}))
     with pytest.raises(InputError, match="not an ermtrace report"):
@@ -182,7 +184,7 @@ def test_a_version_2_folder_needs_its_pairs(folder: Path, tmp_path: Path) -> Non
     copy = tmp_path / "rep"
     shutil.copytree(folder, copy)
     (copy / "pairs.parquet").unlink()
-    with pytest.raises(InputError, match="pairs.parquet: not a readable pairs table"):
+    with pytest.raises(InputError, match=r"pairs\.parquet: not a readable pairs table"):
         Analysis.read(copy)
 
 

@@ -122,10 +122,16 @@ def test_report_json_is_the_one_written_before_but_its_pairs(
             continue
         old, new = want["merge_record"], got["merge_record"]
         assert new["groups"] == old["groups"] and new["evaluated"] == len(old["evaluations"])
-        assert [without(m, ("evaluation", "sizes", "errors")) for m in new["merges"]] == old["merges"]
+        assert [without(m, ("evaluation", "sizes", "errors")) for m in new["merges"]] == old[
+            "merges"
+        ]
         for m in new["merges"]:  # each merge with its pair's whole evaluation
             pair = old["evaluations"][m["evaluation"] - 1]
-            assert [m["pair"], m["sizes"], m["errors"]] == [pair["pair"], pair["sizes"], pair["errors"]]
+            assert [m["pair"], m["sizes"], m["errors"]] == [
+                pair["pair"],
+                pair["sizes"],
+                pair["errors"],
+            ]
         for r in new["rejected"]:
             assert without(r, ("evaluation", "decision")) == old["evaluations"][r["evaluation"] - 1]
     assert report_data(now.document) == json.loads(dumps_json(now.document))
