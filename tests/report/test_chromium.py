@@ -92,3 +92,30 @@ def test_real_analysis_report_opens(tmp_path: Path) -> None:
     assert 'class="plot curves-plot"' in done.stdout
     assert done.stdout.count('class="plot merge-tree"') == 2
     assert [line for line in done.stderr.splitlines() if ":CONSOLE" in line] == []
+
+
+@pytest.mark.long  # make test-long and CI (.ci/run): a 4B8R run of 1,600 actions, 320 slices
+def test_a_long_run_writes_a_small_folder_whose_page_opens(tmp_path: Path) -> None:
+    """Issue 23: 4B8R, 1,600 actions, the default slices (every 5 actions): the report
+    folder stays within 20 MB (it was 32 MB when report.json and report.html held every
+    evaluated pair) and the page renders in Chromium."""
+    import ermtrace
+    from simgen.cli import main as simgen
+
+    log = tmp_path / "4b8r.mcap"
+    assert simgen(["--scenario", "4B8R", "--actions", "1600", "--seed", "0", "-o", str(log)]) == 0
+    out = ermtrace.analyze(log, learner="nbc").write(tmp_path / "rep")
+    sizes = {p.name: p.stat().st_size for p in out.iterdir()}
+    assert sum(sizes.values()) <= 20_000_000, sizes
+    assert ermtrace.Analysis.read(out).document["pairs"]["rows"] > 30_000
+    shot = tmp_path / "shot.png"
+    done = chromium(
+        tmp_path, out / "report.html", f"--screenshot={shot}", "--window-size=1200,1400"
+    )
+    assert done.returncode == 0 and shot.exists(), done.stderr[-2000:]
+    pixels = image.imread(shot)[..., :3]
+    assert np.any(pixels < 0.95, axis=-1).mean() > 0.03, "page looks blank"
+    dom = chromium(tmp_path, out / "report.html", "--dump-dom")
+    assert dom.returncode == 0, dom.stderr[-2000:]
+    assert dom.stdout.count('class="plot merge-tree"') == 320
+    assert [line for line in dom.stderr.splitlines() if ":CONSOLE" in line] == []
