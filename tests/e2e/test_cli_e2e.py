@@ -78,7 +78,7 @@ def test_analyze_every_sample_log(fmt: str, tmp_path: Path, reference: dict) -> 
     summary = json.loads(done.stdout)
     assert summary["report"] == str(out)
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["report.json", "curves.csv", "curves.parquet", "runs.csv", "report.html"]
+        ["report.json", "pairs.parquet", "curves.csv", "curves.parquet", "runs.csv", "report.html"]
     )
     report = read_report(out)
     assert report["inputs"][0]["role"] == "log" and len(report["inputs"][0]["sha256"]) == 64
@@ -214,7 +214,7 @@ def test_hostile_object_names_stay_text(tmp_path: Path) -> None:
     done = ermtrace("analyze", log, "--learner", "nbc", "--u", "15", "--out", out, "--quiet")
     assert done.returncode == 0, done.stderr
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["report.json", "curves.csv", "curves.parquet", "runs.csv", "report.html"]
+        ["report.json", "pairs.parquet", "curves.csv", "curves.parquet", "runs.csv", "report.html"]
     )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["lab.csv", "rep"]
     report = read_report(out)

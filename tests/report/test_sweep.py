@@ -169,6 +169,8 @@ def test_sweep_cli_report(tmp_path: Path) -> None:
     report = json.loads((out / "report.json").read_text())
     schema.validate(report)
     assert report["command"] == "sweep" and len(report["repetitions"]) == 3
+    # a sweep keeps no evaluated pairs: no pairs table
+    assert report["pairs"] is None and not (out / "pairs.parquet").exists()
     assert report["seeds"]["repetitions"] == [11, 12, 13]
     assert all(c["repetitions"] == 3 for c in report["curves"])
     assert all(c["ci_low"] is not None for c in report["curves"] if c["ca_sd"])
