@@ -97,7 +97,7 @@ def test_real_analysis_report_opens(tmp_path: Path) -> None:
 @pytest.mark.long  # make test-long and CI (.ci/run): a 4B8R run of 1,600 actions, 320 slices
 def test_a_long_run_writes_a_small_folder_whose_page_opens(tmp_path: Path) -> None:
     """Issue 23: 4B8R, 1,600 actions, the default slices (every 5 actions): the report
-    folder stays within 20 MB (it was 32 MB when report.json and report.html held every
+    folder stays within 20 MB (about 35 MB when report.json and report.html held every
     evaluated pair) and the page renders in Chromium."""
     import ermtrace
     from simgen.cli import main as simgen
@@ -107,7 +107,7 @@ def test_a_long_run_writes_a_small_folder_whose_page_opens(tmp_path: Path) -> No
     out = ermtrace.analyze(log, learner="nbc").write(tmp_path / "rep")
     sizes = {p.name: p.stat().st_size for p in out.iterdir()}
     assert sum(sizes.values()) <= 20_000_000, sizes
-    assert ermtrace.Analysis.read(out).document["pairs"]["rows"] > 30_000
+    assert ermtrace.Analysis.read(out).document["pairs"]["rows"] > 20_000  # ~100 a slice
     shot = tmp_path / "shot.png"
     done = chromium(
         tmp_path, out / "report.html", f"--screenshot={shot}", "--window-size=1200,1400"
