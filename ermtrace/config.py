@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from ermtrace.errors import InputError
+from ermtrace.relation import DIST, Relation, as_relation
 
 MAX_OBJECTS = 200
 """Default limit on the objects entering ERM's (or Split's) pair search: those with at
@@ -67,6 +68,9 @@ class Option:
     report: Literal["before", "after"] | None = "after"
     """Listed in report.json's ``parameters``: before or after the command's own
     entries (the mapping; a sweep's scenario, ...), or not at all."""
+    report_default: bool = True
+    """False: listed in ``parameters`` only when not the default (an option added
+    after reports were written, so that the default's reports stay as they were)."""
     task: Literal["always", "unless_default"] | None = "unless_default"
     """In a sweep task's cache key: always, only when not the default, or never."""
 
@@ -220,6 +224,18 @@ class AnalysisConfig:
         report=None,
         task=None,
     )
+    relation: Relation = option(
+        DIST,
+        help="What each example learns: dist (the paper's: sgn of the distance change), ang (towards or away from straight ahead), motion (does the object itself move), or a TOML file with a [relation] table (docs/relations.md).",
+        flags=("--relation", "--relation-file"),
+        metavar="NAME|FILE",
+        cli_type=str | None,
+        cli_default=None,
+        parse=as_relation,
+        section="model",
+        report="before",
+        report_default=False,
+    )
     max_objects: int | None = option(
         MAX_OBJECTS,
         help="Refuse to run ERM's pair search over more than K objects with at least n examples (default 200; its cost grows with the square of the objects, see docs/engine.md).",
@@ -237,6 +253,7 @@ class AnalysisConfig:
         # normal forms, so equal options give equal configs, tasks and cache keys
         set_ = object.__setattr__
         set_(self, "learner_params", dict(self.learner_params or {}))
+        set_(self, "relation", as_relation(self.relation))
         if self.strategies is not None:
             if isinstance(self.strategies, str):
                 raise InputError(
@@ -350,7 +367,10 @@ class AnalysisConfig:
             if where == "after":
                 out.update(context or {})
             for f in fields:
-                if f.metadata["option"].report == where:
+                spec = f.metadata["option"]
+                if not spec.report_default and getattr(self, f.name) == _default(f):
+                    continue
+                if spec.report == where:
                     value = resolved[f.name] if f.name in resolved else getattr(self, f.name)
                     out[f.name] = _plain(value, sort=False)
         return out
@@ -369,6 +389,8 @@ def _plain(value: Any, sort: bool) -> Any:
         return {k: v for k, v in items}
     if isinstance(value, tuple):
         return list(value)
+    if isinstance(value, Relation):
+        return value.to_dict()
     return value
 
 

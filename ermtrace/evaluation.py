@@ -7,7 +7,10 @@ Three sources, in the order ``analyze`` picks them:
   log is ingested and the examples of its objects become the test set (only its
   static objects' examples when it has ground truth, since the scores are of box
   models).
-- ``shipped``: the test set the log carries (simgen's dense 3600-example grid).
+- ``shipped``: the test set the log carries (simgen's dense 3600-example grid),
+  labelled by the analysis' relation (``ermtrace.relation.grid_test_set``); when the
+  grid cannot give the relation's features or target, prequential scoring instead,
+  and the description says so.
 - ``prequential``: for real logs without either, each slice's models predict the
   next u steps of each object before those steps are learned (the last slice has
   no future steps and gets no score). The engine scores it (``replay(test=
@@ -31,6 +34,7 @@ import pandas as pd
 from ermtrace.errors import InputError
 from ermtrace.files import read_csv
 from ermtrace.learningsets import ROBOT_ATTRIBUTES, LearningSets
+from ermtrace.relation import DIST, Relation, grid_test_set
 
 TEST_COLUMNS = (*ROBOT_ATTRIBUTES, "label")
 STATIC = "static"
@@ -68,17 +72,22 @@ def scored_objects(
     return "all", list(objects)
 
 
-def check_test_table(path: Path | str | None, table: pd.DataFrame) -> pd.DataFrame:
-    """Validate a test table's columns and labels; returns ``dist, ang, action, label``."""
-    missing = [c for c in TEST_COLUMNS if c not in table.columns]
+def check_test_table(
+    path: Path | str | None, table: pd.DataFrame, relation: Relation = DIST
+) -> pd.DataFrame:
+    """Validate a test table's columns and labels; returns the relation's attributes
+    and ``label`` (the paper's: ``dist, ang, action, label``)."""
+    columns = (*relation.attributes, "label")
+    missing = [c for c in columns if c not in table.columns]
     if missing:
         raise InputError(path, f"test set lacks column(s) {', '.join(missing)}")
-    out = table[list(TEST_COLUMNS)].reset_index(drop=True).copy()
+    out = table[list(columns)].reset_index(drop=True).copy()
     out["label"] = out["label"].astype(str).astype(object)
-    bad = sorted(set(out["label"]) - {"+", "-"})
+    bad = sorted(set(out["label"]) - set(relation.classes))
     if bad:
-        raise InputError(path, f"test set labels must be '+' or '-', found {bad[:5]}")
-    for col in ("dist", "ang"):
+        allowed = " or ".join(f"'{c}'" for c in relation.labels_in_order())
+        raise InputError(path, f"test set labels must be {allowed}, found {bad[:5]}")
+    for col in relation.features:
         values = pd.to_numeric(out[col], errors="coerce").to_numpy(dtype=float)
         if not np.isfinite(values).all():
             raise InputError(path, f"test set column {col!r} has missing or non-finite values")
@@ -95,24 +104,25 @@ def check_test_table(path: Path | str | None, table: pd.DataFrame) -> pd.DataFra
 
 
 def examples_table(sets: LearningSets, objects: Sequence[str] | None = None) -> pd.DataFrame:
-    """The examples of ``objects`` (default all) as one ``dist, ang, action, label`` table."""
+    """The examples of ``objects`` (default all) as one table: the attributes, ``label``."""
     ids = list(objects) if objects is not None else sets.ids
     parts = []
     for obj in ids:
         s = sets[obj]
         if len(s):
-            part = s.X[list(ROBOT_ATTRIBUTES)].copy()
+            part = s.X[list(sets.columns)].copy()
             part["label"] = s.y
             parts.append(part)
     if not parts:
-        return pd.DataFrame({c: [] for c in TEST_COLUMNS})
+        return pd.DataFrame({c: [] for c in (*sets.columns, "label")})
     return pd.concat(parts, ignore_index=True)
 
 
 def load_test_file(
-    path: Path, mapping: Any = None, exclude_interrupted: bool = False
+    path: Path, mapping: Any = None, exclude_interrupted: bool = False, relation: Relation = DIST
 ) -> Evaluation:
-    """``--test FILE``: a test/learning-set table, or any log whose examples are used."""
+    """``--test FILE``: a test/learning-set table, or any log whose examples (of the
+    ``relation``) are used."""
     from ermtrace.ingest import load
     from ermtrace.report.build import input_entry
 
@@ -121,18 +131,23 @@ def load_test_file(
         raise InputError(path, "test file not found")
     table = _read_labelled_table(path)
     if table is not None:
-        test = check_test_table(path, table)
+        test = check_test_table(path, table, relation)
         entry = input_entry(path, "test", path.suffix.lstrip(".").lower())
         return Evaluation(
             "file", f"test set {path.name} ({len(test)} examples)", test, str(path), entry
         )
     ingested = load(path, mapping)
     try:
-        sets = LearningSets.from_observations(ingested.observations, exclude_interrupted)
+        sets = LearningSets.from_observations(
+            ingested.observations,
+            exclude_interrupted,
+            relation=relation,
+            positions=ingested.positions,
+        )
     except ValueError as exc:
         raise InputError(path, str(exc)) from None
     kind, objects = scored_objects(ingested.behaviours, sets.ids)
-    test = check_test_table(path, examples_table(sets, objects))
+    test = check_test_table(path, examples_table(sets, objects), relation)
     which = "its static objects" if kind == STATIC else "all its objects"
     src = ingested.source
     entry = input_entry(path, "test", src.get("format"), src.get("sha256"), src.get("size_bytes"))
@@ -169,6 +184,28 @@ def shipped(test: pd.DataFrame, path: str) -> Evaluation:
     """The log's own test set."""
     test = check_test_table(path, test)
     return Evaluation("shipped", f"the test set shipped in the log ({len(test)} examples)", test)
+
+
+def shipped_for(test: pd.DataFrame, path: str, relation: Relation, u: int) -> Evaluation:
+    """The log's own test set labelled by ``relation``; prequential scoring when the
+    test set cannot give the relation (its features or its target's measurements)."""
+    if relation.is_paper:
+        return shipped(test, path)
+    grid = grid_test_set(relation, test)
+    if grid is None:
+        ev = prequential(u)
+        ev.description = (
+            f"the log's test set has no ground truth for relation {relation.name!r}, so "
+            + ev.description
+        )
+        return ev
+    test = check_test_table(path, grid, relation)
+    return Evaluation(
+        "shipped",
+        f"the test set shipped in the log, labelled by relation {relation.name!r} "
+        f"({len(test)} examples)",
+        test,
+    )
 
 
 def prequential(u: int) -> Evaluation:

@@ -24,6 +24,8 @@ import pandas as pd
 from ermtrace.geometry import distance_label
 from ermtrace.learners._tabular import Column, Schema, is_nominal
 from ermtrace.learners.encoded import EncodedData
+from ermtrace.relation import Relation
+from ermtrace.relation import examples as relation_examples
 
 ROBOT_ATTRIBUTES: tuple[str, ...] = ("dist", "ang", "action")
 ACTIONS: tuple[str, ...] = ("left", "straight", "right")
@@ -421,6 +423,8 @@ class LearningSets(Mapping[str, LearningSet]):
         obs: pd.DataFrame,
         exclude_interrupted: bool = False,
         behaviours: Mapping[str, str] | None = None,
+        relation: Relation | None = None,
+        positions: pd.DataFrame | None = None,
     ) -> LearningSets:
         """Learning sets from the observations table (``step, object, dist, ang, action``
         and optional ``behaviour``, ``interrupted``).
@@ -428,7 +432,12 @@ class LearningSets(Mapping[str, LearningSet]):
         Objects keep the order of their first appearance. An example needs rows of the
         object at t and t+1; steps flagged ``interrupted`` are dropped when
         ``exclude_interrupted``. ``behaviours`` overrides the table's column.
+        ``relation`` (default the paper's, ``ermtrace.relation.DIST``) chooses the
+        features and the class; ``positions`` (``step, object, x, y, t``: the objects'
+        own world positions at the step starts) feeds the relations that need them.
         """
+        if relation is not None and not relation.is_paper:
+            return cls._from_relation(obs, exclude_interrupted, behaviours, relation, positions)
         required = ["step", "object", "dist", "ang", "action"]
         missing = [c for c in required if c not in obs.columns]
         if missing:
@@ -490,6 +499,66 @@ class LearningSets(Mapping[str, LearningSet]):
             )
         out = cls(sets, classes=list(LABELS))
         out._schema = ROBOT_SCHEMA
+        return out
+
+    @classmethod
+    def _from_relation(
+        cls,
+        obs: pd.DataFrame,
+        exclude_interrupted: bool,
+        behaviours: Mapping[str, str] | None,
+        relation: Relation,
+        positions: pd.DataFrame | None,
+    ) -> LearningSets:
+        """Learning sets of any relation (``ermtrace.relation.examples``): its features
+        as continuous columns, then ``action`` (the same Categorical as the paper's)."""
+        missing = [c for c in ("step", "object", "dist", "ang", "action") if c not in obs.columns]
+        if missing:
+            raise ValueError(f"observations table lacks column(s): {', '.join(missing)}")
+        bad = set(pd.unique(obs["action"].astype(str))) - set(ACTIONS)
+        if bad:
+            raise ValueError(f"unknown action(s) {sorted(bad)}; expected {list(ACTIONS)}")
+        table = relation_examples(relation, obs, positions)
+        if exclude_interrupted and "interrupted" in table.columns:
+            table = table[~table["interrupted"].fillna(False).to_numpy(dtype=bool)]
+        schema = Schema(
+            (
+                *(Column(f, "continuous") for f in relation.features),
+                Column("action", "nominal", ACTIONS, True),
+            ),
+            True,
+        )
+        classes = relation.classes
+        class_index = {c: k for k, c in enumerate(classes)}
+        obj_col = table["object"].to_numpy(dtype=object)
+        cont = table[list(relation.features)].to_numpy(dtype=np.float64).reshape(len(table), -1)
+        acts = pd.Categorical(table["action"], dtype=ACTION_DTYPE).codes.astype(np.int64)
+        labels = table["label"].to_numpy(dtype=object)
+        steps = table["step"].to_numpy(dtype=np.int64)
+        beh_col = table["behaviour"] if "behaviour" in table.columns else None
+        sets = []
+        order = pd.unique(obs["object"].astype(str))
+        for obj in order:
+            rows = np.flatnonzero(obj_col == obj)
+            data = EncodedData(
+                schema,
+                np.ascontiguousarray(cont[rows]),
+                np.ascontiguousarray(acts[rows, None]),
+            )
+            y = labels[rows]
+            codes = (classes, np.fromiter((class_index[v] for v in y), np.int64, len(y)))
+            beh = None
+            if behaviours is not None and obj in behaviours:
+                beh = str(behaviours[obj])
+            elif beh_col is not None:
+                vals = beh_col.iloc[rows].dropna()
+                beh = str(vals.iloc[0]) if len(vals) else None
+            elif "behaviour" in obs.columns:
+                vals = obs.loc[obs["object"].astype(str) == obj, "behaviour"].dropna()
+                beh = str(vals.iloc[0]) if len(vals) else None
+            sets.append(LearningSet(str(obj), None, y, steps[rows], beh, data=data, codes=codes))
+        out = cls(sets, classes=list(classes))
+        out._schema = schema
         return out
 
     @classmethod

@@ -387,6 +387,7 @@ def _analyze_log(
         raise InputError(log, "no such file or folder")
     map_file = Path(mapping) if isinstance(mapping, str | Path) else None
     log_mapping = _mapping(mapping)
+    config = _with_mapping_relation(config, log_mapping)
     prepared = prepare(log, config, mapping=log_mapping, test=test, on_warning=on_warning)
     sets, ev, ingested = prepared.sets, prepared.evaluation, prepared.ingested
     assert ingested is not None
@@ -436,8 +437,16 @@ def _analyze_log(
         },
         slices=result.slices,
         runs=runs,
+        relation=config.relation.to_dict(),
     )
     return Analysis(report, runs)
+
+
+def _with_mapping_relation(config: AnalysisConfig, mapping: LogMapping | None) -> AnalysisConfig:
+    """The mapping's ``[relation]`` table, unless the analysis names one itself."""
+    if mapping is None or mapping.relation is None or not config.relation.is_paper:
+        return config
+    return config.with_options(relation=mapping.relation)
 
 
 # --------------------------------------------------------------------------- many runs
@@ -490,6 +499,8 @@ def sweep(
     log_files = reps.logs_in(Path(logs)) if logs is not None else []
     if mapping is not None and not Path(mapping).is_file():
         raise InputError(mapping, "mapping file not found")
+    if mapping is not None:
+        cfg = _with_mapping_relation(cfg, _mapping(mapping))
     spec = reps.SweepSpec(
         config=cfg,
         scenario=scenario,
@@ -555,8 +566,16 @@ def sweep_analysis(
         )
     sources = {r["evaluation"] for r in outcome.results}
     scenario = spec.scenario
-    if scenario is not None:
+    relation = spec.config.relation
+    if scenario is not None and sources <= {"shipped"}:
         description = "the dense test set simgen ships with each run (3600 examples)"
+        if not relation.is_paper:
+            description += f", labelled by relation {relation.name!r}"
+    elif scenario is not None:
+        description = (
+            f"simgen's dense test set has no ground truth for relation {relation.name!r}, so "
+            f"prequential: each slice's models predict each object's next {spec.config.u} steps"
+        )
     elif sources == {"shipped"}:
         description = "the test set shipped in each log"
     elif sources == {"prequential"}:
@@ -595,7 +614,7 @@ def sweep_analysis(
         },
         evaluation={
             "source": "shipped"
-            if scenario or sources == {"shipped"}
+            if (scenario and sources <= {"shipped"}) or sources == {"shipped"}
             else ("prequential" if sources == {"prequential"} else "shipped"),
             "description": description,
             "examples": None,
@@ -608,6 +627,7 @@ def sweep_analysis(
         slices=[],
         runs=runs,
         repetitions=repetitions_data,
+        relation=spec.config.relation.to_dict(),
     )
     return SweepAnalysis(report, runs, computed=outcome.computed)
 

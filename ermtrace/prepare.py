@@ -20,6 +20,7 @@ from ermtrace.config import AnalysisConfig
 from ermtrace.errors import InputError
 from ermtrace.evaluation import Evaluation
 from ermtrace.learningsets import LearningSets
+from ermtrace.relation import DIST, Relation, check_relation
 
 if TYPE_CHECKING:
     from ermtrace.ingest import IngestResult
@@ -54,8 +55,16 @@ def prepare(
     if on_warning is not None:
         for warning in ingested.warnings:
             on_warning(str(warning))
+    relation = config.relation
+    if not relation.is_paper:
+        check_relation(relation, ingested.observations, ingested.positions, str(log))
     sets = learning_sets(
-        ingested.observations, ingested.behaviours, config.exclude_interrupted, str(log)
+        ingested.observations,
+        ingested.behaviours,
+        config.exclude_interrupted,
+        str(log),
+        relation,
+        ingested.positions,
     )
     ev = evaluation_source(test, mapping, config, ingested.test_set, str(log))
     return Prepared(sets, ev, ingested)
@@ -65,8 +74,14 @@ def prepared_run(run: Any, config: AnalysisConfig, label: str) -> Prepared:
     """A simgen run (``simgen.run.SimRun``) as :func:`prepare` makes a log: its
     observations, behaviours and dense test grid (``label`` names it in the report)."""
     behaviours = dict(run.metadata.get("behaviours") or {}) or None
-    sets = learning_sets(run.observations, behaviours, config.exclude_interrupted, None)
-    return Prepared(sets, evaluation.shipped(run.testgrid, label))
+    relation = config.relation
+    positions = getattr(run, "positions", None)
+    if not relation.is_paper:
+        check_relation(relation, run.observations, positions, label)
+    sets = learning_sets(
+        run.observations, behaviours, config.exclude_interrupted, None, relation, positions
+    )
+    return Prepared(sets, evaluation.shipped_for(run.testgrid, label, relation, config.u))
 
 
 def learning_sets(
@@ -74,11 +89,18 @@ def learning_sets(
     behaviours: Mapping[str, str] | None,
     exclude_interrupted: bool,
     path: str | None,
+    relation: Relation = DIST,
+    positions: pd.DataFrame | None = None,
 ) -> LearningSets:
-    """Learning sets from an observations table, with the log's behaviour labels."""
+    """Learning sets of ``relation`` from an observations table, with the log's
+    behaviour labels (``positions``: the objects' own, for the motion columns)."""
     try:
         return LearningSets.from_observations(
-            observations, exclude_interrupted, behaviours=behaviours
+            observations,
+            exclude_interrupted,
+            behaviours=behaviours,
+            relation=relation,
+            positions=positions,
         )
     except ValueError as exc:
         raise InputError(path, str(exc)) from None
@@ -92,13 +114,16 @@ def evaluation_source(
     label: str,
 ) -> Evaluation:
     """The evaluation source: ``test``, else the log's own test set, else prequential."""
+    relation = config.relation
     if isinstance(test, pd.DataFrame):
-        table = evaluation.check_test_table(None, test)
+        table = evaluation.check_test_table(None, test, relation)
         return evaluation.Evaluation(
             "file", f"a test table given in Python ({len(table)} examples)", table
         )
     if test is not None:
-        return evaluation.load_test_file(Path(test), mapping, config.exclude_interrupted)
+        return evaluation.load_test_file(
+            Path(test), mapping, config.exclude_interrupted, relation
+        )
     if shipped is not None:
-        return evaluation.shipped(shipped, label)
+        return evaluation.shipped_for(shipped, label, relation, config.u)
     return evaluation.prequential(config.u)

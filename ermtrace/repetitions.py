@@ -302,6 +302,12 @@ def run_repetition(task: Task) -> dict[str, Any]:
         "final_purity": purity,
         "strategies": result.strategies,
         "evaluation": ev.source,
+        # each slice's purity of the groups against the ground truth (scripts read it
+        # from the cache, e.g. scripts/relation_sweeps.py; the report has the final one)
+        "purity_rows": [
+            {"strategy": s.strategy, "actions": s.actions, "purity": s.purity}
+            for s in result.slices
+        ],
     }
 
 

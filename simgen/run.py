@@ -41,6 +41,9 @@ class SimRun:
     touched: dict[str, float] = field(default_factory=dict)  # object -> first contact time
     # learner: turns on the spot because no action was safe, actions started although none was
     learner_stats: dict[str, int] = field(default_factory=dict)
+    # step, object, x, y, t: each object's own world position at each step start
+    # (for the relations about the object's own motion, ermtrace/relation.py)
+    positions: pd.DataFrame | None = None
 
 
 def valid_pose_rates(scenario: Scenario) -> list[int]:
@@ -248,6 +251,15 @@ def simulate(
             "interrupted": np.repeat(np.asarray(act_cut, dtype=bool), k),
         }
     )
+    positions = pd.DataFrame(
+        {
+            "step": observations["step"].to_numpy(),
+            "object": observations["object"].to_numpy(),
+            "x": states[:, 1:, 0].ravel(),
+            "y": states[:, 1:, 1].ravel(),
+            "t": np.repeat(np.asarray(act_t, dtype=float), k),
+        }
+    )
     cmd = np.asarray(tick_cmd, dtype=float).reshape(-1, 2)
     run = SimRun(
         poses=poses,
@@ -261,6 +273,7 @@ def simulate(
         },
         touched=dict(arena.touched),
         learner_stats=_learner_stats(learner.controller),
+        positions=positions,
     )
     if testgrid:
         from simgen.testgrid import cached_testgrid

@@ -4,12 +4,19 @@ One box in the centre of the arena; the learning robot starts at each grid posit
 and heading, executes one action in the same physics as the runs (bumper manoeuvre
 included), and the example is labelled by the sign of the change of its distance to
 the box, measured when the next action would start.
+
+Beside ``label`` (the paper's relation), each start keeps what every built-in relation
+of ``ermtrace/relation.py`` needs for its own label of the same start: the distance and
+bearing after the action (``dist_next``, ``ang_next``) and how far the box itself was
+moved (``box_shift``, m; a push). ``ermtrace.relation.grid_test_set`` labels the grid
+for a relation from them, so ``ang`` and ``motion`` have a ground-truth test set too.
 """
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -43,7 +50,8 @@ def execute(
 ) -> tuple[float, float, float]:
     """Run one action from (x, y, heading rad) next to a box at the origin.
 
-    Returns (dist, ang, dist after the action incl. any bumper manoeuvre).
+    Returns (dist, ang, dist after, ang after, box displacement), "after" meaning
+    when the next action would start (any bumper manoeuvre included).
     """
     arena = Arena(arena_params)
     arena.add_object("box", "box", (0.0, 0.0), 0.0)
@@ -59,8 +67,8 @@ def execute(
             break
     box = arena.bodies[0].position
     p = agent.body.position
-    d1, _ = dist_ang(p.x, p.y, agent.body.angle, box.x, box.y)
-    return float(d0), float(a0), float(d1)
+    d1, a1 = dist_ang(p.x, p.y, agent.body.angle, box.x, box.y)
+    return float(d0), float(a0), float(d1), float(a1), float(np.hypot(box.x, box.y))
 
 
 def testgrid(
@@ -69,23 +77,27 @@ def testgrid(
     extent: float = GRID_EXTENT,
     n: int = GRID_SIZE,
 ) -> pd.DataFrame:
-    """The dense test set: columns x, y, heading (deg), action, dist, ang, label."""
+    """The dense test set: columns x, y, heading (deg), action, dist, ang, label, then
+    dist_next, ang_next, box_shift (what the other relations' labels need)."""
     robot = robot or RobotParams()
     arena_params = arena_params or ArenaParams()
     coords = grid_points(extent, n)
-    rows: list[tuple[float, float, float, str, float, float, float]] = []
+    rows: list[tuple[Any, ...]] = []
     for x in coords:
         for y in coords:
             for h in HEADINGS_DEG:
                 for action in ACTIONS:
-                    d0, a0, d1 = execute(
+                    after = execute(
                         robot, arena_params, float(x), float(y), np.radians(h), action
                     )
-                    rows.append((float(x), float(y), float(h), action, d0, a0, d1))
-    df = pd.DataFrame(rows, columns=["x", "y", "heading", "action", "dist", "ang", "dist_next"])
+                    rows.append((float(x), float(y), float(h), action, *after))
+    df = pd.DataFrame(rows, columns=["x", "y", "heading", "action", *_MEASURED])
     df["label"] = pd.array(label(df["dist"].to_numpy(), df["dist_next"].to_numpy()), dtype=object)
     df["action"] = df["action"].astype(object)
-    return df.drop(columns="dist_next")
+    return df[["x", "y", "heading", "action", "dist", "ang", "label", *_MEASURED[2:]]]
+
+
+_MEASURED = ("dist", "ang", "dist_next", "ang_next", "box_shift")
 
 
 @functools.lru_cache(maxsize=4)

@@ -14,6 +14,7 @@ from typing import Any
 
 from ermtrace.errors import InputError
 from ermtrace.parsing import loads_json, loads_toml, read_text, read_toml
+from ermtrace.relation import Relation, relation_from_table
 
 ROBOT = "robot"
 DEFAULT_ROBOT_TOPIC = "/robot/pose"
@@ -75,6 +76,9 @@ class LogMapping:
     behaviours_file: str | None = None
     max_age: float = 0.2
     stamp: str = "header"
+    relation: Relation | None = None
+    """A ``[relation]`` table: what each example learns (docs/relations.md); None:
+    the analysis' own (``--relation``, default the paper's)."""
     problems: tuple[str, ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
@@ -127,9 +131,11 @@ class LogMapping:
         """JSON-ready view (for reports and ``inspect``)."""
         out: dict[str, Any] = {}
         for f in fields(self):
-            if f.name == "problems":
+            if f.name == "problems" or (f.name == "relation" and self.relation is None):
                 continue
             v = getattr(self, f.name)
+            if isinstance(v, Relation):
+                v = v.to_dict()
             if isinstance(v, dict):
                 v = {k: list(x) if isinstance(x, tuple) else x for k, x in v.items()}
             out[f.name] = list(v) if isinstance(v, tuple) else v
@@ -221,6 +227,12 @@ def _parse(data: dict[str, Any], source: str | Path | None) -> tuple[dict[str, A
             k = "behaviours_file"
         if k not in known:
             problems.append(f"unknown mapping key {key!r} (known: {', '.join(sorted(known))})")
+            continue
+        if k == "relation":
+            try:
+                kwargs[k] = relation_from_table(value)
+            except InputError as exc:
+                problems.append(f"[relation]: {exc.message}")
             continue
         try:
             kwargs[k] = _coerce(k, value)

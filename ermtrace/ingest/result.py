@@ -47,6 +47,9 @@ class IngestResult:
     resolved: dict[str, Any] = field(default_factory=dict)
     examples: dict[str, int] = field(default_factory=dict)
     time_span: tuple[float, float] | None = None
+    positions: pd.DataFrame | None = None
+    """step, object, x, y, t: the objects' own world positions at the step starts
+    (``ermtrace/relation.py``'s motion columns); None when not computed."""
 
     def read_summary(self) -> str:
         """What was read, in words, for errors that come after reading ("3 action steps,
@@ -139,6 +142,7 @@ def from_trace(
         resolved=trace.resolved,
         examples=steps.examples,
         time_span=time_span,
+        positions=steps.positions,
     )
 
 

@@ -30,6 +30,9 @@ class StepResult:
     gaps: int
     warnings: list[IngestWarning]
     examples: dict[str, int]
+    positions: pd.DataFrame | None = None
+    """step, object, x, y, t: each object's world position at the steps it is observed
+    (the relations about an object's own motion, ``ermtrace/relation.py``)."""
 
 
 def observe(trace: Trace, max_age: float, behaviours: dict[str, str] | None = None) -> StepResult:
@@ -105,6 +108,7 @@ def observe(trace: Trace, max_age: float, behaviours: dict[str, str] | None = No
     steps = actions["step"].to_numpy(np.int64)
     labels = actions["action"].to_numpy(dtype=object)
     parts = []
+    where = []
     gaps = 0
     examples: dict[str, int] = {}
     for name in sorted(n for n in groups if n != ROBOT):
@@ -125,6 +129,11 @@ def observe(trace: Trace, max_age: float, behaviours: dict[str, str] | None = No
             )
         dist, ang = dist_ang(rx, ry, ryaw, ox, oy)
         examples[name] = int((ok[:-1] & ok[1:]).sum()) if n_steps > 1 else 0
+        where.append(
+            pd.DataFrame(
+                {"step": steps[ok], "object": name, "x": ox[ok], "y": oy[ok], "t": at[ok] / NS}
+            )
+        )
         parts.append(
             pd.DataFrame(
                 {
@@ -138,7 +147,8 @@ def observe(trace: Trace, max_age: float, behaviours: dict[str, str] | None = No
         )
     obs = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns)
     obs = obs.sort_values(["step", "object"], kind="stable", ignore_index=True)
-    return StepResult(_finish(obs, actions, behaviours), gaps, warnings, examples)
+    positions = pd.concat(where, ignore_index=True) if where else None
+    return StepResult(_finish(obs, actions, behaviours), gaps, warnings, examples, positions)
 
 
 def _finish(

@@ -231,10 +231,16 @@ def build_report(
     runs: pd.DataFrame,
     repetitions: Sequence[Mapping[str, Any]] | None = None,
     created: datetime | None = None,
+    relation: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Assemble the report document: report.json's fields in order, ``slices`` as
     typed :class:`SliceReport` (:func:`report_data` gives the plain JSON data);
-    ``runs`` is the runs table of ``report.curves``."""
+    ``runs`` is the runs table of ``report.curves``; ``relation`` is what each example
+    learns (``ermtrace.relation.Relation.to_dict``; default the paper's)."""
+    if relation is None:
+        from ermtrace.relation import DIST
+
+        relation = DIST.to_dict()
     created = created or datetime.now(UTC)
     versions = package_versions()
     report: dict[str, Any] = {
@@ -248,6 +254,7 @@ def build_report(
         "parameters": dict(parameters),
         "seeds": dict(seeds),
         "evaluation": dict(evaluation),
+        "relation": dict(relation),
         "ground_truth": bool(ground_truth),
         "log": None if log is None else dict(log),
         "slices": list(slices),

@@ -17,7 +17,7 @@ from typing import Any
 # own report (the tests do), so the analyze path does not pay its import.
 
 SCHEMA_NAME = "ermtrace-report"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 
 @cache
