@@ -442,6 +442,16 @@ def _analyze_log(
     return Analysis(report, runs)
 
 
+def _check_relation_early(config: AnalysisConfig) -> None:
+    """A sweep's relation problems that need no log, before any repetition runs (each
+    repetition checks the rest against its own log)."""
+    from ermtrace.relation import bad_relation
+
+    problems = config.relation.problems()
+    if problems:
+        raise InputError(None, bad_relation(config.relation.name, problems, config.relation.source))
+
+
 def _with_mapping_relation(config: AnalysisConfig, mapping: LogMapping | None) -> AnalysisConfig:
     """The mapping's ``[relation]`` table, unless the analysis names one itself."""
     if mapping is None or mapping.relation is None or not config.relation.is_paper:
@@ -501,6 +511,7 @@ def sweep(
         raise InputError(mapping, "mapping file not found")
     if mapping is not None:
         cfg = _with_mapping_relation(cfg, _mapping(mapping))
+    _check_relation_early(cfg)
     spec = reps.SweepSpec(
         config=cfg,
         scenario=scenario,

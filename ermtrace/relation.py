@@ -126,6 +126,8 @@ class Relation:
     target: str
     discretisation: Discretisation = SIGN
     description: str = field(default="", compare=False)
+    source: str | None = field(default=None, compare=False)
+    """The file the relation was read from (named in its error messages)."""
 
     @property
     def attributes(self) -> tuple[str, ...]:
@@ -157,9 +159,10 @@ class Relation:
 
     def class_text(self) -> str:
         d = self.discretisation
+        change = "displacement" if self.target == "position" else f"Δ{self.target}"
         if d.is_sign:
-            return f"sgn(Δ{self.target})"
-        return f"bins of Δ{self.target} at {', '.join(f'{e:g}' for e in d.edges)}"
+            return f"sgn({change})"
+        return f"{change} in bins at {', '.join(f'{e:g}' for e in d.edges)}"
 
     def problems(self) -> list[str]:
         """What is wrong with the relation itself, before any log is read."""
@@ -223,11 +226,14 @@ RELATION_KEYS = ("name", "features", "target", "bins", "labels", "description")
 
 
 def relation_from_table(data: Any, source: str | Path | None = None) -> Relation:
-    """A relation from a ``[relation]`` table; every problem in one :class:`InputError`.
+    """A relation from a ``[relation]`` table (an :class:`InputError` listing every key
+    of the wrong type or unknown).
 
     ``features`` (list), ``target`` (a name), optional ``bins`` (edges) with
     ``labels`` (one more than edges; default ``b0, b1, ...``), ``name``,
-    ``description``. Without ``bins`` the class is the sign of the change.
+    ``description``. Without ``bins`` the class is the sign of the change. What the
+    values mean (unknown columns, unsorted bins) is checked with the log, so that one
+    message lists those problems and the log's (:func:`check_relation`).
     """
     problems: list[str] = []
     if not isinstance(data, Mapping):
@@ -264,10 +270,9 @@ def relation_from_table(data: Any, source: str | Path | None = None) -> Relation
     elif "labels" in data:
         problems.append("labels need bins (the sign's classes are '-' and '+')")
     description = data.get("description", "")
-    relation = Relation(name, feats, target, disc, str(description))
-    problems += relation.problems() if target else [
-        p for p in relation.problems() if not p.startswith("unknown target")
-    ]
+    relation = Relation(
+        name, feats, target, disc, str(description), None if source is None else str(source)
+    )
     if problems:
         raise InputError(source, bad_relation(name, problems))
     return relation
@@ -305,10 +310,11 @@ def as_relation(value: Any) -> Relation:
     raise InputError(None, f"relation must be a name, a file or a table, got {value!r}")
 
 
-def bad_relation(name: str, problems: Sequence[str]) -> str:
+def bad_relation(name: str, problems: Sequence[str], source: str | None = None) -> str:
     """The one message for a bad relation, every problem listed."""
     n = len(problems)
-    head = f"relation {name!r} cannot be used ({n} problem{'s' * (n != 1)})"
+    where = f" (from {source})" if source else ""
+    head = f"relation {name!r}{where} cannot be used ({n} problem{'s' * (n != 1)})"
     return head + ": " + "; ".join(f"({k}) {p}" for k, p in enumerate(problems, 1))
 
 
@@ -427,15 +433,24 @@ def relation_problems(
     one error is raised (:func:`check_relation`).
     """
     out = relation.problems()
-    if out:
-        return out
     has_positions = positions is not None and len(positions) > 0
+    known = tuple(f for f in dict.fromkeys(relation.features) if f in FEATURES)
     if not has_positions:
-        for col in sorted(NEEDS_POSITIONS & {*relation.features, relation.target}):
+        for col in sorted(NEEDS_POSITIONS & {*known, relation.target}):
             out.append(f"column {col!r} needs the objects' own poses, which this log does not give")
-        if out:
-            return out
-    table = examples(relation, observations, positions)
+    edges = relation.discretisation.edges
+    if relation.target not in TARGETS or not edges or not all(math.isfinite(e) for e in edges):
+        return out  # no class to count
+    if not has_positions and NEEDS_POSITIONS & {*known, relation.target}:
+        return out
+    # the classes are counted with the known features and, for bad bins, in the bins of
+    # the sorted distinct edges, so that one message lists every problem
+    disc = relation.discretisation
+    if disc.problems():
+        cuts = tuple(sorted(set(edges)))
+        disc = Discretisation(cuts, tuple(f"bin {k + 1}" for k in range(len(cuts) + 1)))
+    checked = Relation(relation.name, known, relation.target, disc)
+    table = examples(checked, observations, positions)
     if table.empty:
         out.append("the log gives no example of this relation")
         return out
@@ -458,7 +473,7 @@ def check_relation(
     """Raise one :class:`InputError` listing every problem (``more``: other checks')."""
     problems = [*relation_problems(relation, observations, positions), *more]
     if problems:
-        raise InputError(path, bad_relation(relation.name, problems))
+        raise InputError(path, bad_relation(relation.name, problems, relation.source))
 
 
 def grid_test_set(relation: Relation, grid: pd.DataFrame) -> pd.DataFrame | None:

@@ -27,6 +27,7 @@ LAYERS = (
     "ingest",
     "engine",
     "learningsets",
+    "relation",
     "learners",
     "geometry",
     "parsing",

@@ -230,7 +230,7 @@ def _parse(data: dict[str, Any], source: str | Path | None) -> tuple[dict[str, A
             continue
         if k == "relation":
             try:
-                kwargs[k] = relation_from_table(value)
+                kwargs[k] = relation_from_table(value, source)
             except InputError as exc:
                 problems.append(f"[relation]: {exc.message}")
             continue

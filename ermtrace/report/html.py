@@ -359,7 +359,32 @@ def _curves_plot(report: Mapping[str, Any]) -> Markup:
     if not curves:
         return Markup("")
     params = report["parameters"]
-    return Markup(curves_svg(curves, f"learner {params['learner']}, u = {params['u']}"))
+    name = (report.get("relation") or {}).get("name", "dist")
+    return Markup(
+        curves_svg(curves, f"learner {params['learner']}, u = {params['u']}, relation {name}")
+    )
+
+
+def relation_text(report: Mapping[str, Any]) -> str:
+    """The relation in words: name, attributes and class (a version 1 report's is the
+    paper's, the only one there was)."""
+    r = report.get("relation") or {
+        "name": "dist",
+        "features": ["dist", "ang"],
+        "action": "action",
+        "target": "dist",
+        "discretisation": {"kind": "sign", "edges": [0.0]},
+        "classes": ["+", "-"],
+    }
+    attrs = ", ".join([*r["features"], r["action"]])
+    d = r["discretisation"]
+    change = "displacement" if r["target"] == "position" else f"Δ{r['target']}"
+    if d["kind"] == "sign":
+        cls = f"sgn({change})"
+    else:
+        cls = f"{change} in bins at {', '.join(f'{e:g}' for e in d['edges'])}"
+    labels = r["classes"] if d["kind"] == "sign" else d.get("labels", r["classes"])
+    return f"{r['name']}: ({attrs}) → {cls}, classes {', '.join(labels)}"
 
 
 def _scoped_css(scope: str) -> str:
@@ -471,6 +496,7 @@ def _environment() -> Environment:
         keep_trailing_newline=True,
     )
     env.filters.update(
+        relation_text=relation_text,
         fmt=fmt,
         purity=lambda v: fmt(v, 3) if v is not None else "–",
         json=lambda v: json.dumps(v, sort_keys=True),

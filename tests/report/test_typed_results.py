@@ -13,6 +13,8 @@ from typing import Any
 import pandas as pd
 import pytest
 
+from ermtrace.relation import DIST
+
 from ermtrace.engine.erm import Merge, MergeRecord, merge
 from ermtrace.engine.pairs import PairEstimate
 from ermtrace.engine.split import SplitRecord, SplitStep, SplitTest, split
@@ -100,7 +102,11 @@ def without(report: dict[str, Any], keys: tuple[str, ...]) -> dict[str, Any]:
 def test_report_json_is_the_one_written_before(now: Analysis, before: dict[str, Any]) -> None:
     report = json.loads(dumps_json(now.document))
     report["inputs"][0]["path"] = before["inputs"][0]["path"]  # absolute here, relative there
-    assert without(report, UNSTABLE) == without(before, UNSTABLE)
+    # version 2 adds the relation (the paper's here) and changes nothing else
+    assert (before["schema_version"], report["schema_version"]) == (1, 2)
+    assert report["relation"] == DIST.to_dict()
+    changed = (*UNSTABLE, "schema_version", "relation")
+    assert without(report, changed) == without(before, changed)
     assert report_data(now.document) == json.loads(dumps_json(now.document))
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ermtrace.relation import MOTION_EDGE
 from simgen.arena import ArenaParams
 from simgen.bodies import RobotParams
 from simgen.observe import three_rule_model
@@ -16,7 +17,9 @@ TOLERANCE = 0.015
 
 def test_grid_shape_and_classes(grid: pd.DataFrame) -> None:
     assert len(grid) == 3600
-    assert list(grid.columns) == ["x", "y", "heading", "action", "dist", "ang", "label"]
+    assert list(grid.columns) == [
+        "x", "y", "heading", "action", "dist", "ang", "label", "dist_next", "ang_next", "box_shift",
+    ]  # fmt: skip
     assert set(grid["label"]) == {"+", "-"}
     assert grid.groupby(["x", "y"]).ngroups == 100
     assert sorted(grid["heading"].unique()) == list(range(0, 360, 30))
@@ -68,6 +71,23 @@ def test_grid_is_mirror_symmetric(grid: pd.DataFrame) -> None:
 
 
 def test_execute_a_straight_move_towards_the_box() -> None:
-    d0, a0, d1 = execute(RobotParams(), ArenaParams(), -0.5, 0.0, 0.0, "straight")
+    d0, a0, d1, a1, shift = execute(RobotParams(), ArenaParams(), -0.5, 0.0, 0.0, "straight")
     assert np.isclose(d0, 0.5) and np.isclose(a0, 0.0)
     assert np.isclose(d0 - d1, RobotParams().speed * RobotParams().action_duration, atol=1e-3)
+    assert abs(a1) < 1e-6 and shift < 1e-9  # still dead ahead, the box not touched
+
+
+def test_the_other_relations_measurements(grid: pd.DataFrame) -> None:
+    # the paper's label is the sign of dist_next - dist; the box moves only when pushed
+    plus = grid["dist_next"].to_numpy() >= grid["dist"].to_numpy()
+    assert (np.where(plus, "+", "-") == grid["label"].to_numpy()).all()
+    assert ((grid["ang_next"] > -180) & (grid["ang_next"] <= 180)).all()
+    assert (grid["box_shift"] >= 0).all()
+    pushed = grid["box_shift"] > 0.001
+    assert 0 < pushed.sum() < 0.05 * len(grid)
+    assert (grid.loc[pushed, "dist"] < 0.5).all()  # only from starts next to the box
+    assert grid["box_shift"].max() < MOTION_EDGE  # the bumper backs off: never "moved"
+    # a turn on the spot moves the bearing by the turn: left (counter-clockwise) lowers ang
+    far = grid["dist"] > 0.5
+    left = grid[far & (grid["action"] == "left") & (grid["ang"].abs() < 120)]
+    assert (left["ang_next"] < left["ang"]).mean() > 0.95
