@@ -305,8 +305,9 @@ def run_repetition(task: Task) -> dict[str, Any]:
         # each slice's purity of the groups against the ground truth (scripts read it
         # from the cache, e.g. scripts/relation_sweeps.py; the report has the final one)
         "purity_rows": [
-            {"strategy": s.strategy, "actions": s.actions, "purity": s.purity}
+            {"strategy": s.strategy, "actions": s.actions, "purity": s.purity, "groups": s.groups}
             for s in result.slices
+            if s.strategy in ("ERM", "Split")
         ],
     }
 

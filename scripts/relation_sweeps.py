@@ -1,0 +1,174 @@
+"""The `ang` relation's sweeps: curves with 95% intervals, a figure, ERM's purity by actions.
+
+Usage: ``python scripts/relation_sweeps.py --cache DIR [--relation ang] [--repetitions 40]
+[--figure docs/figures/relations-ang.png]``. Reads the repetitions that
+``ermtrace sweep --scenario S --repetitions R --actions 100 -l L --relation ang
+--cache DIR`` cached (nbc and c45 in 2B, 4B and 4B8R; nothing is computed here) and
+prints the markdown tables docs/relations.md quotes: each strategy's mean box-average
+CA with its 95% t interval at a few action counts, and the purity of ERM's groups
+against the ground-truth classes (Oracle's groups) by action count. A sweep with
+missing repetitions is reported with the number it has.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from ermtrace.config import AnalysisConfig
+from ermtrace.repetitions import Cache, SweepSpec, task_key, tasks
+from ermtrace.report.curves import mean_curves, runs_table
+
+LEARNERS = ("nbc", "c45")
+SCENARIOS = ("2B", "4B", "4B8R")
+STRATEGIES = ("NoMerging", "MergeAll", "Oracle", "ERM")
+SHOWN = (10, 20, 50, 100)
+
+
+def cached(
+    learner: str, scenario: str, relation: str, repetitions: int, cache: Path
+) -> list[dict]:
+    """The cached results of one sweep's repetitions (those that finished)."""
+    spec = SweepSpec(
+        config=AnalysisConfig(learner=learner, relation=relation),
+        scenario=scenario,
+        actions=100,
+        repetitions=repetitions,
+    )
+    store = Cache(cache)
+    out = []
+    for task in tasks(spec):
+        hit = store.get(task_key(task))
+        if hit is not None:
+            out.append({**hit, "repetition": task.repetition})
+    return out
+
+
+def curves(results: list[dict]) -> pd.DataFrame:
+    rows = [{"repetition": r["repetition"], **row} for r in results for row in r["rows"]]
+    return mean_curves(runs_table(rows))
+
+
+def purity(results: list[dict]) -> pd.DataFrame:
+    """ERM's purity per action count: mean over repetitions (None where undefined)."""
+    rows = [
+        {"repetition": r["repetition"], **row}
+        for r in results
+        for row in r.get("purity_rows", [])
+        if row["strategy"] == "ERM"
+    ]
+    frame = pd.DataFrame(rows, columns=["repetition", "strategy", "actions", "purity"])
+    return frame.groupby("actions")["purity"].agg(["mean", "min", "count"]).reset_index()
+
+
+def ca_table(all_curves: dict[tuple[str, str], pd.DataFrame], counts: dict) -> str:
+    lines = [
+        "| learner | scenario | reps | actions | " + " | ".join(STRATEGIES) + " |",
+        "|---|---|---:|---:|" + "---:|" * len(STRATEGIES),
+    ]
+    for (learner, scenario), c in all_curves.items():
+        for a in SHOWN:
+            cells = []
+            for s in STRATEGIES:
+                row = c[(c["strategy"] == s) & (c["actions"] == a)]
+                if row.empty:
+                    cells.append("–")
+                    continue
+                r = row.iloc[0]
+                half = (r["ci_high"] - r["ci_low"]) / 2 if pd.notna(r["ci_high"]) else float("nan")
+                cells.append(f"{r['ca_mean']:.3f} ± {half:.3f}")
+            lines.append(
+                f"| {learner} | {scenario} | {counts[learner, scenario]} | {a} | "
+                + " | ".join(cells)
+                + " |"
+            )
+    return "\n".join(lines)
+
+
+def purity_table(all_purity: dict[tuple[str, str], pd.DataFrame]) -> str:
+    lines = [
+        "| learner | scenario | " + " | ".join(f"{a} actions" for a in SHOWN) + " |",
+        "|---|---|" + "---:|" * len(SHOWN),
+    ]
+    for (learner, scenario), p in all_purity.items():
+        cells = []
+        for a in SHOWN:
+            row = p[p["actions"] == a]
+            cells.append(
+                "–" if row.empty else f"{row['mean'].iloc[0]:.3f} (min {row['min'].iloc[0]:.2f})"
+            )
+        lines.append(f"| {learner} | {scenario} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def figure(all_curves: dict[tuple[str, str], pd.DataFrame], path: Path, relation: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colours = {"NoMerging": "C0", "MergeAll": "C1", "Oracle": "C2", "ERM": "C3"}
+    fig, axes = plt.subplots(
+        len(LEARNERS), len(SCENARIOS), figsize=(12, 6.5), sharex=True, sharey=True
+    )
+    for i, learner in enumerate(LEARNERS):
+        for j, scenario in enumerate(SCENARIOS):
+            ax = axes[i][j]
+            c = all_curves.get((learner, scenario))
+            ax.set_title(f"{learner}, {scenario}", fontsize=10)
+            if c is None or c.empty:
+                ax.text(0.5, 0.5, "not run", ha="center", transform=ax.transAxes)
+                continue
+            for s in STRATEGIES:
+                part = c[c["strategy"] == s].sort_values("actions")
+                if part.empty:
+                    continue
+                ax.plot(part["actions"], part["ca_mean"], color=colours[s], label=s, lw=1.4)
+                ax.fill_between(
+                    part["actions"], part["ci_low"], part["ci_high"], color=colours[s], alpha=0.2
+                )
+            ax.grid(alpha=0.3)
+            if i == len(LEARNERS) - 1:
+                ax.set_xlabel("actions")
+            if j == 0:
+                ax.set_ylabel("box-average CA")
+    axes[0][0].legend(fontsize=8, loc="lower right")
+    fig.suptitle(
+        f"relation {relation}: mean over repetitions, 95% t intervals (dense test set)",
+        fontsize=11,
+    )
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cache", type=Path, required=True)
+    ap.add_argument("--relation", default="ang")
+    ap.add_argument("--repetitions", type=int, default=40)
+    ap.add_argument("--figure", type=Path, default=None)
+    args = ap.parse_args(argv)
+    all_curves, all_purity, counts = {}, {}, {}
+    for learner in LEARNERS:
+        for scenario in SCENARIOS:
+            results = cached(learner, scenario, args.relation, args.repetitions, args.cache)
+            counts[learner, scenario] = len(results)
+            if not results:
+                print(f"{learner} {scenario}: no finished repetition", file=sys.stderr)
+                continue
+            all_curves[learner, scenario] = curves(results)
+            all_purity[learner, scenario] = purity(results)
+    print(ca_table(all_curves, counts))
+    print()
+    print(purity_table(all_purity))
+    if args.figure is not None:
+        figure(all_curves, args.figure, args.relation)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
