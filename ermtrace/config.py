@@ -224,7 +224,7 @@ class AnalysisConfig:
         report=None,
         task=None,
     )
-    relation: Relation = option(
+    relation: Relation = option(  # noqa: RUF009 (a frozen Relation, as the other fields)
         DIST,
         help="What each example learns: dist (the paper's: sgn of the distance change), ang (towards or away from straight ahead), motion (does the object itself move), or a TOML file with a [relation] table (docs/relations.md).",
         flags=("--relation", "--relation-file"),

@@ -121,9 +121,7 @@ def evaluation_source(
             "file", f"a test table given in Python ({len(table)} examples)", table
         )
     if test is not None:
-        return evaluation.load_test_file(
-            Path(test), mapping, config.exclude_interrupted, relation
-        )
+        return evaluation.load_test_file(Path(test), mapping, config.exclude_interrupted, relation)
     if shipped is not None:
         return evaluation.shipped_for(shipped, label, relation, config.u)
     return evaluation.prequential(config.u)

@@ -52,7 +52,12 @@ TARGETS: dict[str, str] = {
 NEEDS_POSITIONS = frozenset({"speed", "position"})
 #: Columns the dense test grid can give (simgen/testgrid.py): its features and targets.
 GRID_FEATURES = frozenset({"dist", "ang", "abs_ang"})
-GRID_TARGETS = {"dist": "dist_next", "ang": "ang_next", "abs_ang": "ang_next", "position": "box_shift"}
+GRID_TARGETS = {
+    "dist": "dist_next",
+    "ang": "ang_next",
+    "abs_ang": "ang_next",
+    "position": "box_shift",
+}
 
 SIGN_EDGES: tuple[float, ...] = (0.0,)
 SIGN_LABELS: tuple[str, ...] = ("-", "+")
@@ -204,9 +209,7 @@ ANG = Relation(
     "ang",
     ("dist", "ang"),
     "abs_ang",
-    description=(
-        "does the object's bearing move away from straight ahead (or stay) or towards it"
-    ),
+    description=("does the object's bearing move away from straight ahead (or stay) or towards it"),
 )
 MOTION_EDGE = 0.01  # m: a displacement over a step below this is "still"
 MOTION = Relation(
@@ -257,8 +260,10 @@ def relation_from_table(data: Any, source: str | Path | None = None) -> Relation
     disc = SIGN
     if "bins" in data:
         edges = data["bins"]
-        if isinstance(edges, str) or not isinstance(edges, Sequence) or not all(
-            isinstance(e, int | float) and not isinstance(e, bool) for e in edges
+        if (
+            isinstance(edges, str)
+            or not isinstance(edges, Sequence)
+            or not all(isinstance(e, int | float) and not isinstance(e, bool) for e in edges)
         ):
             problems.append(f"bins must be a list of numbers (the edges), got {edges!r}")
             edges = []
@@ -334,7 +339,7 @@ def examples(
     missing any of them are left out. Objects keep their order of first appearance.
     """
     df = observations.reset_index(drop=True)
-    codes, objects = pd.factorize(df["object"].astype(str), sort=False)
+    codes, _ = pd.factorize(df["object"].astype(str), sort=False)
     step = df["step"].to_numpy(dtype=np.int64)
     order = np.lexsort((step, codes))
     df = df.iloc[order].reset_index(drop=True)

@@ -28,9 +28,7 @@ STRATEGIES = ("NoMerging", "MergeAll", "Oracle", "ERM")
 SHOWN = (10, 20, 50, 100)
 
 
-def cached(
-    learner: str, scenario: str, relation: str, repetitions: int, cache: Path
-) -> list[dict]:
+def cached(learner: str, scenario: str, relation: str, repetitions: int, cache: Path) -> list[dict]:
     """The cached results of one sweep's repetitions (those that finished)."""
     spec = SweepSpec(
         config=AnalysisConfig(learner=learner, relation=relation),

@@ -47,7 +47,7 @@ def _scripted(first: str) -> Callable[[], str]:
 
 def execute(
     robot: RobotParams, arena_params: ArenaParams, x: float, y: float, heading: float, action: str
-) -> tuple[float, float, float]:
+) -> tuple[float, float, float, float, float]:
     """Run one action from (x, y, heading rad) next to a box at the origin.
 
     Returns (dist, ang, dist after, ang after, box displacement), "after" meaning
@@ -87,9 +87,7 @@ def testgrid(
         for y in coords:
             for h in HEADINGS_DEG:
                 for action in ACTIONS:
-                    after = execute(
-                        robot, arena_params, float(x), float(y), np.radians(h), action
-                    )
+                    after = execute(robot, arena_params, float(x), float(y), np.radians(h), action)
                     rows.append((float(x), float(y), float(h), action, *after))
     df = pd.DataFrame(rows, columns=["x", "y", "heading", "action", *_MEASURED])
     df["label"] = pd.array(label(df["dist"].to_numpy(), df["dist_next"].to_numpy()), dtype=object)

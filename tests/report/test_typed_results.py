@@ -13,13 +13,12 @@ from typing import Any
 import pandas as pd
 import pytest
 
-from ermtrace.relation import DIST
-
 from ermtrace.engine.erm import Merge, MergeRecord, merge
 from ermtrace.engine.pairs import PairEstimate
 from ermtrace.engine.split import SplitRecord, SplitStep, SplitTest, split
 from ermtrace.learners import make
 from ermtrace.pipeline import EVALUATION_COLUMNS, MERGE_COLUMNS, Analysis, compare
+from ermtrace.relation import DIST
 from ermtrace.report.build import SliceReport, read_document, report_data
 from ermtrace.report.writer import dumps_json
 
