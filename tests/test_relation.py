@@ -216,3 +216,38 @@ def test_a_bad_relation_is_one_error_and_nothing_written(tmp_path: Path) -> None
     assert len(lines) == 1, done.stderr
     assert "(3 problems)" in lines[0] and "heading" in lines[0] and "single class" in lines[0]
     assert not out.exists()
+
+
+def test_sweep_scores_ang_on_the_dense_grid(tmp_path: Path) -> None:
+    out = tmp_path / "sweep"
+    args = ("sweep", "--scenario", "2B", "--repetitions", "1", "--actions", "10", "-l", "nbc")
+    done = run(*args, "--relation", "ang", "--no-cache", "-o", out, "--quiet")
+    assert done.returncode == 0, done.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["relation"]["name"] == "ang" and report["parameters"]["relation"]["name"] == "ang"
+    assert report["evaluation"]["source"] == "shipped"
+    assert "labelled by relation 'ang'" in report["evaluation"]["description"]
+    assert report["curves"]
+    # the same starts, another label: ang's test set is not dist's
+    from simgen.scenarios import builtin
+    from simgen.testgrid import cached_testgrid
+
+    sc = builtin("2B")
+    grid = cached_testgrid(sc.robot, sc.arena)
+    ang = grid_test_set(ANG, grid)
+    assert len(ang) == len(grid) == 3600
+    assert 0.1 < (ang["label"] != grid["label"]).mean() < 0.9
+    straight = ang[ang["action"] == "straight"]
+    assert (straight["label"] == "+").all()  # going straight sends every bearing outwards
+
+
+def test_a_shipped_grid_without_the_relations_columns_falls_back_to_prequential() -> None:
+    from ermtrace import analyze
+
+    # the sample log's grid predates ang_next: ang cannot be labelled on it
+    result = analyze(SAMPLE, "nbc", relation="ang", strategies=["NoMerging"], slices=[10, 20])
+    ev = result.report["evaluation"]
+    assert ev["source"] == "prequential"
+    assert ev["description"].startswith("the log's test set has no ground truth for relation 'ang'")
+    assert result.report["relation"]["target"] == "abs_ang"
+    assert not result.curves.empty
