@@ -662,8 +662,14 @@ def _jsonable(value: Any) -> Any:
 def _mapping_dict(mapping: Any) -> dict[str, Any]:
     from dataclasses import is_dataclass
 
-    return (
+    out = (
         asdict(mapping)
         if is_dataclass(mapping) and not isinstance(mapping, type)
         else dict(mapping)
     )
+    relation = getattr(mapping, "relation", None)
+    if relation is None:
+        out.pop("relation", None)  # a mapping without one reports as it did
+    else:
+        out["relation"] = relation.to_dict()
+    return out

@@ -21,6 +21,7 @@ import pandas as pd
 from ermtrace.config import AnalysisConfig
 from ermtrace.repetitions import Cache, SweepSpec, task_key, tasks
 from ermtrace.report.curves import mean_curves, runs_table
+from simgen.scenarios import builtin
 
 LEARNERS = ("nbc", "c45")
 SCENARIOS = ("2B", "4B", "4B8R")
@@ -50,16 +51,52 @@ def curves(results: list[dict]) -> pd.DataFrame:
     return mean_curves(runs_table(rows))
 
 
-def purity(results: list[dict]) -> pd.DataFrame:
-    """ERM's purity per action count: mean over repetitions (None where undefined)."""
-    rows = [
-        {"repetition": r["repetition"], **row}
-        for r in results
-        for row in r.get("purity_rows", [])
-        if row["strategy"] == "ERM"
-    ]
-    frame = pd.DataFrame(rows, columns=["repetition", "strategy", "actions", "purity"])
-    return frame.groupby("actions")["purity"].agg(["mean", "min", "count"]).reset_index()
+def purity(results: list[dict], behaviours: dict[str, str]) -> pd.DataFrame:
+    """ERM's groups per action count, means over repetitions: purity against the
+    ground-truth classes (Oracle's groups), the share of robots in a group with a box,
+    and the share of the other boxes each box shares its group with (the last two
+    where the cache holds the slice's groups)."""
+    rows = []
+    for r in results:
+        last = max((row["actions"] for row in r.get("purity_rows", [])), default=None)
+        for row in r.get("purity_rows", []):
+            if row["strategy"] != "ERM":
+                continue
+            out = {"actions": row["actions"], "purity": row["purity"]}
+            groups = row.get("groups")
+            if groups is None and row["actions"] == last:
+                groups = r["final_groups"].get("ERM")  # cached before slices kept groups
+            if groups is not None:
+                out.update(separation(groups, behaviours))
+            rows.append(out)
+    frame = pd.DataFrame(rows, columns=["actions", "purity", "robots_with_box", "boxes_together"])
+    return (
+        frame.groupby("actions")
+        .agg(
+            mean=("purity", "mean"),
+            min=("purity", "min"),
+            robots_with_box=("robots_with_box", "mean"),
+            boxes_together=("boxes_together", "mean"),
+        )
+        .reset_index()
+    )
+
+
+def separation(groups: list[list[str]], behaviours: dict[str, str]) -> dict[str, float]:
+    boxes = [o for o, b in behaviours.items() if b == "static"]
+    robots = [o for o in behaviours if o not in boxes]
+    group_of = {o: k for k, g in enumerate(groups) for o in g}
+    with_box = {group_of[b] for b in boxes if b in group_of}
+    out = {"robots_with_box": float("nan"), "boxes_together": float("nan")}
+    if robots:
+        out["robots_with_box"] = sum(group_of.get(o) in with_box for o in robots) / len(robots)
+    if len(boxes) > 1:
+        shares = [
+            sum(group_of.get(o) == group_of.get(b) for o in boxes if o != b) / (len(boxes) - 1)
+            for b in boxes
+        ]
+        out["boxes_together"] = sum(shares) / len(shares)
+    return out
 
 
 def ca_table(all_curves: dict[tuple[str, str], pd.DataFrame], counts: dict) -> str:
@@ -87,6 +124,7 @@ def ca_table(all_curves: dict[tuple[str, str], pd.DataFrame], counts: dict) -> s
 
 
 def purity_table(all_purity: dict[tuple[str, str], pd.DataFrame]) -> str:
+    """Per action count: purity mean (min) / robots with a box / boxes together."""
     lines = [
         "| learner | scenario | " + " | ".join(f"{a} actions" for a in SHOWN) + " |",
         "|---|---|" + "---:|" * len(SHOWN),
@@ -95,11 +133,20 @@ def purity_table(all_purity: dict[tuple[str, str], pd.DataFrame]) -> str:
         cells = []
         for a in SHOWN:
             row = p[p["actions"] == a]
-            cells.append(
-                "–" if row.empty else f"{row['mean'].iloc[0]:.3f} (min {row['min'].iloc[0]:.2f})"
-            )
+            if row.empty:
+                cells.append("–")
+                continue
+            r = row.iloc[0]
+            text = f"{r['mean']:.3f} (min {r['min']:.2f})"
+            if pd.notna(r["robots_with_box"]) or pd.notna(r["boxes_together"]):
+                text += f" / {_fmt(r['robots_with_box'])} / {_fmt(r['boxes_together'])}"
+            cells.append(text)
         lines.append(f"| {learner} | {scenario} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def _fmt(value: float) -> str:
+    return "–" if pd.isna(value) else f"{value:.2f}"
 
 
 def figure(all_curves: dict[tuple[str, str], pd.DataFrame], path: Path, relation: str) -> None:
@@ -129,6 +176,7 @@ def figure(all_curves: dict[tuple[str, str], pd.DataFrame], path: Path, relation
                     part["actions"], part["ci_low"], part["ci_high"], color=colours[s], alpha=0.2
                 )
             ax.grid(alpha=0.3)
+            ax.set_ylim(0.45, 1.0)
             if i == len(LEARNERS) - 1:
                 ax.set_xlabel("actions")
             if j == 0:
@@ -159,7 +207,7 @@ def main(argv: list[str]) -> int:
                 print(f"{learner} {scenario}: no finished repetition", file=sys.stderr)
                 continue
             all_curves[learner, scenario] = curves(results)
-            all_purity[learner, scenario] = purity(results)
+            all_purity[learner, scenario] = purity(results, builtin(scenario).behaviours)
     print(ca_table(all_curves, counts))
     print()
     print(purity_table(all_purity))
