@@ -27,6 +27,13 @@ LEARNERS = ("nbc", "c45")
 SCENARIOS = ("2B", "4B", "4B8R")
 STRATEGIES = ("NoMerging", "MergeAll", "Oracle", "ERM")
 SHOWN = (10, 20, 50, 100)
+BEGIN = "<!-- relation-sweeps:begin (scripts/relation_sweeps.py --write docs/relations.md) -->"
+END = "<!-- relation-sweeps:end -->"
+PURITY_HEAD = (
+    "ERM's groups, mean over the repetitions: purity against the behaviour classes "
+    "(Oracle's groups; lowest repetition in brackets) / share of robots in a group "
+    "with a box / share of the other boxes a box shares its group with:\n\n"
+)
 
 
 def cached(learner: str, scenario: str, relation: str, repetitions: int, cache: Path) -> list[dict]:
@@ -197,6 +204,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--relation", default="ang")
     ap.add_argument("--repetitions", type=int, default=40)
     ap.add_argument("--figure", type=Path, default=None)
+    ap.add_argument("--write", type=Path, default=None, help="replace the tables in this page")
     args = ap.parse_args(argv)
     all_curves, all_purity, counts = {}, {}, {}
     for learner in LEARNERS:
@@ -208,9 +216,12 @@ def main(argv: list[str]) -> int:
                 continue
             all_curves[learner, scenario] = curves(results)
             all_purity[learner, scenario] = purity(results, builtin(scenario).behaviours)
-    print(ca_table(all_curves, counts))
-    print()
-    print(purity_table(all_purity))
+    text = ca_table(all_curves, counts) + "\n\n" + PURITY_HEAD + purity_table(all_purity)
+    print(text)
+    if args.write is not None:
+        page = args.write.read_text(encoding="utf-8")
+        start, stop = page.index(BEGIN) + len(BEGIN), page.index(END)
+        args.write.write_text(page[:start] + "\n" + text + "\n" + page[stop:], encoding="utf-8")
     if args.figure is not None:
         figure(all_curves, args.figure, args.relation)
     return 0
