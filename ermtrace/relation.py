@@ -48,6 +48,8 @@ TARGETS: dict[str, str] = {
     "position": "the object's own displacement from t to t+1 (m, >= 0; needs the objects' poses)",
     "speed": "speed[t+1] - speed[t]: the object's speed change (m/s; needs the objects' poses)",
 }
+#: How a target's change is written in messages and on the report page.
+TARGET_TEXT = {"abs_ang": "Δ|ang|", "position": "displacement"}
 #: Columns that need the objects' own world positions (a positions table).
 NEEDS_POSITIONS = frozenset({"speed", "position"})
 #: Columns the dense test grid can give (simgen/testgrid.py): its features and targets.
@@ -164,7 +166,7 @@ class Relation:
 
     def class_text(self) -> str:
         d = self.discretisation
-        change = "displacement" if self.target == "position" else f"Δ{self.target}"
+        change = TARGET_TEXT.get(self.target, f"Δ{self.target}")
         if d.is_sign:
             return f"sgn({change})"
         return f"{change} in bins at {', '.join(f'{e:g}' for e in d.edges)}"

@@ -368,6 +368,8 @@ def _curves_plot(report: Mapping[str, Any]) -> Markup:
 def relation_text(report: Mapping[str, Any]) -> str:
     """The relation in words: name, attributes and class (a version 1 report's is the
     paper's, the only one there was)."""
+    from ermtrace.relation import TARGET_TEXT
+
     r = report.get("relation") or {
         "name": "dist",
         "features": ["dist", "ang"],
@@ -378,7 +380,7 @@ def relation_text(report: Mapping[str, Any]) -> str:
     }
     attrs = ", ".join([*r["features"], r["action"]])
     d = r["discretisation"]
-    change = "displacement" if r["target"] == "position" else f"Δ{r['target']}"
+    change = TARGET_TEXT.get(r["target"], f"Δ{r['target']}")
     if d["kind"] == "sign":
         cls = f"sgn({change})"
     else:
