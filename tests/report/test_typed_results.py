@@ -18,6 +18,7 @@ from ermtrace.engine.pairs import PairEstimate
 from ermtrace.engine.split import SplitRecord, SplitStep, SplitTest, split
 from ermtrace.learners import make
 from ermtrace.pipeline import EVALUATION_COLUMNS, MERGE_COLUMNS, Analysis, compare
+from ermtrace.relation import DIST
 from ermtrace.report.build import SliceReport, read_document, report_data
 from ermtrace.report.merge_summary import MergeSummary
 from ermtrace.report.writer import dumps_json
@@ -108,7 +109,10 @@ def test_report_json_is_the_one_written_before_but_its_pairs(
     report = json.loads(dumps_json(now.document))
     report["inputs"][0]["path"] = before["inputs"][0]["path"]  # absolute here, relative there
     assert before["schema_version"] == 1 and report["schema_version"] == 2
-    assert without(report, UNSTABLE + CHANGED) == without(before, UNSTABLE + CHANGED)
+    assert report["relation"] == DIST.to_dict()
+    assert without(report, UNSTABLE + CHANGED + ("relation",)) == without(
+        before, UNSTABLE + CHANGED + ("relation",)
+    )
     assert report["pairs"] == {
         "file": "pairs.parquet",
         "rows": sum(len(s["merge_record"]["evaluations"]) for s in erm_slices(before)),
