@@ -81,8 +81,12 @@ def _scenario(
     scenario_file: Path | None,
     shadows: int | None = None,
     no_foresight: bool = False,
+    arena_size: float | None = None,
+    view_range: float | None = None,
+    view_angle: float | None = None,
 ) -> Scenario:
     from simgen import scenarios
+    from simgen.observe import MAX_RANGE, FieldOfView
 
     counts = boxes is not None or robots is not None or shadows is not None
     given = sum(x is not None for x in (scenario, scenario_file)) + counts
@@ -96,19 +100,36 @@ def _scenario(
         raise InputError(
             None, "--scenario, --boxes/--robots/--shadows and --scenario-file exclude each other"
         )
+    # the fit is checked once, in the arena the options give
     if scenario_file is not None:
-        world = scenarios.load_file(scenario_file)
+        world = scenarios.load_file(scenario_file, check=False)
     elif scenario is not None:
         world = scenarios.builtin(scenario)
     else:
-        world = scenarios.from_counts(boxes or 0, robots or 0, shadows=shadows or 0)
+        world = scenarios.from_counts(boxes or 0, robots or 0, shadows=shadows or 0, check=False)
     if no_foresight and world.learner_foresight:
         import dataclasses
 
         world = dataclasses.replace(
             world, name=world.name + scenarios.NO_FORESIGHT_SUFFIX, learner_foresight=False
         )
-    return world
+    view = None
+    if view_range is not None or view_angle is not None:
+        if view_range is not None and not 0 < view_range <= MAX_RANGE:
+            raise InputError(
+                None, f"--view-range must be in (0, {MAX_RANGE:g}] m, got {view_range:g}"
+            )
+        if view_angle is not None and not 0 < view_angle <= 360:
+            raise InputError(None, f"--view-angle must be in (0, 360] degrees, got {view_angle:g}")
+        old = world.view or FieldOfView()
+        view = FieldOfView(
+            old.range if view_range is None else view_range,
+            old.angle if view_angle is None else view_angle,
+        )
+    try:
+        return scenarios.with_world(world, arena_size, view)
+    except InputError as exc:
+        raise InputError(scenario_file, exc.message) from None
 
 
 def _progress(total: int, enabled: bool) -> Progress:
@@ -166,6 +187,30 @@ def run(
         Path | None,
         typer.Option("--scenario-file", help="TOML scenario file (see docs/simgen.md)."),
     ] = None,
+    arena_size: Annotated[
+        float | None,
+        typer.Option(
+            "--arena-size",
+            metavar="M",
+            help="Side of the square arena in metres (default 2, the paper's; room for more objects).",
+        ),
+    ] = None,
+    view_range: Annotated[
+        float | None,
+        typer.Option(
+            "--view-range",
+            metavar="M",
+            help="The learner sees objects within M metres only (default: the whole arena).",
+        ),
+    ] = None,
+    view_angle: Annotated[
+        float | None,
+        typer.Option(
+            "--view-angle",
+            metavar="DEG",
+            help="The learner sees objects within DEG/2 degrees of its heading only (default 360).",
+        ),
+    ] = None,
     actions: Annotated[int, typer.Option(help="Learner actions per run.")] = 100,
     seed: Annotated[int, typer.Option(help="Seed of the first run; run k uses seed + k.")] = 0,
     repetitions: Annotated[
@@ -211,7 +256,17 @@ def run(
                 None, f"--start-time must be Unix seconds in 0..4102444800, got {start_time:g}"
             )
         start_ns = round(start_time * 1_000_000_000)
-    world = _scenario(scenario, boxes, robots, scenario_file, shadows, no_foresight)
+    world = _scenario(
+        scenario,
+        boxes,
+        robots,
+        scenario_file,
+        shadows,
+        no_foresight,
+        arena_size,
+        view_range,
+        view_angle,
+    )
     paths, fmt_name = _output_paths(output, fmt, repetitions)
     for p in paths[:1]:
         _check_writable(p)

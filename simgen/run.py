@@ -2,7 +2,9 @@
 
 The learning robot (`robot`) performs `actions` random actions among the scenario's
 objects. The run ends when action number `actions` starts, so the observations table
-has rows for steps 0..actions and gives exactly `actions` examples per object.
+has rows for steps 0..actions and gives exactly `actions` examples per object. With a
+field of view (`Scenario.view`) an object has a pose sample, and a row at a step, only
+when the learner sees it then: its track starts and ends mid-run, as a tracker's does.
 """
 
 from __future__ import annotations
@@ -18,13 +20,15 @@ import pandas as pd
 from ermtrace.errors import InputError
 from ermtrace.geometry import canonical_yaw, dist_ang
 from simgen import __version__
-from simgen.arena import Agent, Arena, place
+from simgen.arena import Agent, Arena, ArenaParams, place
 from simgen.bodies import RobotParams, footprint_radius
 from simgen.controller import ACTIONS, Controller, ShadowController, ShadowParams
 from simgen.foresight import SafeChooser
+from simgen.observe import FieldOfView
 from simgen.scenarios import PLACEMENT_GAP, Scenario
 
 MAX_ACTIONS = 20_000  # 4B8R at 30 Hz: ~8 million pose rows, a few hundred MB
+MAX_POSE_ROWS = 40_000_000  # pose samples x bodies a run may hold in memory (~2 GB)
 
 
 @dataclass
@@ -170,6 +174,15 @@ def simulate(
             f"pose rate must divide the {rates[-1]} Hz physics rate "
             f"(one of {', '.join(map(str, rates))}), got {pose_rate_hz!r}",
         )
+    # an action lasts action_duration; manoeuvres only lengthen a run, so this is a floor
+    rows = (len(scenario.objects) + 1) * actions * scenario.robot.action_duration
+    if pose_rate_hz and rows * pose_rate_hz > MAX_POSE_ROWS:
+        raise InputError(
+            None,
+            f"{len(scenario.objects) + 1} bodies x {actions} actions at {pose_rate_hz} Hz "
+            f"would log over {rows * pose_rate_hz:,.0f} pose samples (limit {MAX_POSE_ROWS:,}); "
+            "use fewer actions or a lower --pose-rate",
+        )
     arena = build_arena(scenario, seed)
     learner = arena.agents[0]
     n_bodies = len(arena.bodies)
@@ -218,7 +231,7 @@ def simulate(
                 sample()
 
     names = arena.names
-    poses = _pose_frame(pose_t, pose_state, names)
+    poses = _pose_frame(pose_t, pose_state, names, scenario.view)
     steps = np.arange(len(act_t))
     actions_df = pd.DataFrame(
         {
@@ -235,6 +248,9 @@ def simulate(
     )
     k = n_bodies - 1
     behaviours = scenario.behaviours
+    seen = np.ones(dist.size, dtype=bool)
+    if scenario.view is not None:
+        seen = scenario.view.sees(dist, ang).ravel()
     observations = pd.DataFrame(
         {
             "step": np.repeat(steps, k).astype(np.int64),
@@ -248,6 +264,8 @@ def simulate(
             "interrupted": np.repeat(np.asarray(act_cut, dtype=bool), k),
         }
     )
+    if not seen.all():
+        observations = observations[seen].reset_index(drop=True)
     cmd = np.asarray(tick_cmd, dtype=float).reshape(-1, 2)
     run = SimRun(
         poses=poses,
@@ -265,7 +283,10 @@ def simulate(
     if testgrid:
         from simgen.testgrid import cached_testgrid
 
-        run.testgrid = cached_testgrid(scenario.robot, scenario.arena)
+        # the learner's physics around one box: the same in every arena size (the grid
+        # spans +-0.8 m) and seen whole, so it is computed in the paper's arena
+        paper_arena = dataclasses.replace(scenario.arena, size=ArenaParams().size)
+        run.testgrid = cached_testgrid(scenario.robot, paper_arena)
     return run
 
 
@@ -293,7 +314,14 @@ def _learner_stats(controller: Controller | ShadowController) -> dict[str, int]:
     }
 
 
-def _pose_frame(times: list[float], states: list[np.ndarray], names: list[str]) -> pd.DataFrame:
+def _pose_frame(
+    times: list[float],
+    states: list[np.ndarray],
+    names: list[str],
+    view: FieldOfView | None = None,
+) -> pd.DataFrame:
+    """The pose stream, body after body at each sample; with `view`, an object only at
+    the samples where the learner (body 0) sees it."""
     if not states:
         return pd.DataFrame(
             {
@@ -307,7 +335,7 @@ def _pose_frame(times: list[float], states: list[np.ndarray], names: list[str]) 
     arr = np.stack(states)  # (samples, bodies, 3)
     arr[:, :, 2] = canonical_yaw(arr[:, :, 2])
     n, b = arr.shape[:2]
-    return pd.DataFrame(
+    frame = pd.DataFrame(
         {
             "t": np.repeat(np.asarray(times, dtype=float), b),
             "object": pd.array(np.tile(np.asarray(names, dtype=object), n), dtype=object),
@@ -316,6 +344,11 @@ def _pose_frame(times: list[float], states: list[np.ndarray], names: list[str]) 
             "yaw": arr[:, :, 2].ravel(),
         }
     )
+    if view is None:
+        return frame
+    dist, ang = dist_ang(arr[:, :1, 0], arr[:, :1, 1], arr[:, :1, 2], arr[:, 1:, 0], arr[:, 1:, 1])
+    keep = np.concatenate([np.ones((n, 1), dtype=bool), view.sees(dist, ang)], axis=1)
+    return frame[keep.ravel()].reset_index(drop=True)
 
 
 def _metadata(
@@ -329,6 +362,7 @@ def _metadata(
         "seed": seed,
         "simgen_version": __version__,
         "arena": scenario.arena.to_dict(),
+        **({"view": scenario.view.to_dict()} if scenario.view is not None else {}),
         "robot": scenario.robot.to_dict(),
         "behaviours": scenario.behaviours,
         "objects": objects,

@@ -17,6 +17,7 @@ from ermtrace.errors import InputError
 from ermtrace.parsing import read_toml
 from simgen.arena import ArenaParams
 from simgen.bodies import OBJECT_KINDS, OBJECT_PARAMS, RobotParams, footprint_radius
+from simgen.observe import MAX_RANGE, FieldOfView
 
 MOBILE_SPEED_FACTOR = 3.0
 """Other mobile robots move this many times faster than the learner (paper: "substantially")."""
@@ -29,7 +30,9 @@ mobile robots), random actions drawn among those `simgen.foresight` finds safe (
 the learner), or shadowing the learner (`simgen.controller.ShadowController`)."""
 DRIVE_BEHAVIOUR = {"random": "moving", "foresight": "moving", "shadow": "shadowing"}
 DRIVE_PREFIX = {"random": "mobile", "foresight": "mobile", "shadow": "shadow"}
-MAX_OBJECTS = 200
+MAX_OBJECTS = 1000
+"""Most objects besides the learner (300 fit in a 6 m arena, 1,000 in an 8 m one)."""
+ARENA_SIZES = (0.5, 50.0)  # m: the range of square sides an arena may have
 PLACEMENT_GAP = 0.04  # m of free floor kept between initial footprints
 MAX_FILL = 0.4  # at most this share of the floor covered by footprints plus gaps
 
@@ -63,17 +66,25 @@ class Scenario:
     robot: RobotParams = field(default_factory=RobotParams)
     arena: ArenaParams = field(default_factory=ArenaParams)
     learner_foresight: bool = True  # the learner draws among actions it foresees as safe
+    view: FieldOfView | None = None  # None: the learner sees every object all the time
 
     @property
     def behaviours(self) -> dict[str, str]:
         return {o.name: o.behaviour for o in self.objects}
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        """JSON-ready; the arena size and the view only when not the paper's (so the
+        paper's scenarios keep the metadata they always had)."""
+        d: dict[str, Any] = {
             "name": self.name,
             "learner_foresight": self.learner_foresight,
             "objects": [o.to_dict() for o in self.objects],
         }
+        if self.arena.size != ArenaParams().size:
+            d["arena_size"] = self.arena.size
+        if self.view is not None:
+            d["view"] = self.view.to_dict()
+        return d
 
     def check_fits(self) -> None:
         """Raise InputError when the objects cannot be placed without overlap."""
@@ -86,8 +97,29 @@ class Scenario:
                 None,
                 f"scenario {self.name}: {len(self.objects)} objects and the robot do not fit "
                 f"in the {self.arena.size:g} m x {self.arena.size:g} m arena "
-                f"(they would cover {covered / floor:.0%} of the floor; at most {MAX_FILL:.0%})",
+                f"(they would cover {covered / floor:.0%} of the floor; at most {MAX_FILL:.0%}; "
+                f"at most {MAX_OBJECTS:,} objects): give a larger arena (--arena-size, [arena] size) "
+                "or fewer objects",
             )
+
+
+def with_world(
+    scenario: Scenario, arena_size: float | None = None, view: FieldOfView | None = None
+) -> Scenario:
+    """`scenario` in an arena of side `arena_size` metres and/or seen through `view`
+    (None keeps what it has); checked to fit."""
+    import dataclasses
+
+    if arena_size is not None:
+        lo, hi = ARENA_SIZES
+        if isinstance(arena_size, bool) or not lo <= arena_size <= hi:
+            raise InputError(None, f"arena size must be in {lo:g}..{hi:g} m, got {arena_size!r}")
+        arena = dataclasses.replace(scenario.arena, size=float(arena_size))
+        scenario = dataclasses.replace(scenario, arena=arena)
+    if view is not None:
+        scenario = dataclasses.replace(scenario, view=view)
+    scenario.check_fits()
+    return scenario
 
 
 def from_counts(
@@ -96,12 +128,14 @@ def from_counts(
     speed: float = MOBILE_SPEED_FACTOR,
     shadows: int = 0,
     learner_foresight: bool = True,
+    check: bool = True,
 ) -> Scenario:
     """`boxes` boxes, `robots` mobile robots and `shadows` shadow robots, named like the
     paper's scenarios (``4B8R``; shadows add ``<n>C``, for conflicting: ``4B4C``).
 
     A learner without foresight (only the bumper, as simgen's before it had one) gets
-    the suffix ``-nofs``.
+    the suffix ``-nofs``. `check=False` leaves the fit to the caller (`with_world`, once
+    it has given the scenario its arena).
     """
     for what, n in (("boxes", boxes), ("robots", robots), ("shadows", shadows)):
         if isinstance(n, bool) or not isinstance(n, int) or n < 0 or n > MAX_OBJECTS:
@@ -116,7 +150,8 @@ def from_counts(
     if not learner_foresight:
         name += "-nofs"
     scenario = Scenario(name, tuple(objs), learner_foresight=learner_foresight)
-    scenario.check_fits()
+    if check:
+        scenario.check_fits()
     return scenario
 
 
@@ -198,11 +233,36 @@ def _robot_params(path: Path, table: Any) -> RobotParams:
     return RobotParams(**values)
 
 
-def load_file(path: str | Path) -> Scenario:
-    """Read and validate a TOML scenario file (format in docs/simgen.md)."""
+def _arena_params(path: Path, table: Any) -> ArenaParams:
+    if not isinstance(table, dict):
+        raise InputError(path, "[arena] must be a table")
+    _check_keys(path, "[arena]", table, {"size"})
+    lo, hi = ARENA_SIZES
+    size = _number(path, "[arena] size", table.get("size", ArenaParams().size), 0.0, hi)
+    if size < lo:
+        raise InputError(path, f"[arena] size must be in {lo:g}..{hi:g} m, got {size:g}")
+    return ArenaParams(size=size)
+
+
+def _view(path: Path, table: Any) -> FieldOfView:
+    if not isinstance(table, dict):
+        raise InputError(path, "[view] must be a table")
+    _check_keys(path, "[view]", table, {"range", "angle"})
+    rng = math.inf
+    if "range" in table:
+        rng = _number(path, "[view] range", table["range"], 0.0, MAX_RANGE)
+    angle = _number(path, "[view] angle", table.get("angle", 360.0), 0.0, 360.0)
+    return FieldOfView(rng, angle)
+
+
+def load_file(path: str | Path, check: bool = True) -> Scenario:
+    """Read and validate a TOML scenario file (format in docs/simgen.md); `check=False`
+    leaves the fit to the caller, as in `from_counts`."""
     path = Path(path)
     data = read_toml(path, "scenario file")
-    _check_keys(path, "top level", data, {"name", "robot", "objects", "learner_foresight"})
+    _check_keys(
+        path, "top level", data, {"name", "robot", "objects", "learner_foresight", "arena", "view"}
+    )
     foresight = data.get("learner_foresight", True)
     if not isinstance(foresight, bool):
         raise InputError(path, f"learner_foresight must be true or false, got {foresight!r}")
@@ -261,11 +321,16 @@ def load_file(path: str | Path) -> Scenario:
                 raise InputError(path, f"{where}: object name {obj_name} is used twice")
             seen.add(obj_name)
             objs.append(ObjectSpec(obj_name, kind, behaviour, speed, drive))
-    scenario = Scenario(name, tuple(objs), robot=robot, learner_foresight=foresight)
-    try:
-        scenario.check_fits()
-    except InputError as exc:
-        raise InputError(path, exc.message) from None
+    arena = _arena_params(path, data["arena"]) if "arena" in data else ArenaParams()
+    view = _view(path, data["view"]) if "view" in data else None
+    scenario = Scenario(
+        name, tuple(objs), robot=robot, arena=arena, learner_foresight=foresight, view=view
+    )
+    if check:
+        try:
+            scenario.check_fits()
+        except InputError as exc:
+            raise InputError(path, exc.message) from None
     return scenario
 
 
@@ -281,4 +346,5 @@ __all__ = [
     "from_counts",
     "from_name",
     "load_file",
+    "with_world",
 ]
