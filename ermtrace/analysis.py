@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ermtrace.config import AnalysisConfig
+from ermtrace.engine.cost import SearchEstimate, duration, estimate
 from ermtrace.engine.strategies import (
     ALL_STRATEGIES,
     NEEDS_GROUND_TRUTH,
@@ -77,31 +78,62 @@ so the run and its report grow with their square (1,000 one-sample objects: 500,
 pair records per slice, a report of gigabytes)."""
 
 
-def check_pair_search(sets: LearningSets, n: int, actions: int, max_objects: int | None) -> None:
+def search_estimate(
+    sets: LearningSets, n: int, points: Sequence[int], learner: str, searches: int = 1
+) -> SearchEstimate:
+    """The pair search's cost over the slices at ``points`` (docs/engine.md's model,
+    :mod:`ermtrace.engine.cost`): what the refusal says and the bench checks."""
+    sizes = (list(sets.upto(a).sizes().values()) for a in points)
+    return estimate(sizes, learner, n, searches)
+
+
+def _cost_text(cost: SearchEstimate, slices: int, jobs: int) -> str:
+    wall = f", {duration(cost.seconds / jobs)} with --jobs {jobs}" if jobs > 1 else ""
+    return (
+        f"the run would take about {duration(cost.seconds)} of CPU{wall} "
+        f"({cost.pairs:,} pairs over {slices} slice(s), {cost.learner}'s speed on this "
+        "project's machine, docs/engine.md)"
+    )
+
+
+def check_pair_search(
+    sets: LearningSets,
+    n: int,
+    points: Sequence[int],
+    max_objects: int | None,
+    learner: str = "nbc",
+    searches: int = 1,
+    jobs: int = 1,
+) -> None:
     """Refuse a pair search over more than ``max_objects`` objects: one with k objects
     of at least n examples evaluates k(k-1)/2 pairs, and more after each merge, each
-    a leave-one-out over the pair's merged examples (objects below n never enter it)."""
+    a leave-one-out over the pair's merged examples (objects below n never enter it).
+    The refusal says how long the run would take (``search_estimate``) for
+    ``searches`` pair-search strategies at each of the slices at ``points``."""
     if max_objects is None:
         return
     recorded, limit = len(sets.ids), max(RECORDED_OBJECTS, 2 * max_objects)
     if recorded > limit:
         # every pair is evaluated and recorded (a pair below n as failed): the record and
         # the report grow with the square of all objects, seen often or not
+        cost = search_estimate(sets, n, points, learner, searches)
         raise InputError(
             None,
             f"{recorded:,} objects: ERM records each of their {recorded * (recorded - 1) // 2:,} "
-            f"pairs per slice, those below n = {n} examples included (limit: {limit:,} "
-            "objects in all, or twice --max-objects; map fewer objects)",
+            f"pairs per slice, those below n = {n} examples included; "
+            f"{_cost_text(cost, len(points), jobs)} (limit: {limit:,} objects in all, "
+            "or twice --max-objects; map fewer objects)",
         )
+    actions = max(points)
     searched = sum(size >= max(n, 1) for size in sets.upto(actions).sizes().values())
     if searched > max_objects:
+        cost = search_estimate(sets, n, points, learner, searches)
         raise InputError(
             None,
             f"{searched:,} objects have at least n = {n} examples by action {actions}: "
-            f"ERM's pair search would evaluate at least {searched * (searched - 1) // 2:,} "
-            f"pairs per slice (limit: {max_objects:,} objects; raise it with "
-            f"--max-objects {searched} at the cost of a long run, see docs/engine.md, "
-            f"or raise n)",
+            f"{_cost_text(cost, len(points), jobs)}; limit: {max_objects:,} objects "
+            f"(raise it with --max-objects {searched}, or raise n, or run fewer slices "
+            "with --slices or a larger -u)",
         )
 
 
@@ -161,7 +193,15 @@ def run_analysis(
         chosen_slices(slices, sets.n_actions()) if slices else slice_points(sets.n_actions(), u)
     )
     if PAIR_SEARCH & set(names):
-        check_pair_search(sets, n, max(points), config.max_objects)
+        check_pair_search(
+            sets,
+            n,
+            points,
+            config.max_objects,
+            config.learner,
+            len(PAIR_SEARCH & set(names)),
+            n_jobs,
+        )
     entries: list[SliceReport] = []
     runs: list[dict[str, Any]] = []
     scored, boxes = scored_objects(behaviours, sets.ids)

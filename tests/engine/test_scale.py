@@ -81,11 +81,11 @@ def test_search_progress_fires(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) 
 def test_pair_search_over_too_many_objects_is_refused() -> None:
     sets = _sets(12, 10)
     with pytest.raises(InputError, match=r"12 objects have at least n = 5 examples by action 10"):
-        analysis.check_pair_search(sets, 5, 10, 11)
-    analysis.check_pair_search(sets, 5, 10, 12)
-    analysis.check_pair_search(sets, 5, 10, None)
+        analysis.check_pair_search(sets, 5, [5, 10], 11)
+    analysis.check_pair_search(sets, 5, [5, 10], 12)
+    analysis.check_pair_search(sets, 5, [5, 10], None)
     # objects below n do not count: by action 4 every set has 4 examples
-    analysis.check_pair_search(sets, 5, 4, 1)
+    analysis.check_pair_search(sets, 5, [4], 1)
 
 
 def test_pipeline_default_is_the_documented_limit() -> None:
@@ -123,6 +123,6 @@ def test_pair_record_over_too_many_objects_in_all_is_refused() -> None:
     of one sample each (issue 21's MCAP with 1,000 extra channels) never finished."""
     many = _sets(analysis.RECORDED_OBJECTS + 1, 1)
     with pytest.raises(InputError, match=r"ERM records each of their [\d,]+ pairs per slice"):
-        analysis.check_pair_search(many, 5, 1, 200)
-    analysis.check_pair_search(many, 5, 1, analysis.RECORDED_OBJECTS)  # twice it: allowed
-    analysis.check_pair_search(many, 5, 1, None)
+        analysis.check_pair_search(many, 5, [1], 200)
+    analysis.check_pair_search(many, 5, [1], analysis.RECORDED_OBJECTS)  # twice it: allowed
+    analysis.check_pair_search(many, 5, [1], None)

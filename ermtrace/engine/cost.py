@@ -1,0 +1,87 @@
+"""How long a pair search would take: the estimate the ``--max-objects`` refusal gives.
+
+A pair search (ERM's, Split's) over the k objects with at least n examples evaluates
+k(k-1)/2 pairs and about as many again after its merges (each merge pairs the new
+object with every other one): ``k(k-1)`` pairs per slice. Each evaluation is a
+leave-one-out over the pair's merged examples plus a fixed cost (the t-tests, the
+record, one Python round trip), so a slice costs about
+
+    pairs x (per_pair + per_example x examples per merged set)
+
+with ``examples per merged set`` twice the mean size of the searched objects. Every
+pair of an object below n is recorded as failed without a fit (``per_record`` each).
+The constants are per learner, measured on this project's machine by
+``python -m bench cost`` (``bench/bench_cost.py``; method and figures in
+docs/engine.md, "Cost of the pair search"); a learner without its own constants
+(``sklearn:...``) is costed as svm, the paper's scikit-learn learner.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+__all__ = ["PAIR_COSTS", "PairCost", "SearchEstimate", "duration", "estimate"]
+
+
+@dataclass(frozen=True)
+class PairCost:
+    """CPU seconds of one pair evaluation: ``per_pair + per_example x m`` for a merged
+    set of m examples; ``per_record`` for a pair recorded without a fit."""
+
+    per_pair: float
+    per_example: float
+    per_record: float = 1.0e-5
+
+
+PAIR_COSTS: dict[str, PairCost] = {
+    "nbc": PairCost(per_pair=1.7e-4, per_example=2.5e-6),
+    "c45": PairCost(per_pair=1.7e-4, per_example=2.5e-6),
+    "svm": PairCost(per_pair=1.7e-4, per_example=2.5e-6),
+}
+"""Measured by ``python -m bench cost`` (docs/engine.md) on the shared 2-core machine."""
+
+
+@dataclass(frozen=True)
+class SearchEstimate:
+    """A pair search's estimated size and CPU time over all its slices."""
+
+    pairs: int  # pairs evaluated (with a fit), all slices and strategies
+    recorded: int  # pairs recorded without a fit (an object below n)
+    seconds: float  # CPU seconds
+    learner: str  # whose constants were used
+
+
+def estimate(
+    sizes_by_slice: Iterable[Sequence[int]], learner: str, n: int, searches: int = 1
+) -> SearchEstimate:
+    """The cost of ``searches`` pair searches (ERM, Split) at each slice, given the
+    example counts of every object at that slice."""
+    key = learner if learner in PAIR_COSTS else "svm"
+    cost = PAIR_COSTS[key]
+    pairs = recorded = 0
+    seconds = 0.0
+    for sizes in sizes_by_slice:
+        searched = [s for s in sizes if s >= max(n, 1)]
+        k, everyone = len(searched), len(sizes)
+        slice_pairs = k * (k - 1)
+        slice_recorded = everyone * (everyone - 1) // 2 - k * (k - 1) // 2
+        merged = 2.0 * sum(searched) / k if k else 0.0
+        pairs += searches * slice_pairs
+        recorded += searches * slice_recorded
+        seconds += searches * (
+            slice_pairs * (cost.per_pair + cost.per_example * merged)
+            + slice_recorded * cost.per_record
+        )
+    return SearchEstimate(pairs, recorded, seconds, key)
+
+
+def duration(seconds: float) -> str:
+    """``40 s``, ``12 min``, ``3.5 h``, ``2.1 days``: a duration to read at a glance."""
+    if seconds < 90:
+        return f"{max(seconds, 1):.0f} s"
+    if seconds < 90 * 60:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 48 * 3600:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.1f} days"
