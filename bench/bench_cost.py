@@ -5,7 +5,7 @@ estimate against whole analyses.
    it: no error vectors, no models) on slices of ``bench/_scale.py``'s logs (k objects
    x a actions, seed 0), each timed in CPU seconds; ``per_pair`` and ``per_example``
    are the least-squares fit of ``CPU = P x per_pair + P x M x per_example`` with the
-   model's P = k(k-1) pairs and M = twice the mean examples per searched object, so
+   model's P = (k-1)^2 pairs and M = twice the mean examples per searched object, so
    that the model's own approximations are in the constants. Printed as the
    ``PAIR_COSTS`` entries to paste, with each slice's error.
 2. Check: whole analyses (``python -m bench._scale analysis``: every slice of u = 5, the
@@ -62,7 +62,7 @@ def model_terms(sizes: list[int], n: int = 5) -> tuple[float, float]:
     """The model's (P, P x M) of one slice."""
     searched = [s for s in sizes if s >= n]
     k = len(searched)
-    pairs = k * (k - 1)
+    pairs = (k - 1) ** 2 if k else 0
     return float(pairs), pairs * (2.0 * sum(searched) / k if k else 0.0)
 
 
@@ -115,7 +115,9 @@ def check(objects: int, actions: int) -> tuple[float, float]:
 def main(quick: bool = False) -> None:
     from ermtrace.engine.cost import PAIR_COSTS
 
-    print("1. constants (CPU s = P x per_pair + P x M x per_example; P = k(k-1), M = 2 x mean size)")
+    print(
+        "1. constants (CPU s = P x per_pair + P x M x per_example; P = (k-1)^2, M = 2 x mean size)"
+    )
     for learner, slices in (QUICK_SLICES if quick else SLICES).items():
         per_pair, per_example = constants(learner, slices)
         print(

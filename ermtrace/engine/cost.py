@@ -1,8 +1,10 @@
 """How long a pair search would take: the estimate the ``--max-objects`` refusal gives.
 
 A pair search (ERM's, Split's) over the k objects with at least n examples evaluates
-k(k-1)/2 pairs and about as many again after its merges (each merge pairs the new
-object with every other one): ``k(k-1)`` pairs per slice. Each evaluation is a
+k(k-1)/2 pairs, then k - 1 - r more after its r-th merge (the new object with every
+other one): at most ``(k - 1)^2`` pairs per slice, when it merges down to one group,
+and near that when objects of a few behaviours merge into a few groups (88,660 of
+89,401 at k = 300 on the bench's log). The model takes ``(k - 1)^2``. Each evaluation is a
 leave-one-out over the pair's merged examples plus a fixed cost (the t-tests, the
 record, one Python round trip), so a slice costs about
 
@@ -35,7 +37,7 @@ class PairCost:
 
 
 PAIR_COSTS: dict[str, PairCost] = {
-    "nbc": PairCost(per_pair=1.7e-4, per_example=2.5e-6),
+    "nbc": PairCost(per_pair=1.83e-4, per_example=2.68e-6),
     "c45": PairCost(per_pair=1.7e-4, per_example=2.5e-6),
     "svm": PairCost(per_pair=1.7e-4, per_example=2.5e-6),
 }
@@ -64,7 +66,7 @@ def estimate(
     for sizes in sizes_by_slice:
         searched = [s for s in sizes if s >= max(n, 1)]
         k, everyone = len(searched), len(sizes)
-        slice_pairs = k * (k - 1)
+        slice_pairs = (k - 1) ** 2 if k else 0
         slice_recorded = everyone * (everyone - 1) // 2 - k * (k - 1) // 2
         merged = 2.0 * sum(searched) / k if k else 0.0
         pairs += searches * slice_pairs

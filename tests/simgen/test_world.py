@@ -62,7 +62,8 @@ def test_hundreds_of_objects_are_placed_apart(objects: int, size: float) -> None
     xy = np.array([[b.position.x, b.position.y] for b in arena.bodies])
     robot = RobotParams()
     radii = np.array(
-        [footprint_radius("robot", robot)] + [footprint_radius(o.kind, robot) for o in world.objects]
+        [footprint_radius("robot", robot)]
+        + [footprint_radius(o.kind, robot) for o in world.objects]
     )
     d = np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1))
     np.fill_diagonal(d, np.inf)
@@ -138,7 +139,9 @@ def test_every_format_carries_the_tracks_and_ingest_keeps_the_gaps(
         t = poses["t"] - poses["t"].min()
         have = sorted(zip(np.round(t * 1e6).astype(np.int64), poses["object"], strict=True))
         want = seen_run.poses
-        want_keys = sorted(zip(np.round(want["t"] * 1e6).astype(np.int64), want["object"], strict=True))
+        want_keys = sorted(
+            zip(np.round(want["t"] * 1e6).astype(np.int64), want["object"], strict=True)
+        )
         assert have == want_keys
         # ingest's rule (docs/ingest.md): a step start with no sample within max_age is
         # a gap; one within max_age (the object left or enters the view just then) is used
