@@ -38,7 +38,7 @@ class PairCost:
 
 PAIR_COSTS: dict[str, PairCost] = {
     "nbc": PairCost(per_pair=1.83e-4, per_example=2.68e-6),
-    "c45": PairCost(per_pair=1.7e-4, per_example=2.5e-6),
+    "c45": PairCost(per_pair=8.1e-5, per_example=2.32e-5),
     "svm": PairCost(per_pair=1.7e-4, per_example=2.5e-6),
 }
 """Measured by ``python -m bench cost`` (docs/engine.md) on the shared 2-core machine."""
