@@ -35,7 +35,7 @@ from bench._scale import observations, write_csv
 SLICES = {
     "nbc": [(30, 10), (30, 40), (60, 10), (60, 40), (60, 80), (90, 20)],
     "c45": [(20, 10), (20, 40), (40, 10), (40, 40)],
-    "svm": [(20, 10), (20, 40), (40, 10), (40, 40)],
+    "svm": [(16, 10), (16, 40), (24, 20)],
 }
 QUICK_SLICES = {"nbc": [(30, 10), (30, 40), (60, 10)]}
 CHECKS = [(50, 100), (100, 100), (150, 60)]
@@ -122,7 +122,7 @@ def main(quick: bool = False) -> None:
         per_pair, per_example = constants(learner, slices)
         print(
             f'  "{learner}": PairCost(per_pair={per_pair:.2e}, per_example={per_example:.2e}),'
-            f"  (in use: {PAIR_COSTS[learner]})",
+            f"  (in use: {PAIR_COSTS.get(learner, 'none: costed as nbc')})",
             flush=True,
         )
     print("2. whole nbc analyses (u = 5, paper's four strategies): estimate vs measured CPU")

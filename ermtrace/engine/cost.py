@@ -15,7 +15,7 @@ pair of an object below n is recorded as failed without a fit (``per_record`` ea
 The constants are per learner, measured on this project's machine by
 ``python -m bench cost`` (``bench/bench_cost.py``; method and figures in
 docs/engine.md, "Cost of the pair search"); a learner without its own constants
-(``sklearn:...``) is costed as svm, the paper's scikit-learn learner.
+(svm, ``sklearn:...``) is costed as nbc, which the refusal says.
 """
 
 from __future__ import annotations
@@ -39,9 +39,12 @@ class PairCost:
 PAIR_COSTS: dict[str, PairCost] = {
     "nbc": PairCost(per_pair=1.83e-4, per_example=2.68e-6),
     "c45": PairCost(per_pair=8.1e-5, per_example=2.32e-5),
-    "svm": PairCost(per_pair=1.7e-4, per_example=2.5e-6),
 }
-"""Measured by ``python -m bench cost`` (docs/engine.md) on the shared 2-core machine."""
+"""Measured on the shared 2-core machine (docs/engine.md: nbc by ``python -m bench cost``,
+c45 from the k = 300 slices timed there). Other learners are costed as nbc, and the
+refusal names whose speed it used."""
+
+FALLBACK = "nbc"
 
 
 @dataclass(frozen=True)
@@ -59,7 +62,7 @@ def estimate(
 ) -> SearchEstimate:
     """The cost of ``searches`` pair searches (ERM, Split) at each slice, given the
     example counts of every object at that slice."""
-    key = learner if learner in PAIR_COSTS else "svm"
+    key = learner if learner in PAIR_COSTS else FALLBACK
     cost = PAIR_COSTS[key]
     pairs = recorded = 0
     seconds = 0.0

@@ -24,7 +24,8 @@ def test_estimate_counts_the_pairs_of_each_slice() -> None:
     c = cost.PAIR_COSTS["nbc"]
     searched = 81 * (2 * c.per_pair + c.per_example * (10 + 18))
     assert got.seconds == pytest.approx(2 * (searched + 2 * 46 * c.per_record))
-    assert cost.estimate(sizes, "sklearn:sklearn.naive_bayes.GaussianNB", 5).learner == "svm"
+    assert cost.estimate(sizes, "sklearn:sklearn.naive_bayes.GaussianNB", 5).learner == "nbc"
+    assert cost.estimate(sizes, "c45", 5).seconds > got.seconds / 2  # c45's own, slower
     assert cost.estimate([[3, 3]], "nbc", 5).pairs == 0
 
 
