@@ -83,12 +83,10 @@ def check_test_table(path: Path | str | None, table: pd.DataFrame) -> pd.DataFra
         if not np.isfinite(values).all():
             raise InputError(path, f"test set column {col!r} has missing or non-finite values")
         out[col] = values
-    actions = set(out["action"].astype(str))
-    if not actions <= {"left", "straight", "right"}:
-        raise InputError(
-            path,
-            f"test set has unknown action(s) {sorted(actions - {'left', 'straight', 'right'})}",
-        )
+    # any action labels (a log's own); one the learning sets lack is an unseen value
+    if out["action"].isna().any() or (out["action"].astype(str).str.strip() == "").any():
+        raise InputError(path, "test set column 'action' has empty values")
+    out["action"] = out["action"].astype(str)
     if out.empty:
         raise InputError(path, "test set is empty")
     return out

@@ -10,7 +10,9 @@ and concatenation.
 The robot domain (``docs/architecture.md``): the example of object k at step t has
 attributes ``(dist[k,t], ang[k,t], action[t])`` and class ``"+"`` when
 ``dist[k,t+1] >= dist[k,t]``, else ``"-"``. It needs observations of k at both t and
-t+1. ``action`` is a Categorical with categories ``["left", "straight", "right"]``.
+t+1. ``action`` is a Categorical whose categories are the log's own action set
+(:func:`action_set`): the paper's ``["left", "straight", "right"]`` for a log of the
+paper's domain, any labels for another.
 """
 
 from __future__ import annotations
@@ -27,17 +29,43 @@ from ermtrace.learners.encoded import EncodedData
 
 ROBOT_ATTRIBUTES: tuple[str, ...] = ("dist", "ang", "action")
 ACTIONS: tuple[str, ...] = ("left", "straight", "right")
+"""The paper's three actions, in the paper's order (the default action set)."""
 LABELS: tuple[str, ...] = ("+", "-")
 ACTION_DTYPE = pd.CategoricalDtype(list(ACTIONS), ordered=False)
-#: The learners' schema of the robot domain's attributes (what a fit on X infers).
-ROBOT_SCHEMA = Schema(
-    (
-        Column("dist", "continuous"),
-        Column("ang", "continuous"),
-        Column("action", "nominal", ACTIONS, True),
-    ),
-    True,
-)
+
+
+def action_set(labels: Iterable[str]) -> tuple[str, ...]:
+    """The action set of a log whose steps carry ``labels``, in a stable order.
+
+    A log whose labels are all among the paper's three gets the paper's set, all three
+    in the paper's order, even when a short log never took one of them: its learning
+    sets, and every result, are the paper's whatever the log. Otherwise the paper's
+    labels the log has come first in the paper's order, then the others sorted: the
+    order never depends on which label the log happened to take first, so two logs with
+    the same labels encode their actions alike (a nominal value's position is its code
+    in the learners' arrays, and a tie between equal scores goes to the first value).
+    """
+    seen = {str(a) for a in labels}
+    if seen <= set(ACTIONS):
+        return ACTIONS
+    return (*(a for a in ACTIONS if a in seen), *sorted(seen - set(ACTIONS)))
+
+
+def robot_schema(actions: Sequence[str] = ACTIONS) -> Schema:
+    """The learners' schema of the robot domain's attributes with the action set
+    ``actions`` (what a fit on X infers)."""
+    return Schema(
+        (
+            Column("dist", "continuous"),
+            Column("ang", "continuous"),
+            Column("action", "nominal", tuple(actions), True),
+        ),
+        True,
+    )
+
+
+#: The schema with the paper's three actions.
+ROBOT_SCHEMA = robot_schema(ACTIONS)
 
 
 def normalize_attributes(
@@ -375,6 +403,18 @@ class LearningSets(Mapping[str, LearningSet]):
         return (LearningSets, (self.sets, self.classes))
 
     @property
+    def actions(self) -> tuple[Any, ...] | None:
+        """The values of the ``action`` attribute (the log's action set, in its code
+        order), or None when the sets have no nominal ``action`` column."""
+        schema = self.schema
+        if schema is None:
+            return None
+        col = next((c for c in schema.columns if c.name == "action"), None)
+        if col is None or col.kind != "nominal" or not col.fixed_values:
+            return None
+        return tuple(col.values)
+
+    @property
     def ids(self) -> list[str]:
         return [s.object_id for s in self.sets]
 
@@ -421,6 +461,7 @@ class LearningSets(Mapping[str, LearningSet]):
         obs: pd.DataFrame,
         exclude_interrupted: bool = False,
         behaviours: Mapping[str, str] | None = None,
+        actions: Sequence[str] | None = None,
     ) -> LearningSets:
         """Learning sets from the observations table (``step, object, dist, ang, action``
         and optional ``behaviour``, ``interrupted``).
@@ -428,6 +469,8 @@ class LearningSets(Mapping[str, LearningSet]):
         Objects keep the order of their first appearance. An example needs rows of the
         object at t and t+1; steps flagged ``interrupted`` are dropped when
         ``exclude_interrupted``. ``behaviours`` overrides the table's column.
+        ``actions`` fixes the action set (a label outside it is an error); by default
+        it is the table's own (:func:`action_set`).
         """
         required = ["step", "object", "dist", "ang", "action"]
         missing = [c for c in required if c not in obs.columns]
@@ -449,10 +492,14 @@ class LearningSets(Mapping[str, LearningSet]):
             else np.zeros(len(df), dtype=bool)
         )
         beh_col = df["behaviour"] if "behaviour" in df.columns else None
-        bad = set(pd.unique(action)) - set(ACTIONS)
+        if df["action"].isna().any() or "" in (seen := set(pd.unique(action))):
+            raise ValueError("an observation row has no action label")
+        acts = action_set(seen) if actions is None else tuple(str(a) for a in actions)
+        bad = seen - set(acts)
         if bad:
-            raise ValueError(f"unknown action(s) {sorted(bad)}; expected {list(ACTIONS)}")
-        action_codes = pd.Categorical(action, dtype=ACTION_DTYPE).codes.astype(np.int64)
+            raise ValueError(f"unknown action(s) {sorted(bad)}; expected {list(acts)}")
+        schema = ROBOT_SCHEMA if acts == ACTIONS else robot_schema(acts)
+        action_codes = pd.Categorical(action, categories=list(acts)).codes.astype(np.int64)
         sets = []
         for k, obj in enumerate(objects):
             rows = order[bounds[k] : bounds[k + 1]]
@@ -471,7 +518,7 @@ class LearningSets(Mapping[str, LearningSet]):
                     f"{int(step[bad_rows].min())}"
                 )
             data = EncodedData(
-                ROBOT_SCHEMA,
+                schema,
                 np.ascontiguousarray(np.column_stack([dist[cur], ang[cur]])),
                 np.ascontiguousarray(action_codes[cur, None]),
             )
@@ -489,7 +536,7 @@ class LearningSets(Mapping[str, LearningSet]):
                 )
             )
         out = cls(sets, classes=list(LABELS))
-        out._schema = ROBOT_SCHEMA
+        out._schema = schema
         return out
 
     @classmethod

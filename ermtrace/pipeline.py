@@ -429,6 +429,7 @@ def _analyze_log(
             "objects": sets.ids,
             "steps": sets.n_actions(),
             "examples_per_object": sets.sizes(),
+            "action_set": list(sets.actions or ()),
             "behaviours": dict(behaviours) if behaviours else None,
             "metadata": _jsonable(ingested.metadata),
             "gaps": int(ingested.gaps),

@@ -1,7 +1,8 @@
 """Robot controllers: random actions of fixed duration, and the bumper manoeuvre.
 
 A controller runs at the control rate (ticks). Each action (`straight`, `left`,
-`right`: forward while turning) lasts a fixed number of ticks. When the front bumper
+`right`: forward while turning, and any `ExtraAction` a scenario file adds, e.g.
+`back` or `stop`) lasts a fixed number of ticks. When the front bumper
 reports a contact during an action, the action is cut (its step is flagged
 `interrupted`), the robot backs up, turns a bit to the left on the spot, and then
 starts the next action, as in the paper's section 5.
@@ -15,7 +16,7 @@ centre, so it changes no distance; it is not a bumper event.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import Enum
 from typing import Any
@@ -23,6 +24,20 @@ from typing import Any
 from simgen.bodies import RobotParams
 
 ACTIONS = ("left", "straight", "right")
+"""The paper's actions; a scenario may add `ExtraAction`s after them."""
+
+
+@dataclass(frozen=True)
+class ExtraAction:
+    """An action beyond the paper's three, with its own motion for the whole action."""
+
+    name: str
+    speed: float = 0.0  # m/s along the heading (negative: backwards)
+    turn_rate: float = 0.0  # rad/s, counter-clockwise positive (REP-103)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready, the turn rate in degrees/s as in a scenario file."""
+        return {"name": self.name, "speed": self.speed, "turn_rate": math.degrees(self.turn_rate)}
 
 
 class Phase(Enum):
@@ -49,10 +64,16 @@ class Controller:
     """
 
     def __init__(
-        self, params: RobotParams, control_dt: float, choose: Callable[[], str | None]
+        self,
+        params: RobotParams,
+        control_dt: float,
+        choose: Callable[[], str | None],
+        extra: Sequence[ExtraAction] = (),
     ) -> None:
         self.params = params
         self.choose = choose
+        self.extra = {a.name: a for a in extra}
+        self.actions = (*ACTIONS, *self.extra)
         self.action_ticks = ticks(params.action_duration, control_dt)
         self.backup_ticks = ticks(params.backup_duration, control_dt)
         self.turn_ticks = ticks(params.avoid_turn_duration, control_dt)
@@ -79,7 +100,7 @@ class Controller:
                 self.phase, self.left = Phase.ROTATE, self.turn_ticks
                 self.rotations += 1
                 continue
-            if choice not in ACTIONS:
+            if choice not in self.actions:
                 raise ValueError(f"unknown action {choice!r}")
             self.action = choice
             self.phase, self.left = Phase.ACTION, self.action_ticks
@@ -99,6 +120,9 @@ class Controller:
     def action_command(self, action: str) -> tuple[float, float]:
         """Velocity command of an action (what `simgen.foresight` traces ahead)."""
         p = self.params
+        extra = self.extra.get(action)
+        if extra is not None:
+            return extra.speed, extra.turn_rate
         turn = {"left": p.turn_rate, "straight": 0.0, "right": -p.turn_rate}[action]
         return p.speed, turn
 

@@ -8,7 +8,7 @@ has rows for steps 0..actions and gives exactly `actions` examples per object.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,7 +20,13 @@ from ermtrace.geometry import canonical_yaw, dist_ang
 from simgen import __version__
 from simgen.arena import Agent, Arena, place
 from simgen.bodies import RobotParams, footprint_radius
-from simgen.controller import ACTIONS, Controller, ShadowController, ShadowParams
+from simgen.controller import (
+    ACTIONS,
+    Controller,
+    ExtraAction,
+    ShadowController,
+    ShadowParams,
+)
 from simgen.foresight import SafeChooser
 from simgen.scenarios import PLACEMENT_GAP, Scenario
 
@@ -49,11 +55,12 @@ def valid_pose_rates(scenario: Scenario) -> list[int]:
     return [r for r in range(1, hz + 1) if hz % r == 0]
 
 
-def random_chooser(rng: np.random.Generator) -> Callable[[], str]:
+def random_chooser(rng: np.random.Generator, actions: Sequence[str] = ACTIONS) -> Callable[[], str]:
     """Uniform random actions from a seeded generator."""
+    names = tuple(actions)
 
     def choose() -> str:
-        return ACTIONS[int(rng.integers(len(ACTIONS)))]
+        return names[int(rng.integers(len(names)))]
 
     return choose
 
@@ -84,6 +91,7 @@ def build_arena(scenario: Scenario, seed: int) -> Arena:
         float(angles[0]),
         np.random.default_rng(learner_seq),
         scenario.learner_foresight,
+        scenario.actions,
     )
     for i, obj in enumerate(scenario.objects, start=1):
         pos, ang = (float(centres[i, 0]), float(centres[i, 1])), float(angles[i])
@@ -123,16 +131,22 @@ def _wheeled(
     angle: float,
     rng: np.random.Generator,
     foresight: bool,
+    extra: Sequence[ExtraAction] = (),
 ) -> Agent:
-    """A wheeled robot with random actions, drawn among the safe ones with `foresight`."""
+    """A wheeled robot with random actions (the paper's three and ``extra``), drawn
+    among the safe ones with `foresight`."""
     dt = arena.params.control_dt
+    probe = Controller(params, dt, lambda: None, extra)
     if not foresight:
         return arena.add_robot(
-            name, params, pos, angle, Controller(params, dt, random_chooser(rng))
+            name,
+            params,
+            pos,
+            angle,
+            Controller(params, dt, random_chooser(rng, probe.actions), extra),
         )
-    probe = Controller(params, dt, lambda: None)
-    chooser = SafeChooser(rng, ACTIONS, probe.action_command, probe.action_ticks, dt)
-    agent = arena.add_robot(name, params, pos, angle, Controller(params, dt, chooser))
+    chooser = SafeChooser(rng, probe.actions, probe.action_command, probe.action_ticks, dt)
+    agent = arena.add_robot(name, params, pos, angle, Controller(params, dt, chooser, extra))
     chooser.attach(arena.space, agent.body, agent.shape, params.radius)
     return agent
 
@@ -265,7 +279,7 @@ def simulate(
     if testgrid:
         from simgen.testgrid import cached_testgrid
 
-        run.testgrid = cached_testgrid(scenario.robot, scenario.arena)
+        run.testgrid = cached_testgrid(scenario.robot, scenario.arena, scenario.actions)
     return run
 
 

@@ -17,6 +17,7 @@ from ermtrace.errors import InputError
 from ermtrace.parsing import read_toml
 from simgen.arena import ArenaParams
 from simgen.bodies import OBJECT_KINDS, OBJECT_PARAMS, RobotParams, footprint_radius
+from simgen.controller import ACTIONS, ExtraAction
 
 MOBILE_SPEED_FACTOR = 3.0
 """Other mobile robots move this many times faster than the learner (paper: "substantially")."""
@@ -63,17 +64,26 @@ class Scenario:
     robot: RobotParams = field(default_factory=RobotParams)
     arena: ArenaParams = field(default_factory=ArenaParams)
     learner_foresight: bool = True  # the learner draws among actions it foresees as safe
+    actions: tuple[ExtraAction, ...] = ()  # the learner's actions besides the paper's three
 
     @property
     def behaviours(self) -> dict[str, str]:
         return {o.name: o.behaviour for o in self.objects}
 
+    @property
+    def action_names(self) -> tuple[str, ...]:
+        """The learner's action set: the paper's three, then the scenario's extra ones."""
+        return (*ACTIONS, *(a.name for a in self.actions))
+
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "name": self.name,
             "learner_foresight": self.learner_foresight,
             "objects": [o.to_dict() for o in self.objects],
         }
+        if self.actions:  # only then: the paper's scenarios keep their metadata
+            out["actions"] = [a.to_dict() for a in self.actions]
+        return out
 
     def check_fits(self) -> None:
         """Raise InputError when the objects cannot be placed without overlap."""
@@ -198,11 +208,49 @@ def _robot_params(path: Path, table: Any) -> RobotParams:
     return RobotParams(**values)
 
 
+MAX_EXTRA_ACTIONS = 20
+
+
+def _extra_actions(path: Path, groups: Any) -> tuple[ExtraAction, ...]:
+    """``[[actions]]``: the learner's actions besides the paper's three, each with its
+    motion (``speed`` m/s, negative backwards; ``turn_rate`` degrees/s, CCW positive)."""
+    if not isinstance(groups, list) or not all(isinstance(g, dict) for g in groups):
+        raise InputError(path, "actions must be an array of tables ([[actions]])")
+    if len(groups) > MAX_EXTRA_ACTIONS:
+        raise InputError(path, f"at most {MAX_EXTRA_ACTIONS} [[actions]], got {len(groups)}")
+    out: list[ExtraAction] = []
+    for i, g in enumerate(groups, start=1):
+        where = f"[[actions]] #{i}"
+        _check_keys(path, where, g, {"name", "speed", "turn_rate"})
+        name = g.get("name")
+        if not isinstance(name, str) or not _NAME.match(name):
+            raise InputError(path, f"{where}: name must match [a-z][a-z0-9_]*, got {name!r}")
+        if name in ACTIONS or name in {a.name for a in out}:
+            raise InputError(
+                path, f"{where}: action {name!r} is already one of the learner's actions"
+            )
+        speed = _signed(path, f"{where} speed", g.get("speed", 0.0), 2.0)
+        turn = _signed(path, f"{where} turn_rate", g.get("turn_rate", 0.0), 720.0)
+        out.append(ExtraAction(name, speed, math.radians(turn)))
+    return tuple(out)
+
+
+def _signed(path: Path, where: str, value: Any, top: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise InputError(path, f"{where} must be a number, got {value!r}")
+    if not -top <= value <= top:
+        raise InputError(path, f"{where} must be in [{-top:g}, {top:g}], got {value!r}")
+    return float(value)
+
+
 def load_file(path: str | Path) -> Scenario:
     """Read and validate a TOML scenario file (format in docs/simgen.md)."""
     path = Path(path)
     data = read_toml(path, "scenario file")
-    _check_keys(path, "top level", data, {"name", "robot", "objects", "learner_foresight"})
+    _check_keys(
+        path, "top level", data, {"name", "robot", "objects", "learner_foresight", "actions"}
+    )
+    extra = _extra_actions(path, data.get("actions", []))
     foresight = data.get("learner_foresight", True)
     if not isinstance(foresight, bool):
         raise InputError(path, f"learner_foresight must be true or false, got {foresight!r}")
@@ -261,7 +309,7 @@ def load_file(path: str | Path) -> Scenario:
                 raise InputError(path, f"{where}: object name {obj_name} is used twice")
             seen.add(obj_name)
             objs.append(ObjectSpec(obj_name, kind, behaviour, speed, drive))
-    scenario = Scenario(name, tuple(objs), robot=robot, learner_foresight=foresight)
+    scenario = Scenario(name, tuple(objs), robot=robot, learner_foresight=foresight, actions=extra)
     try:
         scenario.check_fits()
     except InputError as exc:

@@ -1,5 +1,8 @@
 """The paper's dense test set: 10 x 10 start positions x 12 headings x 3 actions = 3600.
 
+A scenario's extra actions (`simgen.controller.ExtraAction`) are labelled from the same
+starts after the paper's three: 1200 examples more per action.
+
 One box in the centre of the arena; the learning robot starts at each grid position
 and heading, executes one action in the same physics as the runs (bumper manoeuvre
 included), and the example is labelled by the sign of the change of its distance to
@@ -9,14 +12,14 @@ the box, measured when the next action would start.
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 import pandas as pd
 
 from simgen.arena import Arena, ArenaParams
 from simgen.bodies import RobotParams
-from simgen.controller import ACTIONS, Controller
+from simgen.controller import ACTIONS, Controller, ExtraAction
 from simgen.observe import dist_ang, label
 
 GRID_SIZE = 10
@@ -39,15 +42,22 @@ def _scripted(first: str) -> Callable[[], str]:
 
 
 def execute(
-    robot: RobotParams, arena_params: ArenaParams, x: float, y: float, heading: float, action: str
+    robot: RobotParams,
+    arena_params: ArenaParams,
+    x: float,
+    y: float,
+    heading: float,
+    action: str,
+    extra: Sequence[ExtraAction] = (),
 ) -> tuple[float, float, float]:
-    """Run one action from (x, y, heading rad) next to a box at the origin.
+    """Run one action (of the paper's three or ``extra``) from (x, y, heading rad) next
+    to a box at the origin.
 
     Returns (dist, ang, dist after the action incl. any bumper manoeuvre).
     """
     arena = Arena(arena_params)
     arena.add_object("box", "box", (0.0, 0.0), 0.0)
-    ctrl = Controller(robot, arena_params.control_dt, _scripted(action))
+    ctrl = Controller(robot, arena_params.control_dt, _scripted(action), extra)
     agent = arena.add_robot("robot", robot, (x, y), heading, ctrl)
     arena.control()
     d0, a0 = dist_ang(x, y, heading, 0.0, 0.0)
@@ -68,18 +78,21 @@ def testgrid(
     arena_params: ArenaParams | None = None,
     extent: float = GRID_EXTENT,
     n: int = GRID_SIZE,
+    extra: Sequence[ExtraAction] = (),
 ) -> pd.DataFrame:
-    """The dense test set: columns x, y, heading (deg), action, dist, ang, label."""
+    """The dense test set: columns x, y, heading (deg), action, dist, ang, label; each
+    start takes the paper's three actions, then the ``extra`` ones."""
     robot = robot or RobotParams()
     arena_params = arena_params or ArenaParams()
     coords = grid_points(extent, n)
+    actions = (*ACTIONS, *(a.name for a in extra))
     rows: list[tuple[float, float, float, str, float, float, float]] = []
     for x in coords:
         for y in coords:
             for h in HEADINGS_DEG:
-                for action in ACTIONS:
+                for action in actions:
                     d0, a0, d1 = execute(
-                        robot, arena_params, float(x), float(y), np.radians(h), action
+                        robot, arena_params, float(x), float(y), np.radians(h), action, extra
                     )
                     rows.append((float(x), float(y), float(h), action, d0, a0, d1))
     df = pd.DataFrame(rows, columns=["x", "y", "heading", "action", "dist", "ang", "dist_next"])
@@ -89,6 +102,9 @@ def testgrid(
 
 
 @functools.lru_cache(maxsize=4)
-def cached_testgrid(robot: RobotParams, arena_params: ArenaParams) -> pd.DataFrame:
-    """`testgrid` computed once per process for the given physics (callers must not mutate)."""
-    return testgrid(robot, arena_params)
+def cached_testgrid(
+    robot: RobotParams, arena_params: ArenaParams, extra: tuple[ExtraAction, ...] = ()
+) -> pd.DataFrame:
+    """`testgrid` computed once per process for the given physics and extra actions
+    (callers must not mutate)."""
+    return testgrid(robot, arena_params, extra=extra)

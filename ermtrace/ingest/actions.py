@@ -1,15 +1,14 @@
 """The actions stage: action starts numbered as steps, and the interrupted marks.
 
-Steps come from the action topic's labels (:func:`actions_from_labels`, translated by
-the mapping's ``[actions]``) or from velocity commands (:mod:`ermtrace.ingest.cmdvel`);
+Steps come from the action topic's labels (:func:`actions_from_labels`, used as they
+are or renamed by the mapping's ``[actions]``) or from velocity commands
+(:mod:`ermtrace.ingest.cmdvel`, discretised by :mod:`ermtrace.ingest.actionbins`);
 a step is interrupted when the bumper is pressed during it (:func:`mark_interrupted`).
 The observations at the step starts are :mod:`ermtrace.ingest.steps`' job.
 """
 
 from __future__ import annotations
 
-import re
-from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -17,8 +16,9 @@ import numpy as np
 import pandas as pd
 
 from ermtrace.errors import InputError
+from ermtrace.ingest.actionbins import bins_problems
 from ermtrace.ingest.cmdvel import Segmentation, segment
-from ermtrace.ingest.mapping import ACTIONS, LogMapping
+from ermtrace.ingest.mapping import LogMapping
 from ermtrace.ingest.samples import NS
 from ermtrace.ingest.topics import TopicPlan
 from ermtrace.ingest.warning import IngestWarning, WarningKind
@@ -37,6 +37,11 @@ def actions_of(
     velocity commands ``twists`` (then with their segmentation); a label problem joins
     ``problems``, to be reported with the mapping's other problems."""
     if not plan.action_topic:
+        if mapping.action_bins is not None and twists:
+            bad = bins_problems(mapping.action_bins, twists, mapping.actions)
+            if bad:
+                problems += bad
+                return empty_actions(), None
         try:
             seg = segment(twists, mapping)
         except InputError as exc:  # a step_period the commands cannot hold
@@ -76,25 +81,20 @@ def actions_from_labels(
 ) -> pd.DataFrame:
     """Action labels at their start times → numbered steps (sorted, duplicates collapsed).
 
-    Labels are translated by ``mapping.actions``; any label that is neither mapped nor
-    one of left / straight / right is an error naming every such label seen.
+    Labels are the log's own (stripped, lower-cased), renamed or merged by
+    ``mapping.actions`` where it names them; an empty label is an error, with the
+    count of such messages.
     """
     if not msgs:
         return empty_actions()
     mapping = mapping or LogMapping()
     labels = [mapping.action_label(a) for _, a in msgs]
-    unknown = Counter(
-        a.strip().lower() for (_, a), lab in zip(msgs, labels, strict=True) if lab is None
-    )
-    if unknown:
-        seen = ", ".join(
-            f"{k!r} ({n}x)" for k, n in sorted(unknown.items(), key=lambda kv: (-kv[1], kv[0]))
-        )
-        example = next(iter(sorted(unknown)))
+    empty = sum(1 for lab in labels if lab is None)
+    if empty:
         raise InputError(
             path,
-            f"{source}: action labels not mapped to {' / '.join(ACTIONS)}: {seen}; "
-            f'translate them in the mapping file, e.g. [actions] {_toml_key(example)} = "straight"',
+            f"{source}: {empty} action message(s) of {len(msgs)} have an empty label; "
+            "every action start needs a name",
         )
     unused = sorted(set(mapping.actions) - {a.strip().lower() for _, a in msgs})
     if unused:
@@ -129,15 +129,6 @@ def actions_from_labels(
             )
             t_ns, lab = t_ns[last], lab[last]
     return actions_frame(t_ns, lab)
-
-
-def _toml_key(label: str) -> str:
-    """A label as a TOML key (bare when it can be, quoted otherwise)."""
-    return (
-        label
-        if re.fullmatch(r"[A-Za-z0-9_-]+", label)
-        else '"' + label.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    )
 
 
 def actions_frame(t_ns: np.ndarray, labels: np.ndarray) -> pd.DataFrame:

@@ -1,9 +1,11 @@
 """Action steps recovered from velocity commands (``cmd_vel``) alone.
 
-Each command is discretised by its angular velocity: ``left`` above the dead band,
-``right`` below minus it, else ``straight``; a command with both velocities inside the
-dead band (the robot stopped) is no action. Consecutive commands with one label form
-a *run*, ended by a different label, a stop, a silence longer than three command
+Each command is discretised into a named action by the mapping's bins
+(:mod:`ermtrace.ingest.actionbins`, renamed by ``[actions]``). By default that is the
+paper's three by the angular velocity: ``left`` above the dead band, ``right`` below
+minus it, else ``straight``; a command with both velocities inside the dead band (the
+robot stopped) is no action (idle). Consecutive commands with one label form a *run*,
+ended by a different label, an idle command, a silence longer than three command
 periods, or the end of the log.
 
 - ``cmd_vel_steps = "message"``: every command starts a step.
@@ -238,9 +240,10 @@ def segment(twists: list[tuple[int, float, float]], mapping: LogMapping) -> Segm
     if len(t_ns) > 1:  # one command per instant: the first received
         first = np.insert(t_ns[1:] != t_ns[:-1], 0, True)
         t_ns, lin, ang = t_ns[first], lin[first], ang[first]
-    band = mapping.dead_band
-    moving = (np.abs(lin) > band) | (np.abs(ang) > band)
-    labels = discretise(ang, band)
+    labels = mapping.bins.label(lin, ang)
+    moving = labels != ""
+    if mapping.actions:
+        labels = np.array([mapping.actions.get(a, a) for a in labels], dtype=object)
     cp = command_period(t_ns)
     cp_ns = round(cp * NS) if cp else 0
     out = Segmentation(empty.starts_ns, empty.labels, cp, warnings=warnings)

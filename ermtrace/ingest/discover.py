@@ -357,7 +357,8 @@ class _Commands:
         return sorted(self.twists)[:3] if len(self.twists) <= 3 else []
 
     def translate(self, label: str) -> str | None:
-        return self.mapping.action_label(label) or guess_label(label)
+        """The paper's action a label's motion reads as (for the evidence), or None."""
+        return guess_label(self.mapping.action_label(label) or "") or guess_label(label)
 
     def names(self) -> list[str]:
         return [*self.label_topics(), *self.twist_topics()]
@@ -669,9 +670,7 @@ def _actions_role(mapping: LogMapping, labels: dict[str, Counter[str]]) -> Role:
         role.why = "the log has no String topic"
     if role.chosen in labels:
         seen = labels[role.chosen]
-        role.detail["translation"] = {
-            lab: mapping.action_label(lab) or guess_label(lab) for lab in sorted(seen)
-        }
+        role.detail["translation"] = {lab: mapping.action_label(lab) for lab in sorted(seen)}
     return role
 
 
@@ -845,17 +844,15 @@ def suggest_mapping(d: Discovery, log: str | Path) -> str:
         lines += ["", "[objects]   # name = topic", *table]
     if acts.chosen is not None:
         trans = acts.detail.get("translation", {})
-        odd = {k: v for k, v in trans.items() if k.strip().lower() not in ACTIONS}
+        odd = {k: guess_label(k) for k in trans if k.strip().lower() not in ACTIONS}
         if odd:
             lines += [
                 "",
-                "[actions]   # each label seen -> left / straight / right (guesses: check them)",
+                "# The labels are the actions as they are; to rename or merge some, uncomment:",
+                "# [actions]   # label = action (guesses of the paper's left / straight / right)",
             ]
             for lab, guess in odd.items():
-                lines.append(
-                    f"{_key(lab.strip().lower())} = {_q(guess or '?')}"
-                    + ("" if guess else "   # edit: left, straight or right")
-                )
+                lines.append(f"# {_key(lab.strip().lower())} = {_q(guess or lab.strip().lower())}")
     return "\n".join(lines) + "\n"
 
 

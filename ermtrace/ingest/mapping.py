@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ermtrace.errors import InputError
+from ermtrace.ingest.actionbins import ActionBins, parse_bins
 from ermtrace.parsing import loads_json, loads_toml, read_text, read_toml
 
 ROBOT = "robot"
@@ -24,6 +25,7 @@ DEFAULT_BUMPER_TOPIC = "/robot/bumper"
 DEFAULT_TF_TOPICS = ("/tf", "/tf_static")
 METADATA_TOPIC = "/simgen/metadata"
 ACTIONS = ("left", "straight", "right")
+"""The paper's actions: what simgen logs and the default cmd_vel discretisation give."""
 
 
 class MappingError(InputError):
@@ -45,7 +47,10 @@ class LogMapping:
     """How to read a log's content; every field has a default that fits simgen.
 
     ``None`` for a topic field means "use the default name if the log has it".
-    ``actions`` translates a log's own action labels (``forward = "straight"``);
+    ``actions`` optionally renames or merges a log's own action labels
+    (``forward = "straight"``; labels it does not name are used as they are);
+    ``action_bins`` discretises velocity commands into named actions (None: the
+    paper's three, with ``dead_band``);
     ``array_names`` names the elements of an array topic without ids
     (``geometry_msgs/PoseArray``) in order (``"/mocap/poses" = ["box1", "box2"]``);
     ``problems`` holds what was wrong with a leniently built mapping (see
@@ -71,6 +76,7 @@ class LogMapping:
     bumper_field: str = "data"
     renames: dict[str, str] = field(default_factory=dict)
     actions: dict[str, str] = field(default_factory=dict)
+    action_bins: ActionBins | None = None
     behaviours: dict[str, str] = field(default_factory=dict)
     behaviours_file: str | None = None
     max_age: float = 0.2
@@ -99,12 +105,18 @@ class LogMapping:
         return self.step_period / 2 if self.step_period is not None else 0.0
 
     def action_label(self, raw: str) -> str | None:
-        """The canonical action for a log's label (``None`` if it is not known)."""
+        """The action for a log's label: its ``[actions]`` rename, else the label itself
+        (stripped, lower-cased); ``None`` for an empty label."""
         label = raw.strip().lower()
         mapped = self.actions.get(label)
         if mapped is not None:
             return mapped
-        return label if label in ACTIONS else None
+        return label or None
+
+    @property
+    def bins(self) -> ActionBins:
+        """The cmd_vel discretisation: ``action_bins``, else the paper's three."""
+        return self.action_bins or ActionBins.default(self.dead_band)
 
     @property
     def uses_tf(self) -> bool:
@@ -130,6 +142,8 @@ class LogMapping:
             if f.name == "problems":
                 continue
             v = getattr(self, f.name)
+            if isinstance(v, ActionBins):
+                v = v.to_dict()
             if isinstance(v, dict):
                 v = {k: list(x) if isinstance(x, tuple) else x for k, x in v.items()}
             out[f.name] = list(v) if isinstance(v, tuple) else v
@@ -170,9 +184,13 @@ def value_problems(values: dict[str, Any]) -> list[str]:
         if not isinstance(name, str) or not all(p.isidentifier() for p in name.split(".")):
             out.append(f"{key} must be a field name (a.b for a nested one), got {name!r}")
     for label, action in (values.get("actions") or {}).items():
-        if action not in ACTIONS:
-            out.append(f"[actions] {label} = {action!r}: must be one of {', '.join(ACTIONS)}")
+        if not _is_label(action) or not _is_label(label):
+            out.append(f"[actions] {label} = {action!r}: labels and actions must be non-empty")
     return out
+
+
+def _is_label(name: Any) -> bool:
+    return isinstance(name, str) and bool(name.strip())
 
 
 _LIST_KEYS = {"object_frames", "tf_topics"}
@@ -222,6 +240,12 @@ def _parse(data: dict[str, Any], source: str | Path | None) -> tuple[dict[str, A
         if k not in known:
             problems.append(f"unknown mapping key {key!r} (known: {', '.join(sorted(known))})")
             continue
+        if k == "action_bins":
+            bins, bad = parse_bins(value)
+            problems += bad
+            if bins is not None:
+                kwargs[k] = bins
+            continue
         try:
             kwargs[k] = _coerce(k, value)
         except (TypeError, ValueError) as exc:
@@ -231,7 +255,7 @@ def _parse(data: dict[str, Any], source: str | Path | None) -> tuple[dict[str, A
         if bad:
             problems += bad
             if k == "actions":  # keep the labels that are fine
-                kwargs[k] = {a: v for a, v in kwargs[k].items() if v in ACTIONS}
+                kwargs[k] = {a: v for a, v in kwargs[k].items() if _is_label(v) and _is_label(a)}
             else:
                 del kwargs[k]
     if source is not None and "behaviours_file" in kwargs:
@@ -268,9 +292,7 @@ def _coerce(key: str, value: Any) -> Any:
             raise TypeError("expected a table of name = value")
         return {str(k): _str(v) for k, v in value.items()}
     if key == "actions":
-        if not isinstance(value, dict):
-            raise TypeError('expected a table of label = "left" / "straight" / "right"')
-        return {str(k).strip().lower(): _str(v).strip().lower() for k, v in value.items()}
+        return _renames(value)
     if key in _FLOAT_KEYS:
         if isinstance(value, bool):
             raise TypeError("expected a number")
@@ -278,6 +300,28 @@ def _coerce(key: str, value: Any) -> Any:
     if key in _STR_KEYS:
         return _str(value)
     return value
+
+
+def _renames(value: Any) -> dict[str, str]:
+    """``[actions]``: ``label = "action"`` renames a label, ``action = ["a", "b"]`` merges
+    several labels into one action; both read as ``{label: action}``."""
+    if not isinstance(value, dict):
+        raise TypeError('expected a table of label = "action" or action = ["label", ...]')
+    out: dict[str, str] = {}
+    clashes: list[str] = []
+    for k, v in value.items():
+        key = str(k).strip().lower()
+        if isinstance(v, list):
+            pairs = [(_str(x).strip().lower(), key) for x in v]
+        else:
+            pairs = [(key, _str(v).strip().lower())]
+        for label, action in pairs:
+            if label in out and out[label] != action:
+                clashes.append(f"{label!r} -> {out[label]!r} and {action!r}")
+            out[label] = action
+    if clashes:
+        raise ValueError("[actions] maps a label to two actions: " + "; ".join(clashes))
+    return out
 
 
 def _str(v: Any) -> str:

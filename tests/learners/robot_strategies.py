@@ -20,15 +20,20 @@ _ang = st.one_of(
     st.sampled_from([180.0, 90.0, 0.0, -90.0, -179.9]),
     st.integers(-1799, 1800).map(lambda v: v / 10),
 )
-_row = st.tuples(_dist, _ang, st.sampled_from(ACTIONS), st.sampled_from(["+", "-"]))
+
+
+def _row(actions: list[str]) -> st.SearchStrategy[tuple[float, float, str, str]]:
+    return st.tuples(_dist, _ang, st.sampled_from(actions), st.sampled_from(["+", "-"]))
 
 
 @st.composite
 def robot_sets(
-    draw: st.DrawFn, min_size: int = 2, max_size: int = 40
+    draw: st.DrawFn, min_size: int = 2, max_size: int = 40, actions: list[str] | None = None
 ) -> tuple[pd.DataFrame, np.ndarray]:
-    """A learning set: X with dist, ang, Categorical action; y of '+'/'-' (object dtype)."""
-    base = draw(st.lists(_row, min_size=1, max_size=max_size))
+    """A learning set: X with dist, ang, Categorical action (categories ``actions``,
+    default the paper's three); y of '+'/'-' (object dtype)."""
+    actions = ACTIONS if actions is None else actions
+    base = draw(st.lists(_row(actions), min_size=1, max_size=max_size))
     n = draw(st.integers(min_size, max(min_size, max_size)))
     picks = draw(st.lists(st.integers(0, len(base) - 1), min_size=n, max_size=n))
     rows = [base[i] for i in picks]
@@ -36,7 +41,7 @@ def robot_sets(
         {
             "dist": [r[0] for r in rows],
             "ang": [r[1] for r in rows],
-            "action": pd.Categorical([r[2] for r in rows], categories=ACTIONS),
+            "action": pd.Categorical([r[2] for r in rows], categories=actions),
         }
     )
     y = np.array([r[3] for r in rows], dtype=object)

@@ -167,9 +167,8 @@ def test_set_problem(table: pd.DataFrame) -> str | None:
         values = pd.to_numeric(table[col], errors="coerce").to_numpy(dtype=float)
         if not np.isfinite(values).all():
             return f"its column {col!r} has missing or non-finite values"
-    unknown = set(table["action"].astype(str)) - {"left", "straight", "right"}
-    if unknown:
-        return f"it has unknown action(s) {sorted(unknown)[:5]}"
+    if table["action"].isna().any() or (table["action"].astype(str).str.strip() == "").any():
+        return "its column 'action' has empty values"
     return None
 
 

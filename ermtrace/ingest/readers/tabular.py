@@ -150,7 +150,7 @@ def trace_from_poses_table(
     msgs = list(
         zip(acts["t_ns"].to_numpy().tolist(), acts["action"].astype(str).tolist(), strict=True)
     )
-    actions = actions_from_labels(msgs, path, warnings, source="action column")
+    actions = actions_from_labels(msgs, path, warnings, source="action column", mapping=mapping)
     if "interrupted" in df.columns:
         # every row is checked, not only the action rows: a 'maybe' anywhere is refused
         every_flag = _flags(path, df["interrupted"])
@@ -322,7 +322,7 @@ def simgen_siblings(path: Path) -> tuple[pd.DataFrame, pd.DataFrame] | None:
 def observations_from_table(
     path: Path, df: pd.DataFrame, mapping: LogMapping
 ) -> tuple[pd.DataFrame, list[IngestWarning]]:
-    """An observations-shape table, validated: integer steps, finite numbers, known actions."""
+    """An observations-shape table, validated: integer steps, finite numbers, named actions."""
     df = df.copy()
     warnings: list[IngestWarning] = []
     _numeric(path, df, ("dist", "ang"))
@@ -347,13 +347,15 @@ def observations_from_table(
             f"observation rows name an object {ROBOT!r}, the learning robot's own name "
             "(observations are of the other objects); rename it",
         )
-    df["action"] = df["action"].astype(str).str.strip().str.lower().astype(str)
-    bad = ~df["action"].isin(["left", "straight", "right"])
-    if bad.any():
+    missing = df["action"].isna() | (df["action"].astype(str).str.strip() == "")
+    if missing.any():
         raise InputError(
             path,
-            f"unknown action {df.loc[bad, 'action'].iloc[0]!r} (expected left, straight, right)",
+            f"column 'action' is empty in {int(missing.sum()):,} row(s) "
+            f"(first at step {int(df.loc[missing, 'step'].iloc[0])}): every step needs an action",
         )
+    # the log's own labels, renamed or merged by the mapping's [actions] where it names them
+    df["action"] = df["action"].astype(str).map(mapping.action_label).astype(str)
     finite = np.isfinite(df["dist"]) & np.isfinite(df["ang"])
     if (~finite).any():
         warnings.append(
