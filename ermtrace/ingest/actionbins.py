@@ -15,6 +15,7 @@ inside it, idle when both are inside.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -113,7 +114,7 @@ def parse_bins(value: Any) -> tuple[ActionBins | None, list[str]]:
             )
         else:
             edges = [float(x) for x in edges_raw]
-            if any(b < a for a, b in zip(edges, edges[1:], strict=False)):
+            if any(b < a for a, b in itertools.pairwise(edges)):
                 problems.append(
                     f"[action_bins] {axis}_edges must be ascending, got {edges_raw!r}: "
                     "unsorted edges make overlapping bins"

@@ -80,7 +80,11 @@ def test_from_observations_rejects_bad_tables():
         LearningSets.from_observations(pd.DataFrame({"step": [0]}))
     bad = obs_table()
     bad.loc[0, "action"] = "jump"
+    assert LearningSets.from_observations(bad).actions == (*ACTIONS, "jump")  # the log's own
     with pytest.raises(ValueError, match="unknown action"):
+        LearningSets.from_observations(bad, actions=ACTIONS)
+    bad.loc[0, "action"] = None
+    with pytest.raises(ValueError, match="no action label"):
         LearningSets.from_observations(bad)
 
 

@@ -199,11 +199,18 @@ def test_bad_mapping_files(tmp_path: Path) -> None:
         load_mapping_file(bad)
 
 
-def test_unknown_action_label(tmp_path: Path) -> None:
+def test_empty_action_label(tmp_path: Path) -> None:
     s = Synth(seconds=2)
     path = tmp_path / "a.mcap"
-    write_pose_mcap(path, synth_samples(s), [(0, "left"), (NS, "forward")])
-    expect_error(path, match="'forward'")
+    write_pose_mcap(path, synth_samples(s), [(0, "left"), (NS, "  ")])
+    expect_error(path, match="1 action message.* empty label")
+
+
+def test_a_label_of_the_logs_own_is_an_action(tmp_path: Path) -> None:
+    s = Synth(seconds=3)
+    path = tmp_path / "a.mcap"
+    write_pose_mcap(path, synth_samples(s), [(0, "left"), (NS, "Forward "), (2 * NS, "left")])
+    assert load(path).actions["action"].tolist() == ["left", "forward", "left"]
 
 
 # ---------------------------------------------------------------- documented handling

@@ -34,13 +34,15 @@ def cli(*args: str):
 
 
 def edit_actions(toml: str, table: dict[str, str]) -> str:
-    """What a user does with the starter mapping: set each label's action."""
+    """What a user does with the starter mapping who wants the paper's names: uncomment
+    the [actions] table and set each label's action."""
 
     def fix(mt: re.Match[str]) -> str:
         return f'{mt.group(1)} = "{table[mt.group(1)]}"'
 
-    head, sep, tail = toml.partition("[actions]")
-    return head + sep + re.sub(r'^(\w+) = "[^"]*".*$', fix, tail, flags=re.M) if sep else toml
+    head, sep, tail = toml.partition("# [actions]")
+    tail = re.sub(r'^# (\w+) = "[^"]*".*$', fix, tail, flags=re.M)
+    return head + "[actions]" + tail if sep else toml
 
 
 def expected_obs(s: Synth) -> pd.DataFrame:
@@ -121,7 +123,6 @@ def test_inspect_works_without_a_mapping_and_lists_all_problems(tmp_path: Path) 
     res = cli("inspect", log, "--robot-frame", "base_lnk", "--action-topic", "/planner/decision")
     assert res.exit_code == 2
     assert "tf frame base_lnk is not in the log" in res.output and "odom -> base_link" in res.output
-    assert "'turn_left'" in res.output  # the unmapped labels, in the same run
 
 
 def test_inspect_json_has_discovery_and_step_counts(tmp_path: Path) -> None:

@@ -71,7 +71,7 @@ def test_custom_action_names_bumper_and_glob_names(tmp_path: Path) -> None:
     assert any("/base/bumper" in w and "bumper_topic" in w for w in map(str, quiet.warnings))
 
 
-def test_unmapped_action_labels_are_listed_together(tmp_path: Path) -> None:
+def test_labels_the_actions_table_does_not_name_are_kept(tmp_path: Path) -> None:
     s = Synth(seed=4)
     bag = tmp_path / "odom.bag"
     write_odom_ros1_bag(s, bag)
@@ -81,11 +81,8 @@ def test_unmapped_action_labels_are_listed_together(tmp_path: Path) -> None:
         action_topic="/planner/decision",
         actions={"forward": "straight"},
     )
-    with pytest.raises(InputError) as info:
-        load(bag, m)
-    msg = str(info.value)
-    assert "'turn_left'" in msg and "'turn_right'" in msg and "'forward'" not in msg
-    assert "[actions]" in msg
+    got = load(bag, m).actions["action"].tolist()
+    assert got == ["straight" if LABELS[a] == "forward" else LABELS[a] for _, a in s.actions]
 
 
 def test_bad_mapping_lists_every_problem(tmp_path: Path) -> None:
@@ -94,14 +91,14 @@ def test_bad_mapping_lists_every_problem(tmp_path: Path) -> None:
     write_odom_ros1_bag(s, bag)
     (tmp_path / "lab.toml").write_text(
         'robot_topik = "/x"\ndead_band = -1\nrobot_topic = "/nope"\nobjects = ["/mocap/*/pose"]\n'
-        'action_topic = "/planner/decision"\n[actions]\nforward = "ahead"\n'
+        'action_topic = "/planner/decision"\n[actions]\nforward = " "\n'
     )
     m = build_mapping(tmp_path / "lab.toml", lenient=True)
     with pytest.raises(InputError) as info:
         load(bag, m)
     msg = str(info.value)
     assert msg.count(";") >= 4, msg
-    for part in ("robot_topik", "dead_band", "'ahead'", "/nope", "/mocap/*/pose"):
+    for part in ("robot_topik", "dead_band", "forward = ''", "/nope", "/mocap/*/pose"):
         assert part in msg
     with pytest.raises(InputError, match="3 problems"):
         build_mapping(tmp_path / "lab.toml")

@@ -214,7 +214,7 @@ def test_bins_problems_is_a_list_for_other_checks_to_join() -> None:
         "[action_bins] turn bin 1 [-inf, -0.3] rad/s ('r'): no command of the log falls "
         "in it (of 2 commands)"
     ]
-    assert bins_problems(bins, twists + [(2, 0.0, -1.0)], {"l": "left"}) == []
+    assert bins_problems(bins, [*twists, (2, 0.0, -1.0)], {"l": "left"}) == []
 
 
 @settings(max_examples=200)

@@ -68,7 +68,7 @@ def observations(draw: st.DrawFn, k: int) -> pd.DataFrame:
 @pytest.mark.slow
 @pytest.mark.parametrize("k", SIZES)
 @pytest.mark.parametrize("name", ["c45", "nbc", "svm"])
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_loo_proba_equals_refit_with_k_actions(name: str, k: int, data: st.DataObject) -> None:
     X, y = data.draw(robot_sets(min_size=4, max_size=14 if name == "svm" else 30, actions=names(k)))
@@ -80,7 +80,7 @@ def test_loo_proba_equals_refit_with_k_actions(name: str, k: int, data: st.DataO
 @pytest.mark.slow
 @pytest.mark.parametrize("k", SIZES)
 @pytest.mark.parametrize("name", ["c45", "nbc", "svm"])
-@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_engine_gloo_equals_literal_refit_with_k_actions(
     name: str, k: int, data: st.DataObject

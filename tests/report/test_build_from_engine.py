@@ -103,8 +103,8 @@ def test_test_file_from_a_log_uses_its_static_objects(tmp_path: Path) -> None:
 
 def test_test_table_is_checked(tmp_path: Path) -> None:
     bad = tmp_path / "t.csv"
-    bad.write_text("dist,ang,action,label\n1.0,10,left,+\n1.0,10,jump,-\n")
-    with pytest.raises(InputError, match="unknown action"):
+    bad.write_text("dist,ang,action,label\n1.0,10,left,+\n1.0,10,,-\n")
+    with pytest.raises(InputError, match="empty values"):
         evaluation.load_test_file(bad)
     bad.write_text("dist,ang,action,label\n1.0,10,left,yes\n")
     with pytest.raises(InputError, match="labels"):
