@@ -444,6 +444,16 @@ def _analyze_log(
 # --------------------------------------------------------------------------- many runs
 
 
+
+def _extra_actions(spec: Any) -> list[str]:
+    """The learner's actions a sweep's scenario file adds to the paper's three."""
+    if spec.scenario_toml is None:
+        return []
+    from ermtrace import repetitions as reps
+
+    source = reps.SimgenSource(spec.scenario, 0, spec.actions, spec.scenario_toml)
+    return [a.name for a in reps._scenario_of(source).actions]
+
 def sweep(
     scenario: str | None = None,
     *,
@@ -556,8 +566,11 @@ def sweep_analysis(
         )
     sources = {r["evaluation"] for r in outcome.results}
     scenario = spec.scenario
+    extra = _extra_actions(spec)
     if scenario is not None:
-        description = "the dense test set simgen ships with each run (3600 examples)"
+        description = (
+            f"the dense test set simgen ships with each run ({1200 * (3 + len(extra))} examples)"
+        )
     elif sources == {"shipped"}:
         description = "the test set shipped in each log"
     elif sources == {"prequential"}:
@@ -584,6 +597,9 @@ def sweep_analysis(
                 "actions": spec.actions if scenario else None,
                 "repetitions": len(outcome.tasks),
                 "scheduler": scheduler,
+                # only a scenario that extends the learner's actions: the paper's
+                # sweeps keep their parameters
+                **({"action_set": ["left", "straight", "right", *extra]} if extra else {}),
             },
             strategies=strategies,
         ),

@@ -203,7 +203,7 @@ def test_empty_action_label(tmp_path: Path) -> None:
     s = Synth(seconds=2)
     path = tmp_path / "a.mcap"
     write_pose_mcap(path, synth_samples(s), [(0, "left"), (NS, "  ")])
-    expect_error(path, match="1 action message.* empty label")
+    expect_error(path, match="1 action message(s) of 2 have an empty label")
 
 
 def test_a_label_of_the_logs_own_is_an_action(tmp_path: Path) -> None:

@@ -74,7 +74,7 @@ def test_observations_table_with_missing_rows_counts_gaps(tmp_path: Path) -> Non
     [
         ("step,object,dist,ang,action\n0,a,1.0,10,left\n1,a,x,10,left\n", "'dist' is not numeric"),
         ("step,object,dist,ang,action\n0.5,a,1.0,10,left\n", "whole numbers"),
-        ("step,object,dist,ang,action\n0,a,1.0,10,jump\n", "'jump'"),
+        ("step,object,dist,ang,action\n0,a,1.0,10,left\n1,a,1.0,10,\n", "'action' is empty"),
         ("step,object,dist,ang,action\n0,a,-1.0,10,left\n", "negative"),
         ("t,object,x,y,yaw\n0,robot,0,0,0\n", "no 'action' column"),
         ("t,object,x,y,yaw,action\n0,box,0,0,0,left\n", "'robot'"),

@@ -70,6 +70,12 @@ BAD_FILES = {
     "drive": ("[[objects]]\nkind = 'robot'\ndrive = 'chase'", "drive must be one of"),
     "box_drive": ("[[objects]]\nkind = 'box'\ndrive = 'shadow'", "applies to kind"),
     "foresight_type": ("learner_foresight = 'yes'", "true or false"),
+    "action_type": ("actions = 'back'", "array of tables"),
+    "action_name": ("[[actions]]\nname = 'Back up'", "name must match"),
+    "action_paper": ("[[actions]]\nname = 'left'", "already one of the learner's actions"),
+    "action_twice": ("[[actions]]\nname = 'back'\n[[actions]]\nname = 'back'", "already one"),
+    "action_key": ("[[actions]]\nname = 'back'\nduration = 2", "unknown key"),
+    "action_speed": ("[[actions]]\nname = 'dash'\nspeed = 30", "must be in"),
 }
 
 
