@@ -444,7 +444,6 @@ def _analyze_log(
 # --------------------------------------------------------------------------- many runs
 
 
-
 def _extra_actions(spec: Any) -> list[str]:
     """The learner's actions a sweep's scenario file adds to the paper's three."""
     if spec.scenario_toml is None:
@@ -453,6 +452,7 @@ def _extra_actions(spec: Any) -> list[str]:
 
     source = reps.SimgenSource(spec.scenario, 0, spec.actions, spec.scenario_toml)
     return [a.name for a in reps._scenario_of(source).actions]
+
 
 def sweep(
     scenario: str | None = None,

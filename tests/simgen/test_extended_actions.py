@@ -11,10 +11,10 @@ import pandas as pd
 import pytest
 
 from ermtrace.learningsets import LearningSets
+from simgen import testgrid as grid
 from simgen.controller import ACTIONS
 from simgen.run import simulate
 from simgen.scenarios import builtin, load_file
-from simgen import testgrid as grid
 
 FIVE = Path(__file__).resolve().parents[2] / "simgen" / "examples" / "five_actions.toml"
 
