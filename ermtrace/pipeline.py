@@ -456,6 +456,7 @@ def _analyze_log(
             "objects": sets.ids,
             "steps": sets.n_actions(),
             "examples_per_object": sets.sizes(),
+            "action_set": list(sets.actions or ()),
             "behaviours": dict(behaviours) if behaviours else None,
             "metadata": _jsonable(ingested.metadata),
             "gaps": int(ingested.gaps),
@@ -487,6 +488,16 @@ def _with_mapping_relation(config: AnalysisConfig, mapping: LogMapping | None) -
 
 
 # --------------------------------------------------------------------------- many runs
+
+
+def _extra_actions(spec: Any) -> list[str]:
+    """The learner's actions a sweep's scenario file adds to the paper's three."""
+    if spec.scenario_toml is None:
+        return []
+    from ermtrace import repetitions as reps
+
+    source = reps.SimgenSource(spec.scenario, 0, spec.actions, spec.scenario_toml)
+    return [a.name for a in reps._scenario_of(source).actions]
 
 
 def sweep(
@@ -605,8 +616,11 @@ def sweep_analysis(
     sources = {r["evaluation"] for r in outcome.results}
     scenario = spec.scenario
     relation = spec.config.relation
+    extra = _extra_actions(spec)
     if scenario is not None and sources <= {"shipped"}:
-        description = "the dense test set simgen ships with each run (3600 examples)"
+        description = (
+            f"the dense test set simgen ships with each run ({1200 * (3 + len(extra))} examples)"
+        )
         if not relation.is_paper:
             description += f", labelled by relation {relation.name!r}"
     elif scenario is not None:
@@ -640,6 +654,9 @@ def sweep_analysis(
                 "actions": spec.actions if scenario else None,
                 "repetitions": len(outcome.tasks),
                 "scheduler": scheduler,
+                # only a scenario that extends the learner's actions: the paper's
+                # sweeps keep their parameters
+                **({"action_set": ["left", "straight", "right", *extra]} if extra else {}),
             },
             strategies=strategies,
         ),
