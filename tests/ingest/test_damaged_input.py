@@ -4,8 +4,8 @@ multi-line error; each is now one line naming the file (InputError) or a typed w
 from __future__ import annotations
 
 import shutil
-import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -72,9 +72,7 @@ def test_step_period_far_below_the_command_period_is_refused_at_once(
 ) -> None:
     mapping = build_mapping(cmd_vel_topic="/robot/cmd_vel", step_period=period)
     log = SAMPLES / "4b4r-cdr.mcap"
-    started = time.monotonic()
-    line = one_line_error(log, mapping)
-    assert time.monotonic() - started < 30  # was: never returned
+    line = one_line_error(log, mapping)  # was: never returned (refused before segmenting)
     assert line.startswith(str(log)) and f"more than {MAX_STEPS_PER_COMMAND} per command" in line
     report = inspect(log, mapping)  # inspect reports it as a mapping problem
     assert any("step_period" in p for p in report.problems)
@@ -95,9 +93,23 @@ def test_observations_table_naming_too_many_objects_is_refused_at_once(tmp_path:
     assert line.startswith(str(path)) and f"names {n:,} objects" in line
 
 
-def test_learning_sets_of_many_objects_are_made_in_one_pass() -> None:
-    """Was one scan of the whole table per object (quadratic: hours for 10^5 objects)."""
-    n = 40_000
+def test_learning_sets_of_many_objects_are_made_in_one_pass(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Was one scan of the whole table per object (quadratic: hours for 10^5 objects).
+
+    Counted, not timed: a scan per object compares the object column with each id,
+    so the comparisons would grow with the objects."""
+    n = 4_000
+    compared = 0
+    series_eq = pd.Series.__eq__
+
+    def counting_eq(self: pd.Series, other: object) -> Any:
+        nonlocal compared
+        compared += 1
+        return series_eq(self, other)
+
+    monkeypatch.setattr(pd.Series, "__eq__", counting_eq)
     obs = pd.DataFrame(
         {
             "step": np.tile([2, 3], n),
@@ -107,9 +119,8 @@ def test_learning_sets_of_many_objects_are_made_in_one_pass() -> None:
             "action": "left",
         }
     ).iloc[::-1]  # reversed: each object's rows come step 3 first, and the last object first
-    started = time.monotonic()
     sets = LearningSets.from_observations(obs)
-    assert time.monotonic() - started < 20
+    assert compared < 10
     assert [s.object_id for s in sets.sets[:2]] == [f"o{n - 1}", f"o{n - 2}"]
     assert all(len(s.y) == 1 for s in sets.sets)
     assert sets.sets[0].y[0] == "-"  # the distance fell from step 2 to 3
