@@ -144,6 +144,9 @@ def test_testgrid_subcommand(tmp_path: Path) -> None:
         "dist",
         "ang",
         "label",
+        "dist_next",
+        "ang_next",
+        "box_shift",
     ]
 
 
