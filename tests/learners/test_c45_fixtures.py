@@ -1,5 +1,7 @@
 """C45Classifier against Weka J48 (``-C 0.25 -M 2``) on every fixture in tests/fixtures/c45
-(copied from the independent reference implementation's data; see its README).
+(copied from the independent reference implementation's data; the ``missing_*`` ones,
+with missing values, written with Weka by scripts/j48-fixtures/make_missing.py; see
+their READMEs).
 
 Per fixture: the printed tree (attributes, nesting, branch order, thresholds, leaf
 classes and ``(weight/errors)``), leaf count and size, and ``fit_proba``,
@@ -28,13 +30,15 @@ def _names() -> list[str]:
 
 
 def _frame(path: Path, spec: dict) -> pd.DataFrame:
+    """The table with declared nominal values; ``?`` (``missing_*`` fixtures) is NaN."""
     raw = pd.read_csv(path, dtype=str, keep_default_na=False)
     cols = {}
     for c in spec["columns"]:
+        known = raw[c] != "?"
         if c in spec["nominal"]:
-            cols[c] = pd.Categorical(raw[c], categories=spec["nominal"][c])
+            cols[c] = pd.Categorical(raw[c].where(known), categories=spec["nominal"][c])
         else:
-            cols[c] = raw[c].astype(np.float64)
+            cols[c] = raw[c].where(known).astype(np.float64)
     return pd.DataFrame(cols)
 
 
