@@ -6,8 +6,11 @@ comes from its Categorical categories when it has them (so every fit sees the sa
 values, including ones absent from the training rows), otherwise from the sorted
 distinct training values. Plain numpy input is all continuous.
 
-Everything here validates: NaN, inf, empty tables and mismatched lengths raise
-``ValueError`` with a message naming the column.
+Missing values pass: NaN (or None/NA) stays NaN in a continuous column and becomes
+the code :data:`MISSING` in a nominal one; each learner says what it does with them
+(docs/learners.md), and one that cannot take them refuses them with
+:func:`refuse_missing`. Everything else validates: infinite values, empty tables and
+mismatched lengths raise ``ValueError`` with a message naming the column (and row).
 """
 
 from __future__ import annotations
@@ -23,6 +26,9 @@ if TYPE_CHECKING:
     from ermtrace.learners.encoded import EncodedData
 
 Kind = Literal["continuous", "nominal"]
+
+#: The nominal code of a missing value (-1 is a value outside the column's list).
+MISSING = -2
 
 
 @dataclass(frozen=True)
@@ -64,7 +70,8 @@ class Encoded:
     """A table as arrays: continuous values and nominal value indices.
 
     ``nominal[r, j]`` indexes ``schema.columns[schema.nominal[j]].values``; -1 marks a
-    value outside the list (unseen in training), which learners skip or zero.
+    value outside the list (unseen in training), which learners skip or zero;
+    :data:`MISSING` a missing value. A missing continuous value is NaN.
     """
 
     continuous: np.ndarray  # float64, (n, n_continuous)
@@ -112,8 +119,6 @@ def infer_schema(X: Any) -> Schema:
         if not is_nominal(series.dtype):
             columns.append(Column(name, "continuous"))
             continue
-        if series.isna().any():
-            raise ValueError(f"column {name!r} has missing (NaN/None) values")
         fixed = True
         if isinstance(series.dtype, pd.CategoricalDtype):
             values = tuple(series.cat.categories)
@@ -122,7 +127,7 @@ def infer_schema(X: Any) -> Schema:
         else:
             fixed = False
             try:
-                values = tuple(sorted(pd.unique(series)))
+                values = tuple(sorted(pd.unique(series.dropna())))
             except TypeError as exc:
                 raise ValueError(f"column {name!r} mixes values that cannot be ordered") from exc
         columns.append(Column(name, "nominal", values, fixed))
@@ -155,17 +160,23 @@ def encode(X: Any, schema: Schema) -> Encoded:
         if is_nominal(series.dtype):
             raise ValueError(f"column {col.name!r} was continuous in training but is not numeric")
         values = series.to_numpy(dtype=np.float64, na_value=np.nan)
-        if not np.all(np.isfinite(values)):
-            raise ValueError(f"column {col.name!r} has NaN or infinite values")
+        infinite = np.flatnonzero(np.isinf(values))
+        if len(infinite):
+            raise ValueError(
+                f"column {col.name!r} has an infinite value (row {int(infinite[0])}); "
+                "only NaN is read as missing"
+            )
         cont[:, j] = values
     nom = np.empty((n, len(schema.nominal)), dtype=np.int64)
     for j, i in enumerate(schema.nominal):
         col = schema.columns[i]
         series = frame[col.name]
-        if series.isna().any():
-            raise ValueError(f"column {col.name!r} has missing (NaN/None) values")
         lookup = {v: k for k, v in enumerate(col.values)}
-        nom[:, j] = [lookup.get(v, -1) for v in series.tolist()]
+        missing = series.isna().to_numpy()
+        nom[:, j] = [
+            MISSING if gone else lookup.get(v, -1)
+            for v, gone in zip(series.tolist(), missing, strict=True)
+        ]
     return Encoded(cont, nom)
 
 
@@ -216,12 +227,42 @@ def take_labels(y: Any, rows: Sequence[int] | np.ndarray) -> Any:
 def validated_table(estimator: Any, X: Any, *, reset: bool) -> Any:
     """``X`` as a fit (``reset``) or prediction takes it: a DataFrame as it is (its columns
     are checked by :func:`infer_schema` / :func:`encode`); anything else through
-    scikit-learn's ``validate_data`` (2-D, real, finite, dense, ``n_features_in_``)."""
+    scikit-learn's ``validate_data`` (2-D, real, dense, ``n_features_in_``; finite, or
+    finite or NaN for an estimator whose ``allow_nan`` tag is set)."""
     if isinstance(X, pd.DataFrame):
         return X
+    from sklearn.utils import get_tags
     from sklearn.utils.validation import validate_data
 
-    return validate_data(estimator, X, dtype=np.float64, reset=reset)
+    finite: bool | str = "allow-nan" if get_tags(estimator).input_tags.allow_nan else True
+    return validate_data(estimator, X, dtype=np.float64, reset=reset, ensure_all_finite=finite)
+
+
+def first_missing(data: EncodedData) -> tuple[int, Hashable] | None:
+    """``(row, column name)`` of the first missing value of ``data`` (row-major), or None."""
+    schema = data.schema
+    gone = np.zeros((len(data), len(schema.columns)), dtype=bool)
+    if len(schema.continuous):
+        gone[:, schema.continuous] = np.isnan(data.continuous)
+    if len(schema.nominal):
+        gone[:, schema.nominal] = data.nominal == MISSING
+    hits = np.argwhere(gone)
+    if not len(hits):
+        return None
+    row, col = (int(v) for v in hits[0])
+    return row, schema.columns[col].name
+
+
+def refuse_missing(who: str, data: EncodedData) -> None:
+    """``ValueError`` naming the row and column when ``data`` has a missing value and the
+    learner ``who`` cannot take one."""
+    hit = first_missing(data)
+    if hit is not None:
+        row, column = hit
+        raise ValueError(
+            f"{who} cannot take missing values: column {column!r} is missing in row {row} "
+            "(impute them first, e.g. a scikit-learn Pipeline with SimpleImputer)"
+        )
 
 
 def validated_labels(estimator: Any, y: Any, n_rows: int) -> tuple[np.ndarray, np.ndarray]:

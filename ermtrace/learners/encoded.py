@@ -17,7 +17,10 @@ whose nominal columns all have fixed value lists (``D.stable``), class codes ``y
   numbers (to 1e-12, in practice bit for bit).
 - ``A.loo_proba_encoded(D, y, K)`` row ``i`` equals the above fitted on ``D``
   without row ``i`` and applied to row ``i``; it does not modify ``A``.
-- The caller guarantees finite values, ``len(D) >= 1`` for a fit, ``len(D) >= 2``
+- Missing values are NaN (continuous) and ``MISSING`` (nominal codes,
+  ``ermtrace/learners/_tabular.py``); a learner that cannot take them raises
+  ``ValueError`` naming the row and column (``refuse_missing``).
+- The caller guarantees no infinite values, ``len(D) >= 1`` for a fit, ``len(D) >= 2``
   for leave-one-out, and at least two classes present in ``y`` (the engine handles
   single-class and empty sets itself, the same for every learner).
 """
@@ -40,7 +43,8 @@ class EncodedData:
     """Rows of a table on a fixed schema: continuous matrix and nominal value codes.
 
     ``nominal[r, j]`` indexes ``schema.columns[schema.nominal[j]].values``; -1 marks a
-    value outside the list.
+    value outside the list, ``MISSING`` (-2) a missing value; a missing continuous
+    value is NaN.
     """
 
     schema: Schema
@@ -82,7 +86,8 @@ class EncodedData:
 
     @classmethod
     def from_frame(cls, X: Any, schema: Schema | None = None) -> EncodedData:
-        """Validate and encode ``X`` (the boundary: NaN, inf, empty tables raise ValueError)."""
+        """Validate and encode ``X`` (the boundary: inf and empty tables raise ValueError;
+        NaN/None are missing values)."""
         if schema is None:
             schema = infer_schema(X)
         enc = encode(X, schema)

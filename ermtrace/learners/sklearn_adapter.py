@@ -9,7 +9,10 @@ engine's attribute DataFrames:
   column's categorical dtype. The categories come from the dtype, not from the rows
   being fitted, so every fit and every prediction sees the same columns: a model
   built without any ``right`` action still has a ``action=right`` column (all zeros
-  in its training data). A missing or unknown nominal value encodes as all zeros.
+  in its training data). An unknown nominal value encodes as all zeros, a missing
+  one (NaN/None) as NaN in each of its 0/1 columns, so the estimator's own handling
+  of missing values (an imputing ``Pipeline``, trees that take NaN) applies to it
+  as to a missing number.
   A non-categorical string column falls back to the sorted values seen at ``fit``.
 
 The encoded column order is the DataFrame's column order, each nominal column
@@ -36,7 +39,7 @@ import pandas as pd
 import sklearn
 from sklearn.base import BaseEstimator, ClassifierMixin, clone
 
-from ermtrace.learners._tabular import is_nominal
+from ermtrace.learners._tabular import MISSING, is_nominal
 from ermtrace.learners.encoded import EncodedData, place_on_classes
 
 
@@ -93,6 +96,7 @@ def encode(X: pd.DataFrame, spec: list[tuple[str, list[Any] | None]]) -> np.ndar
             codes = np.asarray(codes)
         ok = codes >= 0
         out[np.flatnonzero(ok), pos + codes[ok]] = 1.0
+        out[col.isna().to_numpy(), pos : pos + len(cats)] = np.nan  # as one_hot
         pos += len(cats)
     return out
 
@@ -109,7 +113,9 @@ def feature_names(spec: list[tuple[str, list[Any] | None]]) -> list[str]:
 
 def one_hot(data: EncodedData) -> np.ndarray:
     """:func:`encode`'s columns from encoded rows: schema column order, continuous values
-    as they are, each nominal column one 0/1 column per value of its list (-1: all 0)."""
+    as they are (NaN stays NaN), each nominal column one 0/1 column per value of its list
+    (-1, a value outside it: all 0; a missing value: all NaN, for the estimator to
+    handle as it handles a missing number)."""
     schema = data.schema
     widths = [1 if c.kind == "continuous" else len(c.values) for c in schema.columns]
     n = len(data)
@@ -125,6 +131,7 @@ def one_hot(data: EncodedData) -> np.ndarray:
             codes = data.nominal[:, nom]
             ok = codes >= 0
             out[rows[ok], pos + codes[ok]] = 1.0
+            out[codes == MISSING, pos : pos + width] = np.nan  # the estimator's own handling
             nom += 1
         pos += width
     return out

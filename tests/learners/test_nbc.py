@@ -157,14 +157,13 @@ def test_single_class() -> None:
 @pytest.mark.parametrize(
     "X",
     [
-        pd.DataFrame({"dist": [0.1, np.nan]}),
         pd.DataFrame({"dist": [0.1, np.inf]}),
-        pd.DataFrame({"action": pd.Categorical(["left", None])}),
         pd.DataFrame({"dist": pd.Series([], dtype=float)}),
-        np.array([[0.0], [np.nan]]),
+        np.array([[0.0], [np.inf]]),
     ],
 )
-def test_rejects_nan_inf_empty(X: object) -> None:
+def test_rejects_inf_empty(X: object) -> None:
+    """(NaN is a missing value: tests/learners/test_nbc_missing.py.)"""
     y = np.array(["+", "-"][: len(X)], dtype=object)
     with pytest.raises(ValueError):
         LoessNaiveBayes().fit(X, y)
@@ -183,8 +182,8 @@ def test_rejects_bad_labels_params_and_columns() -> None:
     model = LoessNaiveBayes().fit(X, np.array([0, 1, 1]))
     with pytest.raises(ValueError, match="lacks"):
         model.predict_proba(pd.DataFrame({"ang": [0.0]}))
-    with pytest.raises(ValueError, match="NaN"):
-        model.predict_proba(pd.DataFrame({"dist": [np.nan]}))
+    with pytest.raises(ValueError, match="infinite value"):
+        model.predict_proba(pd.DataFrame({"dist": [np.inf]}))
 
 
 def test_sklearn_conventions() -> None:

@@ -17,6 +17,7 @@ from typing import Self
 
 import numpy as np
 
+from ermtrace.learners._tabular import refuse_missing
 from ermtrace.learners.c45.loo import loo_proba
 from ermtrace.learners.c45.stats import java_float
 from ermtrace.learners.c45.tree import Problem, Tree, fit_tree
@@ -66,6 +67,7 @@ class C45ClassifierCore(PlainParams):
         )
 
     def _problem(self, data: EncodedData, codes: np.ndarray, n_classes: int) -> Problem:
+        refuse_missing("c45", data)
         min_obj, cf, raising, collapse = self._settings()
         schema = data.schema
         return Problem(
@@ -100,6 +102,7 @@ class C45ClassifierCore(PlainParams):
 
     def predict_proba_encoded(self, data: EncodedData) -> np.ndarray:
         """Leaf distributions of the rows of ``data``, columns on all ``n_codes_`` codes."""
+        refuse_missing("c45", data)
         proba = self.tree_.predict(attribute_matrix(data))
         return place_on_classes(proba, self.class_codes_, self.n_codes_)
 

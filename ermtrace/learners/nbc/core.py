@@ -13,6 +13,12 @@ The fit, the prediction and the leave-one-out are each one numba kernel over the
 packed arrays (curves padded to ``n_points``, count tables to the longest value list),
 with the arithmetic of the LOESS module in the same order, so results do not depend
 on the path.
+
+Missing values (NaN, a nominal code :data:`~ermtrace.learners._tabular.MISSING`) are
+left out as Orange's naive Bayes leaves them out: the prior counts every row; an
+attribute's curve or count table is built from the rows where it is known (its
+LOESS window a share of those rows); a row missing the attribute gets no factor
+for it. A column known in no training row contributes nothing.
 """
 
 from __future__ import annotations
@@ -75,9 +81,9 @@ class LoessNaiveBayesCore(PlainParams):
         schema = data.schema
         n = len(data)
         n_values = _n_values(schema)
-        window = window_size(n, float(self.window_proportion))
+        windows = _windows(data.continuous, float(self.window_proportion), 0)
         counts, points, values, lengths, tables = _fit_kernel(
-            data.continuous, data.nominal, codes, k, n_values, window, int(self.n_points)
+            data.continuous, data.nominal, codes, k, n_values, windows, int(self.n_points)
         )
         self.schema_ = schema
         self.class_counts_ = counts
@@ -139,20 +145,26 @@ class LoessNaiveBayesCore(PlainParams):
 
     def _loo_model(self, data: EncodedData, codes: np.ndarray, k: int) -> np.ndarray:
         """Leave-one-out posteriors over the ``k`` classes the codes index."""
-        window = window_size(len(data) - 1, float(self.window_proportion))
         return _nbc_loo_kernel(
             data.continuous,
             data.nominal,
             codes,
             k,
             _n_values(data.schema),
-            window,
+            _windows(data.continuous, float(self.window_proportion), 1),
             int(self.n_points),
         )
 
 
 #: Rows from which a prediction evaluates the curves on distinct values only.
 DISTINCT_FROM = 1000
+
+
+def _windows(cont: np.ndarray, proportion: float, left_out: int) -> np.ndarray:
+    """Each continuous column's LOESS window: a share of the rows where it is known,
+    less ``left_out`` (1 for leave-one-out); 0 where fewer than one row would remain."""
+    known = np.sum(~np.isnan(cont), axis=0) - left_out
+    return np.array([window_size(int(m), proportion) if m > 0 else 0 for m in known], np.int64)
 
 
 def _n_values(schema: Schema) -> np.ndarray:
@@ -195,10 +207,13 @@ def _fit_kernel(
     codes: np.ndarray,
     n_classes: int,
     n_values: np.ndarray,
-    window: int,
+    windows: np.ndarray,
     n_points: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(class counts, curve points, curve values, curve lengths, nominal count tables)."""
+    """(class counts, curve points, curve values, curve lengths, nominal count tables).
+
+    A column's curve and table are built from the rows where it is known; a curve
+    length 0 marks a column known in no row."""
     n, n_cont = cont.shape
     n_nom = nom.shape[1]
     counts = np.zeros(n_classes)
@@ -209,15 +224,19 @@ def _fit_kernel(
     values = np.zeros((n_cont, width, n_classes))
     lengths = np.zeros(n_cont, dtype=np.int64)
     for j in range(n_cont):
-        x = np.ascontiguousarray(cont[:, j])
-        lengths[j] = curve_into(x, codes, n_classes, window, n_points, points[j], values[j])
+        known = ~np.isnan(cont[:, j])
+        if not known.any():
+            continue
+        x = np.ascontiguousarray(cont[known, j])
+        lengths[j] = curve_into(x, codes[known], n_classes, windows[j], n_points, points[j], values[j])
     v_max = 0
     for j in range(n_nom):
         v_max = max(v_max, n_values[j])
     tables = np.zeros((n_nom, v_max, n_classes))
     for j in range(n_nom):
         for i in range(n):
-            tables[j, nom[i, j], codes[i]] += 1.0
+            if nom[i, j] >= 0:
+                tables[j, nom[i, j], codes[i]] += 1.0
     return counts, points, values, lengths, tables
 
 
@@ -237,7 +256,7 @@ def _nominal_and_posterior(
     for j in range(nom_row.shape[0]):
         code = nom_row[j]
         if code < 0 or code >= tables.shape[1]:
-            continue  # a value outside the list: skipped
+            continue  # missing, or a value outside the list: skipped
         size = 0.0
         for c in range(k):
             size += tables[j, code, c]
@@ -275,10 +294,21 @@ def _posteriors(
             product[c] = prior[c]
         for j in range(n_cont):
             u = index[r, j]
+            if np.isnan(at[j, u, 0]):
+                continue  # missing value, or a column known in no training row
             for c in range(k):
                 product[c] = product[c] * (at[j, u, c] / denom[c])
         _nominal_and_posterior(tables, nom[r], product, factor, denom, present, out, r)
     return out
+
+
+@numba.njit(cache=True)
+def _curve_or_nan(points: np.ndarray, values: np.ndarray, m: int, x: float, out: np.ndarray) -> None:
+    """:func:`curve_at`, or NaN (no factor) for a missing x or a curve without points."""
+    if m == 0 or np.isnan(x):
+        out[:] = np.nan
+        return
+    curve_at(points, values, m, x, out)
 
 
 @numba.njit(cache=True)
@@ -292,15 +322,15 @@ def _predict_kernel(
     cont: np.ndarray,
     nom: np.ndarray,
 ) -> np.ndarray:
-    """Posteriors of the rows ``cont``/``nom``: each row's curve values, then
-    :func:`_posteriors`."""
+    """Posteriors of the rows ``cont``/``nom``: each row's curve values (NaN where the
+    factor is left out), then :func:`_posteriors`."""
     n, n_cont = cont.shape
     k = counts.shape[0]
     at = np.empty((n_cont, n, k))
     index = np.empty((n, n_cont), np.int64)
     for j in range(n_cont):
         for r in range(n):
-            curve_at(points[j], values[j], lengths[j], cont[r, j], at[j, r])
+            _curve_or_nan(points[j], values[j], lengths[j], cont[r, j], at[j, r])
             index[r, j] = r
     return _posteriors(counts, prior, tables, at, index, nom)
 
@@ -325,7 +355,7 @@ def _predict_distinct_kernel(
     at = np.empty((n_cont, distinct.shape[1], k))
     for j in range(n_cont):
         for u in range(n_distinct[j]):
-            curve_at(points[j], values[j], lengths[j], distinct[j, u], at[j, u])
+            _curve_or_nan(points[j], values[j], lengths[j], distinct[j, u], at[j, u])
     return _posteriors(counts, prior, tables, at, index, nom)
 
 
@@ -336,26 +366,36 @@ def _nbc_loo_kernel(
     codes: np.ndarray,
     n_classes: int,
     n_values: np.ndarray,
-    window: int,
+    windows: np.ndarray,
     n_points: int,
 ) -> np.ndarray:
-    """Leave-one-out posteriors; ``window`` is the LOESS window for n - 1 examples."""
+    """Leave-one-out posteriors; ``windows[j]`` is column j's LOESS window for its known
+    rows less one. ``curve[j, r]`` is NaN where row r gets no factor for column j (its
+    value is missing, or it is the column's only known row)."""
     n, n_cont = cont.shape
     n_nom = nom.shape[1]
     k = n_classes
     counts = np.zeros(k)
     for i in range(n):
         counts[codes[i]] += 1.0
-    curve = np.empty((n_cont, n, k))
+    curve = np.full((n_cont, n, k), np.nan)
     for j in range(n_cont):
-        loo_values_into(np.ascontiguousarray(cont[:, j]), codes, k, window, n_points, curve[j])
+        known = np.flatnonzero(~np.isnan(cont[:, j]))
+        if known.shape[0] < 2:
+            continue
+        part = np.empty((known.shape[0], k))
+        x = np.ascontiguousarray(cont[known, j])
+        loo_values_into(x, codes[known], k, windows[j], n_points, part)
+        for t in range(known.shape[0]):
+            curve[j, known[t]] = part[t]
     v_max = 0
     for j in range(n_nom):
         v_max = max(v_max, n_values[j])
     tables = np.zeros((n_nom, v_max, k))
     for j in range(n_nom):
         for i in range(n):
-            tables[j, nom[i, j], codes[i]] += 1.0
+            if nom[i, j] >= 0:
+                tables[j, nom[i, j], codes[i]] += 1.0
     out = np.empty((n, k))
     reduced = np.empty(k)
     prior = np.empty(k)
@@ -372,9 +412,12 @@ def _nbc_loo_kernel(
             present[c] = reduced[c] > 0
             product[c] = prior[c]
         for j in range(n_cont):
-            _times_factor(product, curve[j, r], denom)
+            if not np.isnan(curve[j, r, 0]):
+                _times_factor(product, curve[j, r], denom)
         for j in range(n_nom):
             code = nom[r, j]
+            if code < 0:
+                continue  # missing: no factor
             size = 0.0
             for c in range(k):
                 factor[c] = tables[j, code, c] - (1.0 if c == own else 0.0)

@@ -8,6 +8,11 @@ is skipped); a continuous one contributes the LOESS curve of
 P(c | a_i) / P(c) (a zero prior divides by 1), normalised; if that product is zero for
 every class the posterior is uniform over the classes seen in training.
 
+Missing values (NaN, None) are left out, as Orange's naive Bayes leaves them out: an
+attribute's P(c | a) is estimated from the rows where it is known (a LOESS window is
+a share of those rows), and a row missing it gets no factor for it; the prior counts
+every row. ``loo_proba`` stays exact with them.
+
 :meth:`LoessNaiveBayes.loo_proba` gives leave-one-out predictions equal (to 1e-12) to
 refitting without each example, in time linear in the number of examples.
 
@@ -73,6 +78,11 @@ class LoessNaiveBayes(TablePredictions, ClassifierMixin, BaseEstimator, LoessNai
         "window_proportion": [Interval(Real, 0.0, 1.0, closed="right")],
         "n_points": [Interval(Integral, 2, None, closed="left")],
     }
+
+    def __sklearn_tags__(self) -> Any:
+        tags = super().__sklearn_tags__()
+        tags.input_tags.allow_nan = True  # a missing value is left out of the product
+        return tags
 
     def _prepare(self, X: Any, y: Any) -> tuple[EncodedData, np.ndarray, np.ndarray]:
         """The boundary: parameters, X and y validated and encoded once."""
