@@ -14,8 +14,15 @@ the model of the merged group that contains its group.
   columns continuous; categorical/string columns nominal). Plain scikit-learn
   estimators get nominal columns one-hot encoded (``SklearnAdapter``).
 - Labels are encoded as ``0..k-1`` internally; ``classes_`` are the sorted labels.
+- Missing values (NaN, None) are passed to the estimator when it takes them (its
+  ``allow_nan`` tag: ``nbc``, ``c45`` once it handles them, an imputing scikit-learn
+  ``Pipeline``, trees that take NaN); this classifier's ``allow_nan`` tag is the
+  estimator's. For an estimator that does not, ``fit`` and ``predict_proba`` raise a
+  ``ValueError`` naming the group, the row and the column of the first missing value.
 - ``gloo_folds``: approximate GLOO by generalized K-fold CV (``random_state`` seeds
-  the fold assignment); None (default) is the exact leave-one-out.
+  the fold assignment); None (default) is the exact leave-one-out. The K folds are
+  drawn over the rows of both groups of a pair together (docs/api.md); the original
+  author's K-fold code kept the other group whole in every fold.
 
 - ``strategy``: ``"erm"`` (default), ``"split"`` (the divisive strategy: one model for
   all groups, split apart where the data support it), ``"mergeall"``, ``"nomerging"``.
@@ -79,16 +86,49 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
         self.strategy = strategy
 
     # input handling
+    def _base(self) -> Any:
+        return self.estimator if self.estimator is not None else _default_estimator()
+
+    def _finite(self) -> bool | str:
+        """``validate_data``'s ``ensure_all_finite``: NaN passes when the estimator takes it."""
+        return "allow-nan" if _takes_nan(self._base()) else True
+
     def _frame(self, X: Any, reset: bool) -> pd.DataFrame:
         if isinstance(X, pd.DataFrame):
             validate_data(self, X, reset=reset, skip_check_array=True)
             if not reset and list(X.columns) != self._columns:
                 X = X[self._columns]
             return X.reset_index(drop=True)
-        X = validate_data(self, X, reset=reset, dtype="numeric")
+        X = validate_data(self, X, reset=reset, dtype="numeric", ensure_all_finite=self._finite())
         return pd.DataFrame(
             np.asarray(X, dtype=np.float64), columns=[f"x{k}" for k in range(X.shape[1])]
         )
+
+    def _refuse_missing(self, frame: pd.DataFrame, keys: np.ndarray | None) -> None:
+        """The error for a missing value the estimator cannot take: its group, row
+        (position in X) and column. Infinite numbers are refused whatever the estimator."""
+        for name in frame.columns:
+            col = frame[name]
+            if pd.api.types.is_numeric_dtype(col.dtype) and not pd.api.types.is_bool_dtype(
+                col.dtype
+            ):
+                inf = np.flatnonzero(np.isinf(col.to_numpy(dtype=np.float64, na_value=np.nan)))
+                if len(inf):
+                    raise ValueError(
+                        f"{_where(keys, int(inf[0]))}, column {name!r}: infinite value"
+                        " (a missing value must be NaN)"
+                    )
+        if _takes_nan(self._base()):
+            return
+        gone = frame.isna().to_numpy()
+        hits = np.argwhere(gone)
+        if len(hits):
+            row, col = (int(v) for v in hits[0])
+            raise ValueError(
+                f"{_where(keys, row)}, column {frame.columns[col]!r}: missing value (NaN);"
+                f" {type(self._base()).__name__} does not take missing values (impute them,"
+                " e.g. estimator=make_pipeline(SimpleImputer(), ...), or use nbc)"
+            )
 
     def _group_keys(self, groups: Any, n: int) -> np.ndarray | None:
         if groups is None:
@@ -113,7 +153,7 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
             if len(y) != len(frame):
                 raise ValueError(f"X has {len(frame)} rows but y has {len(y)}")
         else:
-            X, y = validate_data(self, X, y, dtype="numeric")
+            X, y = validate_data(self, X, y, dtype="numeric", ensure_all_finite=self._finite())
             frame = pd.DataFrame(
                 np.asarray(X, dtype=np.float64), columns=[f"x{k}" for k in range(X.shape[1])]
             )
@@ -123,6 +163,7 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
         y_enc = y_enc.astype(np.int64)
         self._dtypes = frame.dtypes
         keys = self._group_keys(groups, len(y_enc))
+        self._refuse_missing(frame, keys)
         if keys is None:
             keys = np.full(len(y_enc), "all", dtype=object)
             raw = {"all": None}
@@ -134,8 +175,7 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
                 raw.setdefault(k, v)
         strategy = self._strategy()
         sets = LearningSets.from_arrays(frame, y_enc, keys, classes=list(range(len(self.classes_))))
-        base = self.estimator if self.estimator is not None else _default_estimator()
-        learner = as_engine_learner(clone(base))
+        learner = as_engine_learner(clone(self._base()))
         grouping = strategy.group(sets, learner, self.min_examples)
         record, groups, group_ids = grouping.record, grouping.groups, grouping.group_ids
         models = dict(grouping.models or {})
@@ -204,6 +244,7 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
         k = len(self.classes_)
         out = np.zeros((n, k), dtype=np.float64)
         keys = self._group_keys(groups, n)
+        self._refuse_missing(frame, keys)
         codes = list(range(k))
         if keys is None:
             if n:
@@ -222,8 +263,31 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
-        tags.input_tags.allow_nan = False
+        tags.input_tags.allow_nan = _takes_nan(self._base())
         return tags
+
+
+def _takes_nan(estimator: Any) -> bool:
+    """Whether ``estimator`` takes missing values (scikit-learn's ``allow_nan`` tag; for a
+    ``Pipeline``, its first step's, which sees the input)."""
+    from sklearn.pipeline import Pipeline
+    from sklearn.utils import get_tags
+
+    if isinstance(estimator, Pipeline) and estimator.steps:
+        first = estimator.steps[0][1]
+        if first is not None and first != "passthrough":
+            return _takes_nan(first)
+    try:
+        return bool(get_tags(estimator).input_tags.allow_nan)
+    except Exception:  # an estimator without tags: assume it does not
+        return False
+
+
+def _where(keys: np.ndarray | None, row: int) -> str:
+    """``group 'u3', row 17`` (row: position in X) for messages."""
+    if keys is None:
+        return f"row {row}"
+    return f"group {keys[row]!r}, row {row}"
 
 
 def _same(a: Any, b: Any) -> bool:

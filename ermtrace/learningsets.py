@@ -336,17 +336,24 @@ class LearningSets(Mapping[str, LearningSet]):
             return False
 
     def encode(self) -> bool:
-        """Give every set its arrays and class codes, once (validating its values:
-        NaN or infinite attributes raise ``ValueError``). False when not
-        :meth:`encodable` (the engine then works on the DataFrames)."""
+        """Give every set its arrays and class codes, once (validating its values: an
+        infinite attribute raises ``ValueError`` naming the set, row and column; NaN
+        is a missing value). False when not :meth:`encodable` (the engine then works
+        on the DataFrames)."""
         if not self.encodable():
             return False
         schema = self.schema
         for s in self.sets:
             if s.data is None:
-                s._with_data(
-                    EncodedData.from_frame(s.X, schema) if len(s) else EncodedData.empty(schema)  # type: ignore[arg-type]
-                )
+                try:
+                    data = (
+                        EncodedData.from_frame(s.X, schema)
+                        if len(s)
+                        else EncodedData.empty(schema)  # type: ignore[arg-type]
+                    )
+                except ValueError as exc:
+                    raise ValueError(f"learning set {s.object_id!r}: {exc}") from None
+                s._with_data(data)
             elif s.data.schema != schema:
                 raise ValueError(f"learning set {s.object_id!r} is encoded on another schema")
             s.codes(self.classes)

@@ -395,7 +395,9 @@ def _classpath() -> str:
     jar = target / "j48-fixtures-1.0.jar"
     deps = target / "classpath.txt"
     if not jar.is_file() or not deps.is_file():
-        sys.exit(f"{jar} or {deps} missing: build J48Fixture first (scripts/j48-fixtures/README.md)")
+        sys.exit(
+            f"{jar} or {deps} missing: build J48Fixture first (scripts/j48-fixtures/README.md)"
+        )
     return f"{jar}:{deps.read_text().strip()}"
 
 
@@ -463,7 +465,8 @@ def check_existing() -> int:
 
 def _close(a: list[list[float]], b: list[list[float]]) -> bool:
     return len(a) == len(b) and all(
-        len(r) == len(s) and all(math.isclose(x, y, rel_tol=0, abs_tol=1e-12) for x, y in zip(r, s, strict=True))
+        len(r) == len(s)
+        and all(math.isclose(x, y, rel_tol=0, abs_tol=1e-12) for x, y in zip(r, s, strict=True))
         for r, s in zip(a, b, strict=True)
     )
 

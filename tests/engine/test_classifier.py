@@ -6,7 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 from sklearn.base import clone
+from sklearn.impute import SimpleImputer
 from sklearn.naive_bayes import GaussianNB
+from sklearn.pipeline import make_pipeline
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from ermtrace import ERMClassifier
@@ -18,6 +20,10 @@ from tests.synthetic import robot_like_table
         ERMClassifier(),
         ERMClassifier(GaussianNB(), min_examples=3),
         ERMClassifier(GaussianNB(), strategy="split"),
+        # takes NaN (allow_nan tag from the imputer): the checks feed it NaN
+        ERMClassifier(make_pipeline(SimpleImputer(), GaussianNB()), min_examples=3),
+        # refuses NaN: check_estimators_nan_inf runs
+        ERMClassifier(GaussianNB(), min_examples=2),
     ]
 )
 def test_sklearn_estimator_checks(estimator, check):

@@ -48,13 +48,14 @@ def test_categorical_labels_keep_declared_classes() -> None:
     np.testing.assert_array_equal(model.predict_proba(X)[0], [0.0, 1.0])
 
 
-@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
-def test_rejects_nan_and_inf(bad: float) -> None:
+@pytest.mark.parametrize("bad", [np.inf, -np.inf])
+def test_rejects_inf(bad: float) -> None:
+    """(NaN is a missing value: the ``missing_*`` J48 fixtures, test_c45_missing.py.)"""
     X = pd.DataFrame({"ang": [1.0, bad, 3.0]})
-    with pytest.raises(ValueError, match="NaN or infinite"):
+    with pytest.raises(ValueError, match=r"infinite value \(row 1\)"):
         C45Classifier().fit(X, ["+", "-", "+"])
     good = C45Classifier().fit(pd.DataFrame({"ang": [1.0, 2.0, 3.0]}), ["+", "-", "+"])
-    with pytest.raises(ValueError, match="NaN or infinite"):
+    with pytest.raises(ValueError, match="infinite value"):
         good.predict_proba(X)
 
 
@@ -67,8 +68,6 @@ def test_rejects_empty_input_and_bad_params() -> None:
         C45Classifier(confidence=0.0).fit(pd.DataFrame({"ang": [1.0, 2.0]}), ["+", "-"])
     with pytest.raises(ValueError, match="min_objects"):
         C45Classifier(min_objects=0).fit(pd.DataFrame({"ang": [1.0, 2.0]}), ["+", "-"])
-    with pytest.raises(ValueError, match="missing"):
-        C45Classifier().fit(pd.DataFrame({"a": ["p", None]}), ["+", "-"])
 
 
 def _action_tree() -> tuple[C45Classifier, pd.DataFrame]:

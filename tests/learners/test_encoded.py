@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ermtrace.learners._tabular import encode, infer_schema
+from ermtrace.learners._tabular import MISSING, encode, first_missing, infer_schema, refuse_missing
 from ermtrace.learners.encoded import EncodedData, place_on_classes, supports_encoded
 
 
@@ -62,9 +62,23 @@ def test_string_columns_are_not_stable() -> None:
 
 def test_boundary_validates() -> None:
     X = _robot_frame(5)
-    X.loc[2, "dist"] = np.nan
-    with pytest.raises(ValueError, match="dist"):
+    X.loc[2, "dist"] = np.inf
+    with pytest.raises(ValueError, match=r"'dist' has an infinite value \(row 2\)"):
         EncodedData.from_frame(X)
+
+
+def test_missing_values_are_nan_and_the_missing_code() -> None:
+    X = _robot_frame(5)
+    X.loc[2, "dist"] = np.nan
+    X.loc[3, "action"] = None
+    E = EncodedData.from_frame(X)
+    assert np.isnan(E.continuous[2, 0]) and E.nominal[3, 0] == MISSING
+    assert first_missing(E) == (2, "dist")
+    with pytest.raises(
+        ValueError, match=r"svm cannot take missing values: column 'dist' is missing in row 2"
+    ):
+        refuse_missing("svm", E)
+    assert first_missing(EncodedData.from_frame(_robot_frame(5))) is None
 
 
 def test_empty_keeps_schema() -> None:

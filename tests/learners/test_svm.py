@@ -212,6 +212,16 @@ def test_rejects_nan_inf_empty(X: pd.DataFrame) -> None:
         PaperSVM().fit(X, np.array(["+", "-"][: len(X)], dtype=object))
 
 
+def test_refuses_missing_values_naming_row_and_column() -> None:
+    X = pd.DataFrame({"dist": [0.1, 0.2, np.nan], "ang": [1.0, 2.0, 3.0]})
+    y = np.array(["+", "-", "+"], dtype=object)
+    with pytest.raises(ValueError, match=r"column 'dist' is missing in row 2"):
+        PaperSVM().fit(X, y)
+    fitted = PaperSVM().fit(X.fillna(0.3), y)
+    with pytest.raises(ValueError, match=r"column 'dist' is missing in row 2"):
+        fitted.predict_proba(X)
+
+
 def test_rejects_bad_params() -> None:
     X, y = robot(10, 8)
     for bad in (

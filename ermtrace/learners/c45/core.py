@@ -17,7 +17,8 @@ from typing import Self
 
 import numpy as np
 
-from ermtrace.learners._tabular import refuse_missing
+from ermtrace.learners._tabular import MISSING
+from ermtrace.learners.c45 import missing
 from ermtrace.learners.c45.loo import loo_proba
 from ermtrace.learners.c45.stats import java_float
 from ermtrace.learners.c45.tree import Problem, Tree, fit_tree
@@ -26,14 +27,31 @@ from ermtrace.learners.plain_params import PlainParams
 
 
 def attribute_matrix(data: EncodedData) -> np.ndarray:
-    """``data`` as one row per attribute in schema order (nominal codes as floats)."""
+    """``data`` as one row per attribute in schema order (nominal codes as floats; a
+    missing value is NaN)."""
     schema = data.schema
     mat = np.empty((len(schema.columns), len(data)), dtype=np.float64)
     if schema.continuous:
         mat[schema.continuous] = data.continuous.T
     if schema.nominal:
-        mat[schema.nominal] = data.nominal.T
+        mat[schema.nominal] = np.where(data.nominal == MISSING, np.nan, data.nominal).T
     return mat
+
+
+def fit_problem(prob: Problem) -> Tree | missing.WeightedTree:
+    """J48's tree: the compiled kernels on complete rows, fractional instances
+    (``missing.py``) when a training value is missing."""
+    if missing.has_missing(prob):
+        return missing.fit(missing.settings_of(prob))
+    return fit_tree(prob)
+
+
+def loo_problem(prob: Problem, fixed_classes: bool) -> np.ndarray:
+    """Exact leave-one-out: the compiled one on complete rows, a refit per row with
+    missing values (``missing.loo_proba``)."""
+    if missing.has_missing(prob):
+        return missing.loo_proba(missing.settings_of(prob), fixed_classes)
+    return loo_proba(prob, fixed_classes=fixed_classes)
 
 
 class C45ClassifierCore(PlainParams):
@@ -67,7 +85,6 @@ class C45ClassifierCore(PlainParams):
         )
 
     def _problem(self, data: EncodedData, codes: np.ndarray, n_classes: int) -> Problem:
-        refuse_missing("c45", data)
         min_obj, cf, raising, collapse = self._settings()
         schema = data.schema
         return Problem(
@@ -86,7 +103,7 @@ class C45ClassifierCore(PlainParams):
         """Grow, collapse and prune on arrays (class codes over ``n_classes`` classes)."""
         self.schema_ = data.schema
         self.n_features_in_ = len(data.schema.columns)
-        self.tree_: Tree = fit_tree(self._problem(data, codes, n_classes))
+        self.tree_: Tree | missing.WeightedTree = fit_problem(self._problem(data, codes, n_classes))
         self.n_leaves_ = self.tree_.n_leaves
         self.tree_size_ = self.tree_.size
 
@@ -102,8 +119,7 @@ class C45ClassifierCore(PlainParams):
 
     def predict_proba_encoded(self, data: EncodedData) -> np.ndarray:
         """Leaf distributions of the rows of ``data``, columns on all ``n_codes_`` codes."""
-        refuse_missing("c45", data)
-        proba = self.tree_.predict(attribute_matrix(data))
+        proba = missing.predict(self.tree_, attribute_matrix(data))
         return place_on_classes(proba, self.class_codes_, self.n_codes_)
 
     def loo_proba_encoded(self, data: EncodedData, y: np.ndarray, n_classes: int) -> np.ndarray:
@@ -111,4 +127,4 @@ class C45ClassifierCore(PlainParams):
         fold lacks, or ``y`` lacks, gets 0)."""
         present, codes = np.unique(y, return_inverse=True)
         prob = self._problem(data, codes.ravel(), len(present))
-        return place_on_classes(loo_proba(prob, fixed_classes=False), present, int(n_classes))
+        return place_on_classes(loo_problem(prob, fixed_classes=False), present, int(n_classes))

@@ -21,8 +21,7 @@ from sklearn.utils.validation import check_is_fitted, column_or_1d, validate_dat
 
 from ermtrace.learners._tabular import Column, Schema, TablePredictions, encode_labels
 from ermtrace.learners.c45 import render
-from ermtrace.learners.c45.core import C45ClassifierCore
-from ermtrace.learners.c45.loo import loo_proba
+from ermtrace.learners.c45.core import C45ClassifierCore, loo_problem
 from ermtrace.learners.encoded import EncodedData
 
 
@@ -124,6 +123,7 @@ class C45Classifier(TablePredictions, ClassifierMixin, BaseEstimator, C45Classif
         tags = super().__sklearn_tags__()
         tags.input_tags.categorical = True
         tags.input_tags.string = True
+        tags.input_tags.allow_nan = True  # J48's fractional instances (missing.py)
         return tags
 
     # -- the boundary: validation, then the encoded path ---------------------------
@@ -138,7 +138,7 @@ class C45Classifier(TablePredictions, ClassifierMixin, BaseEstimator, C45Classif
         if isinstance(X, pd.DataFrame):
             data = _training_frame(X)
         else:
-            X = validate_data(self, X, dtype=np.float64)
+            X = validate_data(self, X, dtype=np.float64, ensure_all_finite="allow-nan")
             data = EncodedData.from_frame(X)
         classes, codes, declared = _labels(y, len(data))
         return data, classes, codes, declared
@@ -148,7 +148,7 @@ class C45Classifier(TablePredictions, ClassifierMixin, BaseEstimator, C45Classif
         if isinstance(X, pd.DataFrame):
             fast = _frame_arrays(X, list(self.schema_.columns)) if self.schema_.from_frame else None
             return fast if fast is not None else EncodedData.from_frame(X, self.schema_)
-        X = validate_data(self, X, dtype=np.float64, reset=False)
+        X = validate_data(self, X, dtype=np.float64, reset=False, ensure_all_finite="allow-nan")
         return EncodedData.from_frame(X, self.schema_)
 
     # -- the public API -------------------------------------------------------------
@@ -184,7 +184,7 @@ class C45Classifier(TablePredictions, ClassifierMixin, BaseEstimator, C45Classif
         data, classes, codes, declared = probe._training_data(X, y)
         if len(data) < 2:
             raise ValueError("leave-one-out needs at least two rows")
-        return loo_proba(probe._problem(data, codes, len(classes)), fixed_classes=declared)
+        return loo_problem(probe._problem(data, codes, len(classes)), fixed_classes=declared)
 
     # -- showing --------------------------------------------------------------
 

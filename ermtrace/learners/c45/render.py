@@ -11,6 +11,7 @@ import math
 from collections.abc import Sequence
 from decimal import ROUND_HALF_EVEN, Decimal
 
+from ermtrace.learners.c45.missing import WeightedTree
 from ermtrace.learners.c45.stats import TOL, max_class
 from ermtrace.learners.c45.tree import Tree
 
@@ -47,7 +48,7 @@ def _label(counts: Sequence[float], fallback: Sequence[float], classes: Sequence
 
 
 def tree_lines(
-    tree: Tree,
+    tree: Tree | WeightedTree,
     names: Sequence[str],
     nominal: Sequence[bool],
     values: Sequence[Sequence[str]],
@@ -78,7 +79,7 @@ def tree_lines(
 
 
 def j48_text(
-    tree: Tree,
+    tree: Tree | WeightedTree,
     names: Sequence[str],
     nominal: Sequence[bool],
     values: Sequence[Sequence[str]],

@@ -228,7 +228,9 @@ def _fit_kernel(
         if not known.any():
             continue
         x = np.ascontiguousarray(cont[known, j])
-        lengths[j] = curve_into(x, codes[known], n_classes, windows[j], n_points, points[j], values[j])
+        lengths[j] = curve_into(
+            x, codes[known], n_classes, windows[j], n_points, points[j], values[j]
+        )
     v_max = 0
     for j in range(n_nom):
         v_max = max(v_max, n_values[j])
@@ -303,7 +305,9 @@ def _posteriors(
 
 
 @numba.njit(cache=True)
-def _curve_or_nan(points: np.ndarray, values: np.ndarray, m: int, x: float, out: np.ndarray) -> None:
+def _curve_or_nan(
+    points: np.ndarray, values: np.ndarray, m: int, x: float, out: np.ndarray
+) -> None:
     """:func:`curve_at`, or NaN (no factor) for a missing x or a curve without points."""
     if m == 0 or np.isnan(x):
         out[:] = np.nan
