@@ -347,9 +347,7 @@ class LearningSets(Mapping[str, LearningSet]):
             if s.data is None:
                 try:
                     data = (
-                        EncodedData.from_frame(s.X, schema)
-                        if len(s)
-                        else EncodedData.empty(schema)  # type: ignore[arg-type]
+                        EncodedData.from_frame(s.X, schema) if len(s) else EncodedData.empty(schema)  # type: ignore[arg-type]
                     )
                 except ValueError as exc:
                     raise ValueError(f"learning set {s.object_id!r}: {exc}") from None

@@ -76,8 +76,39 @@ def test_matches_j48(name: str) -> None:
     got = _in_fixture_order(model.predict_proba(test.drop(columns=[target])), model.classes_, order)
     np.testing.assert_allclose(got, np.array(j48["test_proba"]), rtol=0, atol=1e-9)
     if j48.get("loo_proba") is not None:
-        loo = _in_fixture_order(model.loo_proba(X, y), model.classes_, order)
-        np.testing.assert_allclose(loo, np.array(j48["loo_proba"]), rtol=0, atol=1e-9)
+        if name.startswith("missing_"):
+            # leave-one-out with missing values is a refit per row (c45/missing.py):
+            # here on up to 12 rows spread over the set, every row in the long test below
+            rows = np.unique(np.linspace(0, len(X) - 1, min(12, len(X))).astype(int))
+            got = [_refit_without(X, y, i, model.classes_, order) for i in rows]
+            want = np.array(j48["loo_proba"])[rows]
+            np.testing.assert_allclose(np.array(got), want, rtol=0, atol=1e-9)
+        else:
+            loo = _in_fixture_order(model.loo_proba(X, y), model.classes_, order)
+            np.testing.assert_allclose(loo, np.array(j48["loo_proba"]), rtol=0, atol=1e-9)
+
+
+def _refit_without(X: pd.DataFrame, y: pd.Series, i: int, classes, order) -> np.ndarray:
+    """Row i as a C45Classifier fitted on every other row predicts it."""
+    keep = np.delete(np.arange(len(X)), i)
+    model = C45Classifier().fit(X.iloc[keep], y.iloc[keep])
+    proba = model.predict_proba(X.iloc[[i]])
+    return _in_fixture_order(proba, model.classes_, order)[0]
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("name", [n for n in _names() if n.startswith("missing_")])
+def test_loo_with_missing_values_matches_j48_on_every_row(name: str) -> None:
+    """``loo_proba`` itself (every row) on the fixtures with missing values."""
+    folder = FIXTURES / name
+    spec = json.loads((folder / "spec.json").read_text())
+    j48 = json.loads((folder / "j48.json").read_text())
+    train = _frame(folder / "train.csv", spec)
+    X, y = train.drop(columns=[spec["class_column"]]), train[spec["class_column"]]
+    model = C45Classifier()
+    classes = C45Classifier().fit(X, y).classes_
+    loo = _in_fixture_order(model.loo_proba(X, y), classes, j48["class_values"])
+    np.testing.assert_allclose(loo, np.array(j48["loo_proba"]), rtol=0, atol=1e-9)
 
 
 def test_every_fixture_is_collected() -> None:
