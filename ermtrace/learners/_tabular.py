@@ -238,10 +238,14 @@ def validated_table(estimator: Any, X: Any, *, reset: bool) -> Any:
     return validate_data(estimator, X, dtype=np.float64, reset=reset, ensure_all_finite=finite)
 
 
-def first_missing(data: EncodedData) -> tuple[int, Hashable] | None:
-    """``(row, column name)`` of the first missing value of ``data`` (row-major), or None."""
-    schema = data.schema
-    gone = np.zeros((len(data), len(schema.columns)), dtype=bool)
+def first_missing(
+    data: EncodedData | Encoded, schema: Schema | None = None
+) -> tuple[int, Hashable] | None:
+    """``(row, column name)`` of the first missing value of ``data`` (row-major), or None;
+    ``schema``: the columns of arrays that do not carry theirs (:class:`Encoded`)."""
+    if schema is None:
+        schema = data.schema  # type: ignore[union-attr]
+    gone = np.zeros((data.continuous.shape[0], len(schema.columns)), dtype=np.bool_)
     if len(schema.continuous):
         gone[:, schema.continuous] = np.isnan(data.continuous)
     if len(schema.nominal):
@@ -253,10 +257,10 @@ def first_missing(data: EncodedData) -> tuple[int, Hashable] | None:
     return row, schema.columns[col].name
 
 
-def refuse_missing(who: str, data: EncodedData) -> None:
+def refuse_missing(who: str, data: EncodedData | Encoded, schema: Schema | None = None) -> None:
     """``ValueError`` naming the row and column when ``data`` has a missing value and the
     learner ``who`` cannot take one."""
-    hit = first_missing(data)
+    hit = first_missing(data, schema)
     if hit is not None:
         row, column = hit
         raise ValueError(

@@ -116,7 +116,7 @@ class Expansion:
     """Orange's SVM preprocessing: [0, 1] scaling and nominal 0/1 columns."""
 
     def __init__(self, schema: Schema, enc: EncodedData) -> None:
-        refuse_missing("the paper's SVM (svm)", enc)
+        refuse_missing("the paper's SVM (svm)", enc, schema)
         self.schema = schema
         cont = enc.continuous
         self.low = cont.min(axis=0) if cont.shape[1] else np.zeros(0)
@@ -131,8 +131,8 @@ class Expansion:
     def transform(self, enc: EncodedData) -> np.ndarray:
         """The SVM's input columns for encoded rows (anything with ``continuous`` and
         ``nominal`` arrays on this schema). Missing values are refused: libsvm has no
-        way to take them (Orange imputed before its SVM)."""
-        refuse_missing("the paper's SVM (svm)", enc)
+        way to take them."""
+        refuse_missing("the paper's SVM (svm)", enc, self.schema)
         parts = [(enc.continuous - self.low) / self.span]
         for j, width in enumerate(self.widths):
             codes = enc.nominal[:, j]
