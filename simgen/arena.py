@@ -70,6 +70,7 @@ class Agent:
     linear: float = 0.0
     angular: float = 0.0
     bumped: bool = False  # front contact since the last control tick
+    wall_bumper: bool = True  # False: a wall contact does not start the manoeuvre (it slides)
 
 
 @dataclass
@@ -147,9 +148,12 @@ class Arena:
         points = arbiter.contact_point_set.points
         if not points:
             return
-        for shape in arbiter.shapes:
+        a, b = arbiter.shapes
+        for shape, other in ((a, b), (b, a)):
             agent = self._agent_of.get(shape)
             if agent is None or agent.bumped:
+                continue
+            if not agent.wall_bumper and other.collision_type == WALL:
                 continue
             body = agent.body
             half = agent.controller.params.bumper_half_angle

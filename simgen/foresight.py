@@ -47,7 +47,7 @@ def path_is_clear(
     """True when a disc of `radius` centred on every point of `path` stays more than
     `margin` away from every shape in `space` but `own`."""
     reach = radius + margin
-    every = pymunk.ShapeFilter()
+    every = pymunk.ShapeFilter(group=own.filter.group)  # a group skips its own members
     for px, py in path:
         for hit in space.point_query((float(px), float(py)), reach, every):
             if hit.shape is not own:

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import pymunk
 
 from ermtrace.errors import InputError
 from ermtrace.geometry import canonical_yaw, dist_ang
@@ -90,7 +91,7 @@ def build_arena(scenario: Scenario, seed: int) -> Arena:
         if obj.kind != "robot":
             arena.add_object(obj.name, obj.kind, pos, ang)
             continue
-        params = scenario.robot.scaled(obj.speed)
+        params = obj.params(scenario.robot)
         if obj.drive == "shadow":
             # Too weak to push a box (floor friction ~1.8 N): a shadow moves around things.
             params = dataclasses.replace(params, drive_force=SHADOW_DRIVE_FORCE)
@@ -100,7 +101,7 @@ def build_arena(scenario: Scenario, seed: int) -> Arena:
             agent = arena.add_robot(obj.name, params, pos, ang, shadow)
             shadow.attach(learner.body, agent.body)
         else:
-            _wheeled(
+            agent = _wheeled(
                 arena,
                 obj.name,
                 params,
@@ -109,10 +110,16 @@ def build_arena(scenario: Scenario, seed: int) -> Arena:
                 np.random.default_rng(robot_seqs[i - 1]),
                 obj.drive == "foresight",
             )
+            agent.wall_bumper = obj.walls == "bumper"
+            if not obj.collide_robots:
+                # Shapes of one non-zero group never collide: these robots pass
+                # through each other (and foresight ignores them), not through the rest.
+                agent.shape.filter = pymunk.ShapeFilter(group=PASSING_GROUP)
     return arena
 
 
 SHADOW_DRIVE_FORCE = 1.0  # N
+PASSING_GROUP = 1  # pymunk shape group of the robots with collide_robots = false
 
 
 def _wheeled(

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,21 @@ MAX_OBJECTS = 200
 PLACEMENT_GAP = 0.04  # m of free floor kept between initial footprints
 MAX_FILL = 0.4  # at most this share of the floor covered by footprints plus gaps
 
+MOTION_KEYS: dict[str, tuple[float, float, str]] = {
+    "action_duration": (0.0, 10.0, "s"),
+    "turn_rate": (0.0, 2000.0, "°/s"),
+    "backup_length": (0.0, 1.0, "m"),
+    "avoid_turn": (0.0, 360.0, "°"),
+    "bumper_half_angle": (0.0, 90.0, "°"),
+}
+"""A mobile robot's motion settings a scenario file may give (range (lo, hi], unit);
+unset, each follows from the learner's parameters and the speed factor
+(`ObjectSpec.params`). docs/simgen.md, "Mobile robots' motion"."""
+
+WALL_CONTACTS = ("bumper", "slide")
+"""What a mobile robot does when its bumper touches a wall: the manoeuvre (back up and
+turn, as on any front contact), or nothing (it keeps its action and slides along)."""
+
 _NAME = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
 _BEHAVIOUR = re.compile(r"^[A-Za-z0-9_.-]{1,40}$")
 
@@ -46,12 +61,41 @@ class ObjectSpec:
     behaviour: str
     speed: float = 1.0  # robots only: multiple of the learner's speeds
     drive: str = "random"  # robots only: one of DRIVES
+    motion: tuple[tuple[str, float], ...] = ()  # robots only: MOTION_KEYS settings given
+    collide_robots: bool = True  # robots only: False = passes through other such robots
+    walls: str = "bumper"  # robots only: one of WALL_CONTACTS
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
+        del d["motion"], d["collide_robots"], d["walls"]
         if self.kind != "robot":
             del d["speed"], d["drive"]
+        # Only the settings given, so the paper's scenarios' metadata stays as it was.
+        if self.motion:
+            d["motion"] = dict(self.motion)
+        if not self.collide_robots:
+            d["collide_robots"] = False
+        if self.walls != "bumper":
+            d["walls"] = self.walls
         return d
+
+    def params(self, learner: RobotParams) -> RobotParams:
+        """This robot's parameters: the learner's scaled by `speed`, then the motion
+        settings given (lengths and angles become durations at the scaled speeds)."""
+        p = learner.scaled(self.speed)
+        m = dict(self.motion)
+        changes: dict[str, float] = {}
+        if "action_duration" in m:
+            changes["action_duration"] = m["action_duration"]
+        if "turn_rate" in m:
+            changes["turn_rate"] = math.radians(m["turn_rate"])
+        if "backup_length" in m:
+            changes["backup_duration"] = m["backup_length"] / p.backup_speed
+        if "avoid_turn" in m:
+            changes["avoid_turn_duration"] = math.radians(m["avoid_turn"]) / p.avoid_turn_rate
+        if "bumper_half_angle" in m:
+            changes["bumper_half_angle"] = math.radians(m["bumper_half_angle"])
+        return replace(p, **changes) if changes else p
 
 
 @dataclass(frozen=True)
@@ -198,6 +242,35 @@ def _robot_params(path: Path, table: Any) -> RobotParams:
     return RobotParams(**values)
 
 
+def _motion(
+    path: Path, where: str, g: dict[str, Any], kind: str, drive: str
+) -> tuple[tuple[tuple[str, float], ...], bool, str]:
+    """A robot group's motion settings (MOTION_KEYS, collide_robots, walls), checked."""
+    given = [k for k in (*MOTION_KEYS, "collide_robots", "walls") if k in g]
+    if given and (kind != "robot" or drive == "shadow"):
+        raise InputError(
+            path,
+            f'{where}: {given[0]} applies to kind = "robot" with drive random or foresight only',
+        )
+    motion = tuple(
+        (
+            key,
+            _number(path, f"{where} {key} ({MOTION_KEYS[key][2]})", g[key], *MOTION_KEYS[key][:2]),
+        )
+        for key in MOTION_KEYS
+        if key in g
+    )
+    collide = g.get("collide_robots", True)
+    if not isinstance(collide, bool):
+        raise InputError(path, f"{where}: collide_robots must be true or false, got {collide!r}")
+    walls = g.get("walls", "bumper")
+    if walls not in WALL_CONTACTS:
+        raise InputError(
+            path, f"{where}: walls must be one of {', '.join(WALL_CONTACTS)}, got {walls!r}"
+        )
+    return motion, collide, walls
+
+
 def load_file(path: str | Path) -> Scenario:
     """Read and validate a TOML scenario file (format in docs/simgen.md)."""
     path = Path(path)
@@ -220,7 +293,13 @@ def load_file(path: str | Path) -> Scenario:
     counters: dict[str, int] = {}
     for i, g in enumerate(groups, start=1):
         where = f"[[objects]] #{i}"
-        _check_keys(path, where, g, {"kind", "count", "behaviour", "speed", "name", "drive"})
+        _check_keys(
+            path,
+            where,
+            g,
+            {"kind", "count", "behaviour", "speed", "name", "drive", "collide_robots", "walls"}
+            | set(MOTION_KEYS),
+        )
         kind = g.get("kind")
         if kind not in KINDS:
             raise InputError(path, f"{where}: kind must be one of {', '.join(KINDS)}, got {kind!r}")
@@ -249,6 +328,7 @@ def load_file(path: str | Path) -> Scenario:
             speed = _number(path, f"{where} speed", g.get("speed", MOBILE_SPEED_FACTOR), 0.0, 20.0)
         elif "speed" in g:
             raise InputError(path, f'{where}: speed applies to kind = "robot" only')
+        motion, collide, walls = _motion(path, where, g, kind, drive)
         prefix = g.get("name", DRIVE_PREFIX[drive] if kind == "robot" else kind)
         if not isinstance(prefix, str) or not _NAME.match(prefix) or prefix == "robot":
             raise InputError(
@@ -260,7 +340,7 @@ def load_file(path: str | Path) -> Scenario:
             if obj_name in seen:
                 raise InputError(path, f"{where}: object name {obj_name} is used twice")
             seen.add(obj_name)
-            objs.append(ObjectSpec(obj_name, kind, behaviour, speed, drive))
+            objs.append(ObjectSpec(obj_name, kind, behaviour, speed, drive, motion, collide, walls))
     scenario = Scenario(name, tuple(objs), robot=robot, learner_foresight=foresight)
     try:
         scenario.check_fits()
@@ -273,8 +353,10 @@ __all__ = [
     "CONFLICT_SCENARIOS",
     "DRIVES",
     "MOBILE_SPEED_FACTOR",
+    "MOTION_KEYS",
     "OBJECT_PARAMS",
     "PAPER_SCENARIOS",
+    "WALL_CONTACTS",
     "ObjectSpec",
     "Scenario",
     "builtin",
