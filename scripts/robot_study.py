@@ -1,0 +1,367 @@
+"""Sensitivity study of simgen's mobile robots (issue 25, docs/robot-study.md).
+
+The paper fixes little about its fast robots (faster than the learner, random
+actions, the same bumper manoeuvre); simgen's speed factor, action duration, turn
+rate, manoeuvre and wall contact are its own choices. This script measures, for each
+setting of those (`SETTINGS`), how the robots' examples would change a model that
+pools them with the boxes' (MergeAll), without any learner:
+
+    python scripts/robot_study.py labels [--seeds N] [--out DIR] [SETTING...]
+    python scripts/robot_study.py scenarios DIR [SETTING...]    # the settings as TOML files
+    python scripts/robot_study.py paired SWEEP_FOLDER...        # paired differences of sweeps
+    python scripts/robot_study.py figure LABELS_CSV PAIRED_CSV OUT.png
+
+`labels` simulates seeds 0..N-1 (default 10) of 100 actions of 4 boxes with 4 and 8
+robots per setting and prints one markdown row per world: P(+) of boxes and robots
+ahead (|ang| <= 90°) and behind, their overall share of "+" (class balance), P(+) near
+(dist < 0.4 m) and far (dist > 1.0 m), and the cells whose majority class flips when
+the robots' examples are pooled with the boxes' (cells: 30° of ang x 0.25 m of dist x
+action), as a share of the boxes' examples and of the dense test set's (what CA is
+measured on). It writes `labels.csv` and `cells.csv` (P(+) per cell and class) to
+`--out`. `scenarios` writes one scenario file per setting and world (`<world>-<setting>.toml`)
+for `ermtrace sweep --scenario-file`. `paired` reads sweeps' `runs.csv` and prints the
+paired 95% intervals of MergeAll - NoMerging, MergeAll - Oracle and ERM - MergeAll at
+25, 50, 90 and 100 actions (those a sweep has), and writes `paired.csv` beside the
+first folder's parent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ermtrace.learningsets import LearningSets
+from simgen.run import simulate
+from simgen.scenarios import load_file
+
+WORLDS = {"4B4R": 4, "4B8R": 8}
+"""The paper's two worlds with mobile robots: 4 boxes and this many robots."""
+
+SETTINGS: dict[str, dict[str, Any]] = {
+    # speed factor (simgen's default 3x)
+    "s3": {"speed": 3.0},
+    "s5": {"speed": 5.0},
+    "s8": {"speed": 8.0},
+    "s12": {"speed": 12.0},
+    "s20": {"speed": 20.0},
+    # action duration (default: the learner's 1 s)
+    "s3-a0.25": {"speed": 3.0, "action_duration": 0.25},
+    "s3-a0.5": {"speed": 3.0, "action_duration": 0.5},
+    "s3-a2": {"speed": 3.0, "action_duration": 2.0},
+    "s8-a0.25": {"speed": 8.0, "action_duration": 0.25},
+    "s8-a0.5": {"speed": 8.0, "action_duration": 0.5},
+    "s8-a2": {"speed": 8.0, "action_duration": 2.0},
+    # turn rate during left/right (default: speed x the learner's 36 °/s)
+    "s3-t36": {"speed": 3.0, "turn_rate": 36.0},
+    "s8-t36": {"speed": 8.0, "turn_rate": 36.0},
+    "s8-t360": {"speed": 8.0, "turn_rate": 360.0},
+    # bumper manoeuvre (default: back speed x 6 cm, turn 30°)
+    "s3-b0.06": {"speed": 3.0, "backup_length": 0.06},
+    "s3-b0.4": {"speed": 3.0, "backup_length": 0.4},
+    "s3-r90": {"speed": 3.0, "avoid_turn": 90.0},
+    "s3-r180": {"speed": 3.0, "avoid_turn": 180.0},
+    "s8-r180": {"speed": 8.0, "avoid_turn": 180.0},
+    # walls and each other
+    "s3-slide": {"speed": 3.0, "walls": "slide"},
+    "s8-slide": {"speed": 8.0, "walls": "slide"},
+    "s3-pass": {"speed": 3.0, "collide_robots": False},
+    "s3-fs": {"speed": 3.0, "drive": "foresight"},
+    "s8-fs": {"speed": 8.0, "drive": "foresight"},
+}
+"""Named settings of the robots' [[objects]] keys (docs/simgen.md, "Mobile robots' motion")."""
+
+ANG_BAND, DIST_BAND = 30.0, 0.25
+NEAR, FAR = 0.4, 1.0
+DIFFERENCES = (("MergeAll", "NoMerging"), ("MergeAll", "Oracle"), ("ERM", "MergeAll"))
+READINGS = (25, 50, 90, 100)
+
+
+def scenario_toml(world: str, setting: str) -> str:
+    """The scenario file of a world (4B4R, 4B8R) with its robots at a setting."""
+    lines = [f'name = "{world}-{setting}"', "", "[[objects]]", 'kind = "box"', "count = 4", ""]
+    lines += ["[[objects]]", 'kind = "robot"', f"count = {WORLDS[world]}"]
+    for key, value in SETTINGS[setting].items():
+        text = ("true" if value else "false") if isinstance(value, bool) else repr(value)
+        lines.append(f"{key} = {text}".replace("'", '"'))
+    return "\n".join(lines) + "\n"
+
+
+def write_scenarios(folder: Path, settings: list[str]) -> list[Path]:
+    """One scenario file per world and setting."""
+    folder.mkdir(parents=True, exist_ok=True)
+    out = []
+    for setting in settings:
+        for world in WORLDS:
+            path = folder / f"{world}-{setting}.toml"
+            path.write_text(scenario_toml(world, setting))
+            out.append(path)
+    return out
+
+
+def examples(path: Path, seeds: int, actions: int = 100) -> pd.DataFrame:
+    """Every object's examples over seeds 0..seeds-1: class, ang, dist, action, label is "+"."""
+    scenario = load_file(path)
+    rows = []
+    for seed in range(seeds):
+        obs = simulate(
+            scenario, actions=actions, seed=seed, pose_rate_hz=None, testgrid=False
+        ).observations
+        for s in LearningSets.from_observations(obs).sets:
+            rows.append(
+                pd.DataFrame(
+                    {
+                        "kind": "box" if s.behaviour == "static" else "robot",
+                        "ang": s.X["ang"].to_numpy(float),
+                        "dist": s.X["dist"].to_numpy(float),
+                        "action": s.X["action"].astype(str).to_numpy(),
+                        "plus": s.y == "+",
+                    }
+                )
+            )
+    return cells(pd.concat(rows, ignore_index=True))
+
+
+def cells(df: pd.DataFrame) -> pd.DataFrame:
+    """Adds the (ang band, dist band, action) cell of every example."""
+    df = df.copy()
+    df["ang_band"] = (np.floor(df["ang"] / ANG_BAND) * ANG_BAND).astype(int)
+    df["dist_band"] = np.round(np.floor(df["dist"] / DIST_BAND) * DIST_BAND, 2)
+    df["cell"] = df["ang_band"].astype(str) + "/" + df["dist_band"].astype(str) + "/" + df["action"]
+    return df
+
+
+def grid_cells() -> pd.DataFrame:
+    """The dense test set (3600 examples) with its cells."""
+    from simgen.bodies import RobotParams
+    from simgen.scenarios import ArenaParams
+    from simgen.testgrid import cached_testgrid
+
+    grid = cached_testgrid(RobotParams(), ArenaParams())
+    return cells(grid.assign(plus=grid["label"] == "+", kind="grid"))
+
+
+def label_row(df: pd.DataFrame, grid: pd.DataFrame) -> dict[str, float]:
+    """The extended label table's numbers of one world (see the module doc)."""
+    box, rob = df[df["kind"] == "box"], df[df["kind"] == "robot"]
+    row: dict[str, float] = {}
+    for name, part in (("box", box), ("robot", rob)):
+        f = part["ang"].abs() <= 90
+        row[f"{name}_ahead"] = float(part.loc[f, "plus"].mean())
+        row[f"{name}_behind"] = float(part.loc[~f, "plus"].mean())
+        row[f"{name}_plus"] = float(part["plus"].mean())
+        row[f"{name}_near"] = float(part.loc[part["dist"] < NEAR, "plus"].mean())
+        row[f"{name}_far"] = float(part.loc[part["dist"] > FAR, "plus"].mean())
+        row[f"{name}_n"] = float(len(part))
+        row[f"{name}_far_share"] = float((part["dist"] > FAR).mean())
+    box_p = box.groupby("cell")["plus"].mean()
+    pooled_p = df.groupby("cell")["plus"].mean().reindex(box_p.index)
+    flips = (box_p > 0.5) != (pooled_p > 0.5)
+    flips &= box_p != 0.5
+    counts = box.groupby("cell").size()
+    row["flipped_box"] = float(counts[flips].sum() / counts.sum())
+    in_grid = grid["cell"].map(flips).fillna(False).astype(bool)
+    row["flipped_grid"] = float(in_grid.mean())
+    # CA on the test set of the cell-majority rule: boxes' cells vs pooled cells (ties "+").
+    for name, p in (("box", box_p), ("pooled", pooled_p)):
+        pred = grid["cell"].map(p >= 0.5)
+        known = pred.notna()
+        row[f"cellrule_{name}"] = float(
+            (pred[known].astype(bool) == grid.loc[known, "plus"]).mean()
+        )
+    return row
+
+
+LABEL_HEADER = (
+    "| world | setting | P(+) ahead boxes / robots | P(+) behind boxes / robots | "
+    "share of + boxes / robots | robots P(+) near / far | robots' examples far (> 1 m) | "
+    "flipped cells: box examples / test set | cell rule on the test set: boxes / pooled |\n"
+    "|---|---|---|---|---|---|---:|---:|---|"
+)
+
+
+def label_line(world: str, setting: str, r: dict[str, float]) -> str:
+    """One markdown row of the extended label table."""
+    return (
+        f"| {world} | {setting} | {r['box_ahead']:.2f} / {r['robot_ahead']:.2f} | "
+        f"{r['box_behind']:.2f} / {r['robot_behind']:.2f} | "
+        f"{r['box_plus']:.2f} / {r['robot_plus']:.2f} | "
+        f"{r['robot_near']:.2f} / {r['robot_far']:.2f} | {r['robot_far_share']:.2f} | "
+        f"{r['flipped_box']:.3f} / {r['flipped_grid']:.3f} | "
+        f"{r['cellrule_box']:.3f} / {r['cellrule_pooled']:.3f} |"
+    )
+
+
+def labels(settings: list[str], seeds: int, out: Path) -> pd.DataFrame:
+    """The extended label table of every setting (printed as it goes; CSVs in `out`)."""
+    out.mkdir(parents=True, exist_ok=True)
+    scen = out / "scenarios"
+    grid = grid_cells()
+    rows, cell_tables = [], []
+    print(f"seeds 0..{seeds - 1} x 100 actions per world and setting\n")
+    print(LABEL_HEADER, flush=True)
+    for setting in settings:
+        for path in write_scenarios(scen, [setting]):
+            world = path.stem.split("-")[0]
+            df = examples(path, seeds)
+            r = label_row(df, grid)
+            print(label_line(world, setting, r), flush=True)
+            rows.append({"world": world, "setting": setting, **r})
+            t = df.groupby(["ang_band", "dist_band", "action", "kind"])["plus"].agg(
+                ["mean", "size"]
+            )
+            cell_tables.append(t.reset_index().assign(world=world, setting=setting))
+    table = pd.DataFrame(rows)
+    table.to_csv(out / "labels.csv", index=False)
+    pd.concat(cell_tables).to_csv(out / "cells.csv", index=False)
+    return table
+
+
+def paired(folders: list[Path]) -> pd.DataFrame:
+    """Paired differences (mean, 95% t half-width) of every sweep folder's runs.csv."""
+    from scipy import stats
+
+    rows = []
+    for folder in folders:
+        runs = pd.read_csv(folder / "runs.csv")
+        wide = runs.pivot_table(index=["repetition", "actions"], columns="strategy", values="ca")
+        for a, b in DIFFERENCES:
+            if a not in wide or b not in wide:
+                continue
+            d = (wide[a] - wide[b]).unstack("actions")
+            for actions in READINGS:
+                if actions not in d:
+                    continue
+                x = d[actions].dropna().to_numpy()
+                half = stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x))
+                rows.append(
+                    {
+                        "sweep": folder.name,
+                        "difference": f"{a} - {b}",
+                        "actions": actions,
+                        "mean": float(x.mean()),
+                        "half": float(half),
+                        "n": len(x),
+                    }
+                )
+    return pd.DataFrame(rows)
+
+
+def paired_markdown(table: pd.DataFrame) -> str:
+    """One row per sweep: each difference at the readings, mean ± half-width."""
+    diffs = [f"{a} - {b}" for a, b in DIFFERENCES]
+    head = "| sweep | reps | " + " | ".join(f"{d} at 25 / 50 / 90 / 100" for d in diffs) + " |"
+    lines = [head, "|---|---:|" + "---|" * len(diffs)]
+    for sweep, g in table.groupby("sweep", sort=False):
+        cells_ = []
+        for d in diffs:
+            part = g[g["difference"] == d].set_index("actions")
+            cells_.append(
+                " / ".join(
+                    f"{part.loc[a, 'mean']:+.3f} ± {part.loc[a, 'half']:.3f}"
+                    if a in part.index
+                    else "–"
+                    for a in READINGS
+                )
+            )
+        lines.append(f"| {sweep} | {int(g['n'].max())} | " + " | ".join(cells_) + " |")
+    return "\n".join(lines)
+
+
+def figure(labels_csv: Path, paired_csv: Path, out: Path) -> None:
+    """Left: robots' P(+) near/far and ahead/behind by setting; right: MergeAll - Oracle
+    and MergeAll - NoMerging at 100 actions by sweep (4B4R and 4B8R)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    lab = pd.read_csv(labels_csv)
+    pair = pd.read_csv(paired_csv)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 5.2))
+    for world, marker in (("4B4R", "o"), ("4B8R", "s")):
+        g = lab[lab["world"] == world]
+        x = np.arange(len(g))
+        for col, colour, what in (
+            ("robot_ahead", "tab:blue", "ahead"),
+            ("robot_behind", "tab:orange", "behind"),
+            ("robot_near", "tab:green", "near (< 0.4 m)"),
+            ("robot_far", "tab:red", "far (> 1 m)"),
+        ):
+            ax1.plot(
+                x,
+                g[col],
+                marker=marker,
+                color=colour,
+                ls="-" if world == "4B4R" else ":",
+                label=f"{world} robots {what}",
+            )
+        ax1.set_xticks(x, g["setting"], rotation=70, fontsize=8)
+    ax1.axhline(0.5, color="grey", lw=0.8)
+    ax1.set_ylabel("robots' P(+)")
+    ax1.set_title("Robots' labels by setting (boxes: ahead ~0.1, behind ~0.9)")
+    ax1.legend(fontsize=6, ncol=2)
+    end = pair[pair["actions"] == 100]
+    sweeps = list(dict.fromkeys(end["sweep"]))
+    for k, (diff, colour) in enumerate(
+        (
+            ("MergeAll - Oracle", "tab:purple"),
+            ("MergeAll - NoMerging", "tab:brown"),
+            ("ERM - MergeAll", "tab:olive"),
+        )
+    ):
+        g = end[end["difference"] == diff].set_index("sweep").reindex(sweeps)
+        x = np.arange(len(sweeps)) + (k - 1) * 0.25
+        ax2.errorbar(x, g["mean"], yerr=g["half"], fmt="o", color=colour, label=diff, ms=4)
+    ax2.axhline(0, color="grey", lw=0.8)
+    ax2.set_xticks(np.arange(len(sweeps)), sweeps, rotation=70, fontsize=8)
+    ax2.set_ylabel("paired CA difference at 100 actions (95% CI)")
+    ax2.set_title("nbc sweeps")
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+
+
+def main(argv: list[str]) -> int:
+    """Command line (see the module doc)."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    lab = sub.add_parser("labels")
+    lab.add_argument("--seeds", type=int, default=10)
+    lab.add_argument("--out", type=Path, default=Path("robot_study"))
+    lab.add_argument("settings", nargs="*")
+    sc = sub.add_parser("scenarios")
+    sc.add_argument("folder", type=Path)
+    sc.add_argument("settings", nargs="*")
+    pa = sub.add_parser("paired")
+    pa.add_argument("folders", type=Path, nargs="+")
+    fi = sub.add_parser("figure")
+    fi.add_argument("labels_csv", type=Path)
+    fi.add_argument("paired_csv", type=Path)
+    fi.add_argument("out", type=Path)
+    args = ap.parse_args(argv)
+    chosen = getattr(args, "settings", None) or list(SETTINGS)
+    unknown = sorted(set(chosen) - set(SETTINGS))
+    if unknown:
+        print(f"error: unknown setting(s) {', '.join(unknown)} (known: {', '.join(SETTINGS)})")
+        return 2
+    if args.command == "labels":
+        labels(chosen, args.seeds, args.out)
+    elif args.command == "scenarios":
+        for path in write_scenarios(args.folder, chosen):
+            print(path)
+    elif args.command == "paired":
+        table = paired(args.folders)
+        table.to_csv(args.folders[0].parent / "paired.csv", index=False)
+        print(paired_markdown(table))
+    else:
+        figure(args.labels_csv, args.paired_csv, args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,83 @@
+"""scripts/robot_study.py: its settings are valid scenario files, its label numbers and
+paired intervals are what they say (docs/robot-study.md)."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from simgen.scenarios import load_file
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def study() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("robot_study", REPO / "scripts/robot_study.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["robot_study"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_every_setting_is_a_valid_scenario(study: ModuleType, tmp_path: Path) -> None:
+    paths = study.write_scenarios(tmp_path, list(study.SETTINGS))
+    assert len(paths) == 2 * len(study.SETTINGS)
+    for path in paths:
+        scenario = load_file(path)
+        robots = [o for o in scenario.objects if o.kind == "robot"]
+        setting = study.SETTINGS[path.stem.split("-", 1)[1]]
+        assert len(robots) == study.WORLDS[path.stem.split("-")[0]]
+        assert robots[0].speed == setting["speed"]
+        assert dict(robots[0].motion).keys() <= setting.keys()
+
+
+def test_label_row_counts_flipped_cells(study: ModuleType) -> None:
+    # one cell where the boxes say "-" 3:1 and the robots "+" 10:0 (pooled 11:3 -> flips),
+    # one where both say "+"
+    rows = [("box", 10.0, 0.3, "left", False)] * 3 + [("box", 10.0, 0.3, "left", True)]
+    rows += [("robot", 10.0, 0.3, "left", True)] * 10
+    rows += [("box", 150.0, 0.3, "left", True)] * 4 + [("robot", 150.0, 0.3, "left", True)] * 2
+    df = study.cells(pd.DataFrame(rows, columns=["kind", "ang", "dist", "action", "plus"]))
+    grid = study.cells(
+        pd.DataFrame(
+            [(10.0, 0.3, "left", False), (150.0, 0.3, "left", True)] * 2,
+            columns=["ang", "dist", "action", "plus"],
+        )
+    )
+    r = study.label_row(df, grid)
+    assert r["flipped_box"] == pytest.approx(4 / 8)
+    assert r["flipped_grid"] == pytest.approx(0.5)
+    assert r["cellrule_box"] == 1.0 and r["cellrule_pooled"] == 0.5
+    assert r["robot_plus"] == 1.0 and r["box_ahead"] == 0.25
+
+
+def test_paired_intervals(study: ModuleType, tmp_path: Path) -> None:
+    rng = np.random.default_rng(0)
+    rows = []
+    for rep in range(12):
+        for actions in (25, 50, 100):
+            base = rng.uniform(0.6, 0.9)
+            for strategy, shift in (("NoMerging", 0.0), ("MergeAll", 0.02), ("Oracle", 0.03)):
+                rows.append((rep, strategy, actions, base + shift + rng.normal(0, 0.01)))
+    folder = tmp_path / "sweep-a"
+    folder.mkdir()
+    runs = pd.DataFrame(rows, columns=["repetition", "strategy", "actions", "ca"])
+    runs.to_csv(folder / "runs.csv", index=False)
+    table = study.paired([folder])
+    got = table[(table["difference"] == "MergeAll - Oracle") & (table["actions"] == 50)].iloc[0]
+    w = runs[runs["actions"] == 50].pivot(index="repetition", columns="strategy", values="ca")
+    d = (w["MergeAll"] - w["Oracle"]).to_numpy()
+    assert got["mean"] == pytest.approx(d.mean())
+    assert got["half"] == pytest.approx(stats.t.ppf(0.975, 11) * d.std(ddof=1) / np.sqrt(12))
+    assert set(table["actions"]) == {25, 50, 100}  # 90 is not in this sweep
+    assert "ERM - MergeAll" not in set(table["difference"])
+    assert "| sweep-a | 12 |" in study.paired_markdown(table)
