@@ -215,10 +215,10 @@ def labels(settings: list[str], seeds: int, out: Path) -> pd.DataFrame:
                 ["mean", "size"]
             )
             cell_tables.append(t.reset_index().assign(world=world, setting=setting))
-    table = pd.DataFrame(rows)
-    table.to_csv(out / "labels.csv", index=False)
-    pd.concat(cell_tables).to_csv(out / "cells.csv", index=False)
-    return table
+            # written after every world, so an interrupted study keeps what it measured
+            pd.DataFrame(rows).to_csv(out / "labels.csv", index=False)
+            pd.concat(cell_tables).to_csv(out / "cells.csv", index=False)
+    return pd.DataFrame(rows)
 
 
 def paired(folders: list[Path]) -> pd.DataFrame:
@@ -251,11 +251,36 @@ def paired(folders: list[Path]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def paired_markdown(table: pd.DataFrame) -> str:
+def erm_final(folder: Path) -> str:
+    """ERM's final grouping over a sweep's repetitions: the share of repetitions with a
+    group holding boxes and robots together, and the mean number of groups the boxes
+    are spread over (Oracle: 1)."""
+    import json
+
+    report = folder / "report.json"
+    if not report.exists():
+        return "–"
+    reps = json.loads(report.read_text())["repetitions"]
+    done = [r["final_groups"]["ERM"] for r in reps if "ERM" in r.get("final_groups", {})]
+    if not done:
+        return "–"
+
+    def is_box(name: str) -> bool:
+        return name.startswith("box")
+
+    mixed = sum(
+        any(any(map(is_box, g)) and not all(map(is_box, g)) for g in groups) for groups in done
+    )
+    box_groups = np.mean([sum(any(map(is_box, g)) for g in groups) for groups in done])
+    return f"{mixed / len(done):.2f} / {box_groups:.1f}"
+
+
+def paired_markdown(table: pd.DataFrame, folders: dict[str, Path] | None = None) -> str:
     """One row per sweep: each difference at the readings, mean ± half-width."""
     diffs = [f"{a} - {b}" for a, b in DIFFERENCES]
-    head = "| sweep | reps | " + " | ".join(f"{d} at 25 / 50 / 90 / 100" for d in diffs) + " |"
-    lines = [head, "|---|---:|" + "---|" * len(diffs)]
+    head = "| sweep | reps | " + " | ".join(f"{d} at 25 / 50 / 90 / 100" for d in diffs)
+    head += " | ERM at 100: mixed box+robot groups / box groups |"
+    lines = [head, "|---|---:|" + "---|" * (len(diffs) + 1)]
     for sweep, g in table.groupby("sweep", sort=False):
         cells_ = []
         for d in diffs:
@@ -268,7 +293,8 @@ def paired_markdown(table: pd.DataFrame) -> str:
                     for a in READINGS
                 )
             )
-        lines.append(f"| {sweep} | {int(g['n'].max())} | " + " | ".join(cells_) + " |")
+        erm = erm_final(folders[str(sweep)]) if folders else "–"
+        lines.append(f"| {sweep} | {int(g['n'].max())} | " + " | ".join(cells_) + f" | {erm} |")
     return "\n".join(lines)
 
 
@@ -357,7 +383,7 @@ def main(argv: list[str]) -> int:
     elif args.command == "paired":
         table = paired(args.folders)
         table.to_csv(args.folders[0].parent / "paired.csv", index=False)
-        print(paired_markdown(table))
+        print(paired_markdown(table, {f.name: f for f in args.folders}))
     else:
         figure(args.labels_csv, args.paired_csv, args.out)
     return 0
