@@ -221,7 +221,7 @@ def labels(settings: list[str], seeds: int, out: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def paired(folders: list[Path]) -> pd.DataFrame:
+def paired(folders: list[Path], readings: tuple[int, ...] = READINGS) -> pd.DataFrame:
     """Paired differences (mean, 95% t half-width) of every sweep folder's runs.csv."""
     from scipy import stats
 
@@ -233,7 +233,7 @@ def paired(folders: list[Path]) -> pd.DataFrame:
             if a not in wide or b not in wide:
                 continue
             d = (wide[a] - wide[b]).unstack("actions")
-            for actions in READINGS:
+            for actions in readings:
                 if actions not in d:
                     continue
                 x = d[actions].dropna().to_numpy()
@@ -275,10 +275,15 @@ def erm_final(folder: Path) -> str:
     return f"{mixed / len(done):.2f} / {box_groups:.1f}"
 
 
-def paired_markdown(table: pd.DataFrame, folders: dict[str, Path] | None = None) -> str:
+def paired_markdown(
+    table: pd.DataFrame,
+    folders: dict[str, Path] | None = None,
+    readings: tuple[int, ...] = READINGS,
+) -> str:
     """One row per sweep: each difference at the readings, mean ± half-width."""
     diffs = [f"{a} - {b}" for a, b in DIFFERENCES]
-    head = "| sweep | reps | " + " | ".join(f"{d} at 25 / 50 / 90 / 100" for d in diffs)
+    at = " / ".join(map(str, readings))
+    head = "| sweep | reps | " + " | ".join(f"{d} at {at}" for d in diffs)
     head += " | ERM at 100: mixed box+robot groups / box groups |"
     lines = [head, "|---|---:|" + "---|" * (len(diffs) + 1)]
     for sweep, g in table.groupby("sweep", sort=False):
@@ -290,7 +295,7 @@ def paired_markdown(table: pd.DataFrame, folders: dict[str, Path] | None = None)
                     f"{part.loc[a, 'mean']:+.3f} ± {part.loc[a, 'half']:.3f}"
                     if a in part.index
                     else "–"
-                    for a in READINGS
+                    for a in readings
                 )
             )
         erm = erm_final(folders[str(sweep)]) if folders else "–"
@@ -311,6 +316,8 @@ def figure(labels_csv: Path, paired_csv: Path, out: Path) -> None:
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 5.2))
     for world, marker in (("4B4R", "o"), ("4B8R", "s")):
         g = lab[lab["world"] == world]
+        order = [name for name in SETTINGS if name in set(g["setting"])]
+        g = g.set_index("setting").reindex(order).reset_index()
         x = np.arange(len(g))
         for col, colour, what in (
             ("robot_ahead", "tab:blue", "ahead"),
@@ -330,7 +337,8 @@ def figure(labels_csv: Path, paired_csv: Path, out: Path) -> None:
     ax1.axhline(0.5, color="grey", lw=0.8)
     ax1.set_ylabel("robots' P(+)")
     ax1.set_title("Robots' labels by setting (boxes: ahead ~0.1, behind ~0.9)")
-    ax1.legend(fontsize=6, ncol=2)
+    ax1.set_ylim(0.25, 1.05)
+    ax1.legend(fontsize=6, ncol=4, loc="upper center")
     end = pair[pair["actions"] == 100]
     sweeps = list(dict.fromkeys(end["sweep"]))
     for k, (diff, colour) in enumerate(
@@ -365,6 +373,9 @@ def main(argv: list[str]) -> int:
     sc.add_argument("settings", nargs="*")
     pa = sub.add_parser("paired")
     pa.add_argument("folders", type=Path, nargs="+")
+    pa.add_argument(
+        "--readings", default=",".join(map(str, READINGS)), help="action counts, e.g. 5,10,15"
+    )
     fi = sub.add_parser("figure")
     fi.add_argument("labels_csv", type=Path)
     fi.add_argument("paired_csv", type=Path)
@@ -381,9 +392,11 @@ def main(argv: list[str]) -> int:
         for path in write_scenarios(args.folder, chosen):
             print(path)
     elif args.command == "paired":
-        table = paired(args.folders)
-        table.to_csv(args.folders[0].parent / "paired.csv", index=False)
-        print(paired_markdown(table, {f.name: f for f in args.folders}))
+        readings = tuple(int(a) for a in args.readings.split(","))
+        table = paired(args.folders, readings)
+        if readings == READINGS:
+            table.to_csv(args.folders[0].parent / "paired.csv", index=False)
+        print(paired_markdown(table, {f.name: f for f in args.folders}, readings))
     else:
         figure(args.labels_csv, args.paired_csv, args.out)
     return 0
