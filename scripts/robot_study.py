@@ -315,9 +315,8 @@ def figure(labels_csv: Path, paired_csv: Path, out: Path) -> None:
     pair = pd.read_csv(paired_csv)
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 5.2))
     for world, marker in (("4B4R", "o"), ("4B8R", "s")):
-        g = lab[lab["world"] == world]
-        order = [name for name in SETTINGS if name in set(g["setting"])]
-        g = g.set_index("setting").reindex(order).reset_index()
+        order = [name for name in SETTINGS if name in set(lab["setting"])]
+        g = lab[lab["world"] == world].set_index("setting").reindex(order).reset_index()
         x = np.arange(len(g))
         for col, colour, what in (
             ("robot_ahead", "tab:blue", "ahead"),
