@@ -67,7 +67,23 @@ def prepare(
         ingested.positions,
     )
     ev = evaluation_source(test, mapping, config, ingested.test_set, str(log))
+    check_test_actions(ev, sets, test if isinstance(test, str | Path) else log)
     return Prepared(sets, ev, ingested)
+
+
+def check_test_actions(ev: Evaluation, sets: LearningSets, source: str | Path) -> None:
+    """Refuse a test set whose actions the log's action set lacks: the learners would
+    meet a value they never had a code for (``source`` is the file to name)."""
+    actions = sets.actions
+    if ev.test is None or actions is None or "action" not in ev.test.columns:
+        return
+    unknown = sorted(set(ev.test["action"].astype(str)) - {str(a) for a in actions})
+    if unknown:
+        raise InputError(
+            source,
+            f"test set action(s) {unknown[:5]} are not in the log's action set "
+            f"[{', '.join(map(str, actions))}]",
+        )
 
 
 def prepared_run(run: Any, config: AnalysisConfig, label: str) -> Prepared:

@@ -110,6 +110,8 @@ def test_report_json_is_the_one_written_before_but_its_pairs(
     report["inputs"][0]["path"] = before["inputs"][0]["path"]  # absolute here, relative there
     assert before["schema_version"] == 1 and report["schema_version"] == 2
     assert report["relation"] == DIST.to_dict()
+    # version 2 also records the log's action set (the paper's three here)
+    assert report["log"].pop("action_set") == ["left", "straight", "right"]
     assert without(report, UNSTABLE + CHANGED + ("relation",)) == without(
         before, UNSTABLE + CHANGED + ("relation",)
     )
