@@ -274,6 +274,10 @@ def merge(
     (``to_dict()``) is the same. ``progress(evaluated, merges)`` is called every
     :data:`PROGRESS_EVERY` pairs and after each merge."""
     est = PairEstimator(sets, learner, n=n, cv=cv, cache=cache)
+    est.keep_vectors = vectors
+    # the batched path keeps no candidate's LOO(M): a merged object's LOO is computed
+    # again when its first pair is (once per merge, the same numbers)
+    keep_loo = not vectors and not est.batched
     record = MergeRecord(
         objects=list(sets.ids),
         sizes=sets.sizes(),
@@ -287,20 +291,21 @@ def merge(
     def judged(e: PairEstimate) -> None:
         record.evaluations.append(e)
         if e.passed:
-            cands.add(e, None if vectors else e.vectors[("M", "M")])
+            cands.add(e, e.vectors[("M", "M")] if keep_loo else None)
         if not vectors:
             e.vectors = {}
         if progress is not None and len(record.evaluations) % PROGRESS_EVERY == 0:
             progress(len(record.evaluations), len(record.merges))
 
-    for x in range(len(current)):
-        for z in range(x + 1, len(current)):
-            judged(est.estimate(current[x], current[z]))
+    first = [(current[x], current[z]) for x in range(len(current)) for z in range(x + 1, len(current))]
+    for e in est.estimate_many(first):
+        judged(e)
+    del first
     while cands:
         k = cands.best()
         best, loo = cands.items[k], cands.loo[k]
         a, b = by_id.pop(best.i), by_id.pop(best.j)
-        m = est.merged(a, b, best.merged_id, loo=best.vectors[("M", "M")] if vectors else loo)
+        m = est.merged(a, b, best.merged_id, loo=best.vectors.get(("M", "M")) if vectors else loo)
         record.merges.append(
             Merge(len(record.merges) + 1, best.pair, m.id, (a.members, b.members), best)
         )
@@ -308,8 +313,8 @@ def merge(
         est.forget(a)
         est.forget(b)
         current = [c for c in current if c is not a and c is not b]
-        for c in current:
-            judged(est.estimate(c, m))
+        for e in est.estimate_many([(c, m) for c in current]):
+            judged(e)
         current.append(m)
         by_id[m.id] = m
         if progress is not None:

@@ -42,6 +42,15 @@ from ermtrace.engine.gloo import (
     concat_rows,
 )
 from ermtrace.engine.memo import fitted
+from ermtrace.engine.pairstats import (
+    FAILED_COMPLEMENT_CODE,
+    FAILED_ER_CODE,
+    NOT_FAILED,
+    gloo_rules,
+    p_values,
+    pair_stats,
+)
+from ermtrace.learners.encoded import supports_many
 from ermtrace.learningsets import LearningSets
 
 ROLES = ("i", "j", "M")
@@ -232,6 +241,32 @@ def estimate_from_vectors(
     return est
 
 
+def _nine(
+    loo_i: np.ndarray,
+    loo_j: np.ndarray,
+    e_ij: np.ndarray,
+    e_ji: np.ndarray,
+    loo_m: np.ndarray,
+    ni: int,
+) -> dict[tuple[str, str], np.ndarray]:
+    """The nine error vectors from the five pieces (module doc)."""
+    return {
+        ("i", "i"): loo_i,
+        ("i", "j"): e_ij,
+        ("i", "M"): np.concatenate([loo_i, e_ij]),
+        ("j", "i"): e_ji,
+        ("j", "j"): loo_j,
+        ("j", "M"): np.concatenate([e_ji, loo_j]),
+        ("M", "i"): loo_m[:ni],
+        ("M", "j"): loo_m[ni:],
+        ("M", "M"): loo_m,
+    }
+
+
+BATCH_ROWS = 1_000_000
+"""Merged rows per batch of :meth:`PairEstimator.estimate_many` (its arrays' length)."""
+
+
 @dataclass(eq=False)
 class Block:
     """A current object of an ERM run: an original object or a merger of several."""
@@ -244,6 +279,8 @@ class Block:
     folds: np.ndarray | None
     loo: np.ndarray | None = None
     model: Any = None
+    slot: int | None = None
+    """Its model's slot in the batched path's model table (``PairEstimator.estimate_many``)."""
 
     def __len__(self) -> int:
         return len(self.y)
@@ -280,6 +317,20 @@ class PairEstimator:
             )
         self._cross: dict[str, dict[str, np.ndarray]] = {}
         """Block id -> original member id -> errors of the block's model on it."""
+        self.batched = cache and cv is None and self.encoded and supports_many(learner)
+        """Pairs are evaluated many per compiled call (:meth:`estimate_many`)."""
+        if self.batched:
+            ids = list(sets.ids)
+            sizes = np.array([len(self.originals[o]) for o in ids], dtype=np.int64)
+            self._start = dict(zip(ids, np.concatenate([[0], np.cumsum(sizes)]).tolist(), strict=False))
+            rows = concat_rows([self.originals[o].Z for o in ids]) if ids else None
+            self._rows = rows
+            self._codes = (
+                np.concatenate([self.originals[o].yi for o in ids]).astype(np.int64)
+                if ids
+                else np.zeros(0, dtype=np.int64)
+            )
+            self._table = learner.model_table(rows.schema, len(sets.classes)) if ids else None
 
     # building blocks
     def merged(
@@ -351,19 +402,7 @@ class PairEstimator:
         e_ji = self.cross(b, a)
         mb = self.merged(a, b)
         loo_m = self.rt.loo_errors(mb.Z, mb.y, mb.yi, mb.folds)
-        ni = len(a)
-        v = {
-            ("i", "i"): loo_i,
-            ("i", "j"): e_ij,
-            ("i", "M"): np.concatenate([loo_i, e_ij]),
-            ("j", "i"): e_ji,
-            ("j", "j"): loo_j,
-            ("j", "M"): np.concatenate([e_ji, loo_j]),
-            ("M", "i"): loo_m[:ni],
-            ("M", "j"): loo_m[ni:],
-            ("M", "M"): loo_m,
-        }
-        return v, loo_m
+        return _nine(loo_i, loo_j, e_ij, e_ji, loo_m, len(a)), loo_m
 
     def estimate(self, a: Block, b: Block) -> PairEstimate:
         if min(len(a), len(b)) < max(self.n, 1):
@@ -372,6 +411,138 @@ class PairEstimator:
             )
         v, _ = self.vectors(a, b)
         return estimate_from_vectors(a.id, b.id, a.members, b.members, v, self.n)
+
+    keep_vectors = True
+    """The batched path gives each estimate its nine vectors (set False to keep only
+    the numbers, as an analysis does)."""
+
+    # many pairs per call -------------------------------------------------------------
+    def _index(self, block: Block) -> np.ndarray:
+        """The block's rows in the packed table of every original's rows."""
+        parts = [
+            np.arange(self._start[m], self._start[m] + len(self.originals[m]), dtype=np.int64)
+            for m in block.members
+        ]
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+    def _loo_many(self, indexes: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """GLOO leave-one-out errors of each set of packed rows: (errors, offsets)."""
+        offsets = np.zeros(len(indexes) + 1, dtype=np.int64)
+        np.cumsum([len(ix) for ix in indexes], out=offsets[1:])
+        index = np.concatenate(indexes) if indexes else np.zeros(0, dtype=np.int64)
+        own = self.rt.estimator.loo_own_many(
+            self._rows, self._codes, len(self.rt.classes), index, offsets
+        )
+        self.rt.fast_loo_calls += len(indexes)
+        return gloo_rules(own, self._codes[index], offsets, len(self.rt.classes)), offsets
+
+    def _slot(self, block: Block) -> int:
+        if block.slot is None:
+            model = self.model(block)
+            if isinstance(model, ConstantModel):
+                code = self.rt._class_index[model.classes_[0]]
+                block.slot = self._table.add_constant(code)
+            else:
+                block.slot = self._table.add(model.model)
+        return block.slot
+
+    def estimate_many(self, pairs: Sequence[tuple[Block, Block]]) -> list[PairEstimate]:
+        """:meth:`estimate` of each pair, in order, the same numbers bit for bit; on the
+        batched path (``self.batched``) with a few compiled calls per batch
+        (``ermtrace/engine/pairstats.py``, the learner's ``loo_own_many`` and model
+        table) instead of several Python round trips per pair."""
+        if not self.batched:
+            return [self.estimate(a, b) for a, b in pairs]
+        out: list[PairEstimate | None] = [None] * len(pairs)
+        todo: list[int] = []
+        least = max(self.n, 1)
+        for p, (a, b) in enumerate(pairs):
+            if min(len(a), len(b)) < least:
+                out[p] = PairEstimate(
+                    a.id, b.id, a.members, b.members, len(a), len(b), failed=FAILED_MIN_EXAMPLES
+                )
+            else:
+                todo.append(p)
+        start = 0
+        while start < len(todo):
+            # batches of at most BATCH_ROWS merged rows (memory: a few arrays of that size)
+            end, rows = start, 0
+            while end < len(todo) and (end == start or rows < BATCH_ROWS):
+                a, b = pairs[todo[end]]
+                rows += len(a) + len(b)
+                end += 1
+            chunk = todo[start:end]
+            for p, e in zip(chunk, self._estimate_batch([pairs[p] for p in chunk]), strict=True):
+                out[p] = e
+            start = end
+        return out  # type: ignore[return-value]
+
+    def _estimate_batch(self, pairs: Sequence[tuple[Block, Block]]) -> list[PairEstimate]:
+        blocks: dict[int, Block] = {}
+        for a, b in pairs:
+            blocks.setdefault(id(a), a)
+            blocks.setdefault(id(b), b)
+        order = list(blocks.values())
+        indexes = {id(b): self._index(b) for b in order}
+        missing = [b for b in order if b.loo is None]
+        if missing:
+            e, offsets = self._loo_many([indexes[id(b)] for b in missing])
+            for b, lo, hi in zip(missing, offsets[:-1], offsets[1:], strict=True):
+                b.loo = e[lo:hi].copy()
+        slot_of = {id(b): k for k, b in enumerate(order)}
+        block_start = np.zeros(len(order) + 1, dtype=np.int64)
+        np.cumsum([len(b) for b in order], out=block_start[1:])
+        block_loo = np.concatenate([b.loo for b in order])
+        merged, merged_start = self._loo_many(
+            [np.concatenate([indexes[id(a)], indexes[id(b)]]) for a, b in pairs]
+        )
+        models = np.empty(2 * len(pairs), dtype=np.int64)
+        cross_sets = []
+        for p, (a, b) in enumerate(pairs):
+            models[2 * p] = self._slot(a)
+            models[2 * p + 1] = self._slot(b)
+            cross_sets.append(indexes[id(b)])  # A(i) on j's examples
+            cross_sets.append(indexes[id(a)])  # A(j) on i's
+        cross_start = np.zeros(len(cross_sets) + 1, dtype=np.int64)
+        np.cumsum([len(ix) for ix in cross_sets], out=cross_start[1:])
+        index = np.concatenate(cross_sets)
+        own = self._table.own_proba(
+            models, self._rows.continuous, self._rows.nominal, self._codes, index, cross_start
+        )
+        cross = 1.0 - own
+        side_a = np.array([slot_of[id(a)] for a, _ in pairs], dtype=np.int64)
+        side_b = np.array([slot_of[id(b)] for _, b in pairs], dtype=np.int64)
+        errors, er, kinds, tests, failed = pair_stats(
+            block_loo, block_start, side_a, side_b, merged, merged_start, cross, cross_start
+        )
+        p = p_values(kinds, tests)
+        found = []
+        codes = {FAILED_ER_CODE: FAILED_ER, FAILED_COMPLEMENT_CODE: FAILED_COMPLEMENT}
+        for k, ((a, b), row, er_k, (p_i, p_j), f) in enumerate(
+            zip(pairs, errors.tolist(), er.tolist(), p.tolist(), failed.tolist(), strict=True)
+        ):
+            est = PairEstimate(
+                a.id,
+                b.id,
+                a.members,
+                b.members,
+                len(a),
+                len(b),
+                dict(zip(KEYS, row, strict=True)),
+                er=er_k,
+                p_i=p_i,
+                p_j=p_j,
+                failed=codes.get(f),
+                passed=f == NOT_FAILED,
+            )
+            if self.keep_vectors:
+                ni = len(a)
+                loo_m = merged[merged_start[k] : merged_start[k + 1]].copy()
+                e_ij = cross[cross_start[2 * k] : cross_start[2 * k + 1]].copy()
+                e_ji = cross[cross_start[2 * k + 1] : cross_start[2 * k + 2]].copy()
+                est.vectors = _nine(a.loo, b.loo, e_ij, e_ji, loo_m, ni)
+            found.append(est)
+        return found
 
     def user_model(self, block: Block) -> Any:
         """The block's full-data model as a user-facing model taking DataFrames."""

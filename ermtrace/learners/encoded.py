@@ -159,6 +159,20 @@ def supports_encoded(estimator: Any) -> bool:
     )
 
 
+def supports_many(estimator: Any) -> bool:
+    """True when ``estimator`` also evaluates many sets per call (ERM's batched pair
+    search): ``loo_own_many(data, codes, n_classes, index, offsets)`` (each row's
+    leave-one-out probability of its own class, for each set of rows; NaN for sets of
+    fewer than two classes) and ``model_table(schema, n_classes)`` (a table its fitted
+    models are added to, ``add(model) -> slot`` and ``add_constant(code) -> slot``, whose
+    ``own_proba(slots, continuous, nominal, codes, index, offsets)`` gives the
+    probability of each row's own class under each set's model), with the numbers of
+    the one-set methods, bit for bit."""
+    return supports_encoded(estimator) and all(
+        callable(getattr(estimator, name, None)) for name in ("loo_own_many", "model_table")
+    )
+
+
 def place_on_classes(proba: np.ndarray, present: np.ndarray, n_classes: int) -> np.ndarray:
     """Probabilities over ``present`` class codes as columns over all ``n_classes`` (others 0)."""
     if len(present) == n_classes:

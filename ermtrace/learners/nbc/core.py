@@ -17,7 +17,7 @@ on the path.
 
 from __future__ import annotations
 
-from typing import Self
+from typing import TYPE_CHECKING, Self
 
 import numba
 import numpy as np
@@ -32,6 +32,9 @@ from ermtrace.learners.nbc.loess import (
     window_size,
 )
 from ermtrace.learners.plain_params import PlainParams
+
+if TYPE_CHECKING:
+    from ermtrace.learners.nbc.many import ModelTable
 
 
 def present_codes(y: np.ndarray, n_classes: int) -> tuple[np.ndarray, np.ndarray]:
@@ -136,6 +139,52 @@ class LoessNaiveBayesCore(PlainParams):
         """
         present, local = present_codes(y, n_classes)
         return place_on_classes(self._loo_model(data, local, len(present)), present, n_classes)
+
+    def loo_own_many(
+        self,
+        data: EncodedData,
+        codes: np.ndarray,
+        n_classes: int,
+        index: np.ndarray,
+        offsets: np.ndarray,
+    ) -> np.ndarray:
+        """For each set s, rows ``index[offsets[s]:offsets[s + 1]]`` of ``data`` with class
+        codes ``codes[index]``: each row's leave-one-out probability of its own class, the
+        number :meth:`loo_proba_encoded` gives on that set, all sets in one compiled call
+        (``ermtrace/learners/nbc/many.py``). NaN for sets with fewer than two classes."""
+        from ermtrace.learners.nbc.many import loo_own_many
+
+        proportion = float(self.window_proportion)
+        sizes = np.diff(offsets)
+        windows = np.zeros(len(sizes), dtype=np.int64)
+        known: dict[int, int] = {}
+        for s, n in enumerate(sizes.tolist()):
+            if n >= 2:
+                w = known.get(n)
+                if w is None:
+                    w = known[n] = window_size(n - 1, proportion)
+                windows[s] = w
+        return loo_own_many(
+            data.continuous,
+            data.nominal,
+            codes,
+            n_classes,
+            _n_values(data.schema),
+            int(self.n_points),
+            index,
+            offsets,
+            windows,
+        )
+
+    def model_table(self, schema: Schema, n_classes: int) -> ModelTable:
+        """An empty :class:`~ermtrace.learners.nbc.many.ModelTable` for models of this
+        learner fitted on ``schema``'s rows (``fit_encoded``)."""
+        from ermtrace.learners.nbc.many import ModelTable
+
+        n_values = _n_values(schema)
+        n_cont = sum(c.kind != "nominal" for c in schema.columns)
+        v_max = int(n_values.max()) if len(n_values) else 0
+        return ModelTable(n_classes, n_cont, len(n_values), v_max, int(self.n_points))
 
     def _loo_model(self, data: EncodedData, codes: np.ndarray, k: int) -> np.ndarray:
         """Leave-one-out posteriors over the ``k`` classes the codes index."""

@@ -1,0 +1,146 @@
+"""One whole analysis for ``bench/bench_objects.py``, run as a script in a fresh process.
+
+``python bench/_objects_run.py LOG OUT JOBS MAX_OBJECTS [SCHEDULER]`` runs
+``ermtrace.analyze(LOG, "nbc", jobs=JOBS, max_objects=MAX_OBJECTS)`` (on the Dask
+cluster at SCHEDULER when given), writes the report folder to OUT and prints one JSON
+line: wall and CPU seconds (analysis, write), this process's peak RSS and the peak of
+the sum over it, its worker processes and ``$ERMTRACE_BENCH_WATCH``'s (and their CPU
+seconds: worker processes are not waited for, so ``RUSAGE_CHILDREN`` misses them), the report
+folder's size, and digests of the groups, the learning curves and every ERM record
+(its ``to_dict()``: every pair's numbers), plus the groups and curves themselves.
+
+Self-contained on purpose (it imports only ``ermtrace``, nothing from ``bench``): run as
+a script, its own folder is first on ``sys.path`` and ``ermtrace`` comes from
+``PYTHONPATH``, so the same file measures this checkout and a baseline's.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import resource
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+
+def _cpu_s() -> float:
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def _digest(data: Any) -> str:
+    text = json.dumps(data, sort_keys=True, allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _folder_bytes(folder: Path) -> int:
+    return sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
+
+
+class TreeMemory:
+    """The largest sum of resident memory over this process, its descendants (worker
+    processes) and the processes named in ``$ERMTRACE_BENCH_WATCH`` (Dask workers, comma
+    separated pids), sampled every 0.2 s in a thread until :meth:`stop`."""
+
+    def __init__(self) -> None:
+        import os
+        import threading
+
+        import psutil
+
+        self.peak = 0
+        self._cpu: dict[int, float] = {}
+        self._me = psutil.Process()
+        watch = os.environ.get("ERMTRACE_BENCH_WATCH", "")
+        self._others = [psutil.Process(int(p)) for p in watch.split(",") if p]
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _sample(self) -> int:
+        import psutil
+
+        total = 0
+        for p in [self._me, *self._me.children(recursive=True), *self._others]:
+            try:
+                total += p.memory_info().rss
+                times = p.cpu_times()
+                self._cpu[p.pid] = times.user + times.system
+            except psutil.Error:
+                pass
+        return total
+
+    def _run(self) -> None:
+        while not self._done.is_set():
+            self.peak = max(self.peak, self._sample())
+            self._done.wait(0.2)
+
+    def stop(self) -> tuple[float, float]:
+        """The peak in MB, and the CPU seconds of every process seen (as last sampled)."""
+        self._done.set()
+        self._thread.join()
+        self._sample()
+        return self.peak / 2**20, sum(self._cpu.values())
+
+
+def main(log: Path, out: Path, jobs: int, max_objects: int, scheduler: str | None) -> None:
+    import ermtrace
+    from ermtrace import analysis
+
+    # the stopgap on all objects (a record of every pair of them) follows --max-objects
+    # where it exists; lift it through its attribute, not by editing its default
+    if hasattr(analysis, "RECORDED_OBJECTS"):
+        analysis.RECORDED_OBJECTS = max(analysis.RECORDED_OBJECTS, 2 * max_objects)
+    options: dict[str, Any] = {"jobs": jobs, "max_objects": max_objects}
+    if scheduler:
+        options["scheduler"] = scheduler
+    memory = TreeMemory()
+    cpu, start = _cpu_s(), time.perf_counter()
+    result = ermtrace.analyze(log, "nbc", **options)
+    analysed = time.perf_counter()
+    result.write(out, force=True)
+    written = time.perf_counter()
+    cpu = _cpu_s() - cpu
+    tree, tree_cpu = memory.stop()
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    groups = [[s.strategy, s.actions, s.groups] for s in result.results]
+    curves = json.loads(result.curves.to_json(orient="records", double_precision=15))
+    # one slice's record at a time: all of them at once would be gigabytes at 300 objects
+    records, pairs = hashlib.sha256(), 0
+    for s in result.results:
+        if s.strategy == "ERM" and s.record is not None:
+            record = s.record.to_dict()
+            pairs += len(record["evaluations"])
+            records.update(_digest(record).encode())
+    answer = {
+        "version": ermtrace.__version__,
+        "analysis_s": analysed - start,
+        "write_s": written - analysed,
+        "wall_s": written - start,
+        "cpu_s": cpu,
+        "tree_cpu_s": tree_cpu,
+        "peak_rss_mb": peak,
+        "tree_rss_mb": tree,
+        "report_bytes": _folder_bytes(out),
+        "pairs": pairs,
+        "groups_digest": _digest(groups),
+        "curves_digest": _digest(curves),
+        "records_digest": records.hexdigest(),
+        "groups": groups,
+        "curves": curves,
+    }
+    print(json.dumps(answer))
+
+
+if __name__ == "__main__":
+    args = sys.argv[1:]
+    main(
+        Path(args[0]),
+        Path(args[1]),
+        int(args[2]),
+        int(args[3]),
+        args[4] if len(args) > 4 and args[4] else None,
+    )
