@@ -20,13 +20,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ermtrace.engine.gloo import KFoldCV
 from ermtrace.engine.pairs import Block, PairEstimate, PairEstimator, finite
 from ermtrace.learningsets import LearningSets
+
+if TYPE_CHECKING:
+    from ermtrace.engine.search import PairWorkers, Searcher
 
 P_TIE = 1e-12
 """p-values closer than this count as tied when choosing the next merge."""
@@ -264,6 +267,7 @@ def merge(
     fit_models: bool = True,
     vectors: bool = True,
     progress: SearchProgress | None = None,
+    workers: PairWorkers | None = None,
 ) -> ERMResult:
     """Run ERM on ``sets`` with base learner ``learner`` and threshold ``n``.
 
@@ -272,12 +276,17 @@ def merge(
     should it be merged, until it is merged or dropped. Memory is then about one
     vector per current candidate instead of nine per evaluated pair, and the record
     (``to_dict()``) is the same. ``progress(evaluated, merges)`` is called every
-    :data:`PROGRESS_EVERY` pairs and after each merge."""
+    :data:`PROGRESS_EVERY` pairs and after each merge. ``workers``
+    (:class:`ermtrace.engine.search.PairWorkers`, made for ``sets`` or the log they were
+    cut from) evaluates each round's pairs on its workers: the same record, bit for bit."""
     est = PairEstimator(sets, learner, n=n, cv=cv, cache=cache)
     est.keep_vectors = vectors
     # the batched path keeps no candidate's LOO(M): a merged object's LOO is computed
     # again when its first pair is (once per merge, the same numbers)
-    keep_loo = not vectors and not est.batched
+    keep_loo = not vectors and not est.batched and workers is None
+    search: PairEstimator | Searcher = est
+    if workers is not None:
+        search = workers.searcher(sets, n, cv, vectors)
     record = MergeRecord(
         objects=list(sets.ids),
         sizes=sets.sizes(),
@@ -298,7 +307,8 @@ def merge(
             progress(len(record.evaluations), len(record.merges))
 
     first = [(current[x], current[z]) for x in range(len(current)) for z in range(x + 1, len(current))]
-    for e in est.estimate_many(first):
+    _alive(search, current)
+    for e in search.estimate_many(first):
         judged(e)
     del first
     while cands:
@@ -313,7 +323,8 @@ def merge(
         est.forget(a)
         est.forget(b)
         current = [c for c in current if c is not a and c is not b]
-        for e in est.estimate_many([(c, m) for c in current]):
+        _alive(search, [*current, m])
+        for e in search.estimate_many([(c, m) for c in current]):
             judged(e)
         current.append(m)
         by_id[m.id] = m
@@ -324,6 +335,12 @@ def merge(
     record.group_ids = [b.id for b in ordered]
     models = {b.id: est.user_model(b) for b in ordered} if fit_models else {}
     return ERMResult(record, models)
+
+
+def _alive(search: PairEstimator | Searcher, current: Sequence[Block]) -> None:
+    """Tell the workers which objects are current (they forget the others)."""
+    if not isinstance(search, PairEstimator):
+        search.alive = frozenset(b.id for b in current)
 
 
 __all__ = [

@@ -30,60 +30,122 @@ _BLOCK = 128  # numpy's PW_BLOCKSIZE
 
 
 @numba.njit(cache=True)
-def pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:
-    """``np.add.reduce(a[lo:lo + n])`` for float64 ``a``: numpy's pairwise summation
-    (eight accumulators over blocks of at most 128, halves above), same order."""
+def _leaf_sum(a: np.ndarray, lo: int, n: int) -> float:
+    """numpy's pairwise sum of ``a[lo:lo + n]`` for n <= 128: a plain loop below 8,
+    else eight accumulators, combined as numpy combines them, then the remainder."""
     if n < 8:
         res = 0.0
         for i in range(lo, lo + n):
             res += a[i]
         return res
-    if n <= _BLOCK:
-        r0 = a[lo]
-        r1 = a[lo + 1]
-        r2 = a[lo + 2]
-        r3 = a[lo + 3]
-        r4 = a[lo + 4]
-        r5 = a[lo + 5]
-        r6 = a[lo + 6]
-        r7 = a[lo + 7]
-        i = 8
-        end = n - (n % 8)
-        while i < end:
-            r0 += a[lo + i]
-            r1 += a[lo + i + 1]
-            r2 += a[lo + i + 2]
-            r3 += a[lo + i + 3]
-            r4 += a[lo + i + 4]
-            r5 += a[lo + i + 5]
-            r6 += a[lo + i + 6]
-            r7 += a[lo + i + 7]
-            i += 8
-        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-        while i < n:
-            res += a[lo + i]
-            i += 1
-        return res
+    r0 = a[lo]
+    r1 = a[lo + 1]
+    r2 = a[lo + 2]
+    r3 = a[lo + 3]
+    r4 = a[lo + 4]
+    r5 = a[lo + 5]
+    r6 = a[lo + 6]
+    r7 = a[lo + 7]
+    i = 8
+    end = n - (n % 8)
+    while i < end:
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@numba.njit(cache=True)
+def _half(n: int) -> int:
     n2 = n // 2
-    n2 -= n2 % 8
-    return pairwise_sum(a, lo, n2) + pairwise_sum(a, lo + n2, n - n2)
+    return n2 - n2 % 8
 
 
 @numba.njit(cache=True)
-def _mean(a: np.ndarray, lo: int, n: int) -> float:
-    return pairwise_sum(a, lo, n) / n
+def _tree_sum(a: np.ndarray, lo: int, n: int, stack: np.ndarray, partial: np.ndarray) -> float:
+    """numpy's pairwise sum above 128: ``sum(first half) + sum(second half)``, halves cut
+    as numpy cuts them (a multiple of 8), down to :func:`_leaf_sum`. Walked with an
+    explicit stack (``stack``: (depth, 3) ints, ``partial``: each node's left sum), not
+    by recursion: numba's on-disk cache of a recursive function can crash the process
+    that loads it."""
+    if n <= _BLOCK:
+        return _leaf_sum(a, lo, n)
+    top = 0
+    stack[0, 0] = lo
+    stack[0, 1] = n
+    stack[0, 2] = 0  # 0: not visited, 1: left half pending, 2: right half pending
+    v = 0.0
+    have = False  # v holds the sum of the node just finished
+    while True:
+        if have:
+            if top < 0:
+                return v
+            if stack[top, 2] == 1:
+                partial[top] = v
+                stack[top, 2] = 2
+                n2 = _half(stack[top, 1])
+                right_lo = stack[top, 0] + n2
+                right_n = stack[top, 1] - n2
+                top += 1
+                stack[top, 0] = right_lo
+                stack[top, 1] = right_n
+                stack[top, 2] = 0
+                have = False
+            else:
+                v = partial[top] + v
+                top -= 1
+            continue
+        node_lo = stack[top, 0]
+        node_n = stack[top, 1]
+        if node_n <= _BLOCK:
+            v = _leaf_sum(a, node_lo, node_n)
+            top -= 1
+            have = True
+            continue
+        stack[top, 2] = 1
+        top += 1
+        stack[top, 0] = node_lo
+        stack[top, 1] = _half(node_n)
+        stack[top, 2] = 0
+
+
+_DEPTH = 64
 
 
 @numba.njit(cache=True)
-def _t_parts(d: np.ndarray, n: int, scratch: np.ndarray) -> tuple[int, float, float]:
+def pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:
+    """``np.add.reduce(a[lo:lo + n])`` for float64 ``a``: numpy's pairwise summation
+    (eight accumulators over blocks of at most 128, halves above), same order."""
+    return _tree_sum(a, lo, n, np.empty((_DEPTH, 3), dtype=np.int64), np.empty(_DEPTH))
+
+
+@numba.njit(cache=True)
+def _mean(a: np.ndarray, lo: int, n: int, stack: np.ndarray, partial: np.ndarray) -> float:
+    return _tree_sum(a, lo, n, stack, partial) / n
+
+
+@numba.njit(cache=True)
+def _t_parts(
+    d: np.ndarray, n: int, scratch: np.ndarray, stack: np.ndarray, partial: np.ndarray
+) -> tuple[int, float, float]:
     """``one_sided_paired_p``'s steps on ``d[:n]`` up to the CDF: (kind, df, t)."""
-    mean = _mean(d, 0, n)
+    mean = _mean(d, 0, n, stack, partial)
     sd = 0.0
     if n > 1:
         for r in range(n):
             x = d[r] - mean
             scratch[r] = x * x
-        sd = math.sqrt(pairwise_sum(scratch, 0, n) / (n - 1))
+        sd = math.sqrt(_tree_sum(scratch, 0, n, stack, partial) / (n - 1))
     if not sd >= ZERO:
         return (P_ZERO if mean < -ZERO else P_ONE), 0.0, 0.0
     return P_STUDENT, float(n - 1), mean / (sd / math.sqrt(n))
@@ -149,6 +211,8 @@ def pair_stats(
     joined = np.empty(longest)
     diff = np.empty(longest)
     scratch = np.empty(longest)
+    st = np.empty((_DEPTH, 3), dtype=np.int64)
+    pa = np.empty(_DEPTH)
     for p in range(n_pairs):
         a0 = block_start[side_a[p]]
         ni = block_start[side_a[p] + 1] - a0
@@ -158,31 +222,31 @@ def pair_stats(
         x_ij = cross_start[2 * p]
         x_ji = cross_start[2 * p + 1]
         n = ni + nj
-        e_ii = _mean(block_loo, a0, ni)
-        e_ij = _mean(cross, x_ij, nj)
-        e_ji = _mean(cross, x_ji, ni)
-        e_jj = _mean(block_loo, b0, nj)
-        e_mi = _mean(merged_loo, m0, ni)
-        e_mj = _mean(merged_loo, m0 + ni, nj)
-        e_mm = _mean(merged_loo, m0, n)
+        e_ii = _mean(block_loo, a0, ni, st, pa)
+        e_ij = _mean(cross, x_ij, nj, st, pa)
+        e_ji = _mean(cross, x_ji, ni, st, pa)
+        e_jj = _mean(block_loo, b0, nj, st, pa)
+        e_mi = _mean(merged_loo, m0, ni, st, pa)
+        e_mj = _mean(merged_loo, m0 + ni, nj, st, pa)
+        e_mm = _mean(merged_loo, m0, n, st, pa)
         # (i, M) = LOO(i) ++ e(i, j)
         for r in range(ni):
             joined[r] = block_loo[a0 + r]
         for r in range(nj):
             joined[ni + r] = cross[x_ij + r]
-        e_im = _mean(joined, 0, n)
+        e_im = _mean(joined, 0, n, st, pa)
         for r in range(n):
             diff[r] = merged_loo[m0 + r] - joined[r]
-        kinds[p, 0], tests[p, 0, 0], tests[p, 0, 1] = _t_parts(diff, n, scratch)
+        kinds[p, 0], tests[p, 0, 0], tests[p, 0, 1] = _t_parts(diff, n, scratch, st, pa)
         # (j, M) = e(j, i) ++ LOO(j)
         for r in range(ni):
             joined[r] = cross[x_ji + r]
         for r in range(nj):
             joined[ni + r] = block_loo[b0 + r]
-        e_jm = _mean(joined, 0, n)
+        e_jm = _mean(joined, 0, n, st, pa)
         for r in range(n):
             diff[r] = merged_loo[m0 + r] - joined[r]
-        kinds[p, 1], tests[p, 1, 0], tests[p, 1, 1] = _t_parts(diff, n, scratch)
+        kinds[p, 1], tests[p, 1, 0], tests[p, 1, 1] = _t_parts(diff, n, scratch, st, pa)
         errors[p, 0] = e_ii
         errors[p, 1] = e_ij
         errors[p, 2] = e_im
