@@ -121,11 +121,13 @@ def run_analysis(
     Ground truth comes from the sets' behaviour labels (give them to
     ``LearningSets.from_observations``); scoring is the engine's
     (:mod:`ermtrace.engine.scoring`): box average over static objects, else over all.
-    ``progress(done, total)`` is called after each slice when ``config.jobs == 1`` (the
-    slices are then replayed one by one, which gives the same results: they are
-    independent); with several workers, once at the end. ``search_progress(evaluated,
-    merges)`` follows ERM's pair search inside a slice (one job only;
-    :data:`ermtrace.engine.erm.PROGRESS_EVERY`). ``config.gloo_folds``: ERM's GLOO
+    ``progress(done, total)`` is called after each slice when the slices are replayed
+    one by one (``config.jobs == 1``, or ERM's pair search spread over ``config.jobs``
+    worker processes or the Dask cluster at ``config.scheduler``; the same results:
+    slices are independent and a spread search decides as one worker does); when
+    several workers replay whole slices (no ERM), once at the end.
+    ``search_progress(evaluated, merges)`` follows ERM's pair search inside a slice
+    (:data:`ermtrace.engine.erm.PROGRESS_EVERY`). ``config.gloo_folds``: ERM's GLOO
     by generalized K-fold CV seeded with ``config.seed`` (an approximation); None is
     exact leave-one-out. ``config.slices``: run the strategies only after these numbers
     of actions (each between 1 and the log's action steps) instead of every u actions;
@@ -198,10 +200,21 @@ def run_analysis(
             )
             last = max(last, sl.actions)
 
+    workers = None
+    if (n_jobs > 1 or config.scheduler) and "ERM" in names:
+        # ERM's pair search dominates an analysis: spread each slice's over the workers
+        # and replay the slices one after another (docs/engine.md)
+        from ermtrace.engine.search import PairWorkers
+
+        if config.scheduler:
+            workers = PairWorkers.dask(config.scheduler, sets, estimator)
+        else:
+            workers = PairWorkers.local(sets, estimator, n_jobs)
     try:
-        if n_jobs == 1:
+        if n_jobs == 1 or workers is not None:
             run: list[Any] = [
-                ERM(gloo_folds, seed, search_progress) if s == "ERM" else s for s in names
+                ERM(gloo_folds, seed, search_progress, workers=workers) if s == "ERM" else s
+                for s in names
             ]
             for k, a in enumerate(points, start=1):
                 report(
@@ -243,6 +256,9 @@ def run_analysis(
         raise
     except ValueError as exc:
         raise AnalysisError(f"the analysis failed: {exc}") from exc
+    finally:
+        if workers is not None:
+            workers.close()
     return AnalysisResult(entries, runs, names, sets.ids, scored, boxes, last, list(points), chosen)
 
 

@@ -29,6 +29,7 @@ id -> model), ``fallback_model_``, ``n_features_in_``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -62,6 +63,13 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
         How groups are put together: ``"erm"`` (merge alike groups, bottom up),
         ``"split"`` (start with one model for all, split apart where the data
         support it; docs/strategies.md), or ``"mergeall"`` / ``"nomerging"``.
+    n_jobs : int, default 1
+        Worker processes for the search (ERM's pairs, Split's held-out and cross
+        errors; ``ermtrace/engine/search.py``): the same groups, records and
+        predictions as with 1, bit for bit. The data go to each worker once.
+    progress : callable or None, default None
+        ``progress(done, found)`` during ``fit``: ERM's pairs evaluated and merges
+        made (every 1,000 pairs and at each merge), Split's groups tested and splits.
     """
 
     def __init__(
@@ -71,12 +79,16 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
         gloo_folds: int | None = None,
         random_state: int = 0,
         strategy: str = "erm",
+        n_jobs: int = 1,
+        progress: Callable[[int, int], None] | None = None,
     ) -> None:
         self.estimator = estimator
         self.min_examples = min_examples
         self.gloo_folds = gloo_folds
         self.random_state = random_state
         self.strategy = strategy
+        self.n_jobs = n_jobs
+        self.progress = progress
 
     # input handling
     def _frame(self, X: Any, reset: bool) -> pd.DataFrame:
@@ -136,7 +148,21 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
         sets = LearningSets.from_arrays(frame, y_enc, keys, classes=list(range(len(self.classes_))))
         base = self.estimator if self.estimator is not None else _default_estimator()
         learner = as_engine_learner(clone(base))
-        grouping = strategy.group(sets, learner, self.min_examples)
+        workers = None
+        if self.n_jobs > 1 and strategy.name in ("ERM", "Split"):
+            from ermtrace.engine.search import PairWorkers
+
+            workers = PairWorkers.local(sets, learner, self.n_jobs)
+        if strategy.name in ("ERM", "Split"):
+            strategy.workers = workers
+            strategy.progress = self.progress
+        try:
+            grouping = strategy.group(sets, learner, self.min_examples)
+        finally:
+            if workers is not None:
+                workers.close()
+            if strategy.name in ("ERM", "Split"):
+                strategy.workers = None
         record, groups, group_ids = grouping.record, grouping.groups, grouping.group_ids
         models = dict(grouping.models or {})
         if not models:
@@ -169,7 +195,10 @@ class ERMClassifier(ClassifierMixin, BaseEstimator):
 
         try:
             AnalysisConfig.check(
-                n=self.min_examples, gloo_folds=self.gloo_folds, seed=self.random_state
+                n=self.min_examples,
+                gloo_folds=self.gloo_folds,
+                seed=self.random_state,
+                jobs=self.n_jobs,
             )
         except InputError as exc:
             raise ValueError(exc.message) from None

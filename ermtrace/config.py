@@ -196,12 +196,22 @@ class AnalysisConfig:
     )
     jobs: int = option(
         1,
-        help="Worker processes.",
+        help="Worker processes: with ERM, each slice's pair search is spread over them (slices one after another); otherwise slices run in parallel.",
         flags=("--jobs", "-j"),
         low=1,
         section="execution",
         report="before",
         task=None,  # the sweep's workers; each repetition runs in one
+    )
+    scheduler: str | None = option(
+        None,
+        help="Dask scheduler address (tcp://host:8786): ERM's pair search of each slice runs on that cluster's workers instead of --jobs local processes (docs/engine.md).",
+        flags=("--scheduler",),
+        metavar="ADDRESS",
+        commands=frozenset({"analyze", "compare"}),
+        section="execution",
+        report=None,
+        task=None,
     )
     slices: tuple[int, ...] | None = option(
         None,

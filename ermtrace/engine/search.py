@@ -128,12 +128,24 @@ def _initializer(token: str, payload: bytes) -> None:
     _install(pickle.loads(payload))
 
 
-def evaluate(shipment: Shipment | None, task: Task) -> tuple[list[PairEstimate], int, int]:
-    """Evaluate one task's pairs on this worker: (estimates, pid, transfers so far)."""
+@dataclass(frozen=True)
+class Call:
+    """A task of :meth:`PairWorkers.map`: ``fn(sets, learner, item)`` on a worker."""
+
+    token: str
+    fn: Callable[[LearningSets, Any, Any], Any]
+    item: Any
+
+
+def evaluate(shipment: Shipment | None, task: Task | Call) -> tuple[Any, int, int]:
+    """Evaluate one task's pairs on this worker (or run a :class:`Call`): (estimates,
+    pid, transfers so far)."""
     with _LOCK:
         if shipment is not None and task.token not in _INSTALLED:
             _install(shipment)
         source = _INSTALLED[task.token]
+        if isinstance(task, Call):
+            return task.fn(source.sets, source.learner, task.item), os.getpid(), TRANSFERS
         key = (task.token, task.actions, task.sizes, task.n, task.cv, task.keep_vectors)
         state = _STATE.get(task.token)
         if state is None or state.key != key:
@@ -151,7 +163,7 @@ def evaluate(shipment: Shipment | None, task: Task) -> tuple[list[PairEstimate],
     return found, os.getpid(), TRANSFERS
 
 
-def _evaluate_local(task: Task) -> tuple[list[PairEstimate], int, int]:
+def _evaluate_local(task: Task | Call) -> tuple[Any, int, int]:
     return evaluate(None, task)
 
 
@@ -183,7 +195,7 @@ class PairWorkers:
 
     def __init__(
         self,
-        submit: Callable[[Sequence[Task]], Iterator[tuple[list[PairEstimate], int, int]]],
+        submit: Callable[[Sequence[Task | Call]], Iterator[tuple[Any, int, int]]],
         source: LearningSets,
         workers: int,
         token: str,
@@ -218,7 +230,7 @@ class PairWorkers:
         )
         del payload
 
-        def submit(tasks: Sequence[Task]) -> Iterator[tuple[list[PairEstimate], int, int]]:
+        def submit(tasks: Sequence[Task | Call]) -> Iterator[tuple[Any, int, int]]:
             return pool.map(_evaluate_local, tasks)
 
         return cls(submit, source, jobs, token, lambda: pool.shutdown(cancel_futures=True))
@@ -248,7 +260,7 @@ class PairWorkers:
         workers = max(1, len(client.scheduler_info()["workers"]))
         batch = itertools.count()
 
-        def submit(tasks: Sequence[Task]) -> Iterator[tuple[list[PairEstimate], int, int]]:
+        def submit(tasks: Sequence[Task | Call]) -> Iterator[tuple[Any, int, int]]:
             b = next(batch)
             futures = [
                 client.submit(evaluate, shipment, t, pure=False, key=f"ermtrace-pairs-{token}-{b}-{k}")
@@ -280,6 +292,16 @@ class PairWorkers:
         else:
             actions = sets.n_actions()
         return Searcher(self, actions, tuple(len(s) for s in sets.sets), n, cv, keep_vectors)
+
+    def map(self, fn: Callable[[LearningSets, Any, Any], Any], items: Sequence[Any]) -> list[Any]:
+        """``[fn(sets, learner, item) for item in items]`` on the workers (``fn`` a
+        module-level function; ``sets`` the whole log's, shipped once), in order."""
+        out = []
+        for value, pid, transfers in self._submit([Call(self.token, fn, x) for x in items]):
+            self.seen[pid] = transfers
+            out.append(value)
+        self.tasks += len(items)
+        return out
 
     def close(self) -> None:
         self._close()
@@ -350,4 +372,4 @@ def _transfers() -> int:
     return TRANSFERS
 
 
-__all__ = ["TRANSFERS", "PairWorkers", "Searcher", "Shipment", "Task", "evaluate", "runs"]
+__all__ = ["TRANSFERS", "Call", "PairWorkers", "Searcher", "Shipment", "Task", "evaluate", "runs"]

@@ -52,15 +52,18 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ermtrace.engine.gloo import TOLERANCE, gloo
 from ermtrace.engine.pairs import finite, one_sided_paired_p
 from ermtrace.learningsets import LearningSets
+
+if TYPE_CHECKING:
+    from ermtrace.engine.search import PairWorkers
 
 ROOT_ID = "ALL"
 GLOO_MODE = "leave-one-object-out"
@@ -278,9 +281,19 @@ class _Splitter:
     """One Split run over one collection of learning sets (see module doc)."""
 
     def __init__(
-        self, sets: LearningSets, learner: Any, n: int, alpha: float, max_passes: int
+        self,
+        sets: LearningSets,
+        learner: Any,
+        n: int,
+        alpha: float,
+        max_passes: int,
+        workers: PairWorkers | None = None,
+        progress: Callable[[int, int], None] | None = None,
     ) -> None:
         self.sets = sets
+        self.workers = workers
+        self.progress = progress
+        self._actions = None if workers is None or sets is workers.source else sets.n_actions()
         self.learner = learner
         self.n = n
         self.m = max(n, 1)
@@ -307,6 +320,22 @@ class _Splitter:
             ).errors
             self._held_out[key] = e
         return e
+
+    def prefetch(self, wanted: Sequence[tuple[tuple[str, ...], str]]) -> None:
+        """Compute the ``held_out(part, o)`` not yet known on the workers, if any (the
+        same numbers as here: each is one deterministic fit and prediction)."""
+        if self.workers is None:
+            return
+        todo = []
+        for part, o in wanted:
+            key = (tuple(x for x in part if x != o), o)
+            if key not in self._held_out and self.size[o] and key not in todo:
+                todo.append(key)
+        if len(todo) < 2:
+            return
+        items = [(self._actions, rest, o) for rest, o in todo]
+        for key, e in zip(todo, self.workers.map(_held_out_task, items), strict=True):
+            self._held_out[key] = e
 
     def vector(self, part: tuple[str, ...]) -> np.ndarray:
         """Every member's held-out errors, members in collection order."""
@@ -356,7 +385,12 @@ class _Splitter:
         model on b's examples plus the converse (rounded to 1e-9). Largest wins, ties
         to the earlier pair in collection order; a member goes with b only when it is
         nearer to b by more than 1e-9."""
-        cross = {a: self.cross((a,), [b for b in eligible if b != a]) for a in eligible}
+        if self.workers is not None:
+            items = [(self._actions, (a,), [b for b in eligible if b != a]) for a in eligible]
+            found = self.workers.map(_cross_task, items)
+            cross = dict(zip(eligible, found, strict=True))
+        else:
+            cross = {a: self.cross((a,), [b for b in eligible if b != a]) for a in eligible}
 
         def dis(a: str, b: str) -> float:
             return round(cross[a][b] + cross[b][a], ROUND)
@@ -391,6 +425,7 @@ class _Splitter:
         while True:
             t.passes += 1
             p, q = self.with_minor(p_el, q_el, minor)
+            self.prefetch([(p, o) for o in p_el] + [(q, o) for o in q_el])
             own_p = self.mean_held_out(p, p_el)
             own_q = self.mean_held_out(q, q_el)
             other_p = self.cross(q, p_el)  # A(Q) on P's eligible members
@@ -417,6 +452,7 @@ class _Splitter:
         t.part_sizes = tuple(sum(self.size[o] for o in s) for s in parts)
         # the test: each example's held-out error under its part's model vs the group's
         part_of = {o: k for k, s in enumerate(parts) for o in s}
+        self.prefetch([(members, o) for o in members] + [(parts[part_of[o]], o) for o in members])
         e_g = self.vector(members)
         e_split = np.concatenate(
             [self.held_out(parts[part_of[o]], o) for o in members if self.size[o]]
@@ -467,6 +503,8 @@ class _Splitter:
             gid, members = queue.popleft()
             t = self.test(gid, members)
             record.tests.append(t)
+            if self.progress is not None:
+                self.progress(len(record.tests), len(record.splits) + int(t.passed))
             if not t.passed:
                 leaves.append((gid, members))
                 continue
@@ -488,14 +526,36 @@ def split(
     n: int = 5,
     alpha: float = DEFAULT_ALPHA,
     max_passes: int = DEFAULT_MAX_PASSES,
+    workers: PairWorkers | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> SplitRecord:
     """Run Split on ``sets`` with base learner ``learner``, threshold ``n`` and
-    significance level ``alpha`` (before the Bonferroni correction)."""
+    significance level ``alpha`` (before the Bonferroni correction). ``workers``
+    (``ermtrace.engine.search.PairWorkers`` made for ``sets`` or the log they were cut
+    from) computes the seed's cross errors and each pass's held-out errors on its
+    workers (the same record); ``progress(groups tested, splits)`` after each test."""
     if not 0.0 < alpha < 1.0:
         raise ValueError(f"alpha must be in (0, 1), got {alpha}")
     if max_passes < 1:
         raise ValueError(f"max_passes must be at least 1, got {max_passes}")
-    return _Splitter(sets, learner, n, alpha, max_passes).run()
+    return _Splitter(sets, learner, n, alpha, max_passes, workers, progress).run()
+
+
+def _worker_splitter(sets: LearningSets, learner: Any, actions: int | None) -> _Splitter:
+    cut = sets if actions is None else sets.upto(actions)
+    return _Splitter(cut, learner, 1, DEFAULT_ALPHA, DEFAULT_MAX_PASSES)
+
+
+def _cross_task(sets: LearningSets, learner: Any, item: Any) -> dict[str, float]:
+    """``_Splitter.cross`` on a worker (``PairWorkers.map``)."""
+    actions, part, targets = item
+    return _worker_splitter(sets, learner, actions).cross(part, targets)
+
+
+def _held_out_task(sets: LearningSets, learner: Any, item: Any) -> np.ndarray:
+    """``GLOO(A, rest, o)`` (``_Splitter.held_out``) on a worker."""
+    actions, rest, o = item
+    return _worker_splitter(sets, learner, actions).held_out((*rest, o), o)
 
 
 __all__ = [

@@ -24,11 +24,14 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from ermtrace.engine.gloo import ConstantModel, EncodedModel, KFoldCV, Runtime
 from ermtrace.engine.memo import fitted
 from ermtrace.learningsets import LearningSets
+
+if TYPE_CHECKING:
+    from ermtrace.engine.search import PairWorkers
 
 
 def default_group_id(members: Sequence[str]) -> str:
@@ -109,7 +112,8 @@ class ERM:
     K-fold approximation of GLOO (None: exact leave-one-out). The record keeps no error
     vectors unless ``vectors`` (memory: one vector per candidate, not nine per pair
     evaluated);
-    ``progress(evaluated, merges)`` follows each run's pair search."""
+    ``progress(evaluated, merges)`` follows each run's pair search; ``workers``
+    (``ermtrace.engine.search.PairWorkers``) spreads it (the same record)."""
 
     name = "ERM"
 
@@ -119,11 +123,13 @@ class ERM:
         seed: int = 0,
         progress: Callable[[int, int], None] | None = None,
         vectors: bool = False,
+        workers: PairWorkers | None = None,
     ) -> None:
         self.gloo_folds = gloo_folds
         self.seed = seed
         self.progress = progress
         self.vectors = vectors
+        self.workers = workers
 
     def cv(self) -> KFoldCV | None:
         return KFoldCV(self.gloo_folds, self.seed) if self.gloo_folds else None
@@ -132,7 +138,13 @@ class ERM:
         from ermtrace.engine.erm import merge
 
         result = merge(
-            sets, learner, n=n, cv=self.cv(), vectors=self.vectors, progress=self.progress
+            sets,
+            learner,
+            n=n,
+            cv=self.cv(),
+            vectors=self.vectors,
+            progress=self.progress,
+            workers=self.workers,
         )
         rec = result.record
         return Grouping(rec.groups, rec.group_ids, record=rec, models=result.models)
@@ -150,13 +162,22 @@ class Split:
 
     name = "Split"
 
-    def __init__(self, alpha: float = 0.05) -> None:
+    def __init__(
+        self,
+        alpha: float = 0.05,
+        workers: PairWorkers | None = None,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> None:
         self.alpha = alpha
+        self.workers = workers
+        self.progress = progress
 
     def group(self, sets: LearningSets, learner: Any, n: int) -> Grouping:
         from ermtrace.engine.split import split
 
-        rec = split(sets, learner, n=n, alpha=self.alpha)
+        rec = split(
+            sets, learner, n=n, alpha=self.alpha, workers=self.workers, progress=self.progress
+        )
         return Grouping(rec.groups, rec.group_ids, record=rec)
 
     def __repr__(self) -> str:
