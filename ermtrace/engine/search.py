@@ -43,8 +43,10 @@ from ermtrace.learningsets import LearningSets
 
 #: Consecutive runs of pairs per worker and round (balance against round trips).
 RUNS_PER_WORKER = 4
-#: Fewer pairs than this in a round go to one run.
-MIN_RUN = 16
+#: Least cost of a run (merged examples, about 0.1 s of nbc's leave-one-out): a round
+#: of small pairs goes to fewer runs, as a task's round trip (a few ms on Dask) would
+#: cost more than the work.
+MIN_RUN_COST = 20_000
 
 TRANSFERS = 0
 """Shipments this process has received (unpickled): one per worker and analysis."""
@@ -173,7 +175,7 @@ def runs(costs: Sequence[int], parts: int) -> list[tuple[int, int]]:
     total = int(sum(costs))
     if not costs:
         return []
-    parts = max(1, min(parts, len(costs) // MIN_RUN or 1))
+    parts = max(1, min(parts, len(costs), total // MIN_RUN_COST))
     out = []
     start, acc, goal = 0, 0, total / parts
     for k, c in enumerate(costs):

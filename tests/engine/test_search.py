@@ -118,12 +118,12 @@ def test_pairwise_sum_on_long_vectors() -> None:
 
 
 def test_runs_cover_the_pairs_in_order() -> None:
-    costs = list(range(1, 200))
+    costs = [1000 * k for k in range(1, 200)]
     spans = runs(costs, 8)
     assert spans[0][0] == 0 and spans[-1][1] == len(costs)
     assert all(a[1] == b[0] for a, b in zip(spans, spans[1:], strict=False))
-    assert 2 <= len(spans) <= 8
-    assert runs([5] * 3, 8) == [(0, 3)]
+    assert len(spans) == 8
+    assert runs([5] * 3, 8) == [(0, 3)]  # too little work to cut
 
 
 @pytest.mark.slow

@@ -1,0 +1,217 @@
+"""One analysis of hundreds of objects: ERM's pair search batched and spread over workers,
+against main before issue 23 (``e73fe68`` unless ``--baseline=COMMIT``), in one run.
+
+The log is ``bench/_scale.py``'s (300 objects x 100 actions, seed 0; ``--quick``: 120 x
+40), analysed with nbc, every slice of u = 5, the paper's four strategies, the report
+written, each analysis in a fresh process (``bench/_objects_run.py``: wall and CPU time,
+peak memory summed over the process, its workers and the Dask workers, report size,
+digests of groups, curves and every ERM record):
+
+1. this checkout, ``--jobs 2`` (each slice's pair search on two worker processes);
+2. this checkout on a local Dask cluster (a ``dask scheduler`` and two ``dask worker``
+   processes on localhost, started here), ``--scheduler``;
+3. this checkout, ``--jobs 1`` (one process);
+4. the baseline, ``--jobs 2`` (its slices on two processes). It takes about 20 minutes, so
+   it runs once: its answer is kept in ``$ERMTRACE_BENCH_CACHE`` (default
+   ``/tmp/ermtrace-bench``) under the commit and log, and reused by later runs.
+
+It prints the ratios (goal: >= 4x wall against the baseline, peak <= 1 GB) and asserts
+that groups, curves and every ERM record are identical in 1-3 and that groups and curves
+equal the baseline's. ``--large`` then analyses 1,000 objects x 50 actions with
+``--jobs 2`` (time and memory for docs/engine.md). Long runs: start it under ``nice -n
+10`` in the background. The baseline runs from its git worktree
+(``$ERMTRACE_BASELINE_DIR`` or ``baseline-<commit>`` beside this checkout, made when
+missing) with this interpreter and ``PYTHONPATH`` set to it.
+
+Run: ``.venv/bin/python -m bench objects [--quick] [--large] [--baseline=COMMIT]``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parent.parent
+MAIN_BEFORE = "e73fe68"
+RUNNER = REPO / "bench" / "_objects_run.py"
+GOAL_RATIO = 4.0
+GOAL_PEAK_MB = 1024.0
+
+
+def _arg(argv: list[str], name: str, default: str) -> str:
+    for a in argv:
+        if a.startswith(f"--{name}="):
+            return a.split("=", 1)[1]
+    return default
+
+
+def baseline_checkout(commit: str) -> Path:
+    """The baseline's git worktree (made when missing)."""
+    full = subprocess.run(
+        ["git", "-C", str(REPO), "rev-parse", f"{commit}^{{commit}}"],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
+    folder = Path(os.environ.get("ERMTRACE_BASELINE_DIR") or REPO.parent / f"baseline-{full[:10]}")
+    if not folder.exists():
+        subprocess.run(
+            ["git", "-C", str(REPO), "worktree", "add", "--detach", str(folder), full],
+            check=True,
+            stdout=subprocess.DEVNULL,
+        )
+    return folder
+
+
+def run(
+    code: Path, log: Path, out: Path, jobs: int, max_objects: int, scheduler: str = "", watch: str = ""
+) -> dict[str, Any]:
+    """One analysis in a fresh process with ``code`` first on ``PYTHONPATH``."""
+    env = {**os.environ, "PYTHONPATH": str(code), "PYTHONHASHSEED": "0"}
+    env["ERMTRACE_BENCH_WATCH"] = watch
+    done = subprocess.run(
+        [sys.executable, str(RUNNER), str(log), str(out), str(jobs), str(max_objects), scheduler],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    if done.returncode:
+        raise RuntimeError(f"analysis of {log.name} failed:\n{done.stderr[-3000:]}")
+    shutil.rmtree(out, ignore_errors=True)
+    answer: dict[str, Any] = json.loads(done.stdout.splitlines()[-1])
+    return answer
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class DaskCluster:
+    """A ``dask scheduler`` and two ``dask worker`` processes (one thread each) on localhost."""
+
+    def __init__(self, workers: int = 2) -> None:
+        port = _free_port()
+        self.address = f"tcp://127.0.0.1:{port}"
+        env = {**os.environ, "PYTHONPATH": str(REPO)}
+        dask = str(Path(sys.executable).parent / "dask")
+        self.procs = [
+            subprocess.Popen(
+                [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        ]
+        time.sleep(3)
+        for _ in range(workers):
+            self.procs.append(
+                subprocess.Popen(
+                    [dask, "worker", self.address, "--nthreads", "1", "--no-dashboard"],
+                    env=env,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+            )
+        from distributed import Client
+
+        with Client(self.address, timeout=60) as client:
+            client.wait_for_workers(workers, timeout=120)
+
+    @property
+    def pids(self) -> str:
+        return ",".join(str(p.pid) for p in self.procs)
+
+    def close(self) -> None:
+        for p in reversed(self.procs):
+            p.terminate()
+        for p in self.procs:
+            p.wait(timeout=60)
+
+
+def _line(name: str, r: dict[str, Any]) -> str:
+    return (
+        f"   {name:<26} {r['wall_s']:7.0f} s wall  {r['tree_cpu_s']:6.0f} s CPU  "
+        f"peak {r['tree_rss_mb']:6.0f} MB (main process {r['peak_rss_mb']:5.0f})  "
+        f"report {r['report_bytes'] / 1e6:7.1f} MB  {r['pairs']:,} pairs"
+    )
+
+
+def baseline_answer(commit: str, log: Path, tag: str, tmp: Path, k: int) -> dict[str, Any]:
+    """The baseline's ``--jobs 2`` analysis: from the cache, or run once and kept."""
+    cache = Path(os.environ.get("ERMTRACE_BENCH_CACHE", "/tmp/ermtrace-bench"))
+    kept = cache / f"objects-{commit[:10]}-{tag}-jobs2.json"
+    if kept.exists():
+        print(f"   baseline: measured earlier, {kept}", flush=True)
+        answer: dict[str, Any] = json.loads(kept.read_text())
+        return answer
+    folder = baseline_checkout(commit)
+    run(folder, log, tmp / "warm", 2, k)  # numba's on-disk cache, once
+    answer = run(folder, log, tmp / "base", 2, k)
+    cache.mkdir(parents=True, exist_ok=True)
+    kept.write_text(json.dumps(answer))
+    return answer
+
+
+def main(quick: bool = False) -> None:
+    from bench._scale import write_csv
+
+    argv = sys.argv[1:]
+    commit = _arg(argv, "baseline", MAIN_BEFORE)
+    k, actions = (120, 40) if quick else (300, 100)
+    tag = f"{k}x{actions}"
+    with tempfile.TemporaryDirectory(prefix="bench-objects-") as tmp_name:
+        tmp = Path(tmp_name)
+        log = write_csv(tmp / f"s{tag}.csv", k, actions)
+        print(
+            f"objects: bench/_scale.py log, {k} objects x {actions} actions (seed 0), nbc, "
+            f"u = 5, four strategies, report written; baseline {commit}",
+            flush=True,
+        )
+        run(REPO, log, tmp / "warm", 2, k)  # numba's cache for this checkout
+        two = run(REPO, log, tmp / "two", 2, k)
+        print(_line("this checkout, --jobs 2", two), flush=True)
+        cluster = DaskCluster(2)
+        try:
+            on_dask = run(REPO, log, tmp / "dask", 1, k, cluster.address, cluster.pids)
+        finally:
+            cluster.close()
+        print(_line("this checkout, Dask (2)", on_dask), flush=True)
+        one = run(REPO, log, tmp / "one", 1, k)
+        print(_line("this checkout, --jobs 1", one), flush=True)
+        for name, r in (("Dask", on_dask), ("--jobs 1", one)):
+            for what in ("groups", "curves", "records"):
+                assert r[f"{what}_digest"] == two[f"{what}_digest"], f"{name}: {what} differ"
+        print("   --jobs 2, Dask and --jobs 1: groups, curves and every ERM record identical")
+        base = baseline_answer(commit, log, tag, tmp, k)
+        print(_line(f"baseline {commit[:10]}, --jobs 2", base), flush=True)
+        assert base["groups_digest"] == two["groups_digest"], "groups differ from the baseline's"
+        assert base["curves_digest"] == two["curves_digest"], "curves differ from the baseline's"
+        same = base["records_digest"] == two["records_digest"]
+        ratio = base["wall_s"] / two["wall_s"]
+        cpu = base["tree_cpu_s"] / two["tree_cpu_s"]
+        print(
+            f"   ratio {ratio:.2f}x wall, {cpu:.2f}x CPU (goal >= {GOAL_RATIO:.0f}x: "
+            f"{'met' if ratio >= GOAL_RATIO else 'not met'}); peak {two['tree_rss_mb']:.0f} MB "
+            f"(goal <= {GOAL_PEAK_MB:.0f} MB: {'met' if two['tree_rss_mb'] <= GOAL_PEAK_MB else 'not met'}); "
+            f"groups and curves identical to the baseline's, ERM records "
+            f"{'identical' if same else 'differ'}",
+            flush=True,
+        )
+        if "--large" in argv:
+            big = write_csv(tmp / "s1000x50.csv", 1000, 50)
+            large = run(REPO, big, tmp / "large", 2, 1000)
+            print(_line("1,000 x 50, --jobs 2", large), flush=True)
+
+
+if __name__ == "__main__":
+    main(quick="--quick" in sys.argv)
