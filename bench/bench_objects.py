@@ -72,7 +72,13 @@ def baseline_checkout(commit: str) -> Path:
 
 
 def run(
-    code: Path, log: Path, out: Path, jobs: int, max_objects: int, scheduler: str = "", watch: str = ""
+    code: Path,
+    log: Path,
+    out: Path,
+    jobs: int,
+    max_objects: int,
+    scheduler: str = "",
+    watch: str = "",
 ) -> dict[str, Any]:
     """One analysis in a fresh process with ``code`` first on ``PYTHONPATH``."""
     env = {**os.environ, "PYTHONPATH": str(code), "PYTHONHASHSEED": "0"}

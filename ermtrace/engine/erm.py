@@ -306,7 +306,9 @@ def merge(
         if progress is not None and len(record.evaluations) % PROGRESS_EVERY == 0:
             progress(len(record.evaluations), len(record.merges))
 
-    first = [(current[x], current[z]) for x in range(len(current)) for z in range(x + 1, len(current))]
+    first = [
+        (current[x], current[z]) for x in range(len(current)) for z in range(x + 1, len(current))
+    ]
     _alive(search, current)
     for e in search.estimate_many(first):
         judged(e)

@@ -319,18 +319,19 @@ class PairEstimator:
         """Block id -> original member id -> errors of the block's model on it."""
         self.batched = cache and cv is None and self.encoded and supports_many(learner)
         """Pairs are evaluated many per compiled call (:meth:`estimate_many`)."""
+        self._rows: Any = None  # the batched path's packed rows of every original
+        self._table: Any = None  # and its model table
         if self.batched:
             ids = list(sets.ids)
             sizes = np.array([len(self.originals[o]) for o in ids], dtype=np.int64)
-            self._start = dict(zip(ids, np.concatenate([[0], np.cumsum(sizes)]).tolist(), strict=False))
-            rows = concat_rows([self.originals[o].Z for o in ids]) if ids else None
-            self._rows = rows
-            self._codes = (
-                np.concatenate([self.originals[o].yi for o in ids]).astype(np.int64)
-                if ids
-                else np.zeros(0, dtype=np.int64)
+            self._start = dict(
+                zip(ids, np.concatenate([[0], np.cumsum(sizes)]).tolist(), strict=False)
             )
-            self._table = learner.model_table(rows.schema, len(sets.classes)) if ids else None
+            self._codes = np.zeros(0, dtype=np.int64)
+            if ids:
+                self._rows = concat_rows([self.originals[o].Z for o in ids])
+                self._codes = np.concatenate([self.originals[o].yi for o in ids]).astype(np.int64)
+                self._table = learner.model_table(self._rows.schema, len(sets.classes))
 
     # building blocks
     def merged(
@@ -515,11 +516,11 @@ class PairEstimator:
         errors, er, kinds, tests, failed = pair_stats(
             block_loo, block_start, side_a, side_b, merged, merged_start, cross, cross_start
         )
-        p = p_values(kinds, tests)
+        p_both = p_values(kinds, tests)
         found = []
         codes = {FAILED_ER_CODE: FAILED_ER, FAILED_COMPLEMENT_CODE: FAILED_COMPLEMENT}
         for k, ((a, b), row, er_k, (p_i, p_j), f) in enumerate(
-            zip(pairs, errors.tolist(), er.tolist(), p.tolist(), failed.tolist(), strict=True)
+            zip(pairs, errors.tolist(), er.tolist(), p_both.tolist(), failed.tolist(), strict=True)
         ):
             est = PairEstimate(
                 a.id,
@@ -540,6 +541,7 @@ class PairEstimator:
                 loo_m = merged[merged_start[k] : merged_start[k + 1]].copy()
                 e_ij = cross[cross_start[2 * k] : cross_start[2 * k + 1]].copy()
                 e_ji = cross[cross_start[2 * k + 1] : cross_start[2 * k + 2]].copy()
+                assert a.loo is not None and b.loo is not None
                 est.vectors = _nine(a.loo, b.loo, e_ij, e_ji, loo_m, ni)
             found.append(est)
         return found

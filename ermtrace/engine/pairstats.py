@@ -152,7 +152,9 @@ def _t_parts(
 
 
 @numba.njit(cache=True)
-def gloo_rules(own: np.ndarray, codes: np.ndarray, offsets: np.ndarray, n_classes: int) -> np.ndarray:
+def gloo_rules(
+    own: np.ndarray, codes: np.ndarray, offsets: np.ndarray, n_classes: int
+) -> np.ndarray:
     """GLOO errors ``1 - own`` of each set (rows ``offsets[s]:offsets[s + 1]`` of ``own``,
     their class codes ``codes``), with ``Runtime.loo_errors``'s rules: a single-class set
     errs 0 everywhere (1 - 1/C for a lone example); with two classes present, an example

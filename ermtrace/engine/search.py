@@ -103,7 +103,7 @@ class _SliceState:
         parts = [self.est.originals[m] for m in members]
         folds = None
         if self.est.cv is not None:
-            folds = np.concatenate([p.folds for p in parts])  # type: ignore[misc]
+            folds = np.concatenate([p.folds for p in parts if p.folds is not None])
         b = Block(
             block_id,
             members,
@@ -158,9 +158,7 @@ def evaluate(shipment: Shipment | None, task: Task | Call) -> tuple[Any, int, in
             est.keep_vectors = task.keep_vectors
             state = _STATE[task.token] = _SliceState(key, est)
         state.forget_all_but(task.alive)
-        pairs = [
-            (state.block(ia, ma), state.block(ib, mb)) for ia, ma, ib, mb in task.pairs
-        ]
+        pairs = [(state.block(ia, ma), state.block(ib, mb)) for ia, ma, ib, mb in task.pairs]
         found = state.est.estimate_many(pairs)
     return found, os.getpid(), TRANSFERS
 
@@ -176,7 +174,7 @@ def runs(costs: Sequence[int], parts: int) -> list[tuple[int, int]]:
     if not costs:
         return []
     parts = max(1, min(parts, len(costs), total // MIN_RUN_COST))
-    out = []
+    out: list[tuple[int, int]] = []
     start, acc, goal = 0, 0, total / parts
     for k, c in enumerate(costs):
         acc += c
@@ -265,7 +263,9 @@ class PairWorkers:
         def submit(tasks: Sequence[Task | Call]) -> Iterator[tuple[Any, int, int]]:
             b = next(batch)
             futures = [
-                client.submit(evaluate, shipment, t, pure=False, key=f"ermtrace-pairs-{token}-{b}-{k}")
+                client.submit(
+                    evaluate, shipment, t, pure=False, key=f"ermtrace-pairs-{token}-{b}-{k}"
+                )
                 for k, t in enumerate(tasks)
             ]
             for f in futures:  # in task order
@@ -287,12 +287,11 @@ class PairWorkers:
             return self._counts()
         return {str(pid): n for pid, n in self.seen.items()}
 
-    def searcher(self, sets: LearningSets, n: int, cv: KFoldCV | None, keep_vectors: bool) -> Searcher:
+    def searcher(
+        self, sets: LearningSets, n: int, cv: KFoldCV | None, keep_vectors: bool
+    ) -> Searcher:
         """What one ERM run on ``sets`` (the source or a cut of it) evaluates its rounds with."""
-        if sets is self.source:
-            actions = None
-        else:
-            actions = sets.n_actions()
+        actions = None if sets is self.source else sets.n_actions()
         return Searcher(self, actions, tuple(len(s) for s in sets.sets), n, cv, keep_vectors)
 
     def map(self, fn: Callable[[LearningSets, Any, Any], Any], items: Sequence[Any]) -> list[Any]:

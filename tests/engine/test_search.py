@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import numpy as np
@@ -121,7 +122,7 @@ def test_runs_cover_the_pairs_in_order() -> None:
     costs = [1000 * k for k in range(1, 200)]
     spans = runs(costs, 8)
     assert spans[0][0] == 0 and spans[-1][1] == len(costs)
-    assert all(a[1] == b[0] for a, b in zip(spans, spans[1:], strict=False))
+    assert all(a[1] == b[0] for a, b in itertools.pairwise(spans))
     assert len(spans) == 8
     assert runs([5] * 3, 8) == [(0, 3)]  # too little work to cut
 
@@ -151,14 +152,16 @@ def test_dask_workers_give_the_same_record_and_get_the_sets_once() -> None:
     sets = _sets(7, 12, 25)
     nbc = make_for_engine("nbc")
     one = erm.merge(sets, nbc, vectors=False, fit_models=False)
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-    ) as cluster:
-        with PairWorkers.dask(cluster.scheduler_address, sets, nbc) as workers:
-            spread = erm.merge(sets, nbc, vectors=False, fit_models=False, workers=workers)
-            again = erm.merge(sets, nbc, vectors=False, fit_models=False, workers=workers)
-            tasks = workers.tasks
-            transfers = workers.transfers()
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        PairWorkers.dask(cluster.scheduler_address, sets, nbc) as workers,
+    ):
+        spread = erm.merge(sets, nbc, vectors=False, fit_models=False, workers=workers)
+        again = erm.merge(sets, nbc, vectors=False, fit_models=False, workers=workers)
+        tasks = workers.tasks
+        transfers = workers.transfers()
     assert _record(spread) == _record(one) == _record(again)
     assert tasks > 2
     assert len(transfers) == 2 and set(transfers.values()) == {1}

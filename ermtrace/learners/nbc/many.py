@@ -108,7 +108,17 @@ class ModelTable:
         self.k = np.zeros(cap, dtype=np.int64)
         self.constant = np.zeros(cap, dtype=np.bool_)
 
-    _FIELDS = ("counts", "prior", "points", "values", "lengths", "tables", "present", "k", "constant")
+    _FIELDS = (
+        "counts",
+        "prior",
+        "points",
+        "values",
+        "lengths",
+        "tables",
+        "present",
+        "k",
+        "constant",
+    )
 
     def _grow(self) -> None:
         for name in self._FIELDS:
