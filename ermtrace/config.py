@@ -196,7 +196,7 @@ class AnalysisConfig:
     )
     jobs: int = option(
         1,
-        help="Worker processes: with ERM, each slice's pair search is spread over them (slices one after another); otherwise slices run in parallel.",
+        help="Worker processes (analyze, compare: each slice's ERM pair search is spread over them, slices one after another; without ERM, or in a sweep, slices or repetitions run in parallel).",
         flags=("--jobs", "-j"),
         low=1,
         section="execution",
