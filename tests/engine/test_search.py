@@ -193,3 +193,26 @@ def test_classifier_n_jobs_gives_the_same_groups_and_predictions(strategy: str) 
     assert np.array_equal(two.predict_proba(X_new, g_new), one.predict_proba(X_new, g_new))
     assert np.array_equal(two.predict(X_new, g_new), one.predict(X_new, g_new))
     assert seen, "progress was called"
+
+
+@pytest.mark.slow
+def test_analysis_with_jobs_spreads_the_pair_search_and_reports_alike(tmp_path) -> None:
+    import ermtrace
+    from bench._scale import write_csv
+
+    log = write_csv(tmp_path / "s12.csv", 12, 20)
+    one = ermtrace.analyze(log, "nbc")
+    calls: list[tuple[int, int]] = []
+    slices: list[tuple[int, int]] = []
+    two = ermtrace.analyze(
+        log,
+        "nbc",
+        jobs=2,
+        search_progress=lambda *a: calls.append(a),
+        progress=lambda *a: slices.append(a),
+    )
+    assert [s.to_dict() for s in two.results] == [s.to_dict() for s in one.results]
+    assert two.curves.equals(one.curves)
+    # the slices ran one by one, each pair search on the workers, followed as with one job
+    assert slices == [(k, 4) for k in range(1, 5)]
+    assert calls and calls[-1][1] > 0
