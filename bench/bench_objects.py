@@ -160,8 +160,10 @@ def baseline_answer(commit: str, log: Path, tag: str, tmp: Path, k: int) -> dict
         print(f"   baseline: measured earlier, {kept}", flush=True)
         answer: dict[str, Any] = json.loads(kept.read_text())
         return answer
+    from bench._scale import write_csv
+
     folder = baseline_checkout(commit)
-    run(folder, log, tmp / "warm", 2, k)  # numba's on-disk cache, once
+    run(folder, write_csv(tmp / "warm.csv", 20, 20), tmp / "warm", 2, k)  # numba's cache
     answer = run(folder, log, tmp / "base", 2, k)
     cache.mkdir(parents=True, exist_ok=True)
     kept.write_text(json.dumps(answer))
@@ -183,7 +185,8 @@ def main(quick: bool = False) -> None:
             f"u = 5, four strategies, report written; baseline {commit}",
             flush=True,
         )
-        run(REPO, log, tmp / "warm", 2, k)  # numba's cache for this checkout
+        warm = write_csv(tmp / "warm.csv", 20, 20)
+        run(REPO, warm, tmp / "warm", 2, k)  # numba's on-disk cache for this checkout
         two = run(REPO, log, tmp / "two", 2, k)
         print(_line("this checkout, --jobs 2", two), flush=True)
         cluster = DaskCluster(2)

@@ -37,7 +37,14 @@ def test_objects_below_n_never_reach_an_estimation(monkeypatch: pytest.MonkeyPat
         estimated.append(a.members + b.members)
         return vectors(self, a, b)
 
+    batch = PairEstimator._estimate_batch
+
+    def spy_batch(self, pairs):  # type: ignore[no-untyped-def]
+        estimated.extend(a.members + b.members for a, b in pairs)
+        return batch(self, pairs)
+
     monkeypatch.setattr(PairEstimator, "vectors", spy)
+    monkeypatch.setattr(PairEstimator, "_estimate_batch", spy_batch)  # the batched path
     record = erm.merge(mixed, make("nbc"), n=5, fit_models=False).record
     assert estimated and not any(set(m) & set(few) for m in estimated)
     with_few = [e for e in record.evaluations if {e.i, e.j} & set(few)]
