@@ -137,7 +137,7 @@ def run_analysis(
     pair search (None: no limit).
     """
     from ermtrace.engine.loop import replay, slice_points
-    from ermtrace.engine.strategies import ERM
+    from ermtrace.engine.strategies import ERM, Split
 
     if not len(sets) or sets.n_actions() == 0 or not any(len(s) for s in sets.sets):
         raise InputError(
@@ -201,9 +201,9 @@ def run_analysis(
             last = max(last, sl.actions)
 
     workers = None
-    if (n_jobs > 1 or config.scheduler) and "ERM" in names:
-        # ERM's pair search dominates an analysis: spread each slice's over the workers
-        # and replay the slices one after another (docs/engine.md)
+    if (n_jobs > 1 or config.scheduler) and PAIR_SEARCH & set(names):
+        # the pair search (ERM's, Split's) dominates an analysis: spread each slice's
+        # over the workers and replay the slices one after another (docs/engine.md)
         from ermtrace.engine.search import PairWorkers
 
         if config.scheduler:
@@ -213,7 +213,11 @@ def run_analysis(
     try:
         if n_jobs == 1 or workers is not None:
             run: list[Any] = [
-                ERM(gloo_folds, seed, search_progress, workers=workers) if s == "ERM" else s
+                ERM(gloo_folds, seed, search_progress, workers=workers)
+                if s == "ERM"
+                else Split(workers=workers)
+                if s == "Split"
+                else s
                 for s in names
             ]
             for k, a in enumerate(points, start=1):

@@ -216,3 +216,15 @@ def test_analysis_with_jobs_spreads_the_pair_search_and_reports_alike(tmp_path) 
     # the slices ran one by one, each pair search on the workers, followed as with one job
     assert slices == [(k, 4) for k in range(1, 5)]
     assert calls and calls[-1][1] > 0
+
+
+@pytest.mark.slow
+def test_compare_with_jobs_gives_the_same_erm_and_split_records(tmp_path) -> None:
+    import ermtrace
+    from bench._scale import write_csv
+
+    log = write_csv(tmp_path / "s10.csv", 10, 15)
+    one = ermtrace.compare(log, "nbc")
+    two = ermtrace.compare(log, "nbc", jobs=2)
+    assert {s.strategy for s in two.results} >= {"ERM", "Split"}
+    assert [s.to_dict() for s in two.results] == [s.to_dict() for s in one.results]
