@@ -157,11 +157,13 @@ def run_analysis(
     Ground truth comes from the sets' behaviour labels (give them to
     ``LearningSets.from_observations``); scoring is the engine's
     (:mod:`ermtrace.engine.scoring`): box average over static objects, else over all.
-    ``progress(done, total)`` is called after each slice when ``config.jobs == 1`` (the
-    slices are then replayed one by one, which gives the same results: they are
-    independent); with several workers, once at the end. ``search_progress(evaluated,
-    merges)`` follows ERM's pair search inside a slice (one job only;
-    :data:`ermtrace.engine.erm.PROGRESS_EVERY`). ``config.gloo_folds``: ERM's GLOO
+    ``progress(done, total)`` is called after each slice when the slices are replayed
+    one by one (``config.jobs == 1``, or ERM's pair search spread over ``config.jobs``
+    worker processes or the Dask cluster at ``config.scheduler``; the same results:
+    slices are independent and a spread search decides as one worker does); when
+    several workers replay whole slices (no ERM), once at the end.
+    ``search_progress(evaluated, merges)`` follows ERM's pair search inside a slice
+    (:data:`ermtrace.engine.erm.PROGRESS_EVERY`). ``config.gloo_folds``: ERM's GLOO
     by generalized K-fold CV seeded with ``config.seed`` (an approximation); None is
     exact leave-one-out. ``config.slices``: run the strategies only after these numbers
     of actions (each between 1 and the log's action steps) instead of every u actions;
@@ -176,7 +178,7 @@ def run_analysis(
     (on disk), so memory holds one slice's pairs at a time.
     """
     from ermtrace.engine.loop import replay, slice_points
-    from ermtrace.engine.strategies import ERM
+    from ermtrace.engine.strategies import ERM, Split
 
     if not len(sets) or sets.n_actions() == 0 or not any(len(s) for s in sets.sets):
         raise InputError(
@@ -231,10 +233,25 @@ def run_analysis(
         )
         done[(sl.actions, sl.strategy)] = (entry, score)
 
+    workers = None
+    if (n_jobs > 1 or config.scheduler) and PAIR_SEARCH & set(names):
+        # the pair search (ERM's, Split's) dominates an analysis: spread each slice's
+        # over the workers and replay the slices one after another (docs/engine.md)
+        from ermtrace.engine.search import PairWorkers
+
+        if config.scheduler:
+            workers = PairWorkers.dask(config.scheduler, sets, estimator)
+        else:
+            workers = PairWorkers.local(sets, estimator, n_jobs)
     try:
-        if n_jobs == 1:
+        if n_jobs == 1 or workers is not None:
             run: list[Any] = [
-                ERM(gloo_folds, seed, search_progress) if s == "ERM" else s for s in names
+                ERM(gloo_folds, seed, search_progress, workers=workers)
+                if s == "ERM"
+                else Split(workers=workers)
+                if s == "Split"
+                else s
+                for s in names
             ]
             for k, a in enumerate(points, start=1):
                 replay(
@@ -275,6 +292,8 @@ def run_analysis(
     except ValueError as exc:
         raise AnalysisError(f"the analysis failed: {exc}") from exc
     finally:
+        if workers is not None:
+            workers.close()
         if pairs is not None:
             pairs.close()
     # back to task order (slices, then strategies), whatever order they finished in
