@@ -20,7 +20,7 @@ from ermtrace.config import AnalysisConfig
 from ermtrace.errors import InputError
 from ermtrace.evaluation import Evaluation
 from ermtrace.learningsets import LearningSets
-from ermtrace.relation import DIST, Relation, check_relation
+from ermtrace.relation import DIST, Relation, bad_relation, check_relation
 
 if TYPE_CHECKING:
     from ermtrace.ingest import IngestResult
@@ -49,13 +49,24 @@ def prepare(
     and its evaluation source: ``test`` (a file or a DataFrame), else the test set
     the log ships, else prequential scoring. ``on_warning`` gets each warning."""
     from ermtrace.ingest import load
+    from ermtrace.ingest.mapping import MappingError
 
-    ingested = load(Path(log), mapping)
+    relation = config.relation
+    try:
+        ingested = load(Path(log), mapping)
+    except MappingError as exc:
+        # the actions' bins (or another mapping problem) and a relation's own problems
+        # are one error, so a bad relation is fixed in one go
+        own = [] if relation.is_paper else relation.problems()
+        if not own:
+            raise
+        raise InputError(
+            exc.path, bad_relation(relation.name, [*exc.problems, *own], relation.source)
+        ) from None
     ingested.check_strict(config.strict)
     if on_warning is not None:
         for warning in ingested.warnings:
             on_warning(str(warning))
-    relation = config.relation
     if not relation.is_paper:
         check_relation(relation, ingested.observations, ingested.positions, str(log))
     sets = learning_sets(

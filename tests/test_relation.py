@@ -251,3 +251,26 @@ def test_a_shipped_grid_without_the_relations_columns_falls_back_to_prequential(
     assert ev["description"].startswith("the log's test set has no ground truth for relation 'ang'")
     assert result.report["relation"]["target"] == "abs_ang"
     assert not result.curves.empty
+
+
+def test_bad_action_bins_and_a_bad_relation_are_one_error(tmp_path: Path) -> None:
+    """The actions' bins (a bin no command falls in) and the relation's own problems
+    (an unknown column, unsorted bins) in one message, exit 2, nothing written."""
+    mapping = tmp_path / "lab.toml"
+    mapping.write_text(
+        'cmd_vel_topic = "/robot/cmd_vel"\n\n[action_bins]\n'
+        "turn_edges = [-0.3, 0.3]\n"
+        'turn_names = ["turn_right", "", "turn_left"]\n'
+        "speed_edges = [-0.05, 0.05]\n"
+        'speed_names = ["back", "stop", "forward"]\n\n'
+        '[relation]\nname = "bad"\nfeatures = ["dist", "nosuch"]\ntarget = "dist"\n'
+        'bins = [0.02, -0.02]\nlabels = ["a", "b", "c"]\n'
+    )
+    out = tmp_path / "out"
+    log = Path(__file__).resolve().parent.parent / "sample_logs" / "4b4r-cdr.mcap"
+    done = run("analyze", log, "--map", mapping, "-l", "nbc", "-o", out)
+    assert done.returncode == 2 and not out.exists()
+    lines = [line for line in done.stderr.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1
+    assert "3 problems" in lines[0] and "no command of the log falls in" in lines[0]
+    assert "'nosuch'" in lines[0] and "not sorted" in lines[0]

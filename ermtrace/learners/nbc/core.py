@@ -161,15 +161,23 @@ class LoessNaiveBayesCore(PlainParams):
         from ermtrace.learners.nbc.many import loo_own_many
 
         proportion = float(self.window_proportion)
-        sizes = np.diff(offsets)
-        windows = np.zeros(len(sizes), dtype=np.int64)
+        cont = data.continuous
+        # each set's column windows, as _windows gives them for that set alone: from the
+        # rows where the column is known (all of them without missing values), less one
+        if np.isnan(cont).any():
+            flags = ~np.isnan(cont[index])
+            cum = np.concatenate([np.zeros((1, cont.shape[1]), np.int64), np.cumsum(flags, 0)])
+            rows = cum[offsets[1:]] - cum[offsets[:-1]]
+        else:
+            rows = np.repeat(np.diff(offsets)[:, None], cont.shape[1], axis=1)
+        windows = np.zeros(rows.shape, dtype=np.int64)
         known: dict[int, int] = {}
-        for s, n in enumerate(sizes.tolist()):
+        for (s, j), n in np.ndenumerate(rows):
             if n >= 2:
-                w = known.get(n)
+                w = known.get(int(n))
                 if w is None:
-                    w = known[n] = window_size(n - 1, proportion)
-                windows[s] = w
+                    w = known[int(n)] = window_size(int(n) - 1, proportion)
+                windows[s, j] = w
         return loo_own_many(
             data.continuous,
             data.nominal,

@@ -58,7 +58,8 @@ def loo_own_many(
 ) -> np.ndarray:
     """For each set s (rows ``index[offsets[s]:offsets[s + 1]]`` of ``cont``/``nom``,
     class codes ``codes`` on ``n_classes``): each row's leave-one-out probability of its
-    own class, ``windows[s]`` being the LOESS window for the set's size minus one. Rows
+    own class, ``windows[s, j]`` being column j's LOESS window for set s (its rows where
+    the column is known, less one). Rows
     of sets with fewer than two classes present: NaN."""
     out = np.empty(index.shape[0])
     n_cont = cont.shape[1]
