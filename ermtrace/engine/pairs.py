@@ -317,15 +317,8 @@ class PairEstimator:
             )
         self._cross: dict[str, dict[str, np.ndarray]] = {}
         """Block id -> original member id -> errors of the block's model on it."""
-        self.batched = (
-            cache
-            and cv is None
-            and self.encoded
-            and supports_many(learner)
-            and not _has_missing(sets)
-        )
-        """Pairs are evaluated many per compiled call (:meth:`estimate_many`); sets
-        with missing values take the per-pair path, whose kernels skip them."""
+        self.batched = cache and cv is None and self.encoded and supports_many(learner)
+        """Pairs are evaluated many per compiled call (:meth:`estimate_many`)."""
         self._rows: Any = None  # the batched path's packed rows of every original
         self._table: Any = None  # and its model table
         if self.batched:
@@ -583,14 +576,3 @@ __all__ = [
     "judge",
     "one_sided_paired_p",
 ]
-
-
-def _has_missing(sets: Any) -> bool:
-    """Whether any encoded learning set has a missing value (NaN, or a nominal code < 0)."""
-    for s in sets.sets:
-        data = getattr(s, "data", None)
-        if data is None:
-            continue
-        if np.isnan(data.continuous).any() or (data.nominal < 0).any():
-            return True
-    return False

@@ -26,7 +26,11 @@ from ermtrace.learners import make_for_engine
 from ermtrace.learningsets import LearningSets
 
 
-def _sets(seed: int, objects: int, rows: int, classes: int = 2) -> LearningSets:
+def _sets(
+    seed: int, objects: int, rows: int, classes: int = 2, missing: float = 0.0
+) -> LearningSets:
+    """Random robot-like sets; ``missing``: the share of dist, ang and action values
+    left out (NaN), as a table with missing values has them."""
     rng = np.random.default_rng(seed)
     frames = []
     for k in range(objects):
@@ -47,6 +51,9 @@ def _sets(seed: int, objects: int, rows: int, classes: int = 2) -> LearningSets:
         )
     table = pd.concat(frames, ignore_index=True)
     table["action"] = pd.Categorical(table["action"], categories=["left", "right", "straight"])
+    if missing:
+        for col in ("dist", "ang", "action"):
+            table.loc[rng.random(len(table)) < missing, col] = np.nan
     sets = LearningSets.from_table(table)
     sets.encode()
     return sets
@@ -63,11 +70,12 @@ def _record(result: erm.ERMResult) -> str:
     rows=st.integers(2, 40),
     classes=st.integers(2, 3),
     n=st.integers(1, 6),
+    missing=st.sampled_from([0.0, 0.25]),
 )
 def test_batched_pairs_equal_per_pair_evaluation(
-    seed: int, objects: int, rows: int, classes: int, n: int
+    seed: int, objects: int, rows: int, classes: int, n: int, missing: float
 ) -> None:
-    sets = _sets(seed, objects, rows, classes)
+    sets = _sets(seed, objects, rows, classes, missing)
     nbc = make_for_engine("nbc")
     batched = pairs.PairEstimator(sets, nbc, n=n)
     single = pairs.PairEstimator(sets, nbc, n=n)

@@ -22,8 +22,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ermtrace.learners.nbc.core import _nbc_loo_kernel, _nominal_and_posterior
-from ermtrace.learners.nbc.loess import curve_at
+from ermtrace.learners.nbc.core import _curve_or_nan, _nbc_loo_kernel, _nominal_and_posterior
 
 
 @numba.njit(cache=True)
@@ -210,7 +209,7 @@ def own_proba_many(
 ) -> np.ndarray:
     """For each set s: the probability model ``slots[s]`` gives each of the set's rows'
     own class (``core._predict_kernel``'s posterior, row by row: a row's posterior does
-    not depend on the other rows), 0 for a class the model never saw; a constant
+    not depend on the other rows; a missing value gives no factor), 0 for a class the model never saw; a constant
     model's: 1 for its class, else 0."""
     out = np.empty(index.shape[0])
     n_cont = cont.shape[1]
@@ -246,7 +245,9 @@ def own_proba_many(
             for c in range(k):
                 product[c] = pri[c]
             for j in range(n_cont):
-                curve_at(points[t, j], values[t, j, :, :k], lengths[t, j], cont[row, j], at)
+                _curve_or_nan(points[t, j], values[t, j, :, :k], lengths[t, j], cont[row, j], at)
+                if np.isnan(at[0]):
+                    continue  # missing value, or a column known in no training row
                 for c in range(k):
                     product[c] = product[c] * (at[c] / denom[c])
             _nominal_and_posterior(tab, nom[row], product, factor, denom, is_present, post, 0)
