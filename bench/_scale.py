@@ -9,7 +9,11 @@ in ``seed``. Not a bench itself (``python -m bench`` runs only ``bench_*`` modul
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -60,6 +64,18 @@ def write_csv(path: Path, objects: int = 300, actions: int = 100, seed: int = 0)
     """The table as an observations CSV log ``ermtrace analyze`` reads."""
     observations(objects, actions, seed).to_csv(path, index=False)
     return path
+
+
+def in_child(*args: str) -> dict[str, Any]:
+    """``python -m bench._scale ARGS`` in a fresh process (its own peak RSS and CPU);
+    its JSON answer."""
+    done = subprocess.run(
+        [sys.executable, "-m", "bench._scale", *args], capture_output=True, text=True
+    )
+    if done.returncode:
+        raise RuntimeError(f"bench._scale {' '.join(args)} failed:\n{done.stderr}")
+    answer: dict[str, Any] = json.loads(done.stdout.splitlines()[-1])
+    return answer
 
 
 def _peak_rss_mb() -> float:

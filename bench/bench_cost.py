@@ -19,17 +19,13 @@ CPU time, not wall time: the machine is shared. Run: ``.venv/bin/python -m bench
 
 from __future__ import annotations
 
-import json
 import resource
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from bench._scale import observations, write_csv
+from bench._scale import in_child, observations, write_csv
 
 #: (objects, actions of the slice) timed for each learner's constants
 SLICES = {
@@ -40,17 +36,6 @@ SLICES = {
 QUICK_SLICES = {"nbc": [(30, 10), (30, 40), (60, 10)]}
 CHECKS = [(50, 100), (100, 100), (150, 60)]
 QUICK_CHECKS = [(50, 30)]
-
-
-def _child(*args: str) -> dict[str, Any]:
-    """``python -m bench._scale ARGS`` in a fresh process; its JSON answer."""
-    done = subprocess.run(
-        [sys.executable, "-m", "bench._scale", *args], capture_output=True, text=True
-    )
-    if done.returncode:
-        raise RuntimeError(f"bench._scale {' '.join(args)} failed:\n{done.stderr}")
-    answer: dict[str, Any] = json.loads(done.stdout.splitlines()[-1])
-    return answer
 
 
 def _cpu_s() -> float:
@@ -108,7 +93,7 @@ def check(objects: int, actions: int) -> tuple[float, float]:
         log = write_csv(Path(tmp) / "log.csv", objects, actions)
         sets = LearningSets.from_observations(pd.read_csv(log).drop(columns="behaviour"))
         est = search_estimate(sets, 5, slice_points(sets.n_actions(), 5), "nbc")
-        got = _child("analysis", str(log), str(Path(tmp) / "out"))
+        got = in_child("analysis", str(log), str(Path(tmp) / "out"))
     return est.seconds, float(got["cpu_s"])
 
 

@@ -18,23 +18,12 @@ Run: ``.venv/bin/python -m bench scale [--quick]``.
 
 from __future__ import annotations
 
-import json
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any
 
-
-def _child(*args: str) -> dict[str, Any]:
-    """``python -m bench._scale ARGS`` in a fresh process; its JSON answer."""
-    done = subprocess.run(
-        [sys.executable, "-m", "bench._scale", *args], capture_output=True, text=True
-    )
-    if done.returncode:
-        raise RuntimeError(f"bench._scale {' '.join(args)} failed:\n{done.stderr}")
-    answer: dict[str, Any] = json.loads(done.stdout.splitlines()[-1])
-    return answer
+from bench._scale import in_child
 
 
 def main(quick: bool = False) -> None:
@@ -52,8 +41,8 @@ def search_table(ks: tuple[int, ...], actions: int) -> None:
         "literal RSS MB  engine RSS MB"
     )
     for k in ks:
-        lit = _child("search", str(k), str(actions), "literal")
-        eng = _child("search", str(k), str(actions), "engine")
+        lit = in_child("search", str(k), str(actions), "literal")
+        eng = in_child("search", str(k), str(actions), "engine")
         assert lit["digest"] == eng["digest"], f"k = {k}: the two searches differ"
         print(
             f"  {k:4d}  {eng['pairs']:7,d}  {eng['merges']:6d}  "
@@ -78,7 +67,7 @@ def analysis_table(ks: tuple[int, ...], actions: int) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for k in ks:
             log = write_csv(Path(tmp) / f"scale{k}.csv", k, actions)
-            cost = _child("analysis", str(log), str(Path(tmp) / f"report{k}"))
+            cost = in_child("analysis", str(log), str(Path(tmp) / f"report{k}"))
             costs.append(cost)
             pairs = sum(s["pairs"] for s in cost["slices"])
             print(
