@@ -88,12 +88,7 @@ class TreeMemory:
 
 def main(log: Path, out: Path, jobs: int, max_objects: int, scheduler: str | None) -> None:
     import ermtrace
-    from ermtrace import analysis
 
-    # the stopgap on all objects (a record of every pair of them) follows --max-objects
-    # where it exists; lift it through its attribute, not by editing its default
-    if hasattr(analysis, "RECORDED_OBJECTS"):
-        analysis.RECORDED_OBJECTS = max(analysis.RECORDED_OBJECTS, 2 * max_objects)
     options: dict[str, Any] = {"jobs": jobs, "max_objects": max_objects}
     if scheduler:
         options["scheduler"] = scheduler

@@ -74,13 +74,6 @@ def applicable_strategies(
     return out
 
 
-RECORDED_OBJECTS = 400
-"""At most this many objects in all, however few their examples (or twice
-``max_objects`` if that is more): ERM's record holds every pair of them at every slice,
-so the run and its report grow with their square (1,000 one-sample objects: 500,000
-pair records per slice, a report of gigabytes)."""
-
-
 def search_estimate(
     sets: LearningSets, n: int, points: Sequence[int], learner: str, searches: int = 1
 ) -> SearchEstimate:
@@ -110,23 +103,12 @@ def check_pair_search(
 ) -> None:
     """Refuse a pair search over more than ``max_objects`` objects: one with k objects
     of at least n examples evaluates k(k-1)/2 pairs, and more after each merge, each
-    a leave-one-out over the pair's merged examples (objects below n never enter it).
+    a leave-one-out over the pair's merged examples. Objects below n never enter it
+    (ERM lists them once per slice), so however many there are they do not count.
     The refusal says how long the run would take (``search_estimate``) for
     ``searches`` pair-search strategies at each of the slices at ``points``."""
     if max_objects is None:
         return
-    recorded, limit = len(sets.ids), max(RECORDED_OBJECTS, 2 * max_objects)
-    if recorded > limit:
-        # every pair is evaluated and recorded (a pair below n as failed): the record and
-        # the report grow with the square of all objects, seen often or not
-        cost = search_estimate(sets, n, points, learner, searches)
-        raise InputError(
-            None,
-            f"{recorded:,} objects: ERM records each of their {recorded * (recorded - 1) // 2:,} "
-            f"pairs per slice, those below n = {n} examples included; "
-            f"{_cost_text(cost, len(points), jobs)} (limit: {limit:,} objects in all, "
-            "or twice --max-objects; map fewer objects)",
-        )
     actions = max(points)
     searched = sum(size >= max(n, 1) for size in sets.upto(actions).sizes().values())
     if searched > max_objects:

@@ -217,6 +217,22 @@ class Analysis:
         return self.pair_source.frame(order)
 
     @property
+    def below_n(self) -> pd.DataFrame:
+        """The objects with fewer than n examples in each ERM slice, which entered no
+        pair (report.json's ``merge_record.below_n``): one row per (slice, object),
+        columns ``strategy``, ``actions``, ``object``, ``examples``; empty for a report
+        written before they were listed (its pairs of them are ``min_examples`` rows of
+        :attr:`pairs`)."""
+        rows = [
+            (s.strategy, s.actions, o, size)
+            for s in self.document["slices"]
+            if s.merge_record is not None
+            for o, size in s.merge_record.below_n.items()
+        ]
+        frame = pd.DataFrame(rows, columns=["strategy", "actions", "object", "examples"])
+        return frame.astype({"actions": "int64", "examples": "int64"})
+
+    @property
     def evaluations(self) -> pd.DataFrame:
         """Every pair ERM evaluated, per slice, in order (passed or the criterion it
         failed): the columns ``EVALUATION_COLUMNS`` of :attr:`pairs`."""

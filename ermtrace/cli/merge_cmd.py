@@ -51,9 +51,15 @@ def _print(result: TableMerge, json_out: Path | None) -> None:
     for e in record.evaluations:
         key = e.failed or "passed"
         failed[key] = failed.get(key, 0) + 1
+    below = (
+        f"; {len(record.below_n)} object(s) below n = {record.n} examples, in no pair"
+        if record.below_n
+        else ""
+    )
     console.print(
         f"{len(record.evaluations)} pairs evaluated: "
         + ", ".join(f"{k} {v}" for k, v in sorted(failed.items()))
+        + below
     )
     if json_out is not None:
         console.print(f"merge record written to {json_out}")

@@ -10,8 +10,8 @@ record, one Python round trip), so a slice costs about
 
     pairs x (per_pair + per_example x examples per merged set)
 
-with ``examples per merged set`` twice the mean size of the searched objects. Every
-pair of an object below n is recorded as failed without a fit (``per_record`` each).
+with ``examples per merged set`` twice the mean size of the searched objects. Objects
+below n cost nothing: they enter no pair (ERM lists them once per slice).
 The constants are per learner, measured on this project's machine by
 ``python -m bench cost`` (``bench/bench_cost.py``; method and figures in
 docs/engine.md, "Cost of the pair search"); a learner without its own constants
@@ -29,11 +29,10 @@ __all__ = ["PAIR_COSTS", "PairCost", "SearchEstimate", "duration", "estimate"]
 @dataclass(frozen=True)
 class PairCost:
     """CPU seconds of one pair evaluation: ``per_pair + per_example x m`` for a merged
-    set of m examples; ``per_record`` for a pair recorded without a fit."""
+    set of m examples."""
 
     per_pair: float
     per_example: float
-    per_record: float = 1.0e-5
 
 
 PAIR_COSTS: dict[str, PairCost] = {
@@ -51,8 +50,7 @@ FALLBACK = "nbc"
 class SearchEstimate:
     """A pair search's estimated size and CPU time over all its slices."""
 
-    pairs: int  # pairs evaluated (with a fit), all slices and strategies
-    recorded: int  # pairs recorded without a fit (an object below n)
+    pairs: int  # pairs evaluated, all slices and strategies
     seconds: float  # CPU seconds
     learner: str  # whose constants were used
 
@@ -64,21 +62,16 @@ def estimate(
     example counts of every object at that slice."""
     key = learner if learner in PAIR_COSTS else FALLBACK
     cost = PAIR_COSTS[key]
-    pairs = recorded = 0
+    pairs = 0
     seconds = 0.0
     for sizes in sizes_by_slice:
         searched = [s for s in sizes if s >= max(n, 1)]
-        k, everyone = len(searched), len(sizes)
+        k = len(searched)
         slice_pairs = (k - 1) ** 2 if k else 0
-        slice_recorded = everyone * (everyone - 1) // 2 - k * (k - 1) // 2
         merged = 2.0 * sum(searched) / k if k else 0.0
         pairs += searches * slice_pairs
-        recorded += searches * slice_recorded
-        seconds += searches * (
-            slice_pairs * (cost.per_pair + cost.per_example * merged)
-            + slice_recorded * cost.per_record
-        )
-    return SearchEstimate(pairs, recorded, seconds, key)
+        seconds += searches * slice_pairs * (cost.per_pair + cost.per_example * merged)
+    return SearchEstimate(pairs, seconds, key)
 
 
 def duration(seconds: float) -> str:

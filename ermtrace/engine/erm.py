@@ -1,7 +1,10 @@
 """ERM merging with its full merge record.
 
-1. C = every candidate pair among the objects (all pairs are evaluated, in the
-   order of the collection: (o1,o2), (o1,o3), ..., (o2,o3), ...).
+1. C = every candidate pair among the objects with at least n examples (all their
+   pairs are evaluated, in the order of the collection: (o1,o2), (o1,o3), ...,
+   (o2,o3), ...). An object below n would fail criterion 1 with every other one, so
+   it enters no pair: the record lists it once (``MergeRecord.below_n``) instead of
+   one failed pair per other object, and it stays a group of its own.
 2. While C is not empty: pick the pair with the smallest ``max(p_i, p_j)``, ties
    broken by the smaller ``min(p_i, p_j)``, then by the members (each side's original
    ids sorted, the two sides sorted, compared lexicographically). p-values within
@@ -85,10 +88,12 @@ class Merge:
 
 @dataclass
 class MergeRecord:
-    """Everything ERM decided: every pair evaluated, the merges in order, the groups.
+    """Everything ERM decided: every pair evaluated, the merges in order, the groups,
+    and the objects below n (``below_n``: id -> examples, in collection order), which
+    enter no pair (each would fail criterion 1 with every other object).
 
-    :meth:`to_dict` is its one JSON form, report.json's ``merge_record``
-    (``evaluations``, ``merges``, ``groups``). ``objects``, ``sizes``, ``n`` and
+    :meth:`to_dict` is its one JSON form, ``ermtrace merge --json``'s record
+    (``evaluations``, ``below_n``, ``merges``, ``groups``). ``objects``, ``sizes``, ``n`` and
     ``gloo`` describe the run (report.json states them once, in ``log`` and
     ``parameters``), so they are not in that form and not compared."""
 
@@ -100,10 +105,12 @@ class MergeRecord:
     groups: list[list[str]] = field(default_factory=list)
     group_ids: list[str] = field(default_factory=list)
     gloo: str = field(default="leave-one-out", compare=False)
+    below_n: dict[str, int] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "evaluations": [e.to_dict() for e in self.evaluations],
+            "below_n": dict(self.below_n),
             "merges": [m.to_dict() for m in self.merges],
             "groups": [list(g) for g in self.groups],
         }
@@ -121,7 +128,9 @@ class MergeRecord:
         """The record :meth:`to_dict` wrote. Each pair's members come from the merges
         (an id not merged is one original object); each merge gets the estimate of its
         pair; ``group_ids`` are the ids ERM gave the final groups. ``objects`` (default:
-        the groups' members), ``sizes``, ``n`` and ``gloo`` describe the run."""
+        the groups' members), ``sizes``, ``n`` and ``gloo`` describe the run. A record
+        written before ``below_n`` existed lists its objects below n as failed pairs
+        (``min_examples``) and reads with an empty ``below_n``."""
         merges_data = list(data["merges"])
         members: dict[str, tuple[str, ...]] = {}
         for m in merges_data:
@@ -153,6 +162,7 @@ class MergeRecord:
             groups=groups,
             group_ids=group_ids,
             gloo=gloo,
+            below_n={str(k): int(v) for k, v in (data.get("below_n") or {}).items()},
         )
 
     def merge_tree(self) -> list[tuple[str, str, str]]:
@@ -271,6 +281,10 @@ def merge(
 ) -> ERMResult:
     """Run ERM on ``sets`` with base learner ``learner`` and threshold ``n``.
 
+    Objects with fewer than ``max(n, 1)`` examples enter no pair: the record lists them
+    in ``below_n`` and each stays a group of its own (every pair of one would fail
+    criterion 1, so the merges and groups are those of the search that records them).
+
     ``vectors=False`` keeps no error vectors in the record (each evaluation's ē's,
     ER and p-values stay): a candidate keeps only its LOO(M), the merged object's LOO
     should it be merged, until it is merged or dropped. Memory is then about one
@@ -293,7 +307,12 @@ def merge(
         n=n,
         gloo=cv.describe() if cv is not None else "leave-one-out",
     )
-    current: list[Block] = [est.originals[o] for o in sets.ids]
+    # an object below n fails criterion 1 with every other: it is listed once, not paired
+    # (k objects below n made k(k-1)/2 failed records per slice, 500,000 at k = 1,000)
+    everyone = [est.originals[o] for o in sets.ids]
+    below = [b for b in everyone if len(b) < max(n, 1)]
+    record.below_n = {b.id: len(b) for b in below}
+    current: list[Block] = [b for b in everyone if len(b) >= max(n, 1)]
     by_id = {b.id: b for b in current}
     cands = Candidates()
 
@@ -332,7 +351,7 @@ def merge(
         by_id[m.id] = m
         if progress is not None:
             progress(len(record.evaluations), len(record.merges))
-    groups, ordered = canonical_groups(current, sets.ids)
+    groups, ordered = canonical_groups([*current, *below], sets.ids)
     record.groups = groups
     record.group_ids = [b.id for b in ordered]
     models = {b.id: est.user_model(b) for b in ordered} if fit_models else {}

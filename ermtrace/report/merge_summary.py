@@ -5,12 +5,14 @@ and more per slice, so a report listing them all grows with pairs x slices (1.39
 300 objects x 100 actions). :class:`MergeSummary` is the part a reader of the report
 needs: the merges in order (each with its pair's errors), the ``top_rejected`` rejected
 pairs that came closest to a merge (:func:`rejection_key`) with why each was rejected,
-how many pairs were evaluated and how each was decided, and the final groups. Every
-evaluated pair goes to ``pairs.parquet`` instead (``ermtrace/report/pair_table.py``).
+how many pairs were evaluated and how each was decided, the objects below n (listed
+once, with their examples: they enter no pair) and the final groups. Every evaluated
+pair goes to ``pairs.parquet`` instead (``ermtrace/report/pair_table.py``).
 
 Each pair's *decision*: ``merged``; ``outranked`` (it passed every criterion, but a pair
 sharing one of its objects was merged first, which dropped it); or the criterion it
-failed (``min_examples``, ``er``, ``complement``).
+failed (``er``, ``complement``; ``min_examples`` only in reports written before the
+objects below n were listed in ``below_n`` instead of paired).
 """
 
 from __future__ import annotations
@@ -83,11 +85,13 @@ class MergeSummary:
 
     ``merges`` are ERM's merges (each with its pair's estimate), ``merged_at`` the
     evaluation position of each merge's pair, ``rejected`` the listed rejected pairs
-    in :func:`rejection_key` order, ``evaluated`` how many pairs ERM evaluated and
-    ``outcomes`` how many got each decision."""
+    in :func:`rejection_key` order, ``evaluated`` how many pairs ERM evaluated,
+    ``outcomes`` how many got each decision and ``below_n`` the objects with fewer
+    than n examples (id -> examples), which entered no pair."""
 
     evaluated: int
     outcomes: dict[str, int]
+    below_n: dict[str, int] = field(default_factory=dict)
     merges: list[Merge] = field(default_factory=list)
     merged_at: list[int] = field(default_factory=list)
     rejected: list[RejectedPair] = field(default_factory=list)
@@ -108,6 +112,7 @@ class MergeSummary:
         return cls(
             evaluated=len(record.evaluations),
             outcomes={d: decided.count(d) for d in DECISIONS},
+            below_n=dict(record.below_n),
             merges=list(record.merges),
             merged_at=[position[m.pair] for m in record.merges],
             rejected=[r for _, r in rejected[: max(top_rejected, 0)]],
@@ -119,6 +124,7 @@ class MergeSummary:
         return {
             "evaluated": self.evaluated,
             "outcomes": dict(self.outcomes),
+            "below_n": dict(self.below_n),
             "merges": [
                 {
                     **m.to_dict(),
@@ -136,7 +142,8 @@ class MergeSummary:
     def from_dict(cls, data: Mapping[str, Any]) -> MergeSummary:
         """The summary :meth:`to_dict` wrote. Each side's original objects come from
         the merges (an id not merged is one original object); ``group_ids`` are the
-        ids ERM gave the final groups."""
+        ids ERM gave the final groups. A summary written before ``below_n`` existed
+        (its objects below n counted as ``min_examples`` pairs) reads with none."""
         members: dict[str, tuple[str, ...]] = {}
         merges, merged_at = [], []
         for m in data["merges"]:
@@ -159,6 +166,7 @@ class MergeSummary:
         return cls(
             evaluated=int(data["evaluated"]),
             outcomes={str(k): int(v) for k, v in data["outcomes"].items()},
+            below_n={str(k): int(v) for k, v in (data.get("below_n") or {}).items()},
             merges=merges,
             merged_at=merged_at,
             rejected=rejected,

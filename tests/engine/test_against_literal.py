@@ -25,6 +25,14 @@ LEARNERS = {
 
 
 def assert_records_equal(record, lit_evals, lit_merges, lit_groups):
+    """The engine's record is the literal one, except that the literal records each pair
+    of an object below n as failed ``min_examples`` and the engine lists that object
+    once in ``below_n`` instead (and evaluates the other pairs in the same order)."""
+    below = {o: s for o, s in record.sizes.items() if s < max(record.n, 1)}
+    assert record.below_n == below
+    dropped = [lv for lv in lit_evals if lv["failed"] == "min_examples"]
+    assert all(set(lv["pair"]) & set(below) for lv in dropped)
+    lit_evals = [lv for lv in lit_evals if lv["failed"] != "min_examples"]
     assert record.groups == lit_groups
     assert [(m.pair, m.merged) for m in record.merges] == lit_merges
     assert len(record.evaluations) == len(lit_evals)

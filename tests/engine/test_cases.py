@@ -10,7 +10,12 @@ from sklearn.tree import DecisionTreeClassifier
 
 from ermtrace.engine import erm
 from ermtrace.engine.gloo import ConstantModel, Runtime, gloo
-from ermtrace.engine.pairs import FAILED_MIN_EXAMPLES, estimate_pair, one_sided_paired_p
+from ermtrace.engine.pairs import (
+    FAILED_MIN_EXAMPLES,
+    PairEstimator,
+    estimate_pair,
+    one_sided_paired_p,
+)
 from ermtrace.learners.sklearn_adapter import SklearnAdapter
 from ermtrace.learningsets import LearningSets
 
@@ -98,8 +103,7 @@ def test_n_threshold():
     sets = threshold_sets([("small", x1, y1), ("big", x2, y2)])
     rec5 = erm.merge(sets, tree(), n=5).record
     assert rec5.groups == [["small"], ["big"]]
-    assert rec5.evaluations[0].failed == FAILED_MIN_EXAMPLES
-    assert rec5.evaluations[0].errors == {} and rec5.evaluations[0].p_i is None
+    assert rec5.evaluations == [] and rec5.below_n == {"small": 4}  # in no pair
     rec4 = erm.merge(sets, tree(), n=4).record
     assert rec4.evaluations[0].failed is None
     assert rec4.groups == [["small", "big"]]
@@ -155,11 +159,14 @@ def test_empty_training_set_is_uniform_over_problem_classes():
 def test_sets_smaller_than_n_fail_criterion_1_without_estimation():
     sets = threshold_sets([("a", *rule(3, 1)), ("b", *rule(30, 2)), ("c", *rule(30, 3))])
     rec = erm.merge(sets, tree(), n=5).record
-    by_pair = {e.pair: e for e in rec.evaluations}
-    assert by_pair[("a", "b")].failed == FAILED_MIN_EXAMPLES
-    assert by_pair[("a", "c")].failed == FAILED_MIN_EXAMPLES
-    assert by_pair[("a", "b")].vectors == {}
+    # every pair of "a" would fail criterion 1: it is listed once and paired with no one
+    assert rec.below_n == {"a": 3}
+    assert [e.pair for e in rec.evaluations] == [("b", "c")]
     assert ["a"] in rec.groups
+    # the pair estimator itself still answers such a pair without estimating it
+    est = PairEstimator(sets, tree(), n=5)
+    pair = est.estimate(est.originals["a"], est.originals["b"])
+    assert pair.failed == FAILED_MIN_EXAMPLES and pair.vectors == {} and pair.p_i is None
 
 
 def test_zero_variance_t_tests():
@@ -271,7 +278,7 @@ def test_objects_that_appear_late_in_a_trace():
     at10 = sets.upto(10)
     assert len(at10["late"]) == 0 and "late" in at10.ids
     rec = erm.merge(at10, tree()).record
-    assert rec.evaluations[0].failed == FAILED_MIN_EXAMPLES
+    assert rec.evaluations == [] and rec.below_n == {"late": 0}
     assert rec.groups == [["early"], ["late"]]
     # no data yet: the empty set's model is uniform over the problem's classes
     from ermtrace.engine.loop import replay

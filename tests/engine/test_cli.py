@@ -103,7 +103,7 @@ def test_merge_json_is_the_report_form_of_the_record(tmp_path, capsys):
     direct = merge_table(sets, "nbc", 3)
     assert direct.record.merges, "the sets should merge at least once"
     assert TableMerge.from_dict(doc) == direct
-    record = {k: doc[k] for k in ("evaluations", "merges", "groups")}
+    record = {k: doc[k] for k in ("evaluations", "below_n", "merges", "groups")}
     assert record == json.loads(json.dumps(direct.record.to_dict()))
     assert MergeRecord.from_dict(record).to_dict() == record
     assert [m["order"] for m in doc["merges"]] == list(range(1, len(doc["merges"]) + 1))
@@ -141,3 +141,24 @@ def test_learners_lists_one_line_each(capsys):
     assert code == 0
     lines = out.strip().splitlines()
     assert [line.split()[0] for line in lines] == ["c45", "nbc", "svm", "sklearn:<module>.<Class>"]
+
+
+def test_merge_lists_objects_below_n_once(tmp_path, capsys):
+    """An object with fewer than n examples is in no pair: ``merge`` says how many there
+    were, and ``--json`` lists them in ``below_n`` with their examples."""
+    table = robot_like_table(3, 2, 40, seed=2)
+    first = table[table["object"] == table["object"].iloc[0]].index[2:]
+    table = table.drop(first)  # the first object keeps 2 examples, below n = 3
+    sets = tmp_path / "sets.csv"
+    table.to_csv(sets, index=False)
+    out = tmp_path / "form.json"
+    code, printed, err = run_here(
+        capsys, "merge", str(sets), "-l", "nbc", "--n", "3", "--json", str(out)
+    )
+    assert code == 0, err
+    doc = json.loads(out.read_text())
+    few = str(table["object"].iloc[0])
+    assert doc["below_n"] == {few: 2}
+    assert not [e for e in doc["evaluations"] if few in e["pair"]]
+    assert [few] in doc["groups"]
+    assert "1 object(s) below n = 3 examples, in no pair" in " ".join(printed.split())

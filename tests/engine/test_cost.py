@@ -20,10 +20,12 @@ def test_estimate_counts_the_pairs_of_each_slice() -> None:
     sizes = [[5] * 10 + [1] * 4, [9] * 10 + [2] * 4]  # two slices, 10 searched, 4 below n
     got = cost.estimate(sizes, "nbc", n=5, searches=2)
     assert got.pairs == 2 * 2 * 9 * 9
-    assert got.recorded == 2 * 2 * (14 * 13 // 2 - 10 * 9 // 2)
     c = cost.PAIR_COSTS["nbc"]
     searched = 81 * (2 * c.per_pair + c.per_example * (10 + 18))
-    assert got.seconds == pytest.approx(2 * (searched + 2 * 46 * c.per_record))
+    assert got.seconds == pytest.approx(2 * searched)
+    # objects below n enter no pair (ERM lists them once): however many, they cost nothing
+    crowd = cost.estimate([s + [1] * 1000 for s in sizes], "nbc", n=5, searches=2)
+    assert (crowd.pairs, crowd.seconds) == (got.pairs, got.seconds)
     assert cost.estimate(sizes, "sklearn:sklearn.naive_bayes.GaussianNB", 5).learner == "nbc"
     assert cost.estimate(sizes, "c45", 5).seconds > got.seconds / 2  # c45's own, slower
     assert cost.estimate([[3, 3]], "nbc", 5).pairs == 0

@@ -5,8 +5,10 @@ search reports its progress."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from bench._scale import observations, write_csv
@@ -16,6 +18,7 @@ from ermtrace.engine.pairs import FAILED_MIN_EXAMPLES, PairEstimator
 from ermtrace.errors import InputError
 from ermtrace.learners import make
 from ermtrace.learningsets import LearningSets
+from ermtrace.report import schema
 
 from ..cli import run
 
@@ -47,8 +50,9 @@ def test_objects_below_n_never_reach_an_estimation(monkeypatch: pytest.MonkeyPat
     monkeypatch.setattr(PairEstimator, "_estimate_batch", spy_batch)  # the batched path
     record = erm.merge(mixed, make("nbc"), n=5, fit_models=False).record
     assert estimated and not any(set(m) & set(few) for m in estimated)
-    with_few = [e for e in record.evaluations if {e.i, e.j} & set(few)]
-    assert with_few and all(e.failed == FAILED_MIN_EXAMPLES and not e.errors for e in with_few)
+    # listed once each, in no pair (they were one failed min_examples pair per other object)
+    assert not [e for e in record.evaluations if {e.i, e.j} & set(few)]
+    assert record.below_n == dict.fromkeys(few, 4)
     assert all([o] in record.groups for o in few)
 
 
@@ -125,11 +129,80 @@ def test_cli_refuses_and_names_the_log(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
 
 
-def test_pair_record_over_too_many_objects_in_all_is_refused() -> None:
-    """Objects below n are not searched but every pair of them is recorded: 1,008 objects
-    of one sample each (issue 21's MCAP with 1,000 extra channels) never finished."""
-    many = _sets(analysis.RECORDED_OBJECTS + 1, 1)
-    with pytest.raises(InputError, match=r"ERM records each of their [\d,]+ pairs per slice"):
-        analysis.check_pair_search(many, 5, [1], 200)
-    analysis.check_pair_search(many, 5, [1], analysis.RECORDED_OBJECTS)  # twice it: allowed
-    analysis.check_pair_search(many, 5, [1], None)
+def _with_transients(objects: int, actions: int, transients: int) -> pd.DataFrame:
+    """``objects`` seen at every step and ``transients`` more seen at steps 0 and 1 only
+    (one example each), as a tracker's short-lived tracks or issue 21's MCAP with 1,000
+    one-message channels."""
+    table = observations(objects + transients, actions, seed=2)
+    names = list(dict.fromkeys(table["object"]))  # boxes, then the moving objects
+    half = objects // 2
+    short = set(names[half : half + transients])
+    return table[~table["object"].isin(short) | (table["step"] <= 1)].reset_index(drop=True)
+
+
+def test_objects_below_n_are_listed_once_not_paired() -> None:
+    """1,000 objects below n made 499,500 failed pair records per slice (and more per
+    merge); each is now one entry of ``below_n``, and the search over the others is the
+    same, pair for pair, as without them."""
+    table = _with_transients(12, 20, 1000)
+    sets = LearningSets.from_observations(table).upto(20)
+    few = [o for o, size in sets.sizes().items() if size < 5]
+    assert len(few) == 1000
+    mixed = erm.merge(sets, make("nbc"), fit_models=False, vectors=False).record
+    alone = erm.merge(
+        sets.subset([o for o in sets.ids if o not in few]),
+        make("nbc"),
+        fit_models=False,
+        vectors=False,
+    ).record
+    assert mixed.below_n == dict.fromkeys(few, 1) and alone.below_n == {}
+    assert len(mixed.merges) > 2 and len(mixed.evaluations) < 12 * 12
+    assert [e.to_dict() for e in mixed.evaluations] == [e.to_dict() for e in alone.evaluations]
+    assert [m.to_dict() for m in mixed.merges] == [m.to_dict() for m in alone.merges]
+    assert sorted(mixed.groups) == sorted([*alone.groups, *([o] for o in few)])
+    assert erm.MergeRecord.from_dict(mixed.to_dict()) == mixed
+
+
+def test_objects_below_n_do_not_count_against_any_limit() -> None:
+    """The stopgap that refused more than 400 objects in all (their pairs were all
+    recorded) is gone: only the objects that enter the search count."""
+    many = _sets(1001, 1)  # one example each
+    analysis.check_pair_search(many, 5, [1], 200)
+    analysis.check_pair_search(many, 1, [1], 1001)
+    with pytest.raises(InputError, match=r"1,001 objects have at least n = 1 examples"):
+        analysis.check_pair_search(many, 1, [1], 1000)
+
+
+def test_a_log_of_a_thousand_short_tracks_is_analysed_with_a_small_report(
+    tmp_path: Path,
+) -> None:
+    """End to end: 12 objects and 1,000 one-example tracks (refused before, over 400
+    objects in all); report.json lists the short tracks once per ERM slice, pairs.parquet
+    holds only the searched pairs, and the page says how many were below n."""
+    log = tmp_path / "transients.csv"
+    _with_transients(12, 20, 1000).to_csv(log, index=False)
+    out = tmp_path / "r"
+    result = pipeline.analyze(log, "nbc", strategies=["ERM"], slices=[10, 20])
+    result.write(out)
+    data = json.loads((out / "report.json").read_text())
+    records = [s["merge_record"] for s in data["slices"] if s["strategy"] == "ERM"]
+    assert len(records) == 2
+    for record in records:
+        assert len(record["below_n"]) == 1000 and set(record["below_n"].values()) == {1}
+        assert record["outcomes"]["min_examples"] == 0
+    pairs = result.pairs
+    assert len(pairs) == sum(r["evaluated"] for r in records) <= 2 * 11 * 11
+    assert not (pairs["decision"] == FAILED_MIN_EXAMPLES).any()
+    assert not set(pairs["object_i"]) & set(records[0]["below_n"])
+    html = (out / "report.html").read_text()
+    assert "1000 objects below n = 5 examples, in no pair" in html
+    assert (out / "report.json").stat().st_size < 1_000_000
+    schema.validate(data)
+    again = pipeline.Analysis.read(out)
+    assert again.results[-1].merge_record is not None
+    assert again.results[-1].merge_record.below_n == records[-1]["below_n"]
+    table = again.below_n
+    assert len(table) == 2000 and set(table["actions"]) == {10, 20}
+    assert table[table["actions"] == 20].set_index("object")["examples"].to_dict() == (
+        records[-1]["below_n"]
+    )
