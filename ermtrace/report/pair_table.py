@@ -1,9 +1,10 @@
 """pairs.parquet: every pair ERM evaluated, one row each, beside report.json.
 
 An analysis hands each ERM slice's record to a :class:`PairSpool` as soon as the slice
-is done; the spool appends the slice's pairs as one Arrow record batch to a temporary
-Arrow IPC file and the record itself can go, so memory holds one slice's pairs at a
-time, not pairs x slices. Writing the report folder copies the batches into
+is done; the spool appends the slice's pairs as Arrow record batches of at most
+:data:`ROW_GROUP` rows (made one at a time: a slice of 10^6 pairs is not converted at
+once) to a temporary Arrow IPC file and the record itself can go, so memory holds one
+slice's pairs at a time, not pairs x slices. Writing the report folder copies the batches into
 pairs.parquet in the report's slice order (row groups of at most :data:`ROW_GROUP`
 rows), one batch at a time from the spool. :class:`PairFile` is a
 pairs.parquet already written (a report folder read back). Both give the table as a
@@ -66,15 +67,36 @@ PAIR_COLUMNS = tuple(SCHEMA.names)
 """Columns of pairs.parquet and of ``Analysis.pairs``, in order."""
 
 
-def record_batch(strategy: str, actions: int, record: MergeRecord) -> pa.RecordBatch:
-    """One slice's evaluated pairs as rows of :data:`SCHEMA`, in evaluation order."""
-    evaluations = record.evaluations
+def record_batches(
+    strategy: str, actions: int, record: MergeRecord, rows: int | None = None
+) -> Iterator[pa.RecordBatch]:
+    """One slice's evaluated pairs as record batches of at most ``rows`` rows of
+    :data:`SCHEMA`, in evaluation order (one batch if there are none): made one at a
+    time, so the Python lists behind a batch cover ``rows`` pairs, not the slice's
+    10^5-10^6."""
+    rows = rows or ROW_GROUP
     decided, orders = decisions(record)
+    total = len(record.evaluations)
+    for start in range(0, max(total, 1), rows):
+        end = min(start + rows, total)
+        yield _batch(strategy, actions, record, start, end, decided, orders)
+
+
+def _batch(
+    strategy: str,
+    actions: int,
+    record: MergeRecord,
+    start: int,
+    end: int,
+    decided: list[str],
+    orders: list[int | None],
+) -> pa.RecordBatch:
+    evaluations = record.evaluations[start:end]
     rows = len(evaluations)
     columns: dict[str, list[object]] = {
         "strategy": [strategy] * rows,
         "actions": [int(actions)] * rows,
-        "evaluation": list(range(1, rows + 1)),
+        "evaluation": list(range(start + 1, end + 1)),
         "object_i": [e.i for e in evaluations],
         "object_j": [e.j for e in evaluations],
         "size_i": [int(e.n_i) for e in evaluations],
@@ -87,8 +109,8 @@ def record_batch(strategy: str, actions: int, record: MergeRecord) -> pa.RecordB
         columns[name] = [finite(e.errors[key]) if key in e.errors else None for e in evaluations]
     columns["passed"] = [bool(e.passed) for e in evaluations]
     columns["failed"] = [e.failed for e in evaluations]
-    columns["decision"] = list(decided)
-    columns["merge"] = list(orders)
+    columns["decision"] = decided[start:end]
+    columns["merge"] = orders[start:end]
     return pa.RecordBatch.from_pydict(columns, schema=SCHEMA)
 
 
@@ -127,7 +149,8 @@ class PairSpool:
         self.path = Path(name)
         self._finalizer = weakref.finalize(self, _unlink, self.path)
         self._writer: pa.ipc.RecordBatchFileWriter | None = pa.ipc.new_file(str(self.path), SCHEMA)
-        self._batches: dict[tuple[str, int], int] = {}
+        self._batches: dict[tuple[str, int], list[int]] = {}
+        self._written = 0
         self._rows = 0
 
     @property
@@ -135,16 +158,19 @@ class PairSpool:
         return self._rows
 
     def add(self, strategy: str, actions: int, record: MergeRecord) -> None:
-        """Append one slice's pairs (each slice once)."""
+        """Append one slice's pairs (each slice once), in batches of at most
+        :data:`ROW_GROUP` rows."""
         if self._writer is None:
             raise ValueError("the pair spool is closed")
         key = (strategy, int(actions))
         if key in self._batches:
             raise ValueError(f"slice {key} is already in the pair spool")
-        batch = record_batch(strategy, actions, record)
-        self._batches[key] = len(self._batches)
-        self._writer.write_batch(batch)
-        self._rows += batch.num_rows
+        self._batches[key] = []
+        for batch in record_batches(strategy, actions, record):
+            self._batches[key].append(self._written)
+            self._writer.write_batch(batch)
+            self._written += 1
+            self._rows += batch.num_rows
 
     def close(self) -> PairSpool:
         if self._writer is not None:
@@ -158,8 +184,7 @@ class PairSpool:
         with pa.OSFile(str(self.path)) as source:
             reader = pa.ipc.open_file(source)
             for key in order:
-                k = self._batches.get((key[0], int(key[1])))
-                if k is not None:
+                for k in self._batches.get((key[0], int(key[1])), []):
                     yield reader.get_batch(k)
 
     def order(self) -> list[tuple[str, int]]:
@@ -181,10 +206,14 @@ class PairSpool:
                 pending.append(batch)
                 size += batch.num_rows
                 if size >= ROW_GROUP:
-                    writer.write_table(pa.Table.from_batches(pending, schema=SCHEMA))
+                    writer.write_table(
+                        pa.Table.from_batches(pending, schema=SCHEMA), row_group_size=ROW_GROUP
+                    )
                     pending, size = [], 0
             if pending:
-                writer.write_table(pa.Table.from_batches(pending, schema=SCHEMA))
+                writer.write_table(
+                    pa.Table.from_batches(pending, schema=SCHEMA), row_group_size=ROW_GROUP
+                )
 
 
 def _unlink(path: Path) -> None:
@@ -222,5 +251,5 @@ __all__ = [
     "PairSpool",
     "Pairs",
     "empty_frame",
-    "record_batch",
+    "record_batches",
 ]

@@ -37,7 +37,7 @@ def test_merge_record_form_matches_the_engine_and_reads_back(sets: LearningSets)
     for sl in result.slices:
         record = sl.record
         entry = record.to_dict()
-        assert list(entry) == ["evaluations", "merges", "groups"]
+        assert list(entry) == ["evaluations", "below_n", "merges", "groups"]
         assert len(entry["evaluations"]) == len(record.evaluations)
         assert entry["groups"] == record.groups
         assert [m["pair"] for m in entry["merges"]] == [list(m.pair) for m in record.merges]

@@ -213,3 +213,30 @@ def test_replay_hands_each_result_on_instead_of_keeping_it() -> None:
         on_result=lambda sl: seen.append((sl.actions, sl.strategy)),
     )
     assert loop.slices == [] and seen == [(15, "NoMerging"), (15, "ERM")]
+
+
+def test_a_large_slice_is_spooled_in_bounded_batches(
+    result: Analysis, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A slice of 10^6 pairs is converted and spooled ``ROW_GROUP`` rows at a time (not
+    in one batch of Python lists for all of them), and pairs.parquet's row groups hold at
+    most that many rows: the same table as one batch per slice."""
+    from ermtrace.report import pair_table
+
+    ingested = load(SAMPLE)
+    sets = learning_sets(ingested.observations, ingested.behaviours, False, None)
+    learner = AnalysisConfig(learner="nbc").make_learner(engine=sets.encodable())
+    loop = replay(sets, learner, ["ERM"], n=5, actions=[30], keep_models=False)
+    record = loop.slices[0].record
+    whole = PairSpool()
+    whole.add("ERM", 30, record)
+    monkeypatch.setattr(pair_table, "ROW_GROUP", 7)
+    small = PairSpool()
+    small.add("ERM", 30, record)
+    rows = len(record.evaluations)
+    assert rows > 20 and len(small._batches[("ERM", 30)]) == -(-rows // 7)
+    pd.testing.assert_frame_equal(small.frame(), whole.frame())
+    small.write(tmp_path / "p.parquet", [("ERM", 30)])
+    meta = pq.ParquetFile(tmp_path / "p.parquet").metadata
+    assert meta.num_rows == rows
+    assert max(meta.row_group(g).num_rows for g in range(meta.num_row_groups)) <= 7
