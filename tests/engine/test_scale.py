@@ -203,6 +203,7 @@ def test_a_log_of_a_thousand_short_tracks_is_analysed_with_a_small_report(
     assert again.results[-1].merge_record.below_n == records[-1]["below_n"]
     table = again.below_n
     assert len(table) == 2000 and set(table["actions"]) == {10, 20}
-    assert table[table["actions"] == 20].set_index("object")["examples"].to_dict() == (
-        records[-1]["below_n"]
+    assert (
+        table[table["actions"] == 20].set_index("object")["examples"].to_dict()
+        == (records[-1]["below_n"])
     )
