@@ -28,10 +28,14 @@ from ermtrace.errors import InputError
 from ermtrace.relation import DIST, Relation, as_relation
 from ermtrace.report.schema import TOP_REJECTED
 
-MAX_OBJECTS = 200
+MAX_OBJECTS = 300
 """Default limit on the objects entering ERM's (or Split's) pair search: those with at
-least n examples at the last slice. Above it the analysis is refused before it starts
-(``max_objects`` / ``--max-objects`` raise it); the cost is in docs/engine.md."""
+least n examples at the last slice. Above it the analysis is refused before it starts,
+saying how long it would take (``max_objects`` / ``--max-objects`` raise it). Chosen
+from measurements (docs/engine.md, "Cost of the pair search"): the most objects whose
+default analysis of 100 actions (20 slices, nbc) takes about a quarter of an hour of
+CPU on this project's machine, 952 s at 300; the cost grows with the square of the
+objects (about 25 min at 400, 39 min at 500, hours at 1,000)."""
 
 COMMANDS = frozenset({"analyze", "compare", "sweep"})
 
@@ -249,7 +253,7 @@ class AnalysisConfig:
     )
     max_objects: int | None = option(
         MAX_OBJECTS,
-        help="Refuse to run ERM's pair search over more than K objects with at least n examples (default 200; its cost grows with the square of the objects, see docs/engine.md).",
+        help="Refuse to run ERM's pair search over more than K objects with at least n examples (default 300: about 16 min of CPU for 100 actions with nbc; the cost grows with the square of the objects, and the refusal says how long the run would take; see docs/engine.md).",
         flags=("--max-objects",),
         low=2,
         metavar="K",

@@ -102,7 +102,7 @@ def test_pair_search_over_too_many_objects_is_refused() -> None:
 def test_pipeline_default_is_the_documented_limit() -> None:
     from ermtrace.config import MAX_OBJECTS, AnalysisConfig
 
-    assert AnalysisConfig().max_objects == MAX_OBJECTS == 200
+    assert AnalysisConfig().max_objects == MAX_OBJECTS == 300
     with pytest.raises(InputError, match="max_objects"):
         AnalysisConfig(max_objects=1)
 
@@ -207,3 +207,16 @@ def test_a_log_of_a_thousand_short_tracks_is_analysed_with_a_small_report(
         table[table["actions"] == 20].set_index("object")["examples"].to_dict()
         == (records[-1]["below_n"])
     )
+
+
+def test_the_default_limit_refuses_one_object_more(tmp_path: Path) -> None:
+    from ermtrace.config import MAX_OBJECTS
+
+    log = write_csv(tmp_path / "many.csv", objects=MAX_OBJECTS + 1, actions=5)
+    done = run("analyze", str(log), "--learner", "nbc", "-q", "-o", str(tmp_path / "r"))
+    assert done.returncode == 2 and not (tmp_path / "r").exists()
+    assert f"{MAX_OBJECTS + 1} objects have at least n = 5 examples by action 5" in done.stderr
+    assert f"limit: {MAX_OBJECTS} objects (raise it with --max-objects {MAX_OBJECTS + 1}" in (
+        done.stderr
+    )
+    analysis.check_pair_search(_sets(MAX_OBJECTS, 5), 5, [5], MAX_OBJECTS)  # the limit runs
