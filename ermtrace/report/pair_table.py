@@ -109,8 +109,8 @@ def _batch(
         columns[name] = [finite(e.errors[key]) if key in e.errors else None for e in evaluations]
     columns["passed"] = [bool(e.passed) for e in evaluations]
     columns["failed"] = [e.failed for e in evaluations]
-    columns["decision"] = decided[start:end]
-    columns["merge"] = orders[start:end]
+    columns["decision"] = list[object](decided[start:end])
+    columns["merge"] = list[object](orders[start:end])
     return pa.RecordBatch.from_pydict(columns, schema=SCHEMA)
 
 
