@@ -43,6 +43,9 @@ from ermtrace.report.merge_summary import MERGED, OUTRANKED
 
 #: Longest object name shown in full; longer ones are cut, with the whole name on hover.
 NAME_LIMIT = 48
+BELOW_N_LISTED = 50
+"""Objects below n each ERM slice names on the page (report.json lists them all): a
+perception log's thousand short tracks would otherwise be named again in every slice."""
 
 COLOURS = {
     "NoMerging": "#1f77b4",
@@ -503,6 +506,9 @@ def _environment() -> Environment:
     )
     env.filters.update(split_slices=lambda ss: [s for s in ss if s.get("split_record")])
     env.globals.update(
-        name_limit=NAME_LIMIT, tree_layout=tree_layout, split_tree_layout=split_tree_layout
+        below_n_listed=BELOW_N_LISTED,
+        name_limit=NAME_LIMIT,
+        tree_layout=tree_layout,
+        split_tree_layout=split_tree_layout,
     )
     return env

@@ -196,6 +196,7 @@ def test_a_log_of_a_thousand_short_tracks_is_analysed_with_a_small_report(
     assert not set(pairs["object_i"]) & set(records[0]["below_n"])
     html = (out / "report.html").read_text()
     assert "1000 objects below n = 5 examples, in no pair" in html
+    assert "and 950 more (report.json" in html  # the page names the first 50 of each slice
     assert (out / "report.json").stat().st_size < 1_000_000
     schema.validate(data)
     again = pipeline.Analysis.read(out)
