@@ -26,9 +26,20 @@ analyze`` makes on the 4B8R log (100 actions, seed 5, four strategies; 40 action
 before the records of changed split choices (``bench/_c45_real.py``), outputs asserted
 identical.
 
+Wide sets (``--wide``): the cost of one ERM pair (``engine.pairs.PairEstimator``'s nine
+error vectors of two groups, nothing cached) on multi-task tables of 100-1,000 merged
+rows and 50-200 numeric and nominal attributes (``bench/_wide_data.py``), with
+generalized 5-fold GLOO and with exact leave-one-out, for this c45 and for the c45
+package at ``--against`` (default ``e73fe68``, main before issue 24; imported beside
+this one as ``bench/_c45_real.py`` does), interleaved, best CPU time; every error
+vector is asserted identical. Then a whole ``ERMClassifier`` fit (5-fold) on a
+12-group table of 152 attributes with both, asserting the same groups and
+``predict_proba``.
+
 Run: ``.venv/bin/python -m bench c45 [--quick]`` (``--quick``: fewer refits, 2 runs);
 ``.venv/bin/python -m bench.bench_c45 --real [--quick] [--against=REV]``: the real
-inputs only (``--against``: the c45 package at that git revision instead).
+inputs only (``--against``: the c45 package at that git revision instead);
+``.venv/bin/python -m bench.bench_c45 --wide [--quick] [--against=REV]``: the wide sets.
 """
 
 from __future__ import annotations
@@ -200,6 +211,7 @@ def main(quick: bool) -> None:
         )
     )
     real_inputs(quick)
+    wide(quick)
 
 
 def real_inputs(quick: bool, against: str | None = None) -> None:
@@ -229,10 +241,140 @@ def real_inputs(quick: bool, against: str | None = None) -> None:
     print(json.dumps({"c45_loo_real": {"before": best["before"], "now": best["after"]}}))
 
 
-if __name__ == "__main__":  # ``python -m bench.bench_c45 --real [--quick]``: that part only
+# (label, groups' rows, attributes, classes, attribute kinds): one pair of groups each
+WIDE_PAIRS = (
+    ("50 mixed, 2 cl.", 50, 50, 2, "mixed"),
+    ("152 mixed, 2 cl.", 150, 152, 2, "mixed"),
+    ("152 numeric, 3 cl.", 150, 152, 3, "numeric"),
+    ("100 nominal, 2 cl.", 250, 100, 2, "nominal"),
+    ("200 mixed, 3 cl.", 500, 200, 3, "mixed"),
+)
+WIDE_AGAINST = "e73fe68"
+
+
+def _earlier_c45(rev: str) -> tuple[type, type]:
+    """(C45ClassifierCore, C45Classifier) of the c45 package at ``rev``, marked as
+    ermtrace's own so that the engine fits them as it fits this one."""
+    import importlib
+
+    from bench import _c45_real
+
+    package = _c45_real.earlier_loo(rev).__name__.rsplit(".", 1)[0]
+    core = importlib.import_module(f"{package}.core").C45ClassifierCore
+    estimator = importlib.import_module(f"{package}.estimator").C45Classifier
+    for cls in (core, estimator):
+        cls._ermtrace_native = True
+    return core, estimator
+
+
+def _pair_vectors(learner: object, sets: object, cv: object) -> dict:
+    """The nine error vectors of the pair ("0", "1"), from scratch."""
+    from ermtrace.engine.pairs import PairEstimator
+
+    pe = PairEstimator(sets, learner, n=5, cv=cv)
+    vectors, _ = pe.vectors(pe.originals["0"], pe.originals["1"])
+    return vectors
+
+
+def _interleaved(sides: dict[str, Callable[[], object]], rounds: int) -> dict[str, tuple]:
+    """Per side (best CPU seconds over ``rounds`` interleaved calls, last result)."""
+    best = dict.fromkeys(sides, float("inf"))
+    out: dict[str, object] = {}
+    for _ in range(rounds):
+        for name, fn in sides.items():
+            start = time.process_time()
+            out[name] = fn()
+            best[name] = min(best[name], time.process_time() - start)
+    return {name: (best[name], out[name]) for name in sides}
+
+
+def wide(quick: bool, against: str | None = None) -> None:
+    """The ERM pair cost of c45 on wide sets, this code against ``against``."""
+    from bench._wide_data import wide_table
+    from ermtrace.engine.gloo import KFoldCV
+    from ermtrace.learners.c45.core import C45ClassifierCore
+    from ermtrace.learningsets import LearningSets
+
+    rev = against or WIDE_AGAINST
+    old_core, old_estimator = _earlier_c45(rev)
+    rounds = 2 if quick else 3
+    print(
+        f" wide sets: one ERM pair (nine error vectors, nothing cached), c45 at {rev[:8]}"
+        f" vs now, CPU, best of {rounds} interleaved; identical vectors asserted"
+    )
+    print(f"   {'set':<20}{'rows':>6}{'GLOO':>7}{'before':>10}{'now':>10}{'ratio':>8}")
+    summary = []
+    for label, rows, attributes, classes, kinds in WIDE_PAIRS:
+        X, y, group = wide_table(2, rows, attributes, classes, kinds)
+        sets = LearningSets.from_arrays(X, y, group, classes=list(range(classes)))
+        for scheme, cv in (("5-fold", KFoldCV(5, 0)), ("exact", None)):
+            if scheme == "exact" and quick and rows > 150:
+                continue
+            runs = 1 if scheme == "exact" else rounds
+            res = _interleaved(
+                {
+                    "before": lambda cv=cv, sets=sets: _pair_vectors(old_core(), sets, cv),
+                    "now": lambda cv=cv, sets=sets: _pair_vectors(C45ClassifierCore(), sets, cv),
+                },
+                runs,
+            )
+            (t_old, v_old), (t_new, v_new) = res["before"], res["now"]
+            for key, vec in v_new.items():
+                assert np.array_equal(vec, v_old[key]), f"{label} {scheme}: e{key} differs"
+            summary.append((label, 2 * rows, scheme, t_old, t_new))
+            print(
+                f"   {label:<20}{2 * rows:>6}{scheme:>7}{t_old * 1e3:8.1f}ms{t_new * 1e3:8.1f}ms"
+                f"{t_old / t_new:7.1f}x"
+            )
+    erm_t = _wide_erm(old_estimator, rounds)
+    print(
+        json.dumps(
+            {
+                "c45_wide_pairs": [
+                    {"set": s, "rows": n, "gloo": g, "before": round(b, 5), "now": round(a, 5)}
+                    for s, n, g, b, a in summary
+                ],
+                "c45_wide_erm": {"before": round(erm_t[0], 3), "now": round(erm_t[1], 3)},
+            }
+        )
+    )
+
+
+def _wide_erm(old_estimator: type, rounds: int) -> tuple[float, float]:
+    """ERMClassifier (5-fold GLOO) on 12 groups x 40 rows x 152 attributes, both c45s:
+    (seconds before, now), groups and predictions asserted identical."""
+    from bench._wide_data import wide_table
+    from ermtrace.classifier import ERMClassifier
+
+    X, y, group = wide_table(12, 40, 152, 2, "mixed", seed=3)
+
+    def erm(estimator: object) -> ERMClassifier:
+        return ERMClassifier(estimator, gloo_folds=5).fit(X, y, groups=group)
+
+    res = _interleaved(
+        {"before": lambda: erm(old_estimator()), "now": lambda: erm(C45Classifier())},
+        max(1, rounds - 1),
+    )
+    (t_old, m_old), (t_new, m_new) = res["before"], res["now"]
+    assert m_new.groups_ == m_old.groups_, "ERM's groups differ"
+    assert np.array_equal(
+        m_new.predict_proba(X, groups=group), m_old.predict_proba(X, groups=group)
+    ), "ERM's predictions differ"
+    print(
+        f"   ERMClassifier(C45Classifier(), gloo_folds=5), 12 groups x 40 rows x 152 attributes:"
+        f" before {t_old:.2f} s  now {t_new:.2f} s  ratio {t_old / t_new:.1f}x"
+        f" ({len(m_new.groups_)} groups, identical groups and predict_proba)"
+    )
+    return t_old, t_new
+
+
+if __name__ == "__main__":  # ``python -m bench.bench_c45 --real|--wide [--quick]``: that part only
+    revs = [a.split("=", 1)[1] for a in sys.argv if a.startswith("--against=")]
     if "--real" in sys.argv:
         warm_up()
-        revs = [a.split("=", 1)[1] for a in sys.argv if a.startswith("--against=")]
         real_inputs("--quick" in sys.argv, revs[-1] if revs else None)
+    elif "--wide" in sys.argv:
+        warm_up()
+        wide("--quick" in sys.argv, revs[-1] if revs else None)
     else:
         main("--quick" in sys.argv)

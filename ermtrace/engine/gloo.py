@@ -27,7 +27,8 @@ How it is computed:
   object's examples get fold ids ``0..k-1`` (balanced, shuffled with a generator
   seeded by ``(seed, crc32(object_id))``); a merged set's examples keep their fold
   ids. For x in ``learn`` the model is ``A(learn \\ fold(x))``; for x not in
-  ``learn`` it is ``A(learn)``. k refits instead of |learn|.
+  ``learn`` it is ``A(learn)``. k refits instead of |learn|; a learner with
+  ``kfold_proba_encoded`` (c45) makes all k in one call, the same numbers.
 """
 
 from __future__ import annotations
@@ -353,6 +354,8 @@ class Runtime:
                     e[counts[yi] == 1] = 1.0
                 return e
             folds = np.arange(n)
+        if isinstance(Z, EncodedData) and hasattr(self.estimator, "kfold_proba_encoded"):
+            return self._kfold_encoded(Z, yi, folds)
         e = np.empty(n, dtype=np.float64)
         order = np.argsort(folds, kind="stable")
         bounds = np.flatnonzero(np.diff(folds[order])) + 1
@@ -370,6 +373,25 @@ class Runtime:
             with _fast_sklearn():
                 model = self.fit(take_rows(Z, train), y[train], yi[train])
                 e[rows] = self.errors(model, take_rows(Z, rows), yi[rows])
+        return e
+
+
+    def _kfold_encoded(self, Z: EncodedData, yi: np.ndarray, folds: np.ndarray) -> np.ndarray:
+        """K-fold errors from the learner's one call for all folds
+        (``kfold_proba_encoded``), with ``fit``'s degenerate-set rules per fold: the
+        same numbers as fitting each fold's training rows."""
+        C = len(self.classes)
+        P = self.estimator.kfold_proba_encoded(Z, yi, C, folds)
+        e = 1.0 - P[np.arange(len(yi)), yi]
+        for k in np.unique(folds).tolist():
+            rows = folds == k
+            train = yi[~rows]
+            if len(train) == 0:
+                e[rows] = 1.0 - 1.0 / C  # the uniform model
+            elif train.min() == train.max():
+                e[rows] = np.where(yi[rows] == train[0], 0.0, 1.0)  # that class, probability 1
+            else:
+                self.fits += 1
         return e
 
 

@@ -17,6 +17,11 @@ whose nominal columns all have fixed value lists (``D.stable``), class codes ``y
   numbers (to 1e-12, in practice bit for bit).
 - ``A.loo_proba_encoded(D, y, K)`` row ``i`` equals the above fitted on ``D``
   without row ``i`` and applied to row ``i``; it does not modify ``A``.
+- Optionally, ``A.kfold_proba_encoded(D, y, K, folds)`` gives row ``i`` as
+  ``clone(A).fit_encoded`` on the rows whose fold id differs from ``folds[i]``
+  predicts it, every row in one call (generalized K-fold GLOO); rows whose other folds hold fewer
+  than two classes are 0 (the engine applies its rules there). The engine uses it
+  when present (``ermtrace/engine/gloo.py``), else fits the folds one by one.
 - The caller guarantees finite values, ``len(D) >= 1`` for a fit, ``len(D) >= 2``
   for leave-one-out, and at least two classes present in ``y`` (the engine handles
   single-class and empty sets itself, the same for every learner).

@@ -35,7 +35,6 @@ from ermtrace.learners.c45.tree import (
     new_pool,
     prune_grown,
     raise_decision,
-    sorted_order,
 )
 
 
@@ -68,7 +67,7 @@ def test_raise_decision_equals_routing_every_row(seed: int) -> None:
         n, k = prob.n_rows, prob.n_classes
         cap = 4 * (1 + n * data.maxk)
         meta = np.zeros(M_LEN, np.int64)
-        grown = new_grown(data, sorted_order(data.mat, n), cap, meta)
+        grown = new_grown(data, data.order.copy(), cap, meta)
         pool = new_pool(data, cap, meta)
         root = grow(data, grown, 0, n)
         assert prune_grown(data, grown, pool, root, True) >= 0

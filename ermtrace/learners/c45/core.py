@@ -17,6 +17,7 @@ from typing import Self
 
 import numpy as np
 
+from ermtrace.learners.c45.kfold import kfold_proba
 from ermtrace.learners.c45.loo import loo_proba
 from ermtrace.learners.c45.stats import java_float
 from ermtrace.learners.c45.tree import Problem, Tree, fit_tree
@@ -109,3 +110,13 @@ class C45ClassifierCore(PlainParams):
         present, codes = np.unique(y, return_inverse=True)
         prob = self._problem(data, codes.ravel(), len(present))
         return place_on_classes(loo_proba(prob, fixed_classes=False), present, int(n_classes))
+
+    def kfold_proba_encoded(
+        self, data: EncodedData, y: np.ndarray, n_classes: int, folds: np.ndarray
+    ) -> np.ndarray:
+        """Row r as predicted by ``fit_encoded`` on the rows of the other folds (fold ids
+        ``folds``), columns on all ``n_classes`` codes, all folds in one kernel call
+        (``kfold.py``); rows whose other folds hold fewer than two classes are 0 (the
+        engine's degenerate-set rules decide those)."""
+        codes = np.ascontiguousarray(y, dtype=np.int64)
+        return kfold_proba(self._problem(data, codes, int(n_classes)), folds)

@@ -78,7 +78,6 @@ from ermtrace.learners.c45.tree import (
     new_pool,
     prune_grown,
     raise_decision,
-    sorted_order,
     threshold,
     training_leaf,
     write_distribution,
@@ -380,6 +379,34 @@ def record_choice(
 
 
 @njit(cache=True)
+def _sorted_rows(data: Data, order: np.ndarray, p: int, m: int) -> None:
+    """Every sorted attribute's row of ``order[:, p:p + m]`` from the rows listed in
+    ``order[0, p:p + m]`` (by row number): the whole set's sorted row filtered when the
+    segment holds an eighth of the rows or more (linear), else sorted (ties by row
+    number either way, so the same order)."""
+    mat, n = data.mat, data.order.shape[1]
+    inside = np.zeros(n, np.bool_)
+    for t in range(m):
+        inside[order[0, p + t]] = True
+    vals = np.empty(m)
+    for b in range(mat.shape[0]):
+        row = data.orow[b]
+        if row < 0:
+            continue
+        if 8 * m >= n:
+            j = p
+            for t in range(n):
+                r = data.order[row, t]
+                if inside[r]:
+                    order[row, j] = r
+                    j += 1
+            continue
+        for t in range(m):
+            vals[t] = mat[b, order[0, p + t]]
+        order[row, p : p + m] = order[0, p : p + m][np.argsort(vals, kind="mergesort")]
+
+
+@njit(cache=True)
 def make_record(
     data: Data, grown: Grown, pool: Pool, recs: Records, node: int, a: int, mid: float
 ) -> int:
@@ -408,14 +435,10 @@ def make_record(
     thr = 0.0
     if not nominal[a]:
         thr = threshold(data.values, mat, a, mid, -1)
-    # The node's segment is its children's sorted runs one after the other: sort again.
-    vals = np.empty(m)
-    for b in range(order.shape[0]):
-        order[b, p : p + m] = order[b, s:e]
-        if b < mat.shape[0] and not nominal[b]:
-            for t in range(m):
-                vals[t] = mat[b, order[b, p + t]]
-            order[b, p : p + m] = order[b, p : p + m][np.argsort(vals, kind="mergesort")]
+    # The node's segment is its children's runs one after the other: its rows by row
+    # number again (row 0), then sorted by value for every sorted attribute.
+    order[0, p : p + m] = np.sort(order[0, s:e])
+    _sorted_rows(data, order, p, m)
     sizes = _partition(data, grown, p, p + m, a, thr, nk)
     rmeta[2] += m
     kid0 = rmeta[1]
@@ -634,9 +657,8 @@ def loo_kernel(data: Data, folds: np.ndarray, capacity: int, out: np.ndarray, st
     mat, nominal = data.mat, data.nominal
     n = data.y.shape[0]
     # The full fit's rows in columns 0..n-1, the records' (``make_record``) after them.
-    top_order = sorted_order(mat, n)
-    order = np.empty((top_order.shape[0], capacity), np.int64)
-    order[:, :n] = top_order
+    order = np.empty((data.order.shape[0], capacity), np.int64)
+    order[:, :n] = data.order
     meta = np.zeros(M_LEN, np.int64)
     grown = new_grown(data, order, capacity, meta)
     pool = new_pool(data, capacity, meta)

@@ -142,6 +142,85 @@ def numeric_split(
 
 
 @njit(cache=True)
+def numeric_split_counts(
+    table: np.ndarray, vals: np.ndarray, n: int, n_classes: int, min_obj: int, lnf: np.ndarray
+) -> tuple[bool, float, float, int, float]:
+    """``numeric_split`` of a node from its class counts per distinct value.
+
+    ``table`` (values x classes, int64) counts the node's rows per value of ``vals``
+    (the attribute's distinct values, increasing; values no row of the node holds
+    have zero rows and are skipped); ``n`` is the node's row count. The row scan
+    evaluates a cut where two consecutive rows are more than 1e-5 apart, with every
+    row before it on the left: here that is where two consecutive values the node
+    holds are, with every value before it counted on the left, so the same integer
+    counts enter the same arithmetic and the result is the same double.
+    """
+    u = vals.shape[0]
+    total = float(n)
+    per_class = np.zeros(n_classes, np.int64)
+    for j in range(u):
+        for k in range(n_classes):
+            per_class[k] += table[j, k]
+    min_split = j48_min_split(total, n_classes, min_obj)
+    if 2 * min_split - n > 1e-6:
+        return False, 0.0, 0.0, 0, 0.0
+    rv = 0.0
+    for k in range(n_classes):
+        rv += lnf[per_class[k]]
+    default_ent = (lnf[n] - rv) / _LOG2
+    left = np.zeros(n_classes, np.int64)
+    right = per_class.copy()
+    bag0 = 0
+    bag1 = n
+    best = 0.0
+    best_lo = -1
+    best_hi = -1
+    best_left = 0
+    index = 0
+    prev = -1
+    for j in range(u):
+        held = 0
+        for k in range(n_classes):
+            held += table[j, k]
+        if held == 0:
+            continue
+        if prev >= 0 and vals[prev] + 1e-5 < vals[j]:
+            if min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
+                r = 0.0
+                for k in range(n_classes):
+                    r += lnf[left[k]]
+                r -= lnf[bag0]
+                for k in range(n_classes):
+                    r += lnf[right[k]]
+                r -= lnf[bag1]
+                num = default_ent - (-(r / _LOG2))
+                gain = 0.0
+                if not (num < 1e-6 and -num < 1e-6):
+                    gain = num / total
+                if gain - best > 1e-6:
+                    best = gain
+                    best_lo = prev
+                    best_hi = j
+                    best_left = bag0
+                index += 1
+        for k in range(n_classes):
+            left[k] += table[j, k]
+            right[k] -= table[j, k]
+        bag0 += held
+        bag1 -= held
+        prev = j
+    if index == 0:
+        return False, 0.0, 0.0, 0, 0.0
+    best = best - (math.log(index) / _LOG2) / total
+    if best < 1e-6:
+        return False, 0.0, 0.0, 0, 0.0
+    mid = (vals[best_hi] + vals[best_lo]) / 2
+    if mid == vals[best_hi]:
+        mid = vals[best_lo]
+    return True, best, _binary_gain_ratio(lnf, n, best_left, total, best), best_left, mid
+
+
+@njit(cache=True)
 def _binary_gain_ratio(lnf: np.ndarray, n: int, n_left: int, total: float, gain: float) -> float:
     """J48's gain ratio of a two-way split with ``n_left`` of ``n`` rows on the left.
 
@@ -634,3 +713,18 @@ def counts_in_rule(nominal: Sequence[bool], n_values: Sequence[int], n_all: int)
     return [
         (not nom) or multi_val or sm(nv, limit) for nom, nv in zip(nominal, n_values, strict=True)
     ]
+
+
+@njit(cache=True)
+def in_average_of(nominal: np.ndarray, n_values: np.ndarray, n_all: int) -> np.ndarray:
+    """``counts_in_rule`` in a kernel (a K-fold fit reads the rule on its own size)."""
+    limit = 0.3 * n_all
+    multi_val = True
+    for a in range(nominal.shape[0]):
+        if not nominal[a] or limit - n_values[a] > 1e-6:
+            multi_val = False
+            break
+    out = np.empty(nominal.shape[0], np.bool_)
+    for a in range(nominal.shape[0]):
+        out[a] = (not nominal[a]) or multi_val or limit - n_values[a] > 1e-6
+    return out

@@ -18,9 +18,11 @@ named bundles (``typing.NamedTuple``s, which numba compiles as plain tuples: a f
 read at no run-time cost): ``Data`` (one training set and its settings), ``Grown``
 (the grown tree and the rows of its nodes) and ``Pool`` (pruned nodes):
 
-- the rows of a grown node are a segment ``[s, e)`` of ``order``, one row of row
-  numbers per attribute, each sorted by that attribute's value; splitting a node
-  partitions every row of ``order`` stably, so children stay sorted and no node sorts;
+- the rows of a grown node are a segment ``[s, e)`` of ``order``: row 0 lists them
+  by row number, and each numeric attribute with many distinct values has a row
+  sorted by its value (``columns.py``; the others are read by counts per value);
+  splitting a node partitions every row of ``order`` stably, so children stay sorted
+  and no node sorts;
 - the grown tree is ``Grown.ints`` (columns ``G_*``: attribute, first child, child
   count, segment, rows left, pruned node, collapse flag) and ``Grown.floats``
   (midpoint, threshold, training errors, class counts) with children listed in
@@ -44,7 +46,14 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ermtrace.learners.c45.split import counts_in_rule, lnf_table, nominal_split, numeric_split
+from ermtrace.learners.c45.columns import counted_limit, prepare_columns
+from ermtrace.learners.c45.split import (
+    counts_in_rule,
+    lnf_table,
+    nominal_split,
+    numeric_split,
+    numeric_split_counts,
+)
 from ermtrace.learners.c45.stats import (
     best_class,
     leaf_errors,
@@ -82,6 +91,10 @@ class Data(NamedTuple):
     """One training set as the kernels read it (``Problem.pack``)."""
 
     mat: np.ndarray  # (attributes, rows) float64; nominal codes as floats
+    codes: np.ndarray  # (attributes, rows) int64: nominal code or rank in ``scan``
+    orow: np.ndarray  # (attributes,) int64: the row of ``order`` sorting a (-1: counted)
+    order: np.ndarray  # the rows' initial order (``columns.prepare_columns``); copied, never changed
+    scan: Values  # the distinct values ``codes`` index (a K-fold fit's: the whole set's)
     nominal: np.ndarray  # (attributes,) bool
     n_values: np.ndarray  # (attributes,) int64, declared nominal values (0 numeric)
     y: np.ndarray  # int64 class codes
@@ -171,10 +184,14 @@ class Problem:
     raising: bool = True
     do_collapse: bool = True
     n_all: int = -1  # training-set size the 0.3 rule reads (-1: the rows here)
+    counted: int = -1  # most distinct values of a counted numeric attribute (-1: the default)
     in_average: np.ndarray = field(init=False)
     uv: np.ndarray = field(init=False)  # sorted distinct values of every numeric attribute
     uc: np.ndarray = field(init=False)  # how many rows hold each
     uoff: np.ndarray = field(init=False)  # attribute a's values: uv[uoff[a]:uoff[a + 1]]
+    order: np.ndarray = field(init=False)  # row 0 by row number, then the sorted attributes
+    orow: np.ndarray = field(init=False)  # attribute a's row in ``order`` (-1: counted)
+    codes: np.ndarray = field(init=False)  # nominal codes, numeric values' ranks in uv
 
     def __post_init__(self) -> None:
         n = self.mat.shape[1]
@@ -183,21 +200,19 @@ class Problem:
         self.in_average = np.asarray(
             counts_in_rule(self.nominal.tolist(), self.n_values.tolist(), self.n_all), np.bool_
         )
-        vals: list[np.ndarray] = []
-        cnts: list[np.ndarray] = []
-        off = [0]
-        for a in range(self.mat.shape[0]):
-            if self.nominal[a]:
-                u = np.zeros(0)
-                c = np.zeros(0, np.int64)
-            else:
-                u, c = np.unique(self.mat[a], return_counts=True)
-            vals.append(u)
-            cnts.append(c.astype(np.int64))
-            off.append(off[-1] + len(u))
-        self.uv = np.concatenate(vals) if vals else np.zeros(0)
-        self.uc = np.concatenate(cnts) if cnts else np.zeros(0, np.int64)
-        self.uoff = np.asarray(off, np.int64)
+        self.mat = np.ascontiguousarray(self.mat, dtype=np.float64)
+        limit = counted_limit(n) if self.counted < 0 else self.counted
+        self.order, self.orow, self.codes, self.uv, self.uc, self.uoff = prepare_columns(
+            self.mat, np.ascontiguousarray(self.nominal, dtype=np.bool_), limit
+        )
+        self._signed_zeros()
+
+    def _signed_zeros(self) -> None:
+        """Where an attribute holds both zeros, take ``np.unique``'s one as the value
+        (the printed threshold), which is what J48's values were read as before."""
+        zeros = (self.mat == 0.0) & np.signbit(self.mat)
+        for a in np.flatnonzero(zeros.any(axis=1) & ~self.nominal).tolist():
+            self.uv[self.uoff[a] : self.uoff[a + 1]] = np.unique(self.mat[a])
 
     @property
     def n_rows(self) -> int:
@@ -211,13 +226,18 @@ class Problem:
             in_average = np.asarray(
                 counts_in_rule(self.nominal.tolist(), self.n_values.tolist(), n_all), np.bool_
             )
+        values = Values(self.uv, self.uc, self.uoff)
         return Data(
-            mat=np.ascontiguousarray(self.mat, dtype=np.float64),
+            mat=self.mat,
+            codes=self.codes,
+            orow=self.orow,
+            order=self.order,
+            scan=values,
             nominal=self.nominal,
             n_values=self.n_values,
             y=self.y,
             in_average=in_average,
-            values=Values(self.uv, self.uc, self.uoff),
+            values=values,
             lnf=lnf_table(self.n_rows + 1),
             n_classes=int(self.n_classes),
             min_obj=int(self.min_obj),
@@ -308,8 +328,9 @@ def select(data: Data, order: np.ndarray, s: int, e: int) -> tuple[int, float, i
     """C45ModelSelection's choice on the node ``order[:, s:e]``: (attribute or -1,
     midpoint, rows left). The chosen attribute has the best gain ratio among those
     whose gain is at least the average gain (over ``in_average`` attributes with a
-    valid split) minus 1e-3."""
-    mat, nominal, n_values, y, lnf = data.mat, data.nominal, data.n_values, data.y, data.lnf
+    valid split) minus 1e-3. Counted attributes are tallied over the node's rows
+    (``order[0]``), sorted ones scanned along their row of ``order``."""
+    mat, nominal, y, lnf = data.mat, data.nominal, data.y, data.lnf
     n_classes = data.n_classes
     min_obj = data.min_obj
     n_attr = mat.shape[0]
@@ -321,25 +342,54 @@ def select(data: Data, order: np.ndarray, s: int, e: int) -> tuple[int, float, i
     mid = np.zeros(n_attr)
     vals = np.empty(m)
     cls = np.empty(m, np.int64)
+    tally = np.zeros((_widest(data), n_classes), np.int64)
     for a in range(n_attr):
-        if nominal[a]:
-            table = np.zeros((n_values[a], n_classes))
-            for t in range(s, e):
-                r = order[a, t]
-                table[int(mat[a, r]), y[r]] += 1.0
-            ok[a], gain[a], ratio[a] = nominal_split(table, min_obj)
-        else:
+        if data.orow[a] >= 0:
+            row = data.orow[a]
             for t in range(m):
-                r = order[a, s + t]
+                r = order[row, s + t]
                 vals[t] = mat[a, r]
                 cls[t] = y[r]
             ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split(
                 vals, cls, -1, n_classes, min_obj, lnf
             )
+            continue
+        width = _tally(data, order, s, e, a, tally)
+        if nominal[a]:
+            ok[a], gain[a], ratio[a] = nominal_split(tally[:width].astype(np.float64), min_obj)
+        else:
+            uoff = data.scan.uoff
+            ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split_counts(
+                tally[:width], data.scan.uv[uoff[a] : uoff[a + 1]], m, n_classes, min_obj, lnf
+            )
     best = choose_attribute(ok, gain, ratio, data.in_average)
     if best < 0:
         return -1, 0.0, 0
     return best, mid[best], n_left[best]
+
+
+@njit(cache=True)
+def _widest(data: Data) -> int:
+    """The most value codes of any attribute (a tally's rows)."""
+    uoff = data.scan.uoff
+    widest = 1
+    for a in range(data.mat.shape[0]):
+        width = data.n_values[a] if data.nominal[a] else uoff[a + 1] - uoff[a]
+        widest = max(widest, width)
+    return widest
+
+
+@njit(cache=True)
+def _tally(data: Data, order: np.ndarray, s: int, e: int, a: int, tally: np.ndarray) -> int:
+    """Class counts per value code of attribute a over the node ``order[0, s:e]``, into
+    the first rows of ``tally``; returns how many rows (a's value codes) that is."""
+    width = data.n_values[a] if data.nominal[a] else data.scan.uoff[a + 1] - data.scan.uoff[a]
+    tally[:width] = 0
+    codes, y = data.codes[a], data.y
+    for t in range(s, e):
+        r = order[0, t]
+        tally[codes[r], y[r]] += 1
+    return width
 
 
 @njit(cache=True)
@@ -902,18 +952,6 @@ def prune_grown(data: Data, grown: Grown, pool: Pool, root: int, every: bool) ->
 
 
 @njit(cache=True)
-def sorted_order(mat: np.ndarray, n: int) -> np.ndarray:
-    """Row numbers sorted by each attribute (one row per attribute; at least one row)."""
-    order = np.empty((max(mat.shape[0], 1), n), np.int64)
-    if mat.shape[0] == 0:
-        for t in range(n):
-            order[0, t] = t
-    for a in range(mat.shape[0]):
-        order[a] = np.argsort(mat[a], kind="mergesort")
-    return order
-
-
-@njit(cache=True)
 def compact(pool: Pool, root: int) -> Pool:
     """The tree at ``root`` copied out of the pool in preorder (root 0), as a full pool
     of its own (``lc`` and ``meta`` unused)."""
@@ -956,7 +994,7 @@ def fit_kernel(data: Data, capacity: int) -> tuple[Pool, bool]:
     False if the pruned-node pool of ``capacity`` nodes ran full."""
     n = data.y.shape[0]
     meta = np.zeros(M_LEN, np.int64)
-    grown = new_grown(data, sorted_order(data.mat, n), 1 + n * data.maxk, meta)
+    grown = new_grown(data, data.order.copy(), 1 + n * data.maxk, meta)
     pool = new_pool(data, capacity, meta)
     root = grow(data, grown, 0, n)
     top = prune_grown(data, grown, pool, root, False)

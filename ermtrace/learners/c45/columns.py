@@ -1,0 +1,146 @@
+"""How the kernels read each attribute at a node: by class counts per distinct value,
+or through a row order sorted by value.
+
+Nominal attributes, and numeric ones with few distinct values (``counted_limit``: at
+most ``COUNTED_MAX`` or a quarter of the rows), are *counted*: a node tallies its rows'
+classes per value code (``codes``: the nominal value, or the numeric value's rank
+among the attribute's distinct training values) and J48's scan of the cuts runs over
+the distinct values (``split.numeric_split_counts``), so these attributes need no
+sorted row order and are never reordered when a node splits. The other numeric
+attributes are *sorted*: row ``orow[a]`` of ``order`` lists the rows by value
+(ties by row number), and splitting a node partitions it stably. Row 0 of ``order``
+lists a node's rows by row number, whatever the attributes.
+
+Both readings give J48's numbers bit for bit (the same integer counts enter the same
+arithmetic); which one an attribute gets only changes the cost. A K-fold fit takes
+its rows' order and distinct values from the whole set's (``fold_columns``) instead
+of sorting again.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+COUNTED_MAX = 64
+"""A numeric attribute with at most this many distinct values (or a quarter of the
+rows) is counted rather than sorted."""
+
+
+def counted_limit(n_rows: int) -> int:
+    """The most distinct values a counted numeric attribute of ``n_rows`` rows has.
+
+    A counted attribute costs a node its rows plus its distinct values (the scan
+    skips values the node lacks), a sorted one its rows several times over (the
+    scan, and the partition when the node splits). On the wide sets of
+    ``bench/bench_c45.py --wide`` (5-fold, 300 and 1,000 rows) a quarter of the rows
+    was the cheapest of 0, 64, n/4, n/2 and n, by 5-10 %; the reading never changes
+    the numbers.
+    """
+    return max(COUNTED_MAX, n_rows // 4)
+
+
+@njit(cache=True)
+def prepare_columns(
+    mat: np.ndarray, nominal: np.ndarray, limit: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(order, orow, codes, uv, uc, uoff)`` of the rows ``mat`` (attributes x rows).
+
+    ``uv[uoff[a]:uoff[a + 1]]`` are numeric attribute a's distinct values in
+    increasing order (the first of equal values in row order, as ``np.unique``
+    for every value but a signed zero), ``uc`` how many rows hold each; ``codes[a,
+    r]`` is row r's value index there (its nominal code for a nominal attribute);
+    ``orow[a]`` the row of ``order`` sorting a's rows (-1: counted, which a numeric
+    attribute with at most ``limit`` distinct values is).
+    """
+    n_attr, n = mat.shape
+    codes = np.zeros((n_attr, n), np.int64)
+    orow = np.full(n_attr, -1, np.int64)
+    uoff = np.zeros(n_attr + 1, np.int64)
+    sorts = np.empty((n_attr, n), np.int64)
+    n_sorted = 0
+    for a in range(n_attr):
+        if nominal[a]:
+            for r in range(n):
+                codes[a, r] = int(mat[a, r])
+            uoff[a + 1] = uoff[a]
+            continue
+        srt = np.argsort(mat[a], kind="mergesort")
+        sorts[a] = srt
+        distinct = 1 if n > 0 else 0
+        for t in range(1, n):
+            if mat[a, srt[t]] != mat[a, srt[t - 1]]:
+                distinct += 1
+        uoff[a + 1] = uoff[a] + distinct
+        if distinct > limit:
+            n_sorted += 1
+            orow[a] = n_sorted
+    uv = np.empty(uoff[n_attr])
+    uc = np.zeros(uoff[n_attr], np.int64)
+    order = np.empty((1 + n_sorted, n), np.int64)
+    for r in range(n):
+        order[0, r] = r
+    for a in range(n_attr):
+        if nominal[a]:
+            continue
+        lo = uoff[a]
+        j = -1
+        for t in range(n):
+            r = sorts[a, t]
+            v = mat[a, r]
+            if t == 0 or v != uv[lo + j]:
+                j += 1
+                uv[lo + j] = v
+            uc[lo + j] += 1
+            codes[a, r] = j
+        if orow[a] >= 0:
+            order[orow[a]] = sorts[a]
+    return order, orow, codes, uv, uc, uoff
+
+
+@njit(cache=True)
+def fold_columns(
+    order: np.ndarray, codes: np.ndarray, nominal: np.ndarray, uv: np.ndarray, uoff: np.ndarray,
+    keep: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The row ``order`` and distinct values (``uv, uc, uoff``) of the rows with
+    ``keep``, from the whole set's: each row of ``order`` filtered (so ties stay by
+    row number, as sorting the kept rows gives), values without a kept row dropped."""
+    n_rows, n = order.shape
+    m = 0
+    for r in range(n):
+        if keep[r]:
+            m += 1
+    out = np.empty((n_rows, m), np.int64)
+    for b in range(n_rows):
+        j = 0
+        for t in range(n):
+            r = order[b, t]
+            if keep[r]:
+                out[b, j] = r
+                j += 1
+    n_attr = codes.shape[0]
+    held = np.zeros(uv.shape[0], np.int64)
+    for a in range(n_attr):
+        if nominal[a]:
+            continue
+        lo = uoff[a]
+        for r in range(n):
+            if keep[r]:
+                held[lo + codes[a, r]] += 1
+    f_off = np.zeros(n_attr + 1, np.int64)
+    for a in range(n_attr):
+        count = 0
+        for u in range(uoff[a], uoff[a + 1]):
+            if held[u] > 0:
+                count += 1
+        f_off[a + 1] = f_off[a] + count
+    f_uv = np.empty(f_off[n_attr])
+    f_uc = np.empty(f_off[n_attr], np.int64)
+    at = 0
+    for u in range(uv.shape[0]):
+        if held[u] > 0:
+            f_uv[at] = uv[u]
+            f_uc[at] = held[u]
+            at += 1
+    return out, f_uv, f_uc, f_off

@@ -1,0 +1,145 @@
+"""c45 on wide sets: the K-fold kernel and the counted reading give the previous numbers.
+
+- ``kfold_proba_encoded`` (every fold in one kernel call, ``ermtrace/learners/c45/kfold.py``)
+  equals fitting each fold's training rows with ``fit_encoded`` and predicting its
+  held-out rows, bit for bit, and the engine's K-fold GLOO through it equals the
+  engine's fold-by-fold loop, degenerate folds included;
+- reading numeric attributes by counts per distinct value (``columns.py``) gives the
+  same trees, predictions, leave-one-out and K-fold numbers as sorting every one
+  (``Problem(counted=0)``, the reading before), and ``numeric_split_counts`` equals
+  ``numeric_split`` on the same rows.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from ermtrace.engine.gloo import Runtime
+from ermtrace.learners.c45.core import C45ClassifierCore
+from ermtrace.learners.c45.kfold import kfold_proba
+from ermtrace.learners.c45.loo import loo_proba
+from ermtrace.learners.c45.split import lnf_table, numeric_split, numeric_split_counts
+from ermtrace.learners.c45.tree import fit_tree
+from ermtrace.learners.encoded import EncodedData
+
+from .wide_strategies import wide_sets
+
+_options = st.fixed_dictionaries(
+    {
+        "min_objects": st.sampled_from([2, 1, 3]),
+        "subtree_raising": st.booleans(),
+        "collapse": st.booleans(),
+    }
+)
+
+
+def _folds(n: int, k: int, seed: int) -> np.ndarray:
+    f = np.arange(n, dtype=np.int64) % k
+    np.random.default_rng(seed).shuffle(f)
+    return f
+
+
+def _fold_by_fold(
+    est: C45ClassifierCore, D: EncodedData, codes: np.ndarray, K: int, folds: np.ndarray
+) -> np.ndarray:
+    """Each fold's training rows fitted alone (``fit_encoded``), its rows predicted."""
+    out = np.zeros((len(D), K))
+    for k in np.unique(folds):
+        test = np.flatnonzero(folds == k)
+        train = np.flatnonzero(folds != k)
+        if len(np.unique(codes[train])) < 2:
+            continue
+        model = C45ClassifierCore(**est.get_params()).fit_encoded(D.take(train), codes[train], K)
+        out[test] = model.predict_proba_encoded(D.take(test))
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(wide_sets(), _options, st.integers(2, 6), st.integers(0, 99))
+def test_kfold_kernel_equals_fitting_each_fold(drawn, options, k, seed) -> None:
+    D, codes, K = drawn
+    est = C45ClassifierCore(**options)
+    folds = _folds(len(D), k, seed)
+    got = est.kfold_proba_encoded(D, codes, K, folds)
+    assert np.array_equal(got, _fold_by_fold(est, D, codes, K, folds))
+
+
+class _FoldByFold(C45ClassifierCore):
+    """c45 without its K-fold kernel: the engine fits every fold itself."""
+
+    @property
+    def kfold_proba_encoded(self):  # type: ignore[override]
+        raise AttributeError("kfold_proba_encoded")
+
+
+@settings(max_examples=40, deadline=None)
+@given(wide_sets(max_rows=40), st.integers(2, 5), st.integers(0, 99))
+def test_engine_kfold_errors_equal_its_fold_loop(drawn, k, seed) -> None:
+    D, codes, K = drawn
+    folds = _folds(len(D), k, seed)
+    # a fold of only class-0 rows makes the others' training sets lose class 0
+    if seed % 3 == 0:
+        folds = np.where(codes == codes[0], 0, 1 + folds % max(k - 1, 1))
+    fast = Runtime(C45ClassifierCore(), list(range(K)))
+    slow = Runtime(_FoldByFold(), list(range(K)))
+    assert not hasattr(slow.estimator, "kfold_proba_encoded")
+    y = codes.astype(object)
+    got = fast.loo_errors(D, y, codes, folds)
+    assert np.array_equal(got, slow.loo_errors(D, y, codes, folds))
+    assert fast.fits == slow.fits
+
+
+def _problems(D: EncodedData, codes: np.ndarray, est: C45ClassifierCore):
+    present, local = np.unique(codes, return_inverse=True)
+    base = est._problem(D, local.ravel(), len(present))
+    every = type(base)(
+        mat=base.mat,
+        nominal=base.nominal,
+        n_values=base.n_values,
+        y=base.y,
+        n_classes=base.n_classes,
+        min_obj=base.min_obj,
+        cf=base.cf,
+        raising=base.raising,
+        do_collapse=base.do_collapse,
+        counted=0,
+    )
+    assert (every.orow[~every.nominal] > 0).all()  # every numeric attribute sorted
+    return base, every
+
+
+@settings(max_examples=60, deadline=None)
+@given(wide_sets(), _options, st.integers(0, 99))
+def test_counted_reading_equals_sorting_every_attribute(drawn, options, seed) -> None:
+    D, codes, K = drawn
+    assume(len(np.unique(codes)) >= 2)
+    counted, every = _problems(D, codes, C45ClassifierCore(**options))
+    a, b = fit_tree(counted), fit_tree(every)
+    assert np.array_equal(a.pi, b.pi)
+    assert np.array_equal(a.pf, b.pf)
+    assert [a.kids(k) for k in range(a.size)] == [b.kids(k) for k in range(b.size)]
+    assert np.array_equal(loo_proba(counted, False), loo_proba(every, False))
+    folds = _folds(len(D), 5, seed)
+    assert np.array_equal(kfold_proba(counted, folds), kfold_proba(every, folds))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_numeric_split_counts_equals_the_row_scan(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    lnf = lnf_table(4096)
+    for _ in range(300):
+        n = int(rng.integers(1, 120))
+        n_classes = int(rng.integers(2, 4))
+        step = float(rng.choice([1.0, 1e-5, 4e-6, 0.3]))
+        distinct = np.unique(np.round(rng.integers(0, int(rng.integers(1, 40)), n) * step, 9))
+        vals = np.sort(rng.choice(distinct, n))
+        cls = rng.integers(0, n_classes, n).astype(np.int64)
+        min_obj = int(rng.integers(1, 4))
+        table = np.zeros((len(distinct), n_classes), np.int64)
+        np.add.at(table, (np.searchsorted(distinct, vals), cls), 1)
+        want = numeric_split(vals, cls, -1, n_classes, min_obj, lnf)
+        got = numeric_split_counts(table, distinct, n, n_classes, min_obj, lnf)
+        assert got == want
