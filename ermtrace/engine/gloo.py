@@ -375,7 +375,6 @@ class Runtime:
                 e[rows] = self.errors(model, take_rows(Z, rows), yi[rows])
         return e
 
-
     def _kfold_encoded(self, Z: EncodedData, yi: np.ndarray, folds: np.ndarray) -> np.ndarray:
         """K-fold errors from the learner's one call for all folds
         (``kfold_proba_encoded``), with ``fit``'s degenerate-set rules per fold: the

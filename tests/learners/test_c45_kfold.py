@@ -114,7 +114,7 @@ def _problems(D: EncodedData, codes: np.ndarray, est: C45ClassifierCore):
 @settings(max_examples=60, deadline=None)
 @given(wide_sets(), _options, st.integers(0, 99))
 def test_counted_reading_equals_sorting_every_attribute(drawn, options, seed) -> None:
-    D, codes, K = drawn
+    D, codes, _ = drawn
     assume(len(np.unique(codes)) >= 2)
     counted, every = _problems(D, codes, C45ClassifierCore(**options))
     a, b = fit_tree(counted), fit_tree(every)

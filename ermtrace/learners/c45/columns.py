@@ -100,7 +100,11 @@ def prepare_columns(
 
 @njit(cache=True)
 def fold_columns(
-    order: np.ndarray, codes: np.ndarray, nominal: np.ndarray, uv: np.ndarray, uoff: np.ndarray,
+    order: np.ndarray,
+    codes: np.ndarray,
+    nominal: np.ndarray,
+    uv: np.ndarray,
+    uoff: np.ndarray,
     keep: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The row ``order`` and distinct values (``uv, uc, uoff``) of the rows with

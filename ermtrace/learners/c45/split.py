@@ -184,25 +184,25 @@ def numeric_split_counts(
             held += table[j, k]
         if held == 0:
             continue
-        if prev >= 0 and vals[prev] + 1e-5 < vals[j]:
-            if min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
-                r = 0.0
-                for k in range(n_classes):
-                    r += lnf[left[k]]
-                r -= lnf[bag0]
-                for k in range(n_classes):
-                    r += lnf[right[k]]
-                r -= lnf[bag1]
-                num = default_ent - (-(r / _LOG2))
-                gain = 0.0
-                if not (num < 1e-6 and -num < 1e-6):
-                    gain = num / total
-                if gain - best > 1e-6:
-                    best = gain
-                    best_lo = prev
-                    best_hi = j
-                    best_left = bag0
-                index += 1
+        cut = prev >= 0 and vals[prev] + 1e-5 < vals[j]
+        if cut and min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
+            r = 0.0
+            for k in range(n_classes):
+                r += lnf[left[k]]
+            r -= lnf[bag0]
+            for k in range(n_classes):
+                r += lnf[right[k]]
+            r -= lnf[bag1]
+            num = default_ent - (-(r / _LOG2))
+            gain = 0.0
+            if not (num < 1e-6 and -num < 1e-6):
+                gain = num / total
+            if gain - best > 1e-6:
+                best = gain
+                best_lo = prev
+                best_hi = j
+                best_left = bag0
+            index += 1
         for k in range(n_classes):
             left[k] += table[j, k]
             right[k] -= table[j, k]

@@ -93,7 +93,9 @@ class Data(NamedTuple):
     mat: np.ndarray  # (attributes, rows) float64; nominal codes as floats
     codes: np.ndarray  # (attributes, rows) int64: nominal code or rank in ``scan``
     orow: np.ndarray  # (attributes,) int64: the row of ``order`` sorting a (-1: counted)
-    order: np.ndarray  # the rows' initial order (``columns.prepare_columns``); copied, never changed
+    order: (
+        np.ndarray
+    )  # the rows' initial order (``columns.prepare_columns``); copied, never changed
     scan: Values  # the distinct values ``codes`` index (a K-fold fit's: the whole set's)
     nominal: np.ndarray  # (attributes,) bool
     n_values: np.ndarray  # (attributes,) int64, declared nominal values (0 numeric)
