@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ermtrace.config import AnalysisConfig
+from ermtrace.engine.cost import SearchEstimate, duration, estimate
 from ermtrace.engine.strategies import (
     ALL_STRATEGIES,
     NEEDS_GROUND_TRUTH,
@@ -25,6 +26,7 @@ from ermtrace.errors import AnalysisError, InputError
 from ermtrace.evaluation import Evaluation, scored_objects
 from ermtrace.learningsets import LearningSets
 from ermtrace.report.build import SliceReport, slice_report
+from ermtrace.report.pair_table import PairSpool
 
 
 @dataclass
@@ -42,6 +44,8 @@ class AnalysisResult:
     """The action counts the strategies ran at (every u-th, or the chosen ``slices``)."""
     chosen: bool = False
     """True when ``slices`` chose them (``--slices``), False for every u actions."""
+    pairs: PairSpool | None = None
+    """Every pair ERM evaluated, slice by slice (None: not kept, ``keep_pairs=False``)."""
 
 
 def applicable_strategies(
@@ -77,31 +81,62 @@ so the run and its report grow with their square (1,000 one-sample objects: 500,
 pair records per slice, a report of gigabytes)."""
 
 
-def check_pair_search(sets: LearningSets, n: int, actions: int, max_objects: int | None) -> None:
+def search_estimate(
+    sets: LearningSets, n: int, points: Sequence[int], learner: str, searches: int = 1
+) -> SearchEstimate:
+    """The pair search's cost over the slices at ``points`` (docs/engine.md's model,
+    :mod:`ermtrace.engine.cost`): what the refusal says and the bench checks."""
+    sizes = (list(sets.upto(a).sizes().values()) for a in points)
+    return estimate(sizes, learner, n, searches)
+
+
+def _cost_text(cost: SearchEstimate, slices: int, jobs: int) -> str:
+    wall = f", {duration(cost.seconds / jobs)} with --jobs {jobs}" if jobs > 1 else ""
+    return (
+        f"the run would take about {duration(cost.seconds)} of CPU{wall} "
+        f"({cost.pairs:,} pairs over {slices} slice(s), {cost.learner}'s speed on this "
+        "project's machine, docs/engine.md)"
+    )
+
+
+def check_pair_search(
+    sets: LearningSets,
+    n: int,
+    points: Sequence[int],
+    max_objects: int | None,
+    learner: str = "nbc",
+    searches: int = 1,
+    jobs: int = 1,
+) -> None:
     """Refuse a pair search over more than ``max_objects`` objects: one with k objects
     of at least n examples evaluates k(k-1)/2 pairs, and more after each merge, each
-    a leave-one-out over the pair's merged examples (objects below n never enter it)."""
+    a leave-one-out over the pair's merged examples (objects below n never enter it).
+    The refusal says how long the run would take (``search_estimate``) for
+    ``searches`` pair-search strategies at each of the slices at ``points``."""
     if max_objects is None:
         return
     recorded, limit = len(sets.ids), max(RECORDED_OBJECTS, 2 * max_objects)
     if recorded > limit:
         # every pair is evaluated and recorded (a pair below n as failed): the record and
         # the report grow with the square of all objects, seen often or not
+        cost = search_estimate(sets, n, points, learner, searches)
         raise InputError(
             None,
             f"{recorded:,} objects: ERM records each of their {recorded * (recorded - 1) // 2:,} "
-            f"pairs per slice, those below n = {n} examples included (limit: {limit:,} "
-            "objects in all, or twice --max-objects; map fewer objects)",
+            f"pairs per slice, those below n = {n} examples included; "
+            f"{_cost_text(cost, len(points), jobs)} (limit: {limit:,} objects in all, "
+            "or twice --max-objects; map fewer objects)",
         )
+    actions = max(points)
     searched = sum(size >= max(n, 1) for size in sets.upto(actions).sizes().values())
     if searched > max_objects:
+        cost = search_estimate(sets, n, points, learner, searches)
         raise InputError(
             None,
             f"{searched:,} objects have at least n = {n} examples by action {actions}: "
-            f"ERM's pair search would evaluate at least {searched * (searched - 1) // 2:,} "
-            f"pairs per slice (limit: {max_objects:,} objects; raise it with "
-            f"--max-objects {searched} at the cost of a long run, see docs/engine.md, "
-            f"or raise n)",
+            f"{_cost_text(cost, len(points), jobs)}; limit: {max_objects:,} objects "
+            f"(raise it with --max-objects {searched}, or raise n, or run fewer slices "
+            "with --slices or a larger -u)",
         )
 
 
@@ -114,6 +149,7 @@ def run_analysis(
     every: bool = False,
     progress: Callable[[int, int], None] | None = None,
     search_progress: Callable[[int, int], None] | None = None,
+    keep_pairs: bool = True,
 ) -> AnalysisResult:
     """Replay the LEARNING-LOOP over ``sets`` with ``config``'s options and score each
     slice per ``evaluation``.
@@ -121,11 +157,13 @@ def run_analysis(
     Ground truth comes from the sets' behaviour labels (give them to
     ``LearningSets.from_observations``); scoring is the engine's
     (:mod:`ermtrace.engine.scoring`): box average over static objects, else over all.
-    ``progress(done, total)`` is called after each slice when ``config.jobs == 1`` (the
-    slices are then replayed one by one, which gives the same results: they are
-    independent); with several workers, once at the end. ``search_progress(evaluated,
-    merges)`` follows ERM's pair search inside a slice (one job only;
-    :data:`ermtrace.engine.erm.PROGRESS_EVERY`). ``config.gloo_folds``: ERM's GLOO
+    ``progress(done, total)`` is called after each slice when the slices are replayed
+    one by one (``config.jobs == 1``, or ERM's pair search spread over ``config.jobs``
+    worker processes or the Dask cluster at ``config.scheduler``; the same results:
+    slices are independent and a spread search decides as one worker does); when
+    several workers replay whole slices (no ERM), once at the end.
+    ``search_progress(evaluated, merges)`` follows ERM's pair search inside a slice
+    (:data:`ermtrace.engine.erm.PROGRESS_EVERY`). ``config.gloo_folds``: ERM's GLOO
     by generalized K-fold CV seeded with ``config.seed`` (an approximation); None is
     exact leave-one-out. ``config.slices``: run the strategies only after these numbers
     of actions (each between 1 and the log's action steps) instead of every u actions;
@@ -133,9 +171,14 @@ def run_analysis(
     runs the paper's four, or with ``every`` all strategies (Split too).
     ``config.max_objects``: refuse (InputError) when more objects than this enter the
     pair search (None: no limit).
+
+    Each slice is kept as its report entry as soon as it is done: ERM's record
+    summarized (``config.top_rejected`` rejected pairs listed) and, with
+    ``keep_pairs``, every pair it evaluated appended to the result's ``pairs`` spool
+    (on disk), so memory holds one slice's pairs at a time.
     """
     from ermtrace.engine.loop import replay, slice_points
-    from ermtrace.engine.strategies import ERM
+    from ermtrace.engine.strategies import ERM, Split
 
     if not len(sets) or sets.n_actions() == 0 or not any(len(s) for s in sets.sets):
         raise InputError(
@@ -161,81 +204,86 @@ def run_analysis(
         chosen_slices(slices, sets.n_actions()) if slices else slice_points(sets.n_actions(), u)
     )
     if PAIR_SEARCH & set(names):
-        check_pair_search(sets, n, max(points), config.max_objects)
-    entries: list[SliceReport] = []
-    runs: list[dict[str, Any]] = []
-    scored, boxes = scored_objects(behaviours, sets.ids)
-    last = 0
+        check_pair_search(
+            sets,
+            n,
+            points,
+            config.max_objects,
+            config.learner,
+            len(PAIR_SEARCH & set(names)),
+            n_jobs,
+        )
+    pairs = PairSpool() if keep_pairs else None
+    done: dict[tuple[int, str], tuple[SliceReport, Any]] = {}
 
-    def report(slices: Sequence[Any]) -> None:
-        # each slice keeps only what the report shows (its record, without error
-        # vectors, and no models), as soon as it is done
-        nonlocal scored, boxes, last
-        for sl in slices:
-            score = sl.prequential if prequential else sl.score
-            ca = None if score is None else score.ca
-            box = None if score is None else score.box_average
-            if score is not None:
-                scored, boxes = score.averaged_over, list(score.scored)
-            entries.append(
-                slice_report(
-                    sl.strategy,
-                    sl.actions,
-                    sl.groups,
-                    sl.record,
-                    ca,
-                    box,
-                    behaviours if ground_truth else None,
-                )
-            )
-            runs.append(
-                {
-                    "repetition": repetition,
-                    "strategy": sl.strategy,
-                    "actions": sl.actions,
-                    "ca": box,
-                }
-            )
-            last = max(last, sl.actions)
+    def take(sl: Any) -> None:
+        # each slice keeps only what the report shows (its record summarized, its
+        # pairs spooled to disk, no models), as soon as it is done
+        score = sl.prequential if prequential else sl.score
+        entry = slice_report(
+            sl.strategy,
+            sl.actions,
+            sl.groups,
+            sl.record,
+            None if score is None else score.ca,
+            None if score is None else score.box_average,
+            behaviours if ground_truth else None,
+            top_rejected=config.top_rejected,
+            pairs=pairs,
+        )
+        done[(sl.actions, sl.strategy)] = (entry, score)
 
+    workers = None
+    if (n_jobs > 1 or config.scheduler) and PAIR_SEARCH & set(names):
+        # the pair search (ERM's, Split's) dominates an analysis: spread each slice's
+        # over the workers and replay the slices one after another (docs/engine.md)
+        from ermtrace.engine.search import PairWorkers
+
+        if config.scheduler:
+            workers = PairWorkers.dask(config.scheduler, sets, estimator)
+        else:
+            workers = PairWorkers.local(sets, estimator, n_jobs)
     try:
-        if n_jobs == 1:
+        if n_jobs == 1 or workers is not None:
             run: list[Any] = [
-                ERM(gloo_folds, seed, search_progress) if s == "ERM" else s for s in names
+                ERM(gloo_folds, seed, search_progress, workers=workers)
+                if s == "ERM"
+                else Split(workers=workers)
+                if s == "Split"
+                else s
+                for s in names
             ]
             for k, a in enumerate(points, start=1):
-                report(
-                    replay(
-                        sets,
-                        estimator,
-                        run,
-                        u=u,
-                        n=n,
-                        test=test,
-                        n_jobs=1,
-                        actions=[a],
-                        seed=seed,
-                        keep_models=False,
-                        gloo_folds=gloo_folds,
-                    ).slices
+                replay(
+                    sets,
+                    estimator,
+                    run,
+                    u=u,
+                    n=n,
+                    test=test,
+                    n_jobs=1,
+                    actions=[a],
+                    seed=seed,
+                    keep_models=False,
+                    gloo_folds=gloo_folds,
+                    on_result=take,
                 )
                 if progress is not None:
                     progress(k, len(points))
         else:
-            report(
-                replay(
-                    sets,
-                    estimator,
-                    names,
-                    u=u,
-                    n=n,
-                    test=test,
-                    n_jobs=n_jobs,
-                    actions=points,
-                    seed=seed,
-                    keep_models=False,
-                    gloo_folds=gloo_folds,
-                ).slices
+            replay(
+                sets,
+                estimator,
+                names,
+                u=u,
+                n=n,
+                test=test,
+                n_jobs=n_jobs,
+                actions=points,
+                seed=seed,
+                keep_models=False,
+                gloo_folds=gloo_folds,
+                on_result=take,
             )
             if progress is not None:
                 progress(len(points), len(points))
@@ -243,7 +291,34 @@ def run_analysis(
         raise
     except ValueError as exc:
         raise AnalysisError(f"the analysis failed: {exc}") from exc
-    return AnalysisResult(entries, runs, names, sets.ids, scored, boxes, last, list(points), chosen)
+    finally:
+        if workers is not None:
+            workers.close()
+        if pairs is not None:
+            pairs.close()
+    # back to task order (slices, then strategies), whatever order they finished in
+    rank = {name: k for k, name in enumerate(names)}
+    entries: list[SliceReport] = []
+    runs: list[dict[str, Any]] = []
+    scored, boxes = scored_objects(behaviours, sets.ids)
+    last = 0
+    for key in sorted(done, key=lambda key: (key[0], rank.get(key[1], len(rank)))):
+        entry, score = done[key]
+        if score is not None:
+            scored, boxes = score.averaged_over, list(score.scored)
+        entries.append(entry)
+        runs.append(
+            {
+                "repetition": repetition,
+                "strategy": entry.strategy,
+                "actions": entry.actions,
+                "ca": None if score is None else score.box_average,
+            }
+        )
+        last = max(last, entry.actions)
+    return AnalysisResult(
+        entries, runs, names, sets.ids, scored, boxes, last, list(points), chosen, pairs
+    )
 
 
 def chosen_slices(slices: Sequence[int], n_actions: int) -> list[int]:

@@ -288,7 +288,10 @@ def run_repetition(task: Task) -> dict[str, Any]:
 
         prepared = prepare(source.path, task.config, mapping=build_mapping(source.mapping))
     ev = prepared.evaluation
-    result = run_analysis(prepared.sets, task.config, ev, repetition=task.repetition)
+    # a repetition keeps its runs rows and final groups, not ERM's evaluated pairs
+    result = run_analysis(
+        prepared.sets, task.config, ev, repetition=task.repetition, keep_pairs=False
+    )
     final: dict[str, list[list[str]]] = {}
     purity: dict[str, float | None] = {}
     for s in result.slices:
@@ -302,6 +305,13 @@ def run_repetition(task: Task) -> dict[str, Any]:
         "final_purity": purity,
         "strategies": result.strategies,
         "evaluation": ev.source,
+        # each slice's purity of the groups against the ground truth (scripts read it
+        # from the cache, e.g. scripts/relation_sweeps.py; the report has the final one)
+        "purity_rows": [
+            {"strategy": s.strategy, "actions": s.actions, "purity": s.purity, "groups": s.groups}
+            for s in result.slices
+            if s.strategy in ("ERM", "Split")
+        ],
     }
 
 

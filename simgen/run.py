@@ -2,29 +2,40 @@
 
 The learning robot (`robot`) performs `actions` random actions among the scenario's
 objects. The run ends when action number `actions` starts, so the observations table
-has rows for steps 0..actions and gives exactly `actions` examples per object.
+has rows for steps 0..actions and gives exactly `actions` examples per object. With a
+field of view (`Scenario.view`) an object has a pose sample, and a row at a step, only
+when the learner sees it then: its track starts and ends mid-run, as a tracker's does.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pandas as pd
+import pymunk
 
 from ermtrace.errors import InputError
 from ermtrace.geometry import canonical_yaw, dist_ang
 from simgen import __version__
-from simgen.arena import Agent, Arena, place
+from simgen.arena import Agent, Arena, ArenaParams, place
 from simgen.bodies import RobotParams, footprint_radius
-from simgen.controller import ACTIONS, Controller, ShadowController, ShadowParams
+from simgen.controller import (
+    ACTIONS,
+    Controller,
+    ExtraAction,
+    ShadowController,
+    ShadowParams,
+)
 from simgen.foresight import SafeChooser
+from simgen.observe import FieldOfView
 from simgen.scenarios import PLACEMENT_GAP, Scenario
 
 MAX_ACTIONS = 20_000  # 4B8R at 30 Hz: ~8 million pose rows, a few hundred MB
+MAX_POSE_ROWS = 40_000_000  # pose samples x bodies a run may hold in memory (~2 GB)
 
 
 @dataclass
@@ -41,6 +52,9 @@ class SimRun:
     touched: dict[str, float] = field(default_factory=dict)  # object -> first contact time
     # learner: turns on the spot because no action was safe, actions started although none was
     learner_stats: dict[str, int] = field(default_factory=dict)
+    # step, object, x, y, t: each object's own world position at each step start
+    # (for the relations about the object's own motion, ermtrace/relation.py)
+    positions: pd.DataFrame | None = None
 
 
 def valid_pose_rates(scenario: Scenario) -> list[int]:
@@ -49,11 +63,12 @@ def valid_pose_rates(scenario: Scenario) -> list[int]:
     return [r for r in range(1, hz + 1) if hz % r == 0]
 
 
-def random_chooser(rng: np.random.Generator) -> Callable[[], str]:
+def random_chooser(rng: np.random.Generator, actions: Sequence[str] = ACTIONS) -> Callable[[], str]:
     """Uniform random actions from a seeded generator."""
+    names = tuple(actions)
 
     def choose() -> str:
-        return ACTIONS[int(rng.integers(len(ACTIONS)))]
+        return names[int(rng.integers(len(names)))]
 
     return choose
 
@@ -84,13 +99,14 @@ def build_arena(scenario: Scenario, seed: int) -> Arena:
         float(angles[0]),
         np.random.default_rng(learner_seq),
         scenario.learner_foresight,
+        scenario.actions,
     )
     for i, obj in enumerate(scenario.objects, start=1):
         pos, ang = (float(centres[i, 0]), float(centres[i, 1])), float(angles[i])
         if obj.kind != "robot":
             arena.add_object(obj.name, obj.kind, pos, ang)
             continue
-        params = scenario.robot.scaled(obj.speed)
+        params = obj.params(scenario.robot)
         if obj.drive == "shadow":
             # Too weak to push a box (floor friction ~1.8 N): a shadow moves around things.
             params = dataclasses.replace(params, drive_force=SHADOW_DRIVE_FORCE)
@@ -100,7 +116,7 @@ def build_arena(scenario: Scenario, seed: int) -> Arena:
             agent = arena.add_robot(obj.name, params, pos, ang, shadow)
             shadow.attach(learner.body, agent.body)
         else:
-            _wheeled(
+            agent = _wheeled(
                 arena,
                 obj.name,
                 params,
@@ -109,10 +125,16 @@ def build_arena(scenario: Scenario, seed: int) -> Arena:
                 np.random.default_rng(robot_seqs[i - 1]),
                 obj.drive == "foresight",
             )
+            agent.wall_bumper = obj.walls == "bumper"
+            if not obj.collide_robots:
+                # Shapes of one non-zero group never collide: these robots pass
+                # through each other (and foresight ignores them), not through the rest.
+                agent.shape.filter = pymunk.ShapeFilter(group=PASSING_GROUP)
     return arena
 
 
 SHADOW_DRIVE_FORCE = 1.0  # N
+PASSING_GROUP = 1  # pymunk shape group of the robots with collide_robots = false
 
 
 def _wheeled(
@@ -123,16 +145,22 @@ def _wheeled(
     angle: float,
     rng: np.random.Generator,
     foresight: bool,
+    extra: Sequence[ExtraAction] = (),
 ) -> Agent:
-    """A wheeled robot with random actions, drawn among the safe ones with `foresight`."""
+    """A wheeled robot with random actions (the paper's three and ``extra``), drawn
+    among the safe ones with `foresight`."""
     dt = arena.params.control_dt
+    probe = Controller(params, dt, lambda: None, extra)
     if not foresight:
         return arena.add_robot(
-            name, params, pos, angle, Controller(params, dt, random_chooser(rng))
+            name,
+            params,
+            pos,
+            angle,
+            Controller(params, dt, random_chooser(rng, probe.actions), extra),
         )
-    probe = Controller(params, dt, lambda: None)
-    chooser = SafeChooser(rng, ACTIONS, probe.action_command, probe.action_ticks, dt)
-    agent = arena.add_robot(name, params, pos, angle, Controller(params, dt, chooser))
+    chooser = SafeChooser(rng, probe.actions, probe.action_command, probe.action_ticks, dt)
+    agent = arena.add_robot(name, params, pos, angle, Controller(params, dt, chooser, extra))
     chooser.attach(arena.space, agent.body, agent.shape, params.radius)
     return agent
 
@@ -169,6 +197,15 @@ def simulate(
             None,
             f"pose rate must divide the {rates[-1]} Hz physics rate "
             f"(one of {', '.join(map(str, rates))}), got {pose_rate_hz!r}",
+        )
+    # an action lasts action_duration; manoeuvres only lengthen a run, so this is a floor
+    rows = (len(scenario.objects) + 1) * actions * scenario.robot.action_duration
+    if pose_rate_hz and rows * pose_rate_hz > MAX_POSE_ROWS:
+        raise InputError(
+            None,
+            f"{len(scenario.objects) + 1} bodies x {actions} actions at {pose_rate_hz} Hz "
+            f"would log over {rows * pose_rate_hz:,.0f} pose samples (limit {MAX_POSE_ROWS:,}); "
+            "use fewer actions or a lower --pose-rate",
         )
     arena = build_arena(scenario, seed)
     learner = arena.agents[0]
@@ -218,7 +255,7 @@ def simulate(
                 sample()
 
     names = arena.names
-    poses = _pose_frame(pose_t, pose_state, names)
+    poses = _pose_frame(pose_t, pose_state, names, scenario.view)
     steps = np.arange(len(act_t))
     actions_df = pd.DataFrame(
         {
@@ -235,6 +272,9 @@ def simulate(
     )
     k = n_bodies - 1
     behaviours = scenario.behaviours
+    seen = np.ones(dist.size, dtype=bool)
+    if scenario.view is not None:
+        seen = scenario.view.sees(dist, ang).ravel()
     observations = pd.DataFrame(
         {
             "step": np.repeat(steps, k).astype(np.int64),
@@ -248,6 +288,18 @@ def simulate(
             "interrupted": np.repeat(np.asarray(act_cut, dtype=bool), k),
         }
     )
+    positions = pd.DataFrame(
+        {
+            "step": observations["step"].to_numpy(),
+            "object": observations["object"].to_numpy(),
+            "x": states[:, 1:, 0].ravel(),
+            "y": states[:, 1:, 1].ravel(),
+            "t": np.repeat(np.asarray(act_t, dtype=float), k),
+        }
+    )
+    if not seen.all():
+        observations = observations[seen].reset_index(drop=True)
+        positions = positions[seen].reset_index(drop=True)
     cmd = np.asarray(tick_cmd, dtype=float).reshape(-1, 2)
     run = SimRun(
         poses=poses,
@@ -261,11 +313,15 @@ def simulate(
         },
         touched=dict(arena.touched),
         learner_stats=_learner_stats(learner.controller),
+        positions=positions,
     )
     if testgrid:
         from simgen.testgrid import cached_testgrid
 
-        run.testgrid = cached_testgrid(scenario.robot, scenario.arena)
+        # the learner's physics around one box: the same in every arena size (the grid
+        # spans +-0.8 m) and seen whole, so it is computed in the paper's arena
+        paper_arena = dataclasses.replace(scenario.arena, size=ArenaParams().size)
+        run.testgrid = cached_testgrid(scenario.robot, paper_arena, scenario.actions)
     return run
 
 
@@ -293,7 +349,14 @@ def _learner_stats(controller: Controller | ShadowController) -> dict[str, int]:
     }
 
 
-def _pose_frame(times: list[float], states: list[np.ndarray], names: list[str]) -> pd.DataFrame:
+def _pose_frame(
+    times: list[float],
+    states: list[np.ndarray],
+    names: list[str],
+    view: FieldOfView | None = None,
+) -> pd.DataFrame:
+    """The pose stream, body after body at each sample; with `view`, an object only at
+    the samples where the learner (body 0) sees it."""
     if not states:
         return pd.DataFrame(
             {
@@ -307,7 +370,7 @@ def _pose_frame(times: list[float], states: list[np.ndarray], names: list[str]) 
     arr = np.stack(states)  # (samples, bodies, 3)
     arr[:, :, 2] = canonical_yaw(arr[:, :, 2])
     n, b = arr.shape[:2]
-    return pd.DataFrame(
+    frame = pd.DataFrame(
         {
             "t": np.repeat(np.asarray(times, dtype=float), b),
             "object": pd.array(np.tile(np.asarray(names, dtype=object), n), dtype=object),
@@ -316,6 +379,11 @@ def _pose_frame(times: list[float], states: list[np.ndarray], names: list[str]) 
             "yaw": arr[:, :, 2].ravel(),
         }
     )
+    if view is None:
+        return frame
+    dist, ang = dist_ang(arr[:, :1, 0], arr[:, :1, 1], arr[:, :1, 2], arr[:, 1:, 0], arr[:, 1:, 1])
+    keep = np.concatenate([np.ones((n, 1), dtype=bool), view.sees(dist, ang)], axis=1)
+    return frame[keep.ravel()].reset_index(drop=True)
 
 
 def _metadata(
@@ -329,6 +397,7 @@ def _metadata(
         "seed": seed,
         "simgen_version": __version__,
         "arena": scenario.arena.to_dict(),
+        **({"view": scenario.view.to_dict()} if scenario.view is not None else {}),
         "robot": scenario.robot.to_dict(),
         "behaviours": scenario.behaviours,
         "objects": objects,

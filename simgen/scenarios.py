@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +17,8 @@ from ermtrace.errors import InputError
 from ermtrace.parsing import read_toml
 from simgen.arena import ArenaParams
 from simgen.bodies import OBJECT_KINDS, OBJECT_PARAMS, RobotParams, footprint_radius
+from simgen.controller import ACTIONS, ExtraAction
+from simgen.observe import MAX_RANGE, FieldOfView
 
 MOBILE_SPEED_FACTOR = 3.0
 """Other mobile robots move this many times faster than the learner (paper: "substantially")."""
@@ -29,9 +31,26 @@ mobile robots), random actions drawn among those `simgen.foresight` finds safe (
 the learner), or shadowing the learner (`simgen.controller.ShadowController`)."""
 DRIVE_BEHAVIOUR = {"random": "moving", "foresight": "moving", "shadow": "shadowing"}
 DRIVE_PREFIX = {"random": "mobile", "foresight": "mobile", "shadow": "shadow"}
-MAX_OBJECTS = 200
+MAX_OBJECTS = 1000
+"""Most objects besides the learner (300 fit in a 6 m arena, 1,000 in an 8 m one)."""
+ARENA_SIZES = (0.5, 50.0)  # m: the range of square sides an arena may have
 PLACEMENT_GAP = 0.04  # m of free floor kept between initial footprints
 MAX_FILL = 0.4  # at most this share of the floor covered by footprints plus gaps
+
+MOTION_KEYS: dict[str, tuple[float, float, str]] = {
+    "action_duration": (0.0, 10.0, "s"),
+    "turn_rate": (0.0, 2000.0, "°/s"),
+    "backup_length": (0.0, 1.0, "m"),
+    "avoid_turn": (0.0, 360.0, "°"),
+    "bumper_half_angle": (0.0, 90.0, "°"),
+}
+"""A mobile robot's motion settings a scenario file may give (range (lo, hi], unit);
+unset, each follows from the learner's parameters and the speed factor
+(`ObjectSpec.params`). docs/simgen.md, "Mobile robots' motion"."""
+
+WALL_CONTACTS = ("bumper", "slide")
+"""What a mobile robot does when its bumper touches a wall: the manoeuvre (back up and
+turn, as on any front contact), or nothing (it keeps its action and slides along)."""
 
 _NAME = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
 _BEHAVIOUR = re.compile(r"^[A-Za-z0-9_.-]{1,40}$")
@@ -46,12 +65,41 @@ class ObjectSpec:
     behaviour: str
     speed: float = 1.0  # robots only: multiple of the learner's speeds
     drive: str = "random"  # robots only: one of DRIVES
+    motion: tuple[tuple[str, float], ...] = ()  # robots only: MOTION_KEYS settings given
+    collide_robots: bool = True  # robots only: False = passes through other such robots
+    walls: str = "bumper"  # robots only: one of WALL_CONTACTS
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
+        del d["motion"], d["collide_robots"], d["walls"]
         if self.kind != "robot":
             del d["speed"], d["drive"]
+        # Only the settings given, so the paper's scenarios' metadata stays as it was.
+        if self.motion:
+            d["motion"] = dict(self.motion)
+        if not self.collide_robots:
+            d["collide_robots"] = False
+        if self.walls != "bumper":
+            d["walls"] = self.walls
         return d
+
+    def params(self, learner: RobotParams) -> RobotParams:
+        """This robot's parameters: the learner's scaled by `speed`, then the motion
+        settings given (lengths and angles become durations at the scaled speeds)."""
+        p = learner.scaled(self.speed)
+        m = dict(self.motion)
+        changes: dict[str, float] = {}
+        if "action_duration" in m:
+            changes["action_duration"] = m["action_duration"]
+        if "turn_rate" in m:
+            changes["turn_rate"] = math.radians(m["turn_rate"])
+        if "backup_length" in m:
+            changes["backup_duration"] = m["backup_length"] / p.backup_speed
+        if "avoid_turn" in m:
+            changes["avoid_turn_duration"] = math.radians(m["avoid_turn"]) / p.avoid_turn_rate
+        if "bumper_half_angle" in m:
+            changes["bumper_half_angle"] = math.radians(m["bumper_half_angle"])
+        return replace(p, **changes) if changes else p
 
 
 @dataclass(frozen=True)
@@ -63,17 +111,33 @@ class Scenario:
     robot: RobotParams = field(default_factory=RobotParams)
     arena: ArenaParams = field(default_factory=ArenaParams)
     learner_foresight: bool = True  # the learner draws among actions it foresees as safe
+    view: FieldOfView | None = None  # None: the learner sees every object all the time
+    actions: tuple[ExtraAction, ...] = ()  # the learner's actions besides the paper's three
 
     @property
     def behaviours(self) -> dict[str, str]:
         return {o.name: o.behaviour for o in self.objects}
 
+    @property
+    def action_names(self) -> tuple[str, ...]:
+        """The learner's action set: the paper's three, then the scenario's extra ones."""
+        return (*ACTIONS, *(a.name for a in self.actions))
+
     def to_dict(self) -> dict[str, Any]:
-        return {
+        """JSON-ready; the arena size and the view only when not the paper's (so the
+        paper's scenarios keep the metadata they always had)."""
+        d: dict[str, Any] = {
             "name": self.name,
             "learner_foresight": self.learner_foresight,
             "objects": [o.to_dict() for o in self.objects],
         }
+        if self.arena.size != ArenaParams().size:
+            d["arena_size"] = self.arena.size
+        if self.view is not None:
+            d["view"] = self.view.to_dict()
+        if self.actions:  # only then: the paper's scenarios keep their metadata
+            d["actions"] = [x.to_dict() for x in self.actions]
+        return d
 
     def check_fits(self) -> None:
         """Raise InputError when the objects cannot be placed without overlap."""
@@ -86,8 +150,29 @@ class Scenario:
                 None,
                 f"scenario {self.name}: {len(self.objects)} objects and the robot do not fit "
                 f"in the {self.arena.size:g} m x {self.arena.size:g} m arena "
-                f"(they would cover {covered / floor:.0%} of the floor; at most {MAX_FILL:.0%})",
+                f"(they would cover {covered / floor:.0%} of the floor; at most {MAX_FILL:.0%}; "
+                f"at most {MAX_OBJECTS:,} objects): give a larger arena (--arena-size, [arena] size) "
+                "or fewer objects",
             )
+
+
+def with_world(
+    scenario: Scenario, arena_size: float | None = None, view: FieldOfView | None = None
+) -> Scenario:
+    """`scenario` in an arena of side `arena_size` metres and/or seen through `view`
+    (None keeps what it has); checked to fit."""
+    import dataclasses
+
+    if arena_size is not None:
+        lo, hi = ARENA_SIZES
+        if isinstance(arena_size, bool) or not lo <= arena_size <= hi:
+            raise InputError(None, f"arena size must be in {lo:g}..{hi:g} m, got {arena_size!r}")
+        arena = dataclasses.replace(scenario.arena, size=float(arena_size))
+        scenario = dataclasses.replace(scenario, arena=arena)
+    if view is not None:
+        scenario = dataclasses.replace(scenario, view=view)
+    scenario.check_fits()
+    return scenario
 
 
 def from_counts(
@@ -96,12 +181,14 @@ def from_counts(
     speed: float = MOBILE_SPEED_FACTOR,
     shadows: int = 0,
     learner_foresight: bool = True,
+    check: bool = True,
 ) -> Scenario:
     """`boxes` boxes, `robots` mobile robots and `shadows` shadow robots, named like the
     paper's scenarios (``4B8R``; shadows add ``<n>C``, for conflicting: ``4B4C``).
 
     A learner without foresight (only the bumper, as simgen's before it had one) gets
-    the suffix ``-nofs``.
+    the suffix ``-nofs``. `check=False` leaves the fit to the caller (`with_world`, once
+    it has given the scenario its arena).
     """
     for what, n in (("boxes", boxes), ("robots", robots), ("shadows", shadows)):
         if isinstance(n, bool) or not isinstance(n, int) or n < 0 or n > MAX_OBJECTS:
@@ -116,7 +203,8 @@ def from_counts(
     if not learner_foresight:
         name += "-nofs"
     scenario = Scenario(name, tuple(objs), learner_foresight=learner_foresight)
-    scenario.check_fits()
+    if check:
+        scenario.check_fits()
     return scenario
 
 
@@ -198,11 +286,104 @@ def _robot_params(path: Path, table: Any) -> RobotParams:
     return RobotParams(**values)
 
 
-def load_file(path: str | Path) -> Scenario:
-    """Read and validate a TOML scenario file (format in docs/simgen.md)."""
+def _motion(
+    path: Path, where: str, g: dict[str, Any], kind: str, drive: str
+) -> tuple[tuple[tuple[str, float], ...], bool, str]:
+    """A robot group's motion settings (MOTION_KEYS, collide_robots, walls), checked."""
+    given = [k for k in (*MOTION_KEYS, "collide_robots", "walls") if k in g]
+    if given and (kind != "robot" or drive == "shadow"):
+        raise InputError(
+            path,
+            f'{where}: {given[0]} applies to kind = "robot" with drive random or foresight only',
+        )
+    motion = tuple(
+        (
+            key,
+            _number(path, f"{where} {key} ({MOTION_KEYS[key][2]})", g[key], *MOTION_KEYS[key][:2]),
+        )
+        for key in MOTION_KEYS
+        if key in g
+    )
+    collide = g.get("collide_robots", True)
+    if not isinstance(collide, bool):
+        raise InputError(path, f"{where}: collide_robots must be true or false, got {collide!r}")
+    walls = g.get("walls", "bumper")
+    if walls not in WALL_CONTACTS:
+        raise InputError(
+            path, f"{where}: walls must be one of {', '.join(WALL_CONTACTS)}, got {walls!r}"
+        )
+    return motion, collide, walls
+
+
+MAX_EXTRA_ACTIONS = 20
+
+
+def _extra_actions(path: Path, groups: Any) -> tuple[ExtraAction, ...]:
+    """``[[actions]]``: the learner's actions besides the paper's three, each with its
+    motion (``speed`` m/s, negative backwards; ``turn_rate`` degrees/s, CCW positive)."""
+    if not isinstance(groups, list) or not all(isinstance(g, dict) for g in groups):
+        raise InputError(path, "actions must be an array of tables ([[actions]])")
+    if len(groups) > MAX_EXTRA_ACTIONS:
+        raise InputError(path, f"at most {MAX_EXTRA_ACTIONS} [[actions]], got {len(groups)}")
+    out: list[ExtraAction] = []
+    for i, g in enumerate(groups, start=1):
+        where = f"[[actions]] #{i}"
+        _check_keys(path, where, g, {"name", "speed", "turn_rate"})
+        name = g.get("name")
+        if not isinstance(name, str) or not _NAME.match(name):
+            raise InputError(path, f"{where}: name must match [a-z][a-z0-9_]*, got {name!r}")
+        if name in ACTIONS or name in {a.name for a in out}:
+            raise InputError(
+                path, f"{where}: action {name!r} is already one of the learner's actions"
+            )
+        speed = _signed(path, f"{where} speed", g.get("speed", 0.0), 2.0)
+        turn = _signed(path, f"{where} turn_rate", g.get("turn_rate", 0.0), 720.0)
+        out.append(ExtraAction(name, speed, math.radians(turn)))
+    return tuple(out)
+
+
+def _signed(path: Path, where: str, value: Any, top: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise InputError(path, f"{where} must be a number, got {value!r}")
+    if not -top <= value <= top:
+        raise InputError(path, f"{where} must be in [{-top:g}, {top:g}], got {value!r}")
+    return float(value)
+
+
+def _arena_params(path: Path, table: Any) -> ArenaParams:
+    if not isinstance(table, dict):
+        raise InputError(path, "[arena] must be a table")
+    _check_keys(path, "[arena]", table, {"size"})
+    lo, hi = ARENA_SIZES
+    size = _number(path, "[arena] size", table.get("size", ArenaParams().size), 0.0, hi)
+    if size < lo:
+        raise InputError(path, f"[arena] size must be in {lo:g}..{hi:g} m, got {size:g}")
+    return ArenaParams(size=size)
+
+
+def _view(path: Path, table: Any) -> FieldOfView:
+    if not isinstance(table, dict):
+        raise InputError(path, "[view] must be a table")
+    _check_keys(path, "[view]", table, {"range", "angle"})
+    rng = math.inf
+    if "range" in table:
+        rng = _number(path, "[view] range", table["range"], 0.0, MAX_RANGE)
+    angle = _number(path, "[view] angle", table.get("angle", 360.0), 0.0, 360.0)
+    return FieldOfView(rng, angle)
+
+
+def load_file(path: str | Path, check: bool = True) -> Scenario:
+    """Read and validate a TOML scenario file (format in docs/simgen.md); `check=False`
+    leaves the fit to the caller, as in `from_counts`."""
     path = Path(path)
     data = read_toml(path, "scenario file")
-    _check_keys(path, "top level", data, {"name", "robot", "objects", "learner_foresight"})
+    _check_keys(
+        path,
+        "top level",
+        data,
+        {"name", "robot", "objects", "learner_foresight", "arena", "view", "actions"},
+    )
+    extra = _extra_actions(path, data.get("actions", []))
     foresight = data.get("learner_foresight", True)
     if not isinstance(foresight, bool):
         raise InputError(path, f"learner_foresight must be true or false, got {foresight!r}")
@@ -220,7 +401,13 @@ def load_file(path: str | Path) -> Scenario:
     counters: dict[str, int] = {}
     for i, g in enumerate(groups, start=1):
         where = f"[[objects]] #{i}"
-        _check_keys(path, where, g, {"kind", "count", "behaviour", "speed", "name", "drive"})
+        _check_keys(
+            path,
+            where,
+            g,
+            {"kind", "count", "behaviour", "speed", "name", "drive", "collide_robots", "walls"}
+            | set(MOTION_KEYS),
+        )
         kind = g.get("kind")
         if kind not in KINDS:
             raise InputError(path, f"{where}: kind must be one of {', '.join(KINDS)}, got {kind!r}")
@@ -249,6 +436,7 @@ def load_file(path: str | Path) -> Scenario:
             speed = _number(path, f"{where} speed", g.get("speed", MOBILE_SPEED_FACTOR), 0.0, 20.0)
         elif "speed" in g:
             raise InputError(path, f'{where}: speed applies to kind = "robot" only')
+        motion, collide, walls = _motion(path, where, g, kind, drive)
         prefix = g.get("name", DRIVE_PREFIX[drive] if kind == "robot" else kind)
         if not isinstance(prefix, str) or not _NAME.match(prefix) or prefix == "robot":
             raise InputError(
@@ -260,12 +448,23 @@ def load_file(path: str | Path) -> Scenario:
             if obj_name in seen:
                 raise InputError(path, f"{where}: object name {obj_name} is used twice")
             seen.add(obj_name)
-            objs.append(ObjectSpec(obj_name, kind, behaviour, speed, drive))
-    scenario = Scenario(name, tuple(objs), robot=robot, learner_foresight=foresight)
-    try:
-        scenario.check_fits()
-    except InputError as exc:
-        raise InputError(path, exc.message) from None
+            objs.append(ObjectSpec(obj_name, kind, behaviour, speed, drive, motion, collide, walls))
+    arena = _arena_params(path, data["arena"]) if "arena" in data else ArenaParams()
+    view = _view(path, data["view"]) if "view" in data else None
+    scenario = Scenario(
+        name,
+        tuple(objs),
+        robot=robot,
+        arena=arena,
+        learner_foresight=foresight,
+        view=view,
+        actions=extra,
+    )
+    if check:
+        try:
+            scenario.check_fits()
+        except InputError as exc:
+            raise InputError(path, exc.message) from None
     return scenario
 
 
@@ -273,12 +472,15 @@ __all__ = [
     "CONFLICT_SCENARIOS",
     "DRIVES",
     "MOBILE_SPEED_FACTOR",
+    "MOTION_KEYS",
     "OBJECT_PARAMS",
     "PAPER_SCENARIOS",
+    "WALL_CONTACTS",
     "ObjectSpec",
     "Scenario",
     "builtin",
     "from_counts",
     "from_name",
     "load_file",
+    "with_world",
 ]

@@ -22,7 +22,10 @@ whose nominal columns all have fixed value lists (``D.stable``), class codes ``y
   predicts it, every row in one call (generalized K-fold GLOO); rows whose other folds hold fewer
   than two classes are 0 (the engine applies its rules there). The engine uses it
   when present (``ermtrace/engine/gloo.py``), else fits the folds one by one.
-- The caller guarantees finite values, ``len(D) >= 1`` for a fit, ``len(D) >= 2``
+- Missing values are NaN (continuous) and ``MISSING`` (nominal codes,
+  ``ermtrace/learners/_tabular.py``); a learner that cannot take them raises
+  ``ValueError`` naming the row and column (``refuse_missing``).
+- The caller guarantees no infinite values, ``len(D) >= 1`` for a fit, ``len(D) >= 2``
   for leave-one-out, and at least two classes present in ``y`` (the engine handles
   single-class and empty sets itself, the same for every learner).
 """
@@ -45,7 +48,8 @@ class EncodedData:
     """Rows of a table on a fixed schema: continuous matrix and nominal value codes.
 
     ``nominal[r, j]`` indexes ``schema.columns[schema.nominal[j]].values``; -1 marks a
-    value outside the list.
+    value outside the list, ``MISSING`` (-2) a missing value; a missing continuous
+    value is NaN.
     """
 
     schema: Schema
@@ -87,7 +91,8 @@ class EncodedData:
 
     @classmethod
     def from_frame(cls, X: Any, schema: Schema | None = None) -> EncodedData:
-        """Validate and encode ``X`` (the boundary: NaN, inf, empty tables raise ValueError)."""
+        """Validate and encode ``X`` (the boundary: inf and empty tables raise ValueError;
+        NaN/None are missing values)."""
         if schema is None:
             schema = infer_schema(X)
         enc = encode(X, schema)
@@ -161,6 +166,20 @@ def supports_encoded(estimator: Any) -> bool:
     return all(
         callable(getattr(estimator, name, None))
         for name in ("fit_encoded", "predict_proba_encoded", "loo_proba_encoded")
+    )
+
+
+def supports_many(estimator: Any) -> bool:
+    """True when ``estimator`` also evaluates many sets per call (ERM's batched pair
+    search): ``loo_own_many(data, codes, n_classes, index, offsets)`` (each row's
+    leave-one-out probability of its own class, for each set of rows; NaN for sets of
+    fewer than two classes) and ``model_table(schema, n_classes)`` (a table its fitted
+    models are added to, ``add(model) -> slot`` and ``add_constant(code) -> slot``, whose
+    ``own_proba(slots, continuous, nominal, codes, index, offsets)`` gives the
+    probability of each row's own class under each set's model), with the numbers of
+    the one-set methods, bit for bit."""
+    return supports_encoded(estimator) and all(
+        callable(getattr(estimator, name, None)) for name in ("loo_own_many", "model_table")
     )
 
 

@@ -13,10 +13,13 @@ methods, so their numbers are the same.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Self
 
 import numpy as np
 
+from ermtrace.learners._tabular import MISSING
+from ermtrace.learners.c45 import missing
 from ermtrace.learners.c45.kfold import kfold_proba
 from ermtrace.learners.c45.loo import loo_proba
 from ermtrace.learners.c45.stats import java_float
@@ -26,14 +29,49 @@ from ermtrace.learners.plain_params import PlainParams
 
 
 def attribute_matrix(data: EncodedData) -> np.ndarray:
-    """``data`` as one row per attribute in schema order (nominal codes as floats)."""
+    """``data`` as one row per attribute in schema order (nominal codes as floats; a
+    missing value is NaN)."""
     schema = data.schema
     mat = np.empty((len(schema.columns), len(data)), dtype=np.float64)
     if schema.continuous:
         mat[schema.continuous] = data.continuous.T
     if schema.nominal:
-        mat[schema.nominal] = data.nominal.T
+        mat[schema.nominal] = np.where(data.nominal == MISSING, np.nan, data.nominal).T
     return mat
+
+
+def fit_problem(prob: Problem) -> Tree | missing.WeightedTree:
+    """J48's tree: the compiled kernels on complete rows, fractional instances
+    (``missing.py``) when a training value is missing."""
+    if missing.has_missing(prob):
+        return missing.fit(missing.settings_of(prob))
+    return fit_tree(prob)
+
+
+def loo_problem(prob: Problem, fixed_classes: bool) -> np.ndarray:
+    """Exact leave-one-out: the compiled one on complete rows, a refit per row with
+    missing values (``missing.loo_proba``)."""
+    if missing.has_missing(prob):
+        return missing.loo_proba(missing.settings_of(prob), fixed_classes)
+    return loo_proba(prob, fixed_classes=fixed_classes)
+
+
+def kfold_problem(prob: Problem, folds: np.ndarray) -> np.ndarray:
+    """Each row as the tree fitted without its fold predicts it: all folds in one
+    compiled call on complete rows, a fit per fold (``fit_problem``, ``missing.predict``)
+    when a value is missing; rows whose fold leaves fewer than two classes are 0."""
+    if not missing.has_missing(prob):
+        return kfold_proba(prob, folds)
+    out = np.zeros((prob.n_rows, prob.n_classes))
+    for k in np.unique(folds).tolist():
+        held = folds == k
+        present, codes = np.unique(prob.y[~held], return_inverse=True)
+        if len(present) < 2:
+            continue
+        train = replace(prob, mat=prob.mat[:, ~held], y=codes.ravel(), n_classes=len(present))
+        proba = missing.predict(fit_problem(train), prob.mat[:, held])
+        out[np.ix_(np.flatnonzero(held), present)] = proba
+    return out
 
 
 class C45ClassifierCore(PlainParams):
@@ -85,7 +123,7 @@ class C45ClassifierCore(PlainParams):
         """Grow, collapse and prune on arrays (class codes over ``n_classes`` classes)."""
         self.schema_ = data.schema
         self.n_features_in_ = len(data.schema.columns)
-        self.tree_: Tree = fit_tree(self._problem(data, codes, n_classes))
+        self.tree_: Tree | missing.WeightedTree = fit_problem(self._problem(data, codes, n_classes))
         self.n_leaves_ = self.tree_.n_leaves
         self.tree_size_ = self.tree_.size
 
@@ -101,7 +139,7 @@ class C45ClassifierCore(PlainParams):
 
     def predict_proba_encoded(self, data: EncodedData) -> np.ndarray:
         """Leaf distributions of the rows of ``data``, columns on all ``n_codes_`` codes."""
-        proba = self.tree_.predict(attribute_matrix(data))
+        proba = missing.predict(self.tree_, attribute_matrix(data))
         return place_on_classes(proba, self.class_codes_, self.n_codes_)
 
     def loo_proba_encoded(self, data: EncodedData, y: np.ndarray, n_classes: int) -> np.ndarray:
@@ -109,7 +147,7 @@ class C45ClassifierCore(PlainParams):
         fold lacks, or ``y`` lacks, gets 0)."""
         present, codes = np.unique(y, return_inverse=True)
         prob = self._problem(data, codes.ravel(), len(present))
-        return place_on_classes(loo_proba(prob, fixed_classes=False), present, int(n_classes))
+        return place_on_classes(loo_problem(prob, fixed_classes=False), present, int(n_classes))
 
     def kfold_proba_encoded(
         self, data: EncodedData, y: np.ndarray, n_classes: int, folds: np.ndarray
@@ -119,4 +157,4 @@ class C45ClassifierCore(PlainParams):
         (``kfold.py``); rows whose other folds hold fewer than two classes are 0 (the
         engine's degenerate-set rules decide those)."""
         codes = np.ascontiguousarray(y, dtype=np.int64)
-        return kfold_proba(self._problem(data, codes, int(n_classes)), folds)
+        return kfold_problem(self._problem(data, codes, int(n_classes)), folds)

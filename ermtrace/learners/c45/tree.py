@@ -194,6 +194,7 @@ class Problem:
     order: np.ndarray = field(init=False)  # row 0 by row number, then the sorted attributes
     orow: np.ndarray = field(init=False)  # attribute a's row in ``order`` (-1: counted)
     codes: np.ndarray = field(init=False)  # nominal codes, numeric values' ranks in uv
+    missing: bool = field(init=False)  # a value is NaN: J48's fractional path (``missing.py``)
 
     def __post_init__(self) -> None:
         n = self.mat.shape[1]
@@ -203,6 +204,12 @@ class Problem:
             counts_in_rule(self.nominal.tolist(), self.n_values.tolist(), self.n_all), np.bool_
         )
         self.mat = np.ascontiguousarray(self.mat, dtype=np.float64)
+        self.missing = bool(np.isnan(self.mat).any())
+        if self.missing:  # the fractional path reads ``mat`` only
+            empty = np.zeros((0, 0), np.int64)
+            self.order, self.orow, self.codes = empty, np.zeros(0, np.int64), empty
+            self.uv, self.uc, self.uoff = np.zeros(0), np.zeros(0, np.int64), np.zeros(1, np.int64)
+            return
         limit = counted_limit(n) if self.counted < 0 else self.counted
         self.order, self.orow, self.codes, self.uv, self.uc, self.uoff = prepare_columns(
             self.mat, np.ascontiguousarray(self.nominal, dtype=np.bool_), limit
