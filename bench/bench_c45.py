@@ -27,7 +27,9 @@ before the records of changed split choices (``bench/_c45_real.py``), outputs as
 identical.
 
 Wide sets (``--wide``): the cost of one ERM pair (``engine.pairs.PairEstimator``'s nine
-error vectors of two groups, nothing cached) on multi-task tables of 100-1,000 merged
+error vectors of two groups, nothing cached; and again with each group's own vectors
+and model cached, as the pair search has them after a group's first pair: the merged
+set's GLOO and the two cross predictions) on multi-task tables of 100-1,000 merged
 rows and 50-200 numeric and nominal attributes (``bench/_wide_data.py``), with
 generalized 5-fold GLOO and with exact leave-one-out, for this c45 and for the c45
 package at ``--against`` (default ``e73fe68``, main before issue 24; imported beside
@@ -276,6 +278,20 @@ def _pair_vectors(learner: object, sets: object, cv: object) -> dict:
     return vectors
 
 
+def _cached_pair(learner: object, sets: object, cv: object) -> tuple[float, dict]:
+    """CPU seconds of the pair's vectors once each set's own vectors and model are
+    cached (a first call fills the caches, as the pair search's earlier pairs do), and
+    the vectors: the merged set's GLOO and the two cross predictions."""
+    from ermtrace.engine.pairs import PairEstimator
+
+    pe = PairEstimator(sets, learner, n=5, cv=cv)
+    a, b = pe.originals["0"], pe.originals["1"]
+    pe.vectors(a, b)
+    start = time.process_time()
+    vectors, _ = pe.vectors(a, b)
+    return time.process_time() - start, vectors
+
+
 def _interleaved(sides: dict[str, Callable[[], object]], rounds: int) -> dict[str, tuple]:
     """Per side (best CPU seconds over ``rounds`` interleaved calls, last result)."""
     best = dict.fromkeys(sides, float("inf"))
@@ -302,7 +318,10 @@ def wide(quick: bool, against: str | None = None) -> None:
         f" wide sets: one ERM pair (nine error vectors, nothing cached), c45 at {rev[:8]}"
         f" vs now, CPU, best of {rounds} interleaved; identical vectors asserted"
     )
-    print(f"   {'set':<20}{'rows':>6}{'GLOO':>7}{'before':>10}{'now':>10}{'ratio':>8}")
+    print(
+        f"   {'set':<20}{'rows':>6}{'GLOO':>7}{'before':>10}{'now':>10}{'ratio':>8}"
+        f"{'cached: before':>17}{'now':>8}{'ratio':>8}"
+    )
     summary = []
     for label, rows, attributes, classes, kinds in WIDE_PAIRS:
         X, y, group = wide_table(2, rows, attributes, classes, kinds)
@@ -321,18 +340,37 @@ def wide(quick: bool, against: str | None = None) -> None:
             (t_old, v_old), (t_new, v_new) = res["before"], res["now"]
             for key, vec in v_new.items():
                 assert np.array_equal(vec, v_old[key]), f"{label} {scheme}: e{key} differs"
-            summary.append((label, 2 * rows, scheme, t_old, t_new))
+            c_old = c_new = float("inf")
+            for _ in range(runs):
+                t, v_c_old = _cached_pair(old_core(), sets, cv)
+                c_old = min(c_old, t)
+                t, v_c_new = _cached_pair(C45ClassifierCore(), sets, cv)
+                c_new = min(c_new, t)
+                for key, vec in v_c_new.items():
+                    assert np.array_equal(vec, v_c_old[key]), f"{label} {scheme} cached: e{key}"
+                    assert np.array_equal(vec, v_new[key]), (
+                        f"{label} {scheme}: cache changed e{key}"
+                    )
+            summary.append((label, 2 * rows, scheme, t_old, t_new, c_old, c_new))
             print(
                 f"   {label:<20}{2 * rows:>6}{scheme:>7}{t_old * 1e3:8.1f}ms{t_new * 1e3:8.1f}ms"
-                f"{t_old / t_new:7.1f}x"
+                f"{t_old / t_new:7.1f}x{c_old * 1e3:9.1f}ms{c_new * 1e3:8.1f}ms{c_old / c_new:7.1f}x"
             )
     erm_t = _wide_erm(old_estimator, rounds)
     print(
         json.dumps(
             {
                 "c45_wide_pairs": [
-                    {"set": s, "rows": n, "gloo": g, "before": round(b, 5), "now": round(a, 5)}
-                    for s, n, g, b, a in summary
+                    {
+                        "set": s,
+                        "rows": n,
+                        "gloo": g,
+                        "before": round(b, 5),
+                        "now": round(a, 5),
+                        "cached_before": round(cb, 5),
+                        "cached_now": round(ca, 5),
+                    }
+                    for s, n, g, b, a, cb, ca in summary
                 ],
                 "c45_wide_erm": {"before": round(erm_t[0], 3), "now": round(erm_t[1], 3)},
             }

@@ -4,6 +4,8 @@
   equals fitting each fold's training rows with ``fit_encoded`` and predicting its
   held-out rows, bit for bit, and the engine's K-fold GLOO through it equals the
   engine's fold-by-fold loop, degenerate folds included;
+- with missing values (J48's fractional path, ``missing.py``) it is the same fold by
+  fold fit, each fold's tree predicting its rows' missing values as J48 does;
 - reading numeric attributes by counts per distinct value (``columns.py``) gives the
   same trees, predictions, leave-one-out and K-fold numbers as sorting every one
   (``Problem(counted=0)``, the reading before), and ``numeric_split_counts`` equals
@@ -18,6 +20,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from ermtrace.engine.gloo import Runtime
+from ermtrace.learners._tabular import MISSING
 from ermtrace.learners.c45.core import C45ClassifierCore
 from ermtrace.learners.c45.kfold import kfold_proba
 from ermtrace.learners.c45.loo import loo_proba
@@ -61,6 +64,30 @@ def _fold_by_fold(
 @given(wide_sets(), _options, st.integers(2, 6), st.integers(0, 99))
 def test_kfold_kernel_equals_fitting_each_fold(drawn, options, k, seed) -> None:
     D, codes, K = drawn
+    est = C45ClassifierCore(**options)
+    folds = _folds(len(D), k, seed)
+    got = est.kfold_proba_encoded(D, codes, K, folds)
+    assert np.array_equal(got, _fold_by_fold(est, D, codes, K, folds))
+
+
+def _with_missing(D: EncodedData, seed: int) -> EncodedData:
+    """``D`` with about a fifth of its values missing (NaN, ``MISSING``), at least one."""
+    rng = np.random.default_rng(seed)
+    cont, nom = D.continuous.copy(), D.nominal.copy()
+    cont[rng.random(cont.shape) < 0.2] = np.nan
+    nom[rng.random(nom.shape) < 0.2] = MISSING
+    if cont.size:
+        cont[0, 0] = np.nan
+    else:
+        nom[0, 0] = MISSING
+    return EncodedData(D.schema, cont, nom)
+
+
+@settings(max_examples=25, deadline=None)
+@given(wide_sets(max_rows=40, max_attrs=6), _options, st.integers(2, 5), st.integers(0, 99))
+def test_kfold_with_missing_values_equals_fitting_each_fold(drawn, options, k, seed) -> None:
+    D, codes, K = drawn
+    D = _with_missing(D, seed)
     est = C45ClassifierCore(**options)
     folds = _folds(len(D), k, seed)
     got = est.kfold_proba_encoded(D, codes, K, folds)

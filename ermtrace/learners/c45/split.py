@@ -64,6 +64,46 @@ def j48_min_split(total: float, n_classes: int, min_obj: int) -> float:
     return min_split
 
 
+R_SLACK = 1e-9
+"""Relative margin of ``_r_limit`` (rounding in the cut's sum is about 1e-15 relative)."""
+
+
+@njit(cache=True)
+def _cut_sum(left: np.ndarray, right: np.ndarray, bag0: int, bag1: int, lnf: np.ndarray) -> float:
+    """J48's sum of ``x ln x`` terms at a cut, in its order of operations (the split's
+    entropy times ``-n ln 2``)."""
+    r = 0.0
+    for k in range(left.shape[0]):
+        r += lnf[left[k]]
+    r -= lnf[bag0]
+    for k in range(right.shape[0]):
+        r += lnf[right[k]]
+    r -= lnf[bag1]
+    return r
+
+
+@njit(cache=True)
+def _cut_gain(r: float, default_ent: float, total: float) -> float:
+    """J48's information gain of a cut from its sum ``r`` (``_cut_sum``)."""
+    num = default_ent - (-(r / _LOG2))
+    if num < 1e-6 and -num < 1e-6:
+        return 0.0
+    return num / total
+
+
+@njit(cache=True)
+def _r_limit(best: float, total: float, default_ent: float) -> float:
+    """A cut whose sum ``r`` is at most this cannot pass J48's ``gain - best > 1e-6``.
+
+    The gain grows with ``r`` (``_cut_gain``, a zero gain never passes since ``best >= 0``),
+    so this is the ``r`` of the gain ``best + 1e-6`` solved in exact arithmetic, less a
+    margin far above the rounding of either side: the scans compute the gain, two
+    divisions, only for the cuts above it, and pick the same cut.
+    """
+    lim = ((best + 1e-6) * total - default_ent) * _LOG2
+    return lim - R_SLACK * (1.0 + abs(lim))
+
+
 @njit(cache=True)
 def numeric_split(
     vals: np.ndarray, cls: np.ndarray, skip: int, n_classes: int, min_obj: int, lnf: np.ndarray
@@ -86,10 +126,34 @@ def numeric_split(
                 v[j] = vals[t]
                 c[j] = cls[t]
                 j += 1
-    total = float(n)
     per_class = np.zeros(n_classes, np.int64)
     for t in range(n):
         per_class[c[t]] += 1
+    return numeric_split_rows(v, c, c[:n], True, per_class, min_obj, lnf)
+
+
+@njit(cache=True)
+def numeric_split_rows(
+    vsrc: np.ndarray,
+    csrc: np.ndarray,
+    rows: np.ndarray,
+    direct: bool,
+    per_class: np.ndarray,
+    min_obj: int,
+    lnf: np.ndarray,
+) -> tuple[bool, float, float, int, float]:
+    """``numeric_split`` of the node whose rows by value are ``rows`` (values
+    ``vsrc[rows[t]]``, classes ``csrc[rows[t]]``; with ``direct`` row t is position t,
+    ``vsrc``/``csrc`` are the sorted rows and only ``len(rows)`` is read), with
+    ``per_class`` its class counts.
+
+    J48's scan evaluates a cut's gain (two divisions) only when its sum of ``x ln x``
+    terms is above ``_r_limit`` of the best so far, which no lower sum can pass; with
+    two classes the counts stay in registers. The cut, gain and ratio are J48's.
+    """
+    n = rows.shape[0]
+    n_classes = per_class.shape[0]
+    total = float(n)
     min_split = j48_min_split(total, n_classes, min_obj)
     if 2 * min_split - n > 1e-6:
         return False, 0.0, 0.0, 0, 0.0
@@ -97,46 +161,63 @@ def numeric_split(
     for k in range(n_classes):
         rv += lnf[per_class[k]]
     default_ent = (lnf[n] - rv) / _LOG2
-    left = np.zeros(n_classes, np.int64)
-    right = per_class.copy()
-    bag0 = 0
-    bag1 = n
     best = 0.0
+    r_lim = _r_limit(best, total, default_ent)
     split_index = -1
     index = 0
-    last = 0
-    for nxt in range(1, n):
-        if v[nxt - 1] + 1e-5 < v[nxt]:
-            for t in range(last, nxt):
-                left[c[t]] += 1
-                right[c[t]] -= 1
-                bag0 += 1
-                bag1 -= 1
-            if min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
-                r = 0.0
-                for k in range(n_classes):
-                    r += lnf[left[k]]
-                r -= lnf[bag0]
-                for k in range(n_classes):
-                    r += lnf[right[k]]
-                r -= lnf[bag1]
-                num = default_ent - (-(r / _LOG2))
-                gain = 0.0
-                if not (num < 1e-6 and -num < 1e-6):
-                    gain = num / total
-                if gain - best > 1e-6:
-                    best = gain
-                    split_index = nxt - 1
-                index += 1
-            last = nxt
+    bag0 = 0
+    r0 = 0 if direct else rows[0]
+    if n_classes == 2:  # the counts in registers, no branch on the class
+        l1 = 0
+        p0, p1 = per_class[0], per_class[1]
+        for nxt in range(1, n):
+            r1 = nxt if direct else rows[nxt]
+            l1 += csrc[r0]
+            bag0 += 1
+            if vsrc[r0] + 1e-5 < vsrc[r1]:
+                bag1 = n - bag0
+                if min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
+                    l0 = bag0 - l1
+                    r = lnf[l0] + lnf[l1] - lnf[bag0] + lnf[p0 - l0] + lnf[p1 - l1] - lnf[bag1]
+                    if r > r_lim:
+                        gain = _cut_gain(r, default_ent, total)
+                        if gain - best > 1e-6:
+                            best = gain
+                            split_index = nxt - 1
+                            r_lim = _r_limit(best, total, default_ent)
+                    index += 1
+            r0 = r1
+    else:
+        left = np.zeros(n_classes, np.int64)
+        right = per_class.copy()
+        for nxt in range(1, n):
+            r1 = nxt if direct else rows[nxt]
+            k0 = csrc[r0]
+            left[k0] += 1
+            right[k0] -= 1
+            bag0 += 1
+            if vsrc[r0] + 1e-5 < vsrc[r1]:
+                bag1 = n - bag0
+                if min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
+                    r = _cut_sum(left, right, bag0, bag1, lnf)
+                    if r > r_lim:
+                        gain = _cut_gain(r, default_ent, total)
+                        if gain - best > 1e-6:
+                            best = gain
+                            split_index = nxt - 1
+                            r_lim = _r_limit(best, total, default_ent)
+                    index += 1
+            r0 = r1
     if index == 0:
         return False, 0.0, 0.0, 0, 0.0
     best = best - (math.log(index) / _LOG2) / total
     if best < 1e-6:
         return False, 0.0, 0.0, 0, 0.0
-    mid = (v[split_index + 1] + v[split_index]) / 2
-    if mid == v[split_index + 1]:
-        mid = v[split_index]
+    lo = split_index if direct else rows[split_index]
+    hi = split_index + 1 if direct else rows[split_index + 1]
+    mid = (vsrc[hi] + vsrc[lo]) / 2
+    if mid == vsrc[hi]:
+        mid = vsrc[lo]
     n_left = split_index + 1
     return True, best, _binary_gain_ratio(lnf, n, n_left, total, best), n_left, mid
 
@@ -156,11 +237,35 @@ def numeric_split_counts(
     counts enter the same arithmetic and the result is the same double.
     """
     u = vals.shape[0]
-    total = float(n)
     per_class = np.zeros(n_classes, np.int64)
+    held = np.zeros(u, np.int64)
     for j in range(u):
         for k in range(n_classes):
             per_class[k] += table[j, k]
+            held[j] += table[j, k]
+    codes = np.flatnonzero(held > 0)
+    return numeric_split_held(
+        table, codes, vals, n, per_class, min_obj, lnf, np.empty(n_classes, np.int64)
+    )
+
+
+@njit(cache=True)
+def numeric_split_held(
+    table: np.ndarray,
+    codes: np.ndarray,
+    vals: np.ndarray,
+    n: int,
+    per_class: np.ndarray,
+    min_obj: int,
+    lnf: np.ndarray,
+    left: np.ndarray,
+) -> tuple[bool, float, float, int, float]:
+    """``numeric_split_counts`` reading only ``codes``, the values the node holds in
+    increasing order (so a node of a few rows costs a few values, whatever the
+    attribute's number of values), with ``per_class`` the node's class counts and
+    ``left`` scratch of one entry per class."""
+    n_classes = per_class.shape[0]
+    total = float(n)
     min_split = j48_min_split(total, n_classes, min_obj)
     if 2 * min_split - n > 1e-6:
         return False, 0.0, 0.0, 0, 0.0
@@ -168,46 +273,39 @@ def numeric_split_counts(
     for k in range(n_classes):
         rv += lnf[per_class[k]]
     default_ent = (lnf[n] - rv) / _LOG2
-    left = np.zeros(n_classes, np.int64)
-    right = per_class.copy()
+    left[:] = 0
     bag0 = 0
-    bag1 = n
     best = 0.0
+    r_lim = _r_limit(best, total, default_ent)
     best_lo = -1
     best_hi = -1
     best_left = 0
     index = 0
     prev = -1
-    for j in range(u):
-        held = 0
-        for k in range(n_classes):
-            held += table[j, k]
-        if held == 0:
-            continue
-        cut = prev >= 0 and vals[prev] + 1e-5 < vals[j]
-        if cut and min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
-            r = 0.0
-            for k in range(n_classes):
-                r += lnf[left[k]]
-            r -= lnf[bag0]
-            for k in range(n_classes):
-                r += lnf[right[k]]
-            r -= lnf[bag1]
-            num = default_ent - (-(r / _LOG2))
-            gain = 0.0
-            if not (num < 1e-6 and -num < 1e-6):
-                gain = num / total
-            if gain - best > 1e-6:
-                best = gain
-                best_lo = prev
-                best_hi = j
-                best_left = bag0
-            index += 1
+    for i in range(codes.shape[0]):
+        j = codes[i]
+        if prev >= 0 and vals[prev] + 1e-5 < vals[j]:
+            bag1 = n - bag0
+            if min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
+                r = 0.0
+                for k in range(n_classes):
+                    r += lnf[left[k]]
+                r -= lnf[bag0]
+                for k in range(n_classes):
+                    r += lnf[per_class[k] - left[k]]
+                r -= lnf[bag1]
+                if r > r_lim:
+                    gain = _cut_gain(r, default_ent, total)
+                    if gain - best > 1e-6:
+                        best = gain
+                        best_lo = prev
+                        best_hi = j
+                        best_left = bag0
+                        r_lim = _r_limit(best, total, default_ent)
+                index += 1
         for k in range(n_classes):
             left[k] += table[j, k]
-            right[k] -= table[j, k]
-        bag0 += held
-        bag1 -= held
+            bag0 += table[j, k]
         prev = j
     if index == 0:
         return False, 0.0, 0.0, 0, 0.0
@@ -601,6 +699,60 @@ def nominal_split(counts: np.ndarray, min_obj: int) -> tuple[bool, float, float]
     ratio = 0.0
     if not (se < 1e-6 and -se < 1e-6):
         ratio = gain / (se / total)
+    return True, gain, ratio
+
+
+@njit(cache=True)
+def nominal_split_counts(
+    table: np.ndarray, width: int, min_obj: int, lnf: np.ndarray
+) -> tuple[bool, float, float]:
+    """``nominal_split`` of the whole-number counts ``table[:width]`` (int64), its
+    ``x ln x`` terms read from ``lnf`` instead of computed: the same doubles, since
+    the table holds ``_lnf`` of each count and float sums of counts are exact."""
+    n_classes = table.shape[1]
+    total = 0
+    big = 0
+    for b in range(width):
+        bag = 0
+        for k in range(n_classes):
+            bag += table[b, k]
+        total += bag
+        if min_obj - float(bag) < 1e-6:
+            big += 1
+    if big <= 1:
+        return False, 0.0, 0.0
+    rv = 0.0
+    for k in range(n_classes):
+        col = 0
+        for b in range(width):
+            col += table[b, k]
+        rv += lnf[col]
+    old_ent = (lnf[total] - rv) / _LOG2
+    r = 0.0
+    se = 0.0
+    for b in range(width):
+        bag = 0
+        for k in range(n_classes):
+            r += lnf[table[b, k]]
+            bag += table[b, k]
+        r -= lnf[bag]
+    num = old_ent - (-(r / _LOG2))
+    ftotal = float(total)
+    gain = 0.0
+    if not (num < 1e-6 and -num < 1e-6):
+        gain = num / ftotal
+    if ftotal > 1e-6:
+        for b in range(width):
+            bag = 0
+            for k in range(n_classes):
+                bag += table[b, k]
+            se -= lnf[bag]
+        se -= 0.0
+        se += lnf[total]
+    se = se / _LOG2
+    ratio = 0.0
+    if not (se < 1e-6 and -se < 1e-6):
+        ratio = gain / (se / ftotal)
     return True, gain, ratio
 
 

@@ -50,9 +50,9 @@ from ermtrace.learners.c45.columns import counted_limit, prepare_columns
 from ermtrace.learners.c45.split import (
     counts_in_rule,
     lnf_table,
-    nominal_split,
-    numeric_split,
-    numeric_split_counts,
+    nominal_split_counts,
+    numeric_split_held,
+    numeric_split_rows,
 )
 from ermtrace.learners.c45.stats import (
     best_class,
@@ -349,28 +349,47 @@ def select(data: Data, order: np.ndarray, s: int, e: int) -> tuple[int, float, i
     ratio = np.zeros(n_attr)
     n_left = np.zeros(n_attr, np.int64)
     mid = np.zeros(n_attr)
-    vals = np.empty(m)
-    cls = np.empty(m, np.int64)
-    tally = np.zeros((_widest(data), n_classes), np.int64)
+    per_class = np.zeros(n_classes, np.int64)
+    for t in range(s, e):
+        per_class[y[order[0, t]]] += 1
+    widest = _widest(data)
+    tally = np.zeros((widest, n_classes), np.int64)  # zero again after each attribute
+    mark = np.zeros(widest, np.int64)
+    touched = np.empty(min(widest, m), np.int64)
+    held = np.empty(min(widest, m), np.int64)
+    left = np.empty(n_classes, np.int64)
     for a in range(n_attr):
         if data.orow[a] >= 0:
-            row = data.orow[a]
-            for t in range(m):
-                r = order[row, s + t]
-                vals[t] = mat[a, r]
-                cls[t] = y[r]
-            ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split(
-                vals, cls, -1, n_classes, min_obj, lnf
+            ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split_rows(
+                mat[a], y, order[data.orow[a], s:e], False, per_class, min_obj, lnf
             )
             continue
-        width = _tally(data, order, s, e, a, tally)
+        width = data.n_values[a] if nominal[a] else data.scan.uoff[a + 1] - data.scan.uoff[a]
+        n_held = _tally(data, order, s, e, a, tally, mark, touched)
         if nominal[a]:
-            ok[a], gain[a], ratio[a] = nominal_split(tally[:width].astype(np.float64), min_obj)
+            ok[a], gain[a], ratio[a] = nominal_split_counts(tally, width, min_obj, lnf)
         else:
+            if 8 * n_held < width:  # a few of many values: sort those
+                held[:n_held] = np.sort(touched[:n_held])
+            else:
+                n_held = 0
+                for j in range(width):
+                    if mark[j] == a + 1:
+                        held[n_held] = j
+                        n_held += 1
             uoff = data.scan.uoff
-            ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split_counts(
-                tally[:width], data.scan.uv[uoff[a] : uoff[a + 1]], m, n_classes, min_obj, lnf
+            ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split_held(
+                tally,
+                held[:n_held],
+                data.scan.uv[uoff[a] : uoff[a + 1]],
+                m,
+                per_class,
+                min_obj,
+                lnf,
+                left,
             )
+        for i in range(n_held):
+            tally[touched[i]] = 0
     best = choose_attribute(ok, gain, ratio, data.in_average)
     if best < 0:
         return -1, 0.0, 0
@@ -389,16 +408,30 @@ def _widest(data: Data) -> int:
 
 
 @njit(cache=True)
-def _tally(data: Data, order: np.ndarray, s: int, e: int, a: int, tally: np.ndarray) -> int:
-    """Class counts per value code of attribute a over the node ``order[0, s:e]``, into
-    the first rows of ``tally``; returns how many rows (a's value codes) that is."""
-    width = data.n_values[a] if data.nominal[a] else data.scan.uoff[a + 1] - data.scan.uoff[a]
-    tally[:width] = 0
+def _tally(
+    data: Data,
+    order: np.ndarray,
+    s: int,
+    e: int,
+    a: int,
+    tally: np.ndarray,
+    mark: np.ndarray,
+    touched: np.ndarray,
+) -> int:
+    """Class counts per value code of attribute a over the node ``order[0, s:e]``
+    into ``tally`` (all zero before); the codes seen go to ``touched`` (first-seen
+    order) and are marked ``a + 1`` in ``mark``. Returns how many codes."""
     codes, y = data.codes[a], data.y
+    n_held = 0
     for t in range(s, e):
         r = order[0, t]
-        tally[codes[r], y[r]] += 1
-    return width
+        c = codes[r]
+        if mark[c] != a + 1:
+            mark[c] = a + 1
+            touched[n_held] = c
+            n_held += 1
+        tally[c, y[r]] += 1
+    return n_held
 
 
 @njit(cache=True)
@@ -416,6 +449,18 @@ def _partition(data: Data, grown: Grown, s: int, e: int, a: int, thr: float, nk:
     for k in range(1, nk):
         start[k] = start[k - 1] + sizes[k - 1]
     tmp = np.empty(m, np.int64)
+    if nk == 2:  # a numeric split: two write positions, no branch on the side
+        for b in range(order.shape[0]):
+            p0 = 0
+            p1 = sizes[0]
+            for t in range(s, e):
+                r = order[b, t]
+                k = branch[r]
+                tmp[p0 + k * (p1 - p0)] = r
+                p0 += 1 - k
+                p1 += k
+            order[b, s:e] = tmp
+        return sizes
     for b in range(order.shape[0]):
         pos = start.copy()
         for t in range(s, e):
