@@ -7,7 +7,7 @@ as it was at a git revision (every file of ``ermtrace/learners/c45/``), as a sep
 package beside the current one, and returns its ``loo`` module; it lives with its
 numba cache under ``bench/results/``, so it compiles once. ``compare`` times both on
 the captured calls (each side gets the problem as its own ``tree.Problem``),
-interleaved, best CPU time of a few rounds, and asserts that every output of both
+interleaved (the side that goes first alternates), best CPU time of a few rounds, and asserts that every output of both
 equals the recorded one exactly.
 """
 
@@ -125,8 +125,9 @@ def compare(calls: list[Call], before: ModuleType, after: ModuleType, rounds: in
     for name, module in sides.items():  # load (or compile) the kernels first
         module.loo_proba(problems[name][0], calls[0][1])
     best = dict.fromkeys(sides, float("inf"))
-    for _ in range(rounds):
-        for name, module in sides.items():
+    for k in range(rounds):
+        # alternate which side goes first, so a change of load hits both alike
+        for name, module in list(sides.items())[:: 1 if k % 2 == 0 else -1]:
             start = time.process_time()
             outs = [
                 module.loo_proba(prob, fixed)

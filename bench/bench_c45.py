@@ -228,7 +228,7 @@ def real_inputs(quick: bool, against: str | None = None) -> None:
     rows = np.array([c[0].n_rows for c in calls])
     rev = against or _c45_real.BEFORE_RECORDS
     before = _c45_real.earlier_loo(rev)
-    best = _c45_real.compare(calls, before, loo, rounds=2 if quick else 3)
+    best = _c45_real.compare(calls, before, loo, rounds=4 if quick else 5)
     print(
         f" real inputs: the {len(calls)} loo_proba calls of `ermtrace analyze` on the 4B8R"
         f" log ({actions} actions, seed 5, four strategies; {rows.min()}-{rows.max()} rows,"

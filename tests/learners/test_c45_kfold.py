@@ -9,7 +9,9 @@
 - reading numeric attributes by counts per distinct value (``columns.py``) gives the
   same trees, predictions, leave-one-out and K-fold numbers as sorting every one
   (``Problem(counted=0)``, the reading before), and ``numeric_split_counts`` equals
-  ``numeric_split`` on the same rows.
+  ``numeric_split`` on the same rows;
+- the exact leave-one-out's duplicate rows are found the same way by the small-set
+  kernel as by the sort (signed zeros equal, as the sort compares them).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from hypothesis import strategies as st
 
 from ermtrace.engine.gloo import Runtime
 from ermtrace.learners._tabular import MISSING
+from ermtrace.learners.c45 import loo
 from ermtrace.learners.c45.core import C45ClassifierCore
 from ermtrace.learners.c45.kfold import kfold_proba
 from ermtrace.learners.c45.loo import loo_proba
@@ -170,3 +173,21 @@ def test_numeric_split_counts_equals_the_row_scan(seed: int) -> None:
         want = numeric_split(vals, cls, -1, n_classes, min_obj, lnf)
         got = numeric_split_counts(table, distinct, n, n_classes, min_obj, lnf)
         assert got == want
+
+
+@settings(max_examples=60, deadline=None)
+@given(wide_sets(max_rows=60, max_attrs=6), st.booleans())
+def test_small_set_duplicates_equal_the_sort(drawn, zeros) -> None:
+    D, codes, _ = drawn
+    present, local = np.unique(codes, return_inverse=True)
+    prob = C45ClassifierCore()._problem(D, local.ravel(), len(present))
+    if zeros and not prob.nominal.all():
+        a = int(np.flatnonzero(~prob.nominal)[0])
+        prob.mat[a, ::2] = np.where(prob.mat[a, ::2] > 0, 0.0, -0.0)
+    assert prob.n_rows * prob.mat.shape[0] <= loo.SMALL_SET
+    small = loo.first_duplicates(prob)
+    loo.SMALL_SET, saved = -1, loo.SMALL_SET
+    try:
+        assert np.array_equal(small, loo.first_duplicates(prob))
+    finally:
+        loo.SMALL_SET = saved

@@ -37,7 +37,14 @@ import numpy as np
 from numba import njit, types
 from numba.typed import Dict
 
-from ermtrace.learners.c45.split import nominal_split, numeric_split, removal_choices
+from ermtrace.learners.c45.split import (
+    nominal_split,
+    nominal_split_counts,
+    numeric_split,
+    numeric_split_held,
+    numeric_split_rows,
+    removal_choices,
+)
 from ermtrace.learners.c45.stats import best_class, num_incorrect
 from ermtrace.learners.c45.tree import (
     G_ATTR,
@@ -311,7 +318,41 @@ def row_choice(data: Data, grown: Grown, node: int, i: int) -> tuple[int, float,
     mid = np.zeros(n_attr)
     vals = np.empty(m)
     cls = np.empty(m, np.int64)
+    per_class = np.zeros(n_classes, np.int64)
+    fast = False  # row i is one of the node's (else the scans below, as written)
+    for t in range(m):
+        if rows[t] != i:
+            per_class[y[rows[t]]] += 1
+        else:
+            fast = True
+    inside = np.zeros(0, np.bool_)
+    left = np.empty(n_classes, np.int64)
     for b in range(n_attr):
+        width = n_values[b] if nominal[b] else data.scan.uoff[b + 1] - data.scan.uoff[b]
+        if fast and (nominal[b] or (data.orow[b] < 0 and 4 * m >= width)):
+            # counted (columns.py): the node's class counts per value, without row i
+            table = np.zeros((width, n_classes), np.int64)
+            codes = data.codes[b]
+            for t in range(m):
+                r = rows[t]
+                table[codes[r], y[r]] += 1
+            table[codes[i], y[i]] -= 1
+            if nominal[b]:
+                ok[b], gain[b], ratio[b] = nominal_split_counts(table, width, min_obj, lnf)
+                continue
+            held = np.empty(width, np.int64)
+            n_held = 0
+            for j in range(width):
+                for k in range(n_classes):
+                    if table[j, k] > 0:
+                        held[n_held] = j
+                        n_held += 1
+                        break
+            lo, hi = data.scan.uoff[b], data.scan.uoff[b + 1]
+            ok[b], gain[b], ratio[b], n_left[b], mid[b] = numeric_split_held(
+                table, held[:n_held], data.scan.uv[lo:hi], m - 1, per_class, min_obj, lnf, left
+            )
+            continue
         if nominal[b]:
             table = np.zeros((n_values[b], n_classes))
             for t in range(m):
@@ -319,6 +360,25 @@ def row_choice(data: Data, grown: Grown, node: int, i: int) -> tuple[int, float,
                 table[int(mat[b, r]), y[r]] += 1.0
             table[int(mat[b, i]), y[i]] -= 1.0
             ok[b], gain[b], ratio[b] = nominal_split(table, min_obj)
+            continue
+        if fast and data.orow[b] >= 0 and 8 * m >= data.order.shape[1]:
+            # the whole set's sorted row, filtered: the node's rows by value (ties by
+            # row number, as the stable sort below), row i left out
+            if inside.shape[0] == 0:
+                inside = np.zeros(data.order.shape[1], np.bool_)
+                for t in range(m):
+                    inside[rows[t]] = True
+                inside[i] = False
+            srow = data.order[data.orow[b]]
+            kept = np.empty(m - 1, np.int64)
+            j = 0
+            for t in range(srow.shape[0]):
+                if inside[srow[t]]:
+                    kept[j] = srow[t]
+                    j += 1
+            ok[b], gain[b], ratio[b], n_left[b], mid[b] = numeric_split_rows(
+                mat[b], y, kept, False, per_class, min_obj, lnf
+            )
             continue
         for t in range(m):
             vals[t] = mat[b, rows[t]]
@@ -745,6 +805,32 @@ def loo_kernel(data: Data, folds: np.ndarray, capacity: int, out: np.ndarray, st
     return folds.shape[0]
 
 
+SMALL_SET = 1024
+"""Rows x attributes up to which ``first_duplicates`` compares rows directly (a
+kernel) rather than sorting them with numpy, whose per-call cost dominates there."""
+
+
+@njit(cache=True)
+def _first_duplicates_small(mat: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``first_duplicates`` by comparing each row with the earlier first rows (equal
+    values compared with ``==``, as the sort's comparisons do)."""
+    n_attr, n = mat.shape
+    first = np.arange(n)
+    for i in range(n):
+        for j in range(i):
+            if first[j] != j or y[j] != y[i]:
+                continue
+            same = True
+            for a in range(n_attr):
+                if mat[a, j] != mat[a, i]:
+                    same = False
+                    break
+            if same:
+                first[i] = j
+                break
+    return first
+
+
 def refit_row(prob: Problem, i: int, fixed_classes: bool) -> np.ndarray:
     """Row i's leave-one-out prediction by literally refitting without it."""
     keep = np.delete(np.arange(prob.n_rows), i)
@@ -767,6 +853,8 @@ def refit_row(prob: Problem, i: int, fixed_classes: bool) -> np.ndarray:
 
 def first_duplicates(prob: Problem) -> np.ndarray:
     """Per row, the first row with the same attribute values and class (itself if none)."""
+    if prob.n_rows * prob.mat.shape[0] <= SMALL_SET:
+        return _first_duplicates_small(prob.mat, prob.y)
     keys = np.vstack([prob.mat, prob.y[None, :].astype(np.float64)])
     order = np.lexsort(keys)  # stable: equal rows keep their order
     ordered = keys[:, order]
