@@ -329,7 +329,7 @@ def wide(quick: bool, against: str | None = None) -> None:
         for scheme, cv in (("5-fold", KFoldCV(5, 0)), ("exact", None)):
             if scheme == "exact" and quick and rows > 150:
                 continue
-            runs = 1 if scheme == "exact" else rounds
+            runs = 1 if scheme == "exact" and rows > 150 else rounds
             res = _interleaved(
                 {
                     "before": lambda cv=cv, sets=sets: _pair_vectors(old_core(), sets, cv),

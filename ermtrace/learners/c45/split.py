@@ -167,7 +167,7 @@ def numeric_split_rows(
     index = 0
     bag0 = 0
     r0 = 0 if direct else rows[0]
-    if n_classes == 2:  # the counts in registers, no branch on the class
+    if n_classes == 2:  # the counts in registers (two or three classes), no branch on the class
         l1 = 0
         p0, p1 = per_class[0], per_class[1]
         for nxt in range(1, n):
@@ -179,6 +179,30 @@ def numeric_split_rows(
                 if min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
                     l0 = bag0 - l1
                     r = lnf[l0] + lnf[l1] - lnf[bag0] + lnf[p0 - l0] + lnf[p1 - l1] - lnf[bag1]
+                    if r > r_lim:
+                        gain = _cut_gain(r, default_ent, total)
+                        if gain - best > 1e-6:
+                            best = gain
+                            split_index = nxt - 1
+                            r_lim = _r_limit(best, total, default_ent)
+                    index += 1
+            r0 = r1
+    elif n_classes == 3:
+        l1 = 0
+        l2 = 0
+        p0, p1, p2 = per_class[0], per_class[1], per_class[2]
+        for nxt in range(1, n):
+            r1 = nxt if direct else rows[nxt]
+            k0 = csrc[r0]
+            l1 += int(k0 == 1)
+            l2 += int(k0 == 2)
+            bag0 += 1
+            if vsrc[r0] + 1e-5 < vsrc[r1]:
+                bag1 = n - bag0
+                if min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
+                    l0 = bag0 - l1 - l2
+                    r = lnf[l0] + lnf[l1] + lnf[l2] - lnf[bag0]
+                    r = r + lnf[p0 - l0] + lnf[p1 - l1] + lnf[p2 - l2] - lnf[bag1]
                     if r > r_lim:
                         gain = _cut_gain(r, default_ent, total)
                         if gain - best > 1e-6:
