@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
@@ -191,3 +192,28 @@ def test_small_set_duplicates_equal_the_sort(drawn, zeros) -> None:
         assert np.array_equal(small, loo.first_duplicates(prob))
     finally:
         loo.SMALL_SET = saved
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_kfold_with_missing_values_reads_the_fold_size(seed: int) -> None:
+    """15 rows, 5 folds: a 4-valued nominal attribute is in J48's average gain on 15
+    rows (4 < 0.3 x 15) but not on a fold's 12; the fold whose training rows are
+    complete (row 0's value is missing) must read 12."""
+    rng = np.random.default_rng(seed)
+    n = 15
+    codes = rng.integers(0, 2, n)
+    nom = np.where(rng.random(n) < 0.8, codes * 2 + rng.integers(0, 2, n), rng.integers(0, 4, n))
+    X = pd.DataFrame(
+        {
+            "x": np.round(codes + rng.normal(0.0, 0.6, n), 2),
+            "c": pd.Categorical.from_codes(nom, list("pqrs")),
+        }
+    )
+    D = EncodedData.from_frame(X)
+    cont = D.continuous.copy()
+    cont[0, 0] = np.nan
+    D = EncodedData(D.schema, cont, D.nominal)
+    folds = np.arange(n, dtype=np.int64) % 5
+    est = C45ClassifierCore(min_objects=1)
+    got = est.kfold_proba_encoded(D, codes, 2, folds)
+    assert np.array_equal(got, _fold_by_fold(est, D, codes, 2, folds))

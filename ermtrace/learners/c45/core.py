@@ -68,7 +68,9 @@ def kfold_problem(prob: Problem, folds: np.ndarray) -> np.ndarray:
         present, codes = np.unique(prob.y[~held], return_inverse=True)
         if len(present) < 2:
             continue
-        train = replace(prob, mat=prob.mat[:, ~held], y=codes.ravel(), n_classes=len(present))
+        train = replace(
+            prob, mat=prob.mat[:, ~held], y=codes.ravel(), n_classes=len(present), n_all=-1
+        )  # n_all -1: the 0.3 rule on the fold's rows, as a fit on them reads it
         proba = missing.predict(fit_problem(train), prob.mat[:, held])
         out[np.ix_(np.flatnonzero(held), present)] = proba
     return out
