@@ -11,7 +11,9 @@
   (``Problem(counted=0)``, the reading before), and ``numeric_split_counts`` equals
   ``numeric_split`` on the same rows;
 - the exact leave-one-out's duplicate rows are found the same way by the small-set
-  kernel as by the sort (signed zeros equal, as the sort compares them).
+  kernel as by the sort (signed zeros equal, as the sort compares them);
+- the cut scan's shortcuts (a cut's gain only above ``split._r_limit``, counts in
+  registers) keep the cut, gain and midpoint of J48's literal scan.
 """
 
 from __future__ import annotations
@@ -217,3 +219,88 @@ def test_kfold_with_missing_values_reads_the_fold_size(seed: int) -> None:
     est = C45ClassifierCore(min_objects=1)
     got = est.kfold_proba_encoded(D, codes, 2, folds)
     assert np.array_equal(got, _fold_by_fold(est, D, codes, 2, folds))
+
+
+def _j48_scan(vals: np.ndarray, cls: np.ndarray, n_classes: int, min_obj: int) -> tuple:
+    """J48's C45Split.handleNumericAttribute literally (every cut's gain computed, the
+    first one more than 1e-6 above the best kept): what the scan's shortcuts must give."""
+    import math
+
+    def lnf(x: float) -> float:
+        return 0.0 if x < 1e-6 else x * math.log(x)
+
+    n = len(vals)
+    total = float(n)
+    min_split = 0.1 * total / n_classes
+    if min_split - min_obj < 1e-6:
+        min_split = float(min_obj)
+    elif min_split - 25.0 > 1e-6:
+        min_split = 25.0
+    if 2 * min_split - n > 1e-6:
+        return (False, 0.0, 0, 0.0)
+    per_class = [float((cls == k).sum()) for k in range(n_classes)]
+    rv = 0.0
+    for k in range(n_classes):
+        rv += lnf(per_class[k])
+    default_ent = (lnf(total) - rv) / math.log(2.0)
+    left, right = [0.0] * n_classes, list(per_class)
+    best, split, index = 0.0, -1, 0
+    for nxt in range(1, n):
+        left[cls[nxt - 1]] += 1.0
+        right[cls[nxt - 1]] -= 1.0
+        if not vals[nxt - 1] + 1e-5 < vals[nxt]:
+            continue
+        bag0, bag1 = float(nxt), float(n - nxt)
+        if not (min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6):
+            continue
+        r = 0.0
+        for k in range(n_classes):
+            r += lnf(left[k])
+        r -= lnf(bag0)
+        for k in range(n_classes):
+            r += lnf(right[k])
+        r -= lnf(bag1)
+        num = default_ent - (-(r / math.log(2.0)))
+        gain = 0.0 if (num < 1e-6 and -num < 1e-6) else num / total
+        if gain - best > 1e-6:
+            best, split = gain, nxt - 1
+        index += 1
+    if index == 0:
+        return (False, 0.0, 0, 0.0)
+    best = best - (math.log(index) / math.log(2.0)) / total
+    if best < 1e-6:
+        return (False, 0.0, 0, 0.0)
+    mid = (vals[split + 1] + vals[split]) / 2
+    if mid == vals[split + 1]:
+        mid = vals[split]
+    return (True, best, split + 1, mid)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_cut_scan_equals_j48s_literal_scan(seed: int) -> None:
+    """The scan's pre-test (``split._r_limit``) and register counts keep J48's cut, gain
+    and midpoint on 2-4 classes, ties, values 1e-5 apart and near-equal gains."""
+    rng = np.random.default_rng(seed)
+    lnf = lnf_table(4096)
+    for _ in range(250):
+        n = int(rng.integers(1, 150))
+        n_classes = int(rng.integers(2, 5))
+        kind = int(rng.integers(0, 4))
+        if kind == 0:
+            vals = np.round(rng.normal(size=n), 2)
+        elif kind == 1:
+            vals = rng.integers(0, int(rng.integers(1, 12)), n).astype(np.float64)
+        elif kind == 2:
+            vals = np.cumsum(rng.choice([0.0, 5e-6, 1e-5, 2e-5, 1.0], n))
+        else:
+            vals = rng.normal(size=n)
+        noise = float(rng.choice([0.0, 0.2, 3.0]))
+        cls = np.digitize(vals + rng.normal(0.0, noise, n), np.sort(rng.normal(size=n_classes - 1)))
+        if rng.random() < 0.3:
+            cls = rng.integers(0, n_classes, n)
+        order = np.argsort(vals, kind="mergesort")
+        vals, cls = vals[order], cls[order].astype(np.int64)
+        min_obj = int(rng.integers(1, 4))
+        ok, gain, _, n_left, mid = numeric_split(vals, cls, -1, n_classes, min_obj, lnf)
+        want = _j48_scan(vals, cls, n_classes, min_obj)
+        assert (ok, gain, n_left, mid) == want
