@@ -17,6 +17,11 @@ whose nominal columns all have fixed value lists (``D.stable``), class codes ``y
   numbers (to 1e-12, in practice bit for bit).
 - ``A.loo_proba_encoded(D, y, K)`` row ``i`` equals the above fitted on ``D``
   without row ``i`` and applied to row ``i``; it does not modify ``A``.
+- Optionally, ``A.kfold_proba_encoded(D, y, K, folds)`` gives row ``i`` as
+  ``clone(A).fit_encoded`` on the rows whose fold id differs from ``folds[i]``
+  predicts it, every row in one call (generalized K-fold GLOO); rows whose other folds hold fewer
+  than two classes are 0 (the engine applies its rules there). The engine uses it
+  when present (``ermtrace/engine/gloo.py``), else fits the folds one by one.
 - Missing values are NaN (continuous) and ``MISSING`` (nominal codes,
   ``ermtrace/learners/_tabular.py``); a learner that cannot take them raises
   ``ValueError`` naming the row and column (``refuse_missing``).

@@ -13,12 +13,14 @@ methods, so their numbers are the same.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Self
 
 import numpy as np
 
 from ermtrace.learners._tabular import MISSING
 from ermtrace.learners.c45 import missing
+from ermtrace.learners.c45.kfold import kfold_proba
 from ermtrace.learners.c45.loo import loo_proba
 from ermtrace.learners.c45.stats import java_float
 from ermtrace.learners.c45.tree import Problem, Tree, fit_tree
@@ -52,6 +54,26 @@ def loo_problem(prob: Problem, fixed_classes: bool) -> np.ndarray:
     if missing.has_missing(prob):
         return missing.loo_proba(missing.settings_of(prob), fixed_classes)
     return loo_proba(prob, fixed_classes=fixed_classes)
+
+
+def kfold_problem(prob: Problem, folds: np.ndarray) -> np.ndarray:
+    """Each row as the tree fitted without its fold predicts it: all folds in one
+    compiled call on complete rows, a fit per fold (``fit_problem``, ``missing.predict``)
+    when a value is missing; rows whose fold leaves fewer than two classes are 0."""
+    if not missing.has_missing(prob):
+        return kfold_proba(prob, folds)
+    out = np.zeros((prob.n_rows, prob.n_classes))
+    for k in np.unique(folds).tolist():
+        held = folds == k
+        present, codes = np.unique(prob.y[~held], return_inverse=True)
+        if len(present) < 2:
+            continue
+        train = replace(
+            prob, mat=prob.mat[:, ~held], y=codes.ravel(), n_classes=len(present), n_all=-1
+        )  # n_all -1: the 0.3 rule on the fold's rows, as a fit on them reads it
+        proba = missing.predict(fit_problem(train), prob.mat[:, held])
+        out[np.ix_(np.flatnonzero(held), present)] = proba
+    return out
 
 
 class C45ClassifierCore(PlainParams):
@@ -128,3 +150,13 @@ class C45ClassifierCore(PlainParams):
         present, codes = np.unique(y, return_inverse=True)
         prob = self._problem(data, codes.ravel(), len(present))
         return place_on_classes(loo_problem(prob, fixed_classes=False), present, int(n_classes))
+
+    def kfold_proba_encoded(
+        self, data: EncodedData, y: np.ndarray, n_classes: int, folds: np.ndarray
+    ) -> np.ndarray:
+        """Row r as predicted by ``fit_encoded`` on the rows of the other folds (fold ids
+        ``folds``), columns on all ``n_classes`` codes, all folds in one kernel call
+        (``kfold.py``); rows whose other folds hold fewer than two classes are 0 (the
+        engine's degenerate-set rules decide those)."""
+        codes = np.ascontiguousarray(y, dtype=np.int64)
+        return kfold_problem(self._problem(data, codes, int(n_classes)), folds)

@@ -676,4 +676,4 @@ def settings_of(prob: Problem) -> Settings:
 
 
 def has_missing(prob: Problem) -> bool:
-    return bool(np.isnan(prob.mat).any())
+    return prob.missing

@@ -18,9 +18,11 @@ named bundles (``typing.NamedTuple``s, which numba compiles as plain tuples: a f
 read at no run-time cost): ``Data`` (one training set and its settings), ``Grown``
 (the grown tree and the rows of its nodes) and ``Pool`` (pruned nodes):
 
-- the rows of a grown node are a segment ``[s, e)`` of ``order``, one row of row
-  numbers per attribute, each sorted by that attribute's value; splitting a node
-  partitions every row of ``order`` stably, so children stay sorted and no node sorts;
+- the rows of a grown node are a segment ``[s, e)`` of ``order``: row 0 lists them
+  by row number, and each numeric attribute with many distinct values has a row
+  sorted by its value (``columns.py``; the others are read by counts per value);
+  splitting a node partitions every row of ``order`` stably, so children stay sorted
+  and no node sorts;
 - the grown tree is ``Grown.ints`` (columns ``G_*``: attribute, first child, child
   count, segment, rows left, pruned node, collapse flag) and ``Grown.floats``
   (midpoint, threshold, training errors, class counts) with children listed in
@@ -44,7 +46,14 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ermtrace.learners.c45.split import counts_in_rule, lnf_table, nominal_split, numeric_split
+from ermtrace.learners.c45.columns import counted_limit, prepare_columns
+from ermtrace.learners.c45.split import (
+    counts_in_rule,
+    lnf_table,
+    nominal_split_counts,
+    numeric_split_held,
+    numeric_split_rows,
+)
 from ermtrace.learners.c45.stats import (
     best_class,
     leaf_errors,
@@ -82,6 +91,12 @@ class Data(NamedTuple):
     """One training set as the kernels read it (``Problem.pack``)."""
 
     mat: np.ndarray  # (attributes, rows) float64; nominal codes as floats
+    codes: np.ndarray  # (attributes, rows) int64: nominal code or rank in ``scan``
+    orow: np.ndarray  # (attributes,) int64: the row of ``order`` sorting a (-1: counted)
+    order: (
+        np.ndarray
+    )  # the rows' initial order (``columns.prepare_columns``); copied, never changed
+    scan: Values  # the distinct values ``codes`` index (a K-fold fit's: the whole set's)
     nominal: np.ndarray  # (attributes,) bool
     n_values: np.ndarray  # (attributes,) int64, declared nominal values (0 numeric)
     y: np.ndarray  # int64 class codes
@@ -171,10 +186,15 @@ class Problem:
     raising: bool = True
     do_collapse: bool = True
     n_all: int = -1  # training-set size the 0.3 rule reads (-1: the rows here)
+    counted: int = -1  # most distinct values of a counted numeric attribute (-1: the default)
     in_average: np.ndarray = field(init=False)
     uv: np.ndarray = field(init=False)  # sorted distinct values of every numeric attribute
     uc: np.ndarray = field(init=False)  # how many rows hold each
     uoff: np.ndarray = field(init=False)  # attribute a's values: uv[uoff[a]:uoff[a + 1]]
+    order: np.ndarray = field(init=False)  # row 0 by row number, then the sorted attributes
+    orow: np.ndarray = field(init=False)  # attribute a's row in ``order`` (-1: counted)
+    codes: np.ndarray = field(init=False)  # nominal codes, numeric values' ranks in uv
+    missing: bool = field(init=False)  # a value is NaN: J48's fractional path (``missing.py``)
 
     def __post_init__(self) -> None:
         n = self.mat.shape[1]
@@ -183,21 +203,25 @@ class Problem:
         self.in_average = np.asarray(
             counts_in_rule(self.nominal.tolist(), self.n_values.tolist(), self.n_all), np.bool_
         )
-        vals: list[np.ndarray] = []
-        cnts: list[np.ndarray] = []
-        off = [0]
-        for a in range(self.mat.shape[0]):
-            if self.nominal[a]:
-                u = np.zeros(0)
-                c = np.zeros(0, np.int64)
-            else:
-                u, c = np.unique(self.mat[a], return_counts=True)
-            vals.append(u)
-            cnts.append(c.astype(np.int64))
-            off.append(off[-1] + len(u))
-        self.uv = np.concatenate(vals) if vals else np.zeros(0)
-        self.uc = np.concatenate(cnts) if cnts else np.zeros(0, np.int64)
-        self.uoff = np.asarray(off, np.int64)
+        self.mat = np.ascontiguousarray(self.mat, dtype=np.float64)
+        self.missing = bool(np.isnan(self.mat).any())
+        if self.missing:  # the fractional path reads ``mat`` only
+            empty = np.zeros((0, 0), np.int64)
+            self.order, self.orow, self.codes = empty, np.zeros(0, np.int64), empty
+            self.uv, self.uc, self.uoff = np.zeros(0), np.zeros(0, np.int64), np.zeros(1, np.int64)
+            return
+        limit = counted_limit(n) if self.counted < 0 else self.counted
+        self.order, self.orow, self.codes, self.uv, self.uc, self.uoff = prepare_columns(
+            self.mat, np.ascontiguousarray(self.nominal, dtype=np.bool_), limit
+        )
+        self._signed_zeros()
+
+    def _signed_zeros(self) -> None:
+        """Where an attribute holds both zeros, take ``np.unique``'s one as the value
+        (the printed threshold), which is what J48's values were read as before."""
+        zeros = (self.mat == 0.0) & np.signbit(self.mat)
+        for a in np.flatnonzero(zeros.any(axis=1) & ~self.nominal).tolist():
+            self.uv[self.uoff[a] : self.uoff[a + 1]] = np.unique(self.mat[a])
 
     @property
     def n_rows(self) -> int:
@@ -211,13 +235,18 @@ class Problem:
             in_average = np.asarray(
                 counts_in_rule(self.nominal.tolist(), self.n_values.tolist(), n_all), np.bool_
             )
+        values = Values(self.uv, self.uc, self.uoff)
         return Data(
-            mat=np.ascontiguousarray(self.mat, dtype=np.float64),
+            mat=self.mat,
+            codes=self.codes,
+            orow=self.orow,
+            order=self.order,
+            scan=values,
             nominal=self.nominal,
             n_values=self.n_values,
             y=self.y,
             in_average=in_average,
-            values=Values(self.uv, self.uc, self.uoff),
+            values=values,
             lnf=lnf_table(self.n_rows + 1),
             n_classes=int(self.n_classes),
             min_obj=int(self.min_obj),
@@ -308,8 +337,9 @@ def select(data: Data, order: np.ndarray, s: int, e: int) -> tuple[int, float, i
     """C45ModelSelection's choice on the node ``order[:, s:e]``: (attribute or -1,
     midpoint, rows left). The chosen attribute has the best gain ratio among those
     whose gain is at least the average gain (over ``in_average`` attributes with a
-    valid split) minus 1e-3."""
-    mat, nominal, n_values, y, lnf = data.mat, data.nominal, data.n_values, data.y, data.lnf
+    valid split) minus 1e-3. Counted attributes are tallied over the node's rows
+    (``order[0]``), sorted ones scanned along their row of ``order``."""
+    mat, nominal, y, lnf = data.mat, data.nominal, data.y, data.lnf
     n_classes = data.n_classes
     min_obj = data.min_obj
     n_attr = mat.shape[0]
@@ -319,27 +349,89 @@ def select(data: Data, order: np.ndarray, s: int, e: int) -> tuple[int, float, i
     ratio = np.zeros(n_attr)
     n_left = np.zeros(n_attr, np.int64)
     mid = np.zeros(n_attr)
-    vals = np.empty(m)
-    cls = np.empty(m, np.int64)
+    per_class = np.zeros(n_classes, np.int64)
+    for t in range(s, e):
+        per_class[y[order[0, t]]] += 1
+    widest = _widest(data)
+    tally = np.zeros((widest, n_classes), np.int64)  # zero again after each attribute
+    mark = np.zeros(widest, np.int64)
+    touched = np.empty(min(widest, m), np.int64)
+    held = np.empty(min(widest, m), np.int64)
+    left = np.empty(n_classes, np.int64)
     for a in range(n_attr):
-        if nominal[a]:
-            table = np.zeros((n_values[a], n_classes))
-            for t in range(s, e):
-                r = order[a, t]
-                table[int(mat[a, r]), y[r]] += 1.0
-            ok[a], gain[a], ratio[a] = nominal_split(table, min_obj)
-        else:
-            for t in range(m):
-                r = order[a, s + t]
-                vals[t] = mat[a, r]
-                cls[t] = y[r]
-            ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split(
-                vals, cls, -1, n_classes, min_obj, lnf
+        if data.orow[a] >= 0:
+            ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split_rows(
+                mat[a], y, order[data.orow[a], s:e], False, per_class, min_obj, lnf
             )
+            continue
+        width = data.n_values[a] if nominal[a] else data.scan.uoff[a + 1] - data.scan.uoff[a]
+        n_held = _tally(data, order, s, e, a, tally, mark, touched)
+        if nominal[a]:
+            ok[a], gain[a], ratio[a] = nominal_split_counts(tally, width, min_obj, lnf)
+        else:
+            if 8 * n_held < width:  # a few of many values: sort those
+                held[:n_held] = np.sort(touched[:n_held])
+            else:
+                n_held = 0
+                for j in range(width):
+                    if mark[j] == a + 1:
+                        held[n_held] = j
+                        n_held += 1
+            uoff = data.scan.uoff
+            ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split_held(
+                tally,
+                held[:n_held],
+                data.scan.uv[uoff[a] : uoff[a + 1]],
+                m,
+                per_class,
+                min_obj,
+                lnf,
+                left,
+            )
+        for i in range(n_held):
+            tally[touched[i]] = 0
     best = choose_attribute(ok, gain, ratio, data.in_average)
     if best < 0:
         return -1, 0.0, 0
     return best, mid[best], n_left[best]
+
+
+@njit(cache=True)
+def _widest(data: Data) -> int:
+    """The most value codes of any attribute (a tally's rows)."""
+    uoff = data.scan.uoff
+    widest = 1
+    for a in range(data.mat.shape[0]):
+        width = data.n_values[a] if data.nominal[a] else uoff[a + 1] - uoff[a]
+        widest = max(widest, width)
+    return widest
+
+
+@njit(cache=True)
+def _tally(
+    data: Data,
+    order: np.ndarray,
+    s: int,
+    e: int,
+    a: int,
+    tally: np.ndarray,
+    mark: np.ndarray,
+    touched: np.ndarray,
+) -> int:
+    """Class counts per value code of attribute a over the node ``order[0, s:e]``
+    into ``tally`` (all zero before); the codes seen go to ``touched`` (first-seen
+    order) and are marked ``a + 1`` in ``mark``. Returns how many codes."""
+    codes, y = data.codes[a], data.y
+    n_held = 0
+    for t in range(s, e):
+        r = order[0, t]
+        c = codes[r]
+        if mark[c] != a + 1:
+            mark[c] = a + 1
+            touched[n_held] = c
+            n_held += 1
+        tally[c, y[r]] += 1
+    return n_held
 
 
 @njit(cache=True)
@@ -357,6 +449,18 @@ def _partition(data: Data, grown: Grown, s: int, e: int, a: int, thr: float, nk:
     for k in range(1, nk):
         start[k] = start[k - 1] + sizes[k - 1]
     tmp = np.empty(m, np.int64)
+    if nk == 2:  # a numeric split: two write positions, no branch on the side
+        for b in range(order.shape[0]):
+            p0 = 0
+            p1 = sizes[0]
+            for t in range(s, e):
+                r = order[b, t]
+                k = branch[r]
+                tmp[p0 + k * (p1 - p0)] = r
+                p0 += 1 - k
+                p1 += k
+            order[b, s:e] = tmp
+        return sizes
     for b in range(order.shape[0]):
         pos = start.copy()
         for t in range(s, e):
@@ -902,18 +1006,6 @@ def prune_grown(data: Data, grown: Grown, pool: Pool, root: int, every: bool) ->
 
 
 @njit(cache=True)
-def sorted_order(mat: np.ndarray, n: int) -> np.ndarray:
-    """Row numbers sorted by each attribute (one row per attribute; at least one row)."""
-    order = np.empty((max(mat.shape[0], 1), n), np.int64)
-    if mat.shape[0] == 0:
-        for t in range(n):
-            order[0, t] = t
-    for a in range(mat.shape[0]):
-        order[a] = np.argsort(mat[a], kind="mergesort")
-    return order
-
-
-@njit(cache=True)
 def compact(pool: Pool, root: int) -> Pool:
     """The tree at ``root`` copied out of the pool in preorder (root 0), as a full pool
     of its own (``lc`` and ``meta`` unused)."""
@@ -956,7 +1048,7 @@ def fit_kernel(data: Data, capacity: int) -> tuple[Pool, bool]:
     False if the pruned-node pool of ``capacity`` nodes ran full."""
     n = data.y.shape[0]
     meta = np.zeros(M_LEN, np.int64)
-    grown = new_grown(data, sorted_order(data.mat, n), 1 + n * data.maxk, meta)
+    grown = new_grown(data, data.order.copy(), 1 + n * data.maxk, meta)
     pool = new_pool(data, capacity, meta)
     root = grow(data, grown, 0, n)
     top = prune_grown(data, grown, pool, root, False)
