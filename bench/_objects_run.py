@@ -7,7 +7,9 @@ line: wall and CPU seconds (analysis, write), this process's peak RSS and the pe
 the sum over it, its worker processes and ``$ERMTRACE_BENCH_WATCH``'s (and their CPU
 seconds: worker processes are not waited for, so ``RUSAGE_CHILDREN`` misses them), the report
 folder's size, and digests of the groups, the learning curves and every ERM record
-(its ``to_dict()``: every pair's numbers), plus the groups and curves themselves.
+(its ``to_dict()``), a digest of every evaluated pair's numbers in one form for both
+versions (``pairs_digest``: from the records' evaluations before issue 23, from
+``pairs.parquet`` after), plus the groups and curves themselves.
 
 Self-contained on purpose (it imports only ``ermtrace``, nothing from ``bench``): run as
 a script, its own folder is first on ``sys.path`` and ``ermtrace`` comes from
@@ -86,6 +88,47 @@ class TreeMemory:
         return self.peak / 2**20, sum(self._cpu.values())
 
 
+_KEYS = ("i,i", "i,j", "i,M", "j,i", "j,j", "j,M", "M,i", "M,j", "M,M")
+
+
+def _number(v: Any) -> float | None:
+    """A number as both versions' reports write it: None for null, NaN and infinities."""
+    import math
+
+    return None if v is None or not math.isfinite(float(v)) else float(v)
+
+
+def _pair_row(actions: int, e: dict[str, Any]) -> list[Any]:
+    """One evaluated pair of a record's ``evaluations`` (before issue 23), canonically."""
+    errors = e["errors"]
+    return [
+        int(actions),
+        *e["pair"],
+        *e["sizes"],
+        *(_number(e[k]) for k in ("er", "p_i", "p_j")),
+        *(_number(errors.get(k)) for k in _KEYS),
+        bool(e["passed"]),
+        e["failed"],
+    ]
+
+
+def _table_row(row: Any) -> list[Any]:
+    """The same from a row of ``Analysis.pairs`` (pairs.parquet, after issue 23)."""
+    errors = [getattr(row, "e_" + k.replace(",", "_")) for k in _KEYS]
+    failed = row.failed if isinstance(row.failed, str) else None
+    return [
+        int(row.actions),
+        row.object_i,
+        row.object_j,
+        int(row.size_i),
+        int(row.size_j),
+        *(_number(v) for v in (row.er, row.p_i, row.p_j)),
+        *(_number(v) for v in errors),
+        bool(row.passed),
+        failed,
+    ]
+
+
 def main(log: Path, out: Path, jobs: int, max_objects: int, scheduler: str | None) -> None:
     import ermtrace
     from ermtrace import analysis
@@ -110,11 +153,21 @@ def main(log: Path, out: Path, jobs: int, max_objects: int, scheduler: str | Non
     curves = json.loads(result.curves.to_json(orient="records", double_precision=15))
     # one slice's record at a time: all of them at once would be gigabytes at 300 objects
     records, pairs = hashlib.sha256(), 0
+    table = hashlib.sha256()  # every pair's numbers, in one form for both versions
     for s in result.results:
         if s.strategy == "ERM" and s.record is not None:
             record = s.record.to_dict()
-            pairs += len(record["evaluations"])
             records.update(_digest(record).encode())
+            if "evaluations" in record:  # before issue 23: the record lists every pair
+                pairs += len(record["evaluations"])
+                for e in record["evaluations"]:
+                    table.update(_digest(_pair_row(s.actions, e)).encode())
+    if hasattr(result, "pairs"):  # after: every pair in pairs.parquet
+        frame = result.pairs
+        pairs = len(frame)
+        frame = frame[frame["strategy"] == "ERM"]
+        for row in frame.itertuples(index=False):
+            table.update(_digest(_table_row(row)).encode())
     answer = {
         "version": ermtrace.__version__,
         "analysis_s": analysed - start,
@@ -129,6 +182,7 @@ def main(log: Path, out: Path, jobs: int, max_objects: int, scheduler: str | Non
         "groups_digest": _digest(groups),
         "curves_digest": _digest(curves),
         "records_digest": records.hexdigest(),
+        "pairs_digest": table.hexdigest(),
         "groups": groups,
         "curves": curves,
     }

@@ -198,22 +198,24 @@ def main(quick: bool = False) -> None:
         one = run(REPO, log, tmp / "one", 1, k)
         print(_line("this checkout, --jobs 1", one), flush=True)
         for name, r in (("Dask", on_dask), ("--jobs 1", one)):
-            for what in ("groups", "curves", "records"):
+            for what in ("groups", "curves", "records", "pairs"):
                 assert r[f"{what}_digest"] == two[f"{what}_digest"], f"{name}: {what} differ"
         print("   --jobs 2, Dask and --jobs 1: groups, curves and every ERM record identical")
         base = baseline_answer(commit, log, tag, tmp, k)
         print(_line(f"baseline {commit[:10]}, --jobs 2", base), flush=True)
         assert base["groups_digest"] == two["groups_digest"], "groups differ from the baseline's"
         assert base["curves_digest"] == two["curves_digest"], "curves differ from the baseline's"
-        same = base["records_digest"] == two["records_digest"]
+        same = {True: "identical", False: "differ"}.get(
+            base.get("pairs_digest") == two["pairs_digest"] if "pairs_digest" in base else None,
+            "not compared (the cached baseline answer has no pairs digest)",
+        )
         ratio = base["wall_s"] / two["wall_s"]
         cpu = base["tree_cpu_s"] / two["tree_cpu_s"]
         print(
             f"   ratio {ratio:.2f}x wall, {cpu:.2f}x CPU (goal >= {GOAL_RATIO:.0f}x: "
             f"{'met' if ratio >= GOAL_RATIO else 'not met'}); peak {two['tree_rss_mb']:.0f} MB "
             f"(goal <= {GOAL_PEAK_MB:.0f} MB: {'met' if two['tree_rss_mb'] <= GOAL_PEAK_MB else 'not met'}); "
-            f"groups and curves identical to the baseline's, ERM records "
-            f"{'identical' if same else 'differ'}",
+            f"groups and curves identical to the baseline's, every pair's numbers {same}",
             flush=True,
         )
         if "--large" in argv:

@@ -225,3 +225,62 @@ def test_leave_one_out_equals_refit_on_large_sets(proportion: float) -> None:
     for i in [*rng.choice(len(x), 50, replace=False), int(np.argmin(x)), int(np.argmax(x))]:
         ref = fit_loess(np.delete(x, i), np.delete(y, i), 3, proportion, 50)(x[i : i + 1])
         assert np.allclose(got[i], ref[0], rtol=0, atol=1e-12), i
+
+
+def walked_bounds(
+    xs: np.ndarray, point: float, k: int, steps: int, skip: int
+) -> tuple[float, float, int, int]:
+    """The LOESS window by its definition: take the nearest remaining example one at a
+    time outward from ``point`` (the left one on equal distances), position ``skip``
+    absent; then widen to every example at distance <= the last one taken."""
+    n = len(xs)
+    r = int(np.searchsorted(xs, point))
+    left = r - 1
+    h = h_k = 0.0
+    for taken in range(steps):
+        if skip >= 0 and left == skip:
+            left -= 1
+        if skip >= 0 and r == skip:
+            r += 1
+        dl = abs(xs[left] - point) if left >= 0 else math.inf
+        dr = abs(xs[r] - point) if r < n else math.inf
+        if dl <= dr:
+            h = dl
+            left -= 1
+        else:
+            h = dr
+            r += 1
+        if taken == k - 1:
+            h_k = h
+    while left >= 0 and (left == skip or abs(xs[left] - point) <= h):
+        left -= 1
+    while r < n and (r == skip or abs(xs[r] - point) <= h):
+        r += 1
+    return h_k, h, left + 1, r
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.integers(0, 12), min_size=2, max_size=40),
+    st.integers(0, 60),
+    st.floats(0.0, 1.0),
+    st.integers(-1, 39),
+    st.booleans(),
+)
+def test_window_bounds_are_the_walks(
+    values: list[int], pick: int, k_share: float, skip: int, at_value: bool
+) -> None:
+    """The binary-searched window (``loess.window_bounds``) is the outward walk's, exactly
+    (D_k, D_steps and both bounds), with ties, a skipped position and points on and
+    between values; every number the LOESS kernels compute follows from it."""
+    from ermtrace.learners.nbc.loess import window_bounds
+
+    xs = np.sort(np.asarray(values, dtype=np.float64) * 0.1)
+    n = len(xs)
+    skip = skip if skip < n else -1
+    point = float(xs[pick % n]) if at_value else 0.05 + 0.1 * (pick % 14) - 0.1
+    available = n - (1 if skip >= 0 else 0)
+    for steps in {1, max(1, round(k_share * available)), available}:
+        for k in {steps, max(1, steps - 1)}:
+            got = window_bounds(xs, point, k, steps, skip)
+            assert got == walked_bounds(xs, point, k, steps, skip)

@@ -67,44 +67,97 @@ def squash(v: float) -> float:
 
 
 @numba.njit(cache=True)
+def _side_distance(xs: np.ndarray, point: float, r: int, skip: int, side: int, i: int) -> float:
+    """Distance to ``point`` of the i-th example (from 0, nearest first) on one side of
+    ``r = searchsorted(xs, point)``: left (side 0: positions r-1, r-2, ...) or right
+    (side 1: r, r+1, ...), position ``skip`` left out. Nondecreasing in i on each side
+    (abs of a rounded difference is monotone in xs)."""
+    if side == 0:
+        p = r - 1 - i
+        if skip >= 0 and p <= skip < r:
+            p -= 1
+    else:
+        p = r + i
+        if skip >= r and p >= skip:
+            p += 1
+    return abs(xs[p] - point)
+
+
+@numba.njit(cache=True)
+def _nth_distance(
+    xs: np.ndarray, point: float, r: int, skip: int, n_left: int, n_right: int, t: int
+) -> float:
+    """The t-th smallest distance (t >= 1) over both sides, i.e. the distance of the
+    t-th example the outward walk takes (the walk merges the two sorted sides, so its
+    t-th distance is their t-th order statistic whichever side it breaks ties to).
+    Binary search on how many of the t come from the left."""
+    lo = max(0, t - n_right)
+    hi = min(t, n_left)
+    while lo < hi:
+        a = (lo + hi) // 2
+        if _side_distance(xs, point, r, skip, 0, a) < _side_distance(
+            xs, point, r, skip, 1, t - a - 1
+        ):
+            lo = a + 1
+        else:
+            hi = a
+    d = 0.0
+    if lo > 0:
+        d = _side_distance(xs, point, r, skip, 0, lo - 1)
+    if t - lo > 0:
+        d = max(d, _side_distance(xs, point, r, skip, 1, t - lo - 1))
+    return d
+
+
+@numba.njit(cache=True)
 def window_bounds(
     xs: np.ndarray, point: float, k: int, steps: int, skip: int
 ) -> tuple[float, float, int, int]:
-    """The LOESS window walk: ``(D_k, D_steps, lo, hi)``.
+    """The LOESS window: ``(D_k, D_steps, lo, hi)``.
 
-    Takes the ``steps`` nearest examples to ``point`` one at a time outward from it
-    over the sorted ``xs`` (the left one on equal distances), treating position
-    ``skip`` as absent (-1: none); D_k and D_steps are the k-th and the last distance
-    taken, and ``xs[lo:hi]`` holds every example at distance <= D_steps (and ``skip``,
-    where it lies among them). :func:`loess_at` walks k steps, :func:`_point_sums`
-    k + 1 (which needs k + 1 <= n).
+    Defined by a walk that takes the ``steps`` nearest examples to ``point`` one at a
+    time outward from it over the sorted ``xs`` (the left one on equal distances),
+    treating position ``skip`` as absent (-1: none); D_k and D_steps are the k-th and
+    the last distance taken, and ``xs[lo:hi]`` holds every example at distance <=
+    D_steps (and ``skip``, where it lies among them or just beside them).
+    :func:`loess_at` walks k steps, :func:`_point_sums` k + 1 (which needs k + 1 <= n).
+    Computed without walking: both distances are order statistics of the two sorted
+    sides (:func:`_nth_distance`) and the bounds binary searches of them, the walk's
+    results exactly in O(log n) (``tests/learners/test_loess.py`` checks them against
+    the walk).
     """
     n = xs.shape[0]
     r = int(np.searchsorted(xs, point))
-    left = r - 1
-    h = 0.0
-    h_k = 0.0
-    for taken in range(steps):
-        if skip >= 0:
-            if left == skip:
-                left -= 1
-            if r == skip:
-                r += 1
-        dl = abs(xs[left] - point) if left >= 0 else np.inf
-        dr = abs(xs[r] - point) if r < n else np.inf
-        if dl <= dr:
-            h = dl
-            left -= 1
+    skip_left = 0 <= skip < r
+    n_left = r - (1 if skip_left else 0)
+    n_right = n - r - (1 if skip >= r else 0)
+    h = _nth_distance(xs, point, r, skip, n_left, n_right, steps)
+    h_k = h
+    if k != steps:
+        h_k = _nth_distance(xs, point, r, skip, n_left, n_right, k) if k > 0 else 0.0
+    # lo: the lowest position left of r whose distance (counting skip's) is <= h;
+    # positions below r have nondecreasing distances going left
+    a, b = 0, r
+    while a < b:
+        mid = (a + b) // 2
+        if abs(xs[mid] - point) <= h:
+            b = mid
         else:
-            h = dr
-            r += 1
-        if taken == k - 1:
-            h_k = h
-    while left >= 0 and (left == skip or abs(xs[left] - point) <= h):
-        left -= 1
-    while r < n and (r == skip or abs(xs[r] - point) <= h):
-        r += 1
-    return h_k, h, left + 1, r
+            a = mid + 1
+    lo = a
+    if skip >= 0 and lo - 1 == skip:
+        lo -= 1
+    a, b = r, n
+    while a < b:
+        mid = (a + b) // 2
+        if abs(xs[mid] - point) <= h:
+            a = mid + 1
+        else:
+            b = mid
+    hi = a
+    if hi == skip:
+        hi += 1
+    return h_k, h, lo, hi
 
 
 @numba.njit(cache=True)
