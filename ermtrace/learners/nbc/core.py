@@ -457,36 +457,47 @@ def _nbc_loo_kernel(
         for i in range(n):
             if nom[i, j] >= 0:
                 tables[j, nom[i, j], codes[i]] += 1.0
-    out = np.empty((n, k))
-    reduced = np.empty(k)
-    prior = np.empty(k)
-    denom = np.empty(k)
-    present = np.empty(k, dtype=np.bool_)
-    product = np.empty(k)
+    # what depends on the row's own class only: the reduced prior, its denominators and
+    # which classes remain; each nominal value's factor over the denominators (or none)
+    prior = np.empty((k, k))
+    denom = np.empty((k, k))
+    present = np.empty((k, k), dtype=np.bool_)
+    for own in range(k):
+        for c in range(k):
+            reduced = counts[c] - (1.0 if c == own else 0.0)
+            prior[own, c] = reduced / (n - 1)
+            denom[own, c] = prior[own, c] if prior[own, c] > 0 else 1.0
+            present[own, c] = reduced > 0
+    ratio = np.empty((n_nom, v_max, k, k))
+    has = np.zeros((n_nom, v_max, k), dtype=np.bool_)
     factor = np.empty(k)
+    for j in range(n_nom):
+        for code in range(n_values[j]):
+            for own in range(k):
+                size = 0.0
+                for c in range(k):
+                    factor[c] = tables[j, code, c] - (1.0 if c == own else 0.0)
+                    size += factor[c]
+                if size == 0.0:
+                    continue  # the value's only example is the row left out: skipped
+                has[j, code, own] = True
+                for c in range(k):
+                    factor[c] = factor[c] / size
+                    ratio[j, code, own, c] = factor[c] / denom[own, c]
+    out = np.empty((n, k))
+    product = np.empty(k)
     for r in range(n):
         own = codes[r]
         for c in range(k):
-            reduced[c] = counts[c] - (1.0 if c == own else 0.0)
-            prior[c] = reduced[c] / (n - 1)
-            denom[c] = prior[c] if prior[c] > 0 else 1.0
-            present[c] = reduced[c] > 0
-            product[c] = prior[c]
+            product[c] = prior[own, c]
         for j in range(n_cont):
             if not np.isnan(curve[j, r, 0]):
-                _times_factor(product, curve[j, r], denom)
+                _times_factor(product, curve[j, r], denom[own])
         for j in range(n_nom):
             code = nom[r, j]
-            if code < 0:
-                continue  # missing: no factor
-            size = 0.0
+            if code < 0 or not has[j, code, own]:
+                continue  # missing (no factor), or the value's only example is row r
             for c in range(k):
-                factor[c] = tables[j, code, c] - (1.0 if c == own else 0.0)
-                size += factor[c]
-            if size == 0.0:
-                continue  # the value's only example is row r: skipped
-            for c in range(k):
-                factor[c] = factor[c] / size
-            _times_factor(product, factor, denom)
-        _posterior_into(product, present, out[r])
+                product[c] = product[c] * ratio[j, code, own, c]
+        _posterior_into(product, present[own], out[r])
     return out

@@ -497,7 +497,8 @@ def _loo_kernel(
     v2). Every point is a distinct value, at most about 3 x n_points of them are
     used whatever n is; a point used by several rows has its window sums computed
     once (:func:`_point_sums`) and each row removes its own term (:func:`_without`),
-    so the cost is O(points x window + n) instead of O(n x window).
+    so the cost is O(points x window + n) instead of O(n x window). Rows equal to the
+    one before (value and class; ties are common in logs) copy its values.
     """
     n = xs.shape[0]
     m = distinct.shape[0]
@@ -560,6 +561,15 @@ def _loo_kernel(
     weights = np.empty(n)
     done = np.zeros(shared, dtype=np.bool_)
     for s in range(n):
+        if s > 0 and xs[s] == xs[s - 1] and ys[s] == ys[s - 1]:
+            # the data without s is the data without s - 1 (an equal example): the same
+            # points, and sums over the same values in the same order
+            x1[s] = x1[s - 1]
+            x2[s] = x2[s - 1]
+            for c in range(n_classes):
+                v1[s, c] = v1[s - 1, c]
+                v2[s, c] = v2[s - 1, c]
+            continue
         for which in range(2):
             r = rank1[s] if which == 0 else rank2[s]
             if r < 0:
@@ -716,5 +726,8 @@ def loo_values_into(
     v2 = np.empty((n, n_classes))
     _loo_kernel(xs, ys, n_classes, distinct, counts, k, n_points, x1, x2, v1, v2)
     for s in range(n):
+        if s > 0 and xs[s] == xs[s - 1] and ys[s] == ys[s - 1]:
+            out[order[s]] = out[order[s - 1]]
+            continue
         x_eff = x1[s] if x1[s] == x2[s] else xs[s]
         _interpolate_into(x_eff, x1[s], x2[s], v1[s], v2[s], out[order[s]])
