@@ -447,6 +447,51 @@ class PairEstimator:
                 block.slot = self._table.add(model.model)
         return block.slot
 
+    def _original_rows(self, member: str) -> np.ndarray:
+        start = self._start[member]
+        return np.arange(start, start + len(self.originals[member]), dtype=np.int64)
+
+    def _cross_many(self, pairs: Sequence[tuple[Block, Block]]) -> tuple[np.ndarray, np.ndarray]:
+        """Each pair's ``A(i)`` errors on j's examples, then ``A(j)``'s on i's, end to end,
+        and where each run starts. Errors of a block's model on an original object's
+        examples are kept (``cross``'s cache: a merged set's are its members' end to end),
+        so only those not seen before are computed, in one call of the model table."""
+        need: list[tuple[Block, str]] = []
+        asked: set[tuple[str, str]] = set()
+        for a, b in pairs:
+            for block, target in ((a, b), (b, a)):
+                known = self._cross.setdefault(block.id, {})
+                for m in target.members:
+                    if m not in known and (block.id, m) not in asked:
+                        asked.add((block.id, m))
+                        need.append((block, m))
+        if need:
+            models = np.array([self._slot(block) for block, _ in need], dtype=np.int64)
+            rows = [self._original_rows(m) for _, m in need]
+            starts = np.zeros(len(rows) + 1, dtype=np.int64)
+            np.cumsum([len(r) for r in rows], out=starts[1:])
+            own = self._table.own_proba(
+                models,
+                self._rows.continuous,
+                self._rows.nominal,
+                self._codes,
+                np.concatenate(rows),
+                starts,
+            )
+            errors = 1.0 - own
+            for (block, m), lo, hi in zip(need, starts[:-1], starts[1:], strict=True):
+                self._cross[block.id][m] = errors[lo:hi].copy()
+        parts: list[np.ndarray] = []
+        lengths: list[int] = []
+        for a, b in pairs:
+            for block, target in ((a, b), (b, a)):
+                known = self._cross[block.id]
+                parts.extend(known[m] for m in target.members)
+                lengths.append(len(target))
+        starts = np.zeros(len(lengths) + 1, dtype=np.int64)
+        np.cumsum(lengths, out=starts[1:])
+        return np.concatenate(parts), starts
+
     def estimate_many(self, pairs: Sequence[tuple[Block, Block]]) -> list[PairEstimate]:
         """:meth:`estimate` of each pair, in order, the same numbers bit for bit; on the
         batched path (``self.batched``) with a few compiled calls per batch
@@ -497,20 +542,7 @@ class PairEstimator:
         merged, merged_start = self._loo_many(
             [np.concatenate([indexes[id(a)], indexes[id(b)]]) for a, b in pairs]
         )
-        models = np.empty(2 * len(pairs), dtype=np.int64)
-        cross_sets = []
-        for p, (a, b) in enumerate(pairs):
-            models[2 * p] = self._slot(a)
-            models[2 * p + 1] = self._slot(b)
-            cross_sets.append(indexes[id(b)])  # A(i) on j's examples
-            cross_sets.append(indexes[id(a)])  # A(j) on i's
-        cross_start = np.zeros(len(cross_sets) + 1, dtype=np.int64)
-        np.cumsum([len(ix) for ix in cross_sets], out=cross_start[1:])
-        index = np.concatenate(cross_sets)
-        own = self._table.own_proba(
-            models, self._rows.continuous, self._rows.nominal, self._codes, index, cross_start
-        )
-        cross = 1.0 - own
+        cross, cross_start = self._cross_many(pairs)
         side_a = np.array([slot_of[id(a)] for a, _ in pairs], dtype=np.int64)
         side_b = np.array([slot_of[id(b)] for _, b in pairs], dtype=np.int64)
         errors, er, kinds, tests, failed = pair_stats(

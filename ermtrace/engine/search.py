@@ -116,8 +116,12 @@ class _SliceState:
         return b
 
     def forget_all_but(self, alive: frozenset[str]) -> None:
+        """Drop what no later pair of the slice uses: merged-away objects and the
+        cached errors of every model no longer current (an original's too)."""
         for block_id in [b for b in self.blocks if b not in alive]:
-            if block_id not in self.est.originals:
+            if block_id in self.est.originals:
+                self.est.forget(self.blocks[block_id])
+            else:
                 self.est.forget(self.blocks.pop(block_id))
 
 

@@ -461,18 +461,6 @@ def _without(
         out[row, c] = out[row, c] / total
 
 
-@numba.njit(cache=True)
-def _reduced_point(
-    distinct: np.ndarray, j: int, q: int, removed: bool, m_red: int, n_points: int
-) -> int:
-    """Rank in ``distinct`` of evaluation point j of the data without one example of
-    value distinct[q]."""
-    rank = selected_rank(j, m_red, n_points)
-    if removed and rank >= q:
-        rank += 1
-    return rank
-
-
 #: A point used by more rows than this gets shared window sums (:func:`_point_sums`,
 #: about two windows' work); the others sum each row's window directly.
 _SHARED_FROM = 2
@@ -525,7 +513,6 @@ def _loo_kernel(
         while distinct[q] != x:
             q += 1
         removed = counts[q] == 1
-        m_red = m - 1 if removed else m
         if removed:
             while j_red < count_red and sel_red[j_red] < q:
                 j_red += 1
@@ -538,10 +525,17 @@ def _loo_kernel(
             count = count_full
         # x left of every point: the first point's value; else interpolate unless x is
         # a point or beyond the last
-        r1 = _reduced_point(distinct, max(j, 0), q, removed, m_red, n_points)
+        # (the ranks from the tables above: selected_rank's integer divisions per row
+        # cost more than the rest of this loop)
+        sel = sel_red if removed else sel_full
+        r1 = sel[max(j, 0)]
+        if removed and r1 >= q:
+            r1 += 1
         r2 = -1
         if j >= 0 and not (r1 == q or j == count - 1):
-            r2 = _reduced_point(distinct, j + 1, q, removed, m_red, n_points)
+            r2 = sel[j + 1]
+            if removed and r2 >= q:
+                r2 += 1
         rank1[s] = r1
         rank2[s] = r2
         uses[r1] += 1
