@@ -45,7 +45,10 @@ def _folder_bytes(folder: Path) -> int:
 class TreeMemory:
     """The largest sum of resident memory over this process, its descendants (worker
     processes) and the processes named in ``$ERMTRACE_BENCH_WATCH`` (Dask workers, comma
-    separated pids), sampled every 0.2 s in a thread until :meth:`stop`."""
+    separated pids), sampled every 0.2 s in a thread until :meth:`stop`: the sum of RSS
+    (which counts the pages of shared libraries once per process: numpy, pandas, numba
+    and LLVM are about 200 MB of each) and the sum of PSS (each shared page split among
+    the processes that map it: what the tree occupies)."""
 
     def __init__(self) -> None:
         import os
@@ -54,6 +57,7 @@ class TreeMemory:
         import psutil
 
         self.peak = 0
+        self.peak_pss = 0
         self._cpu: dict[int, float] = {}
         self._me = psutil.Process()
         watch = os.environ.get("ERMTRACE_BENCH_WATCH", "")
@@ -62,30 +66,35 @@ class TreeMemory:
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
 
-    def _sample(self) -> int:
+    def _sample(self) -> tuple[int, int]:
         import psutil
 
-        total = 0
+        total = shared = 0
         for p in [self._me, *self._me.children(recursive=True), *self._others]:
             try:
-                total += p.memory_info().rss
+                memory = p.memory_full_info()
+                total += memory.rss
+                shared += memory.pss
                 times = p.cpu_times()
                 self._cpu[p.pid] = times.user + times.system
             except psutil.Error:
                 pass
-        return total
+        return total, shared
 
     def _run(self) -> None:
         while not self._done.is_set():
-            self.peak = max(self.peak, self._sample())
+            rss, pss = self._sample()
+            self.peak = max(self.peak, rss)
+            self.peak_pss = max(self.peak_pss, pss)
             self._done.wait(0.2)
 
-    def stop(self) -> tuple[float, float]:
-        """The peak in MB, and the CPU seconds of every process seen (as last sampled)."""
+    def stop(self) -> tuple[float, float, float]:
+        """The peaks of the RSS sum and of the PSS sum in MB, and the CPU seconds of every
+        process seen (as last sampled)."""
         self._done.set()
         self._thread.join()
         self._sample()
-        return self.peak / 2**20, sum(self._cpu.values())
+        return self.peak / 2**20, self.peak_pss / 2**20, sum(self._cpu.values())
 
 
 _KEYS = ("i,i", "i,j", "i,M", "j,i", "j,j", "j,M", "M,i", "M,j", "M,M")
@@ -147,7 +156,7 @@ def main(log: Path, out: Path, jobs: int, max_objects: int, scheduler: str | Non
     result.write(out, force=True)
     written = time.perf_counter()
     cpu = _cpu_s() - cpu
-    tree, tree_cpu = memory.stop()
+    tree, tree_pss, tree_cpu = memory.stop()
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     groups = [[s.strategy, s.actions, s.groups] for s in result.results]
     curves = json.loads(result.curves.to_json(orient="records", double_precision=15))
@@ -177,6 +186,7 @@ def main(log: Path, out: Path, jobs: int, max_objects: int, scheduler: str | Non
         "tree_cpu_s": tree_cpu,
         "peak_rss_mb": peak,
         "tree_rss_mb": tree,
+        "tree_pss_mb": tree_pss,
         "report_bytes": _folder_bytes(out),
         "pairs": pairs,
         "groups_digest": _digest(groups),

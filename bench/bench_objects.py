@@ -44,6 +44,7 @@ MAIN_BEFORE = "e73fe68"
 RUNNER = REPO / "bench" / "_objects_run.py"
 GOAL_RATIO = 4.0
 GOAL_PEAK_MB = 1024.0
+GOAL_REPORT_MB = 50.0
 
 
 def _arg(argv: list[str], name: str, default: str) -> str:
@@ -145,9 +146,10 @@ class DaskCluster:
 
 
 def _line(name: str, r: dict[str, Any]) -> str:
+    pss = f"{r['tree_pss_mb']:.0f}" if "tree_pss_mb" in r else "?"
     return (
         f"   {name:<26} {r['wall_s']:7.0f} s wall  {r['tree_cpu_s']:6.0f} s CPU  "
-        f"peak {r['tree_rss_mb']:6.0f} MB (main process {r['peak_rss_mb']:5.0f})  "
+        f"peak {r['tree_rss_mb']:6.0f} MB RSS, {pss} MB PSS (main process {r['peak_rss_mb']:5.0f})  "
         f"report {r['report_bytes'] / 1e6:7.1f} MB  {r['pairs']:,} pairs"
     )
 
@@ -213,8 +215,12 @@ def main(quick: bool = False) -> None:
         cpu = base["tree_cpu_s"] / two["tree_cpu_s"]
         print(
             f"   ratio {ratio:.2f}x wall, {cpu:.2f}x CPU (goal >= {GOAL_RATIO:.0f}x: "
-            f"{'met' if ratio >= GOAL_RATIO else 'not met'}); peak {two['tree_rss_mb']:.0f} MB "
-            f"(goal <= {GOAL_PEAK_MB:.0f} MB: {'met' if two['tree_rss_mb'] <= GOAL_PEAK_MB else 'not met'}); "
+            f"{'met' if ratio >= GOAL_RATIO else 'not met'}); peak {two['tree_rss_mb']:.0f} MB RSS, "
+            f"{two['tree_pss_mb']:.0f} MB PSS (goal <= {GOAL_PEAK_MB:.0f} MB: RSS "
+            f"{'met' if two['tree_rss_mb'] <= GOAL_PEAK_MB else 'not met'}, PSS "
+            f"{'met' if two['tree_pss_mb'] <= GOAL_PEAK_MB else 'not met'}); report folder "
+            f"{two['report_bytes'] / 1e6:.0f} MB (goal <= {GOAL_REPORT_MB:.0f} MB: "
+            f"{'met' if two['report_bytes'] / 1e6 <= GOAL_REPORT_MB else 'not met'}); "
             f"groups and curves identical to the baseline's, every pair's numbers {same}",
             flush=True,
         )
