@@ -23,7 +23,9 @@ equal the baseline's. ``--large`` then analyses 1,000 objects x 50 actions with
 (``$ERMTRACE_BASELINE_DIR`` or ``baseline-<commit>`` beside this checkout, made when
 missing) with this interpreter and ``PYTHONPATH`` set to it.
 
-Run: ``.venv/bin/python -m bench objects [--quick] [--large] [--baseline=COMMIT]``.
+Run: ``.venv/bin/python -m bench objects [--quick] [--large] [--baseline=COMMIT]
+[--wait-baseline]`` (the last: wait for the baseline's cached answer, which another
+process is measuring, instead of running it).
 """
 
 from __future__ import annotations
@@ -154,10 +156,18 @@ def _line(name: str, r: dict[str, Any]) -> str:
     )
 
 
-def baseline_answer(commit: str, log: Path, tag: str, tmp: Path, k: int) -> dict[str, Any]:
-    """The baseline's ``--jobs 2`` analysis: from the cache, or run once and kept."""
+def baseline_answer(
+    commit: str, log: Path, tag: str, tmp: Path, k: int, wait: bool = False
+) -> dict[str, Any]:
+    """The baseline's ``--jobs 2`` analysis: from the cache, or run once and kept
+    (``wait``: wait for the cache instead, another process being at it)."""
     cache = Path(os.environ.get("ERMTRACE_BENCH_CACHE", "/tmp/ermtrace-bench"))
     kept = cache / f"objects-{commit[:10]}-{tag}-jobs2.json"
+    if wait and not kept.exists():
+        # another process is measuring the baseline: one at a time on a shared machine
+        print(f"   baseline: waiting for {kept}", flush=True)
+        while not kept.exists():
+            time.sleep(30)
     if kept.exists():
         print(f"   baseline: measured earlier, {kept}", flush=True)
         answer: dict[str, Any] = json.loads(kept.read_text())
@@ -203,7 +213,7 @@ def main(quick: bool = False) -> None:
             for what in ("groups", "curves", "records", "pairs"):
                 assert r[f"{what}_digest"] == two[f"{what}_digest"], f"{name}: {what} differ"
         print("   --jobs 2, Dask and --jobs 1: groups, curves and every ERM record identical")
-        base = baseline_answer(commit, log, tag, tmp, k)
+        base = baseline_answer(commit, log, tag, tmp, k, wait="--wait-baseline" in argv)
         print(_line(f"baseline {commit[:10]}, --jobs 2", base), flush=True)
         assert base["groups_digest"] == two["groups_digest"], "groups differ from the baseline's"
         assert base["curves_digest"] == two["curves_digest"], "curves differ from the baseline's"
