@@ -281,6 +281,8 @@ class Block:
     model: Any = None
     slot: int | None = None
     """Its model's slot in the batched path's model table (``PairEstimator.estimate_many``)."""
+    rows: np.ndarray | None = None
+    """Its rows in the batched path's packed table of every original's rows."""
 
     def __len__(self) -> int:
         return len(self.y)
@@ -419,12 +421,11 @@ class PairEstimator:
 
     # many pairs per call -------------------------------------------------------------
     def _index(self, block: Block) -> np.ndarray:
-        """The block's rows in the packed table of every original's rows."""
-        parts = [
-            np.arange(self._start[m], self._start[m] + len(self.originals[m]), dtype=np.int64)
-            for m in block.members
-        ]
-        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+        """The block's rows in the packed table of every original's rows (kept on it)."""
+        if block.rows is None:
+            parts = [self._original_rows(m) for m in block.members]
+            block.rows = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        return block.rows
 
     def _loo_many(self, indexes: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """GLOO leave-one-out errors of each set of packed rows: (errors, offsets)."""
@@ -457,13 +458,15 @@ class PairEstimator:
         examples are kept (``cross``'s cache: a merged set's are its members' end to end),
         so only those not seen before are computed, in one call of the model table."""
         need: list[tuple[Block, str]] = []
-        asked: set[tuple[str, str]] = set()
+        cache = self._cross
         for a, b in pairs:
             for block, target in ((a, b), (b, a)):
-                known = self._cross.setdefault(block.id, {})
+                known = cache.get(block.id)
+                if known is None:
+                    known = cache[block.id] = {}
                 for m in target.members:
-                    if m not in known and (block.id, m) not in asked:
-                        asked.add((block.id, m))
+                    if m not in known:
+                        known[m] = None  # type: ignore[assignment]  # filled below
                         need.append((block, m))
         if need:
             models = np.array([self._slot(block) for block, _ in need], dtype=np.int64)
@@ -484,10 +487,18 @@ class PairEstimator:
         parts: list[np.ndarray] = []
         lengths: list[int] = []
         for a, b in pairs:
-            for block, target in ((a, b), (b, a)):
-                known = self._cross[block.id]
-                parts.extend(known[m] for m in target.members)
-                lengths.append(len(target))
+            known = cache[a.id]
+            if len(b.members) == 1:
+                parts.append(known[b.members[0]])
+            else:
+                parts.extend([known[m] for m in b.members])
+            lengths.append(len(b))
+            known = cache[b.id]
+            if len(a.members) == 1:
+                parts.append(known[a.members[0]])
+            else:
+                parts.extend([known[m] for m in a.members])
+            lengths.append(len(a))
         starts = np.zeros(len(lengths) + 1, dtype=np.int64)
         np.cumsum(lengths, out=starts[1:])
         return np.concatenate(parts), starts
