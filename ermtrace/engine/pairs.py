@@ -119,6 +119,35 @@ class PairEstimate:
     passed: bool = False
     failed: str | None = None
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Pickled as one flat tuple (workers send back tens of thousands per round): the
+        slotted dataclass's default state (a field list walked per object) cost about
+        twice as much to load."""
+        errors = self.errors
+        values: tuple[Any, ...] | None = None
+        if tuple(errors) == KEYS:
+            values = tuple(errors.values())
+        elif errors:
+            values = tuple(errors.items())
+        return (
+            _rebuild_estimate,
+            (
+                self.i,
+                self.j,
+                self.members_i,
+                self.members_j,
+                self.n_i,
+                self.n_j,
+                values,
+                self.vectors or None,
+                self.er,
+                self.p_i,
+                self.p_j,
+                self.passed,
+                self.failed,
+            ),
+        )
+
     @property
     def pair(self) -> tuple[str, str]:
         return (self.i, self.j)
@@ -187,6 +216,33 @@ class PairEstimate:
             passed=bool(data["passed"]),
             failed=data["failed"],
         )
+
+
+def _rebuild_estimate(
+    i: str,
+    j: str,
+    members_i: tuple[str, ...],
+    members_j: tuple[str, ...],
+    n_i: int,
+    n_j: int,
+    values: tuple[Any, ...] | None,
+    vectors: dict[tuple[str, str], np.ndarray] | None,
+    er: float | None,
+    p_i: float | None,
+    p_j: float | None,
+    passed: bool,
+    failed: str | None,
+) -> PairEstimate:
+    """:meth:`PairEstimate.__reduce__`'s inverse."""
+    if values is None:
+        errors: dict[tuple[str, str], float] = {}
+    elif len(values) == len(KEYS) and not isinstance(values[0], tuple):
+        errors = dict(zip(KEYS, values, strict=True))
+    else:
+        errors = dict(values)
+    return PairEstimate(
+        i, j, members_i, members_j, n_i, n_j, errors, vectors or {}, er, p_i, p_j, passed, failed
+    )
 
 
 ERROR_NAMES = {key: ",".join(key) for key in KEYS}

@@ -238,3 +238,36 @@ def test_compare_with_jobs_gives_the_same_erm_and_split_records(tmp_path) -> Non
     two = ermtrace.compare(log, "nbc", jobs=2)
     assert {s.strategy for s in two.results} >= {"ERM", "Split"}
     assert [s.to_dict() for s in two.results] == [s.to_dict() for s in one.results]
+
+
+def test_a_pair_estimate_comes_back_from_a_worker_as_it_went() -> None:
+    """``PairEstimate``'s compact pickling (workers send back every pair) keeps every
+    field, the errors' order and vectors, for full, partial and empty error sets."""
+    import dataclasses
+    import pickle
+
+    full = dict(zip(pairs.KEYS, (0.1 * k for k in range(9)), strict=True))
+    cases = [
+        pairs.PairEstimate(
+            "M(a,b)", "c", ("a", "b"), ("c",), 10, 5, full, er=0.01, p_i=0.3, p_j=0.2, passed=True
+        ),
+        pairs.PairEstimate("a", "b", ("a",), ("b",), 3, 4, failed="min_examples"),
+        pairs.PairEstimate(
+            "a",
+            "b",
+            ("a",),
+            ("b",),
+            3,
+            4,
+            {("i", "i"): 0.5},
+            {("i", "i"): np.zeros(3)},
+            er=-0.2,
+            failed="er",
+        ),
+        pairs.PairEstimate("a", "b", ("a",), ("b",), 3, 4, dict(reversed(full.items()))),
+    ]
+    for sent in cases:
+        got = pickle.loads(pickle.dumps(sent, protocol=pickle.HIGHEST_PROTOCOL))
+        for f in dataclasses.fields(sent):
+            assert repr(getattr(got, f.name)) == repr(getattr(sent, f.name)), f.name
+        assert list(got.errors.items()) == list(sent.errors.items())
