@@ -23,7 +23,9 @@ equal the baseline's. ``--large`` then analyses 1,000 objects x 50 actions with
 (``$ERMTRACE_BASELINE_DIR`` or ``baseline-<commit>`` beside this checkout, made when
 missing) with this interpreter and ``PYTHONPATH`` set to it.
 
-Run: ``.venv/bin/python -m bench objects [--quick] [--large] [--baseline=COMMIT]``.
+Run: ``.venv/bin/python -m bench objects [--quick] [--large] [--baseline=COMMIT]
+[--wait-baseline]`` (the last: wait for the baseline's cached answer, which another
+process is measuring, instead of running it).
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ MAIN_BEFORE = "e73fe68"
 RUNNER = REPO / "bench" / "_objects_run.py"
 GOAL_RATIO = 4.0
 GOAL_PEAK_MB = 1024.0
+GOAL_REPORT_MB = 50.0
 
 
 def _arg(argv: list[str], name: str, default: str) -> str:
@@ -145,17 +148,26 @@ class DaskCluster:
 
 
 def _line(name: str, r: dict[str, Any]) -> str:
+    pss = f"{r['tree_pss_mb']:.0f}" if "tree_pss_mb" in r else "?"
     return (
         f"   {name:<26} {r['wall_s']:7.0f} s wall  {r['tree_cpu_s']:6.0f} s CPU  "
-        f"peak {r['tree_rss_mb']:6.0f} MB (main process {r['peak_rss_mb']:5.0f})  "
+        f"peak {r['tree_rss_mb']:6.0f} MB RSS, {pss} MB PSS (main process {r['peak_rss_mb']:5.0f})  "
         f"report {r['report_bytes'] / 1e6:7.1f} MB  {r['pairs']:,} pairs"
     )
 
 
-def baseline_answer(commit: str, log: Path, tag: str, tmp: Path, k: int) -> dict[str, Any]:
-    """The baseline's ``--jobs 2`` analysis: from the cache, or run once and kept."""
+def baseline_answer(
+    commit: str, log: Path, tag: str, tmp: Path, k: int, wait: bool = False
+) -> dict[str, Any]:
+    """The baseline's ``--jobs 2`` analysis: from the cache, or run once and kept
+    (``wait``: wait for the cache instead, another process being at it)."""
     cache = Path(os.environ.get("ERMTRACE_BENCH_CACHE", "/tmp/ermtrace-bench"))
     kept = cache / f"objects-{commit[:10]}-{tag}-jobs2.json"
+    if wait and not kept.exists():
+        # another process is measuring the baseline: one at a time on a shared machine
+        print(f"   baseline: waiting for {kept}", flush=True)
+        while not kept.exists():
+            time.sleep(30)
     if kept.exists():
         print(f"   baseline: measured earlier, {kept}", flush=True)
         answer: dict[str, Any] = json.loads(kept.read_text())
@@ -198,22 +210,28 @@ def main(quick: bool = False) -> None:
         one = run(REPO, log, tmp / "one", 1, k)
         print(_line("this checkout, --jobs 1", one), flush=True)
         for name, r in (("Dask", on_dask), ("--jobs 1", one)):
-            for what in ("groups", "curves", "records"):
+            for what in ("groups", "curves", "records", "pairs"):
                 assert r[f"{what}_digest"] == two[f"{what}_digest"], f"{name}: {what} differ"
         print("   --jobs 2, Dask and --jobs 1: groups, curves and every ERM record identical")
-        base = baseline_answer(commit, log, tag, tmp, k)
+        base = baseline_answer(commit, log, tag, tmp, k, wait="--wait-baseline" in argv)
         print(_line(f"baseline {commit[:10]}, --jobs 2", base), flush=True)
         assert base["groups_digest"] == two["groups_digest"], "groups differ from the baseline's"
         assert base["curves_digest"] == two["curves_digest"], "curves differ from the baseline's"
-        same = base["records_digest"] == two["records_digest"]
+        same = {True: "identical", False: "differ"}.get(
+            base.get("pairs_digest") == two["pairs_digest"] if "pairs_digest" in base else None,
+            "not compared (the cached baseline answer has no pairs digest)",
+        )
         ratio = base["wall_s"] / two["wall_s"]
         cpu = base["tree_cpu_s"] / two["tree_cpu_s"]
         print(
             f"   ratio {ratio:.2f}x wall, {cpu:.2f}x CPU (goal >= {GOAL_RATIO:.0f}x: "
-            f"{'met' if ratio >= GOAL_RATIO else 'not met'}); peak {two['tree_rss_mb']:.0f} MB "
-            f"(goal <= {GOAL_PEAK_MB:.0f} MB: {'met' if two['tree_rss_mb'] <= GOAL_PEAK_MB else 'not met'}); "
-            f"groups and curves identical to the baseline's, ERM records "
-            f"{'identical' if same else 'differ'}",
+            f"{'met' if ratio >= GOAL_RATIO else 'not met'}); peak {two['tree_rss_mb']:.0f} MB RSS, "
+            f"{two['tree_pss_mb']:.0f} MB PSS (goal <= {GOAL_PEAK_MB:.0f} MB: RSS "
+            f"{'met' if two['tree_rss_mb'] <= GOAL_PEAK_MB else 'not met'}, PSS "
+            f"{'met' if two['tree_pss_mb'] <= GOAL_PEAK_MB else 'not met'}); report folder "
+            f"{two['report_bytes'] / 1e6:.0f} MB (goal <= {GOAL_REPORT_MB:.0f} MB: "
+            f"{'met' if two['report_bytes'] / 1e6 <= GOAL_REPORT_MB else 'not met'}); "
+            f"groups and curves identical to the baseline's, every pair's numbers {same}",
             flush=True,
         )
         if "--large" in argv:

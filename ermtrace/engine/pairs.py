@@ -119,6 +119,35 @@ class PairEstimate:
     passed: bool = False
     failed: str | None = None
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Pickled as one flat tuple (workers send back tens of thousands per round): the
+        slotted dataclass's default state (a field list walked per object) cost about
+        twice as much to load."""
+        errors = self.errors
+        values: tuple[Any, ...] | None = None
+        if tuple(errors) == KEYS:
+            values = tuple(errors.values())
+        elif errors:
+            values = tuple(errors.items())
+        return (
+            _rebuild_estimate,
+            (
+                self.i,
+                self.j,
+                self.members_i,
+                self.members_j,
+                self.n_i,
+                self.n_j,
+                values,
+                self.vectors or None,
+                self.er,
+                self.p_i,
+                self.p_j,
+                self.passed,
+                self.failed,
+            ),
+        )
+
     @property
     def pair(self) -> tuple[str, str]:
         return (self.i, self.j)
@@ -187,6 +216,33 @@ class PairEstimate:
             passed=bool(data["passed"]),
             failed=data["failed"],
         )
+
+
+def _rebuild_estimate(
+    i: str,
+    j: str,
+    members_i: tuple[str, ...],
+    members_j: tuple[str, ...],
+    n_i: int,
+    n_j: int,
+    values: tuple[Any, ...] | None,
+    vectors: dict[tuple[str, str], np.ndarray] | None,
+    er: float | None,
+    p_i: float | None,
+    p_j: float | None,
+    passed: bool,
+    failed: str | None,
+) -> PairEstimate:
+    """:meth:`PairEstimate.__reduce__`'s inverse."""
+    if values is None:
+        errors: dict[tuple[str, str], float] = {}
+    elif len(values) == len(KEYS) and not isinstance(values[0], tuple):
+        errors = dict(zip(KEYS, values, strict=True))
+    else:
+        errors = dict(values)
+    return PairEstimate(
+        i, j, members_i, members_j, n_i, n_j, errors, vectors or {}, er, p_i, p_j, passed, failed
+    )
 
 
 ERROR_NAMES = {key: ",".join(key) for key in KEYS}
@@ -281,6 +337,8 @@ class Block:
     model: Any = None
     slot: int | None = None
     """Its model's slot in the batched path's model table (``PairEstimator.estimate_many``)."""
+    rows: np.ndarray | None = None
+    """Its rows in the batched path's packed table of every original's rows."""
 
     def __len__(self) -> int:
         return len(self.y)
@@ -419,12 +477,11 @@ class PairEstimator:
 
     # many pairs per call -------------------------------------------------------------
     def _index(self, block: Block) -> np.ndarray:
-        """The block's rows in the packed table of every original's rows."""
-        parts = [
-            np.arange(self._start[m], self._start[m] + len(self.originals[m]), dtype=np.int64)
-            for m in block.members
-        ]
-        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+        """The block's rows in the packed table of every original's rows (kept on it)."""
+        if block.rows is None:
+            parts = [self._original_rows(m) for m in block.members]
+            block.rows = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        return block.rows
 
     def _loo_many(self, indexes: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """GLOO leave-one-out errors of each set of packed rows: (errors, offsets)."""
@@ -446,6 +503,61 @@ class PairEstimator:
             else:
                 block.slot = self._table.add(model.model)
         return block.slot
+
+    def _original_rows(self, member: str) -> np.ndarray:
+        start = self._start[member]
+        return np.arange(start, start + len(self.originals[member]), dtype=np.int64)
+
+    def _cross_many(self, pairs: Sequence[tuple[Block, Block]]) -> tuple[np.ndarray, np.ndarray]:
+        """Each pair's ``A(i)`` errors on j's examples, then ``A(j)``'s on i's, end to end,
+        and where each run starts. Errors of a block's model on an original object's
+        examples are kept (``cross``'s cache: a merged set's are its members' end to end),
+        so only those not seen before are computed, in one call of the model table."""
+        need: list[tuple[Block, str]] = []
+        cache = self._cross
+        for a, b in pairs:
+            for block, target in ((a, b), (b, a)):
+                known = cache.get(block.id)
+                if known is None:
+                    known = cache[block.id] = {}
+                for m in target.members:
+                    if m not in known:
+                        known[m] = None  # type: ignore[assignment]  # filled below
+                        need.append((block, m))
+        if need:
+            models = np.array([self._slot(block) for block, _ in need], dtype=np.int64)
+            rows = [self._original_rows(m) for _, m in need]
+            starts = np.zeros(len(rows) + 1, dtype=np.int64)
+            np.cumsum([len(r) for r in rows], out=starts[1:])
+            own = self._table.own_proba(
+                models,
+                self._rows.continuous,
+                self._rows.nominal,
+                self._codes,
+                np.concatenate(rows),
+                starts,
+            )
+            errors = 1.0 - own
+            for (block, m), lo, hi in zip(need, starts[:-1], starts[1:], strict=True):
+                self._cross[block.id][m] = errors[lo:hi].copy()
+        parts: list[np.ndarray] = []
+        lengths: list[int] = []
+        for a, b in pairs:
+            known = cache[a.id]
+            if len(b.members) == 1:
+                parts.append(known[b.members[0]])
+            else:
+                parts.extend([known[m] for m in b.members])
+            lengths.append(len(b))
+            known = cache[b.id]
+            if len(a.members) == 1:
+                parts.append(known[a.members[0]])
+            else:
+                parts.extend([known[m] for m in a.members])
+            lengths.append(len(a))
+        starts = np.zeros(len(lengths) + 1, dtype=np.int64)
+        np.cumsum(lengths, out=starts[1:])
+        return np.concatenate(parts), starts
 
     def estimate_many(self, pairs: Sequence[tuple[Block, Block]]) -> list[PairEstimate]:
         """:meth:`estimate` of each pair, in order, the same numbers bit for bit; on the
@@ -497,20 +609,7 @@ class PairEstimator:
         merged, merged_start = self._loo_many(
             [np.concatenate([indexes[id(a)], indexes[id(b)]]) for a, b in pairs]
         )
-        models = np.empty(2 * len(pairs), dtype=np.int64)
-        cross_sets = []
-        for p, (a, b) in enumerate(pairs):
-            models[2 * p] = self._slot(a)
-            models[2 * p + 1] = self._slot(b)
-            cross_sets.append(indexes[id(b)])  # A(i) on j's examples
-            cross_sets.append(indexes[id(a)])  # A(j) on i's
-        cross_start = np.zeros(len(cross_sets) + 1, dtype=np.int64)
-        np.cumsum([len(ix) for ix in cross_sets], out=cross_start[1:])
-        index = np.concatenate(cross_sets)
-        own = self._table.own_proba(
-            models, self._rows.continuous, self._rows.nominal, self._codes, index, cross_start
-        )
-        cross = 1.0 - own
+        cross, cross_start = self._cross_many(pairs)
         side_a = np.array([slot_of[id(a)] for a, _ in pairs], dtype=np.int64)
         side_b = np.array([slot_of[id(b)] for _, b in pairs], dtype=np.int64)
         errors, er, kinds, tests, failed = pair_stats(
