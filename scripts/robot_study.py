@@ -8,7 +8,7 @@ pools them with the boxes' (MergeAll), without any learner:
 
     python scripts/robot_study.py labels [--seeds N] [--out DIR] [SETTING...]
     python scripts/robot_study.py scenarios DIR [SETTING...]    # the settings as TOML files
-    python scripts/robot_study.py paired SWEEP_FOLDER...        # paired differences of sweeps
+    python scripts/robot_study.py paired [--reps N] [--readings A,B] [--out CSV] [NAME=]FOLDER...
     python scripts/robot_study.py figure LABELS_CSV PAIRED_CSV OUT.png
 
 `labels` simulates seeds 0..N-1 (default 10) of 100 actions of 4 boxes with 4 and 8
@@ -19,10 +19,14 @@ the robots' examples are pooled with the boxes' (cells: 30° of ang x 0.25 m of 
 action), as a share of the boxes' examples and of the dense test set's (what CA is
 measured on). It writes `labels.csv` and `cells.csv` (P(+) per cell and class) to
 `--out`. `scenarios` writes one scenario file per setting and world (`<world>-<setting>.toml`)
-for `ermtrace sweep --scenario-file`. `paired` reads sweeps' `runs.csv` and prints the
-paired 95% intervals of MergeAll - NoMerging, MergeAll - Oracle and ERM - MergeAll at
-25, 50, 90 and 100 actions (those a sweep has), and writes `paired.csv` beside the
-first folder's parent.
+for `ermtrace sweep --scenario-file`. `paired` reads sweeps' `runs.csv` (or
+`runs.csv.gz`, as kept in docs/robot-study/data/) and prints the paired 95% intervals
+of MergeAll - NoMerging, MergeAll - Oracle and ERM - MergeAll at 25, 50, 90 and 100
+actions (those a sweep has; `--readings` others), with the action count from which
+ERM - MergeAll is significantly above 0 at every later reading; `--out` writes every
+action count's intervals to a CSV. A folder given as NAME=FOLDER is named NAME (the
+reproduction's `4B8R-c45` is the study's `4B8R-s3-c45`); `--reps N` keeps repetitions
+0..N-1, so a 100-repetition sweep pairs with the study's 40 on the same seeds.
 """
 
 from __future__ import annotations
@@ -221,26 +225,41 @@ def labels(settings: list[str], seeds: int, out: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def paired(folders: list[Path], readings: tuple[int, ...] = READINGS) -> pd.DataFrame:
-    """Paired differences (mean, 95% t half-width) of every sweep folder's runs.csv."""
+def read_table(folder: Path, name: str) -> Path:
+    """`folder/name`, or its gzipped copy (`name.gz`) where only that is kept."""
+    path = folder / name
+    return path if path.exists() or not (folder / f"{name}.gz").exists() else folder / f"{name}.gz"
+
+
+def paired(
+    folders: list[Path] | dict[str, Path],
+    readings: tuple[int, ...] | None = READINGS,
+    reps: int | None = None,
+) -> pd.DataFrame:
+    """Paired differences (mean, 95% t half-width) of every sweep folder's runs.csv, at
+    `readings` (None: every action count), over repetitions 0..reps-1 (None: all).
+    A dict names each folder; a list names it by the folder's name."""
     from scipy import stats
 
+    named = folders if isinstance(folders, dict) else {f.name: f for f in folders}
     rows = []
-    for folder in folders:
-        runs = pd.read_csv(folder / "runs.csv")
+    for sweep, folder in named.items():
+        runs = pd.read_csv(read_table(folder, "runs.csv"))
+        if reps is not None:
+            runs = runs[runs["repetition"] < reps]
         wide = runs.pivot_table(index=["repetition", "actions"], columns="strategy", values="ca")
         for a, b in DIFFERENCES:
             if a not in wide or b not in wide:
                 continue
             d = (wide[a] - wide[b]).unstack("actions")
-            for actions in readings:
+            for actions in readings if readings is not None else sorted(d.columns):
                 if actions not in d:
                     continue
                 x = d[actions].dropna().to_numpy()
                 half = stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x))
                 rows.append(
                     {
-                        "sweep": folder.name,
+                        "sweep": sweep,
                         "difference": f"{a} - {b}",
                         "actions": actions,
                         "mean": float(x.mean()),
@@ -251,17 +270,40 @@ def paired(folders: list[Path], readings: tuple[int, ...] = READINGS) -> pd.Data
     return pd.DataFrame(rows)
 
 
-def erm_final(folder: Path) -> str:
-    """ERM's final grouping over a sweep's repetitions: the share of repetitions with a
-    group holding boxes and robots together, and the mean number of groups the boxes
-    are spread over (Oracle: 1)."""
+def above_from(table: pd.DataFrame, sweep: str, difference: str) -> int | None:
+    """The smallest action count from which `difference` is significantly above 0 at
+    every later action count of `table` (claims 2c, 3b); None if not at the last."""
+    part = table[(table["sweep"] == sweep) & (table["difference"] == difference)]
+    part = part.sort_values("actions")
+    above = (part["mean"] - part["half"] > 0).to_numpy()
+    if not len(above) or not above[-1]:
+        return None
+    k = len(above)
+    while k > 0 and above[k - 1]:
+        k -= 1
+    return int(part["actions"].to_numpy()[k])
+
+
+def erm_final(folder: Path, reps: int | None = None) -> str:
+    """ERM's final grouping over a sweep's repetitions (0..reps-1; None: all): the share
+    of repetitions with a group holding boxes and robots together, and the mean number
+    of groups the boxes are spread over (Oracle: 1). Read from the sweep's report.json,
+    or the reproduction's summary.json."""
+    import gzip
     import json
 
-    report = folder / "report.json"
-    if not report.exists():
+    for name in ("report.json", "summary.json"):
+        path = read_table(folder, name)
+        if path.exists():
+            break
+    else:
         return "–"
-    reps = json.loads(report.read_text())["repetitions"]
-    done = [r["final_groups"]["ERM"] for r in reps if "ERM" in r.get("final_groups", {})]
+    text = gzip.decompress(path.read_bytes()).decode() if path.suffix == ".gz" else path.read_text()
+    done = [
+        r["final_groups"]["ERM"]
+        for r in json.loads(text)["repetitions"]
+        if "ERM" in r.get("final_groups", {}) and (reps is None or r["repetition"] < reps)
+    ]
     if not done:
         return "–"
 
@@ -279,13 +321,16 @@ def paired_markdown(
     table: pd.DataFrame,
     folders: dict[str, Path] | None = None,
     readings: tuple[int, ...] = READINGS,
+    reps: int | None = None,
 ) -> str:
-    """One row per sweep: each difference at the readings, mean ± half-width."""
+    """One row per sweep: each difference at the readings, mean ± half-width; the
+    action count from which ERM - MergeAll is significantly above 0 at every later one
+    of `table` (so pass every action count's rows for it); ERM's final grouping."""
     diffs = [f"{a} - {b}" for a, b in DIFFERENCES]
     at = " / ".join(map(str, readings))
     head = "| sweep | reps | " + " | ".join(f"{d} at {at}" for d in diffs)
-    head += " | ERM at 100: mixed box+robot groups / box groups |"
-    lines = [head, "|---|---:|" + "---|" * (len(diffs) + 1)]
+    head += " | ERM > MergeAll from | ERM at 100: mixed box+robot groups / box groups |"
+    lines = [head, "|---|---:|" + "---|" * len(diffs) + "---:|---|"]
     for sweep, g in table.groupby("sweep", sort=False):
         cells_ = []
         for d in diffs:
@@ -298,7 +343,9 @@ def paired_markdown(
                     for a in readings
                 )
             )
-        erm = erm_final(folders[str(sweep)]) if folders else "–"
+        start = above_from(table, str(sweep), "ERM - MergeAll")
+        cells_.append("–" if start is None else str(start))
+        erm = erm_final(folders[str(sweep)], reps) if folders else "–"
         lines.append(f"| {sweep} | {int(g['n'].max())} | " + " | ".join(cells_) + f" | {erm} |")
     return "\n".join(lines)
 
@@ -353,7 +400,7 @@ def figure(labels_csv: Path, paired_csv: Path, out: Path) -> None:
     ax2.axhline(0, color="grey", lw=0.8)
     ax2.set_xticks(np.arange(len(sweeps)), sweeps, rotation=70, fontsize=8)
     ax2.set_ylabel("paired CA difference at 100 actions (95% CI)")
-    ax2.set_title("nbc sweeps")
+    ax2.set_title("sweeps (world-setting-learner)")
     ax2.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
@@ -371,10 +418,12 @@ def main(argv: list[str]) -> int:
     sc.add_argument("folder", type=Path)
     sc.add_argument("settings", nargs="*")
     pa = sub.add_parser("paired")
-    pa.add_argument("folders", type=Path, nargs="+")
+    pa.add_argument("folders", nargs="+", help="sweep folders, each FOLDER or NAME=FOLDER")
     pa.add_argument(
         "--readings", default=",".join(map(str, READINGS)), help="action counts, e.g. 5,10,15"
     )
+    pa.add_argument("--reps", type=int, help="repetitions 0..N-1 only (default: all)")
+    pa.add_argument("--out", type=Path, help="CSV of every action count's intervals")
     fi = sub.add_parser("figure")
     fi.add_argument("labels_csv", type=Path)
     fi.add_argument("paired_csv", type=Path)
@@ -392,10 +441,18 @@ def main(argv: list[str]) -> int:
             print(path)
     elif args.command == "paired":
         readings = tuple(int(a) for a in args.readings.split(","))
-        table = paired(args.folders, readings)
-        if readings == READINGS:
-            table.to_csv(args.folders[0].parent / "paired.csv", index=False)
-        print(paired_markdown(table, {f.name: f for f in args.folders}, readings))
+        named = dict(
+            (f.split("=", 1)[0], Path(f.split("=", 1)[1])) if "=" in f else (Path(f).name, Path(f))
+            for f in args.folders
+        )
+        missing = [str(f) for f in named.values() if not read_table(f, "runs.csv").exists()]
+        if missing:
+            print(f"error: no runs.csv or runs.csv.gz in {', '.join(missing)}")
+            return 2
+        table = paired(named, None, args.reps)
+        if args.out:
+            table.to_csv(args.out, index=False)
+        print(paired_markdown(table, named, readings, args.reps))
     else:
         figure(args.labels_csv, args.paired_csv, args.out)
     return 0

@@ -81,3 +81,39 @@ def test_paired_intervals(study: ModuleType, tmp_path: Path) -> None:
     assert set(table["actions"]) == {25, 50, 100}  # 90 is not in this sweep
     assert "ERM - MergeAll" not in set(table["difference"])
     assert "| sweep-a | 12 |" in study.paired_markdown(table)
+
+
+def test_paired_reads_gzip_and_keeps_the_first_repetitions(
+    study: ModuleType, tmp_path: Path
+) -> None:
+    rng = np.random.default_rng(1)
+    rows = [
+        (rep, strategy, actions, rng.uniform(0.5, 1.0))
+        for rep in range(10)
+        for actions in (5, 100)
+        for strategy in ("MergeAll", "ERM")
+    ]
+    runs = pd.DataFrame(rows, columns=["repetition", "strategy", "actions", "ca"])
+    folder = tmp_path / "4B8R-c45"
+    folder.mkdir()
+    runs.to_csv(folder / "runs.csv.gz", index=False)
+    table = study.paired({"4B8R-s3-c45": folder}, None, reps=6)
+    assert set(table["sweep"]) == {"4B8R-s3-c45"} and set(table["actions"]) == {5, 100}
+    got = table[table["actions"] == 100].iloc[0]
+    w = runs[(runs["actions"] == 100) & (runs["repetition"] < 6)]
+    w = w.pivot(index="repetition", columns="strategy", values="ca")
+    assert got["n"] == 6 and got["mean"] == pytest.approx((w["ERM"] - w["MergeAll"]).mean())
+
+
+def test_above_from_is_the_start_of_the_last_significant_run(study: ModuleType) -> None:
+    # significant at 15, not at 20, then from 25 to the end -> 25; not at the end -> None
+    means = {5: -0.05, 10: 0.0, 15: 0.03, 20: 0.01, 25: 0.03, 30: 0.04}
+    table = pd.DataFrame(
+        [("s", "ERM - MergeAll", a, m, 0.02, 40) for a, m in means.items()],
+        columns=["sweep", "difference", "actions", "mean", "half", "n"],
+    )
+    assert study.above_from(table, "s", "ERM - MergeAll") == 25
+    last_not = table.assign(mean=np.where(table["actions"] == 30, 0.0, table["mean"]))
+    assert study.above_from(last_not, "s", "ERM - MergeAll") is None
+    assert "| s | 40 |" in study.paired_markdown(table, readings=(25, 30))
+    assert "| 25 |" in study.paired_markdown(table, readings=(25, 30))
