@@ -9,6 +9,7 @@ pools them with the boxes' (MergeAll), without any learner:
     python scripts/robot_study.py labels [--seeds N] [--out DIR] [SETTING...]
     python scripts/robot_study.py scenarios DIR [SETTING...]    # the settings as TOML files
     python scripts/robot_study.py paired [--reps N] [--readings A,B] [--out CSV] [NAME=]FOLDER...
+    python scripts/robot_study.py table LABELS_CSV               # labels.csv as markdown
     python scripts/robot_study.py figure LABELS_CSV PAIRED_CSV OUT.png
 
 `labels` simulates seeds 0..N-1 (default 10) of 100 actions of 4 boxes with 4 and 8
@@ -198,6 +199,17 @@ def label_line(world: str, setting: str, r: dict[str, float]) -> str:
         f"{r['flipped_box']:.3f} / {r['flipped_grid']:.3f} | "
         f"{r['cellrule_box']:.3f} / {r['cellrule_pooled']:.3f} |"
     )
+
+
+def label_markdown(table: pd.DataFrame) -> str:
+    """The extended label table of `labels.csv` rows, in `SETTINGS` order, 4B4R first."""
+    order = {name: k for k, name in enumerate(SETTINGS)}
+    table = table.sort_values(
+        ["setting", "world"], key=lambda c: c.map(order) if c.name == "setting" else c
+    )
+    lines = [LABEL_HEADER]
+    lines += [label_line(r["world"], r["setting"], r) for r in table.to_dict("records")]
+    return "\n".join(lines)
 
 
 def labels(settings: list[str], seeds: int, out: Path) -> pd.DataFrame:
@@ -424,6 +436,8 @@ def main(argv: list[str]) -> int:
     )
     pa.add_argument("--reps", type=int, help="repetitions 0..N-1 only (default: all)")
     pa.add_argument("--out", type=Path, help="CSV of every action count's intervals")
+    ta = sub.add_parser("table")
+    ta.add_argument("labels_csv", type=Path)
     fi = sub.add_parser("figure")
     fi.add_argument("labels_csv", type=Path)
     fi.add_argument("paired_csv", type=Path)
@@ -453,6 +467,8 @@ def main(argv: list[str]) -> int:
         if args.out:
             table.to_csv(args.out, index=False)
         print(paired_markdown(table, named, readings, args.reps))
+    elif args.command == "table":
+        print(label_markdown(pd.read_csv(args.labels_csv)))
     else:
         figure(args.labels_csv, args.paired_csv, args.out)
     return 0

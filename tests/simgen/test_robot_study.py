@@ -117,3 +117,19 @@ def test_above_from_is_the_start_of_the_last_significant_run(study: ModuleType) 
     assert study.above_from(last_not, "s", "ERM - MergeAll") is None
     assert "| s | 40 |" in study.paired_markdown(table, readings=(25, 30))
     assert "| 25 |" in study.paired_markdown(table, readings=(25, 30))
+
+
+def test_label_markdown_follows_the_settings_order(study: ModuleType) -> None:
+    keys = ["box_ahead", "robot_ahead", "box_behind", "robot_behind", "box_plus"]
+    keys += ["robot_plus", "robot_near", "robot_far", "robot_far_share", "flipped_box"]
+    keys += ["flipped_grid", "cellrule_box", "cellrule_pooled"]
+    rows = [
+        {"world": w, "setting": s, **dict.fromkeys(keys, 0.5)}
+        for w, s in (("4B8R", "s8"), ("4B4R", "s8"), ("4B8R", "s3"))
+    ]
+    lines = study.label_markdown(pd.DataFrame(rows)).splitlines()[2:]
+    assert [line.split(" | ")[:2] for line in lines] == [
+        ["| 4B8R", "s3"],
+        ["| 4B4R", "s8"],
+        ["| 4B8R", "s8"],
+    ]
