@@ -10,6 +10,7 @@ pools them with the boxes' (MergeAll), without any learner:
     python scripts/robot_study.py scenarios DIR [SETTING...]    # the settings as TOML files
     python scripts/robot_study.py paired [--reps N] [--readings A,B] [--out CSV] [NAME=]FOLDER...
     python scripts/robot_study.py table LABELS_CSV               # labels.csv as markdown
+    python scripts/robot_study.py dist CELLS_CSV [SETTING...]    # nbc's dist likelihood ratios
     python scripts/robot_study.py figure LABELS_CSV PAIRED_CSV OUT.png
 
 `labels` simulates seeds 0..N-1 (default 10) of 100 actions of 4 boxes with 4 and 8
@@ -33,6 +34,7 @@ reproduction's `4B8R-c45` is the study's `4B8R-s3-c45`); `--reps N` keeps repeti
 from __future__ import annotations
 
 import argparse
+import itertools
 import sys
 from pathlib import Path
 from typing import Any
@@ -209,6 +211,52 @@ def label_markdown(table: pd.DataFrame) -> str:
     )
     lines = [LABEL_HEADER]
     lines += [label_line(r["world"], r["setting"], r) for r in table.to_dict("records")]
+    return "\n".join(lines)
+
+
+DIST_RATIO_BANDS = (0.0, 0.5, 1.0, 1.5)
+"""dist bands (m, lower edges; the last open) of `dist_ratios`."""
+
+
+def dist_ratios(cell_table: pd.DataFrame) -> pd.DataFrame:
+    """P(dist band | +) / P(dist band | -) of the boxes' examples and of every object's
+    pooled, per world and setting, from `cells.csv`: the factor a naive Bayes model
+    multiplies into a prediction for the distance alone (above 1: towards "+")."""
+    c = cell_table.assign(
+        pos=cell_table["mean"] * cell_table["size"],
+        neg=(1 - cell_table["mean"]) * cell_table["size"],
+    )
+    edges = np.asarray(DIST_RATIO_BANDS)
+    c["band"] = edges[np.searchsorted(edges, c["dist_band"].to_numpy(float), side="right") - 1]
+    rows = []
+    for (world, setting), g in c.groupby(["world", "setting"], sort=False):
+        for name, part in (("boxes", g[g["kind"] == "box"]), ("pooled", g)):
+            t = part.groupby("band")[["pos", "neg"]].sum()
+            ratio = (t["pos"] / t["pos"].sum()) / (t["neg"] / t["neg"].sum())
+            for band, r in ratio.items():
+                rows.append(
+                    {"world": world, "setting": setting, "examples": name, "band": band, "ratio": r}
+                )
+    return pd.DataFrame(rows)
+
+
+def dist_markdown(ratios: pd.DataFrame, settings: list[str]) -> str:
+    """One row per world and setting: boxes' and pooled ratios per dist band."""
+    bands = [f"{lo:g}–{hi:g} m" for lo, hi in itertools.pairwise(DIST_RATIO_BANDS)]
+    bands.append(f"≥ {DIST_RATIO_BANDS[-1]:g} m")
+    lines = ["| world | setting | " + " | ".join(f"{b}: boxes / pooled" for b in bands) + " |"]
+    lines.append("|---|---|" + "---:|" * len(bands))
+    w = ratios.pivot_table(index=["world", "setting", "band"], columns="examples", values="ratio")
+    for world in WORLDS:
+        for setting in settings:
+            if (world, setting) not in w.index.droplevel("band"):
+                continue
+            part = w.loc[(world, setting)].reindex(list(DIST_RATIO_BANDS))
+            cells_ = [
+                "–" if np.isnan(r["boxes"]) else f"{r['boxes']:.2f} / {r['pooled']:.2f}"
+                for _, r in part.iterrows()
+            ]
+            lines.append(f"| {world} | {setting} | " + " | ".join(cells_) + " |")
     return "\n".join(lines)
 
 
@@ -436,6 +484,9 @@ def main(argv: list[str]) -> int:
     )
     pa.add_argument("--reps", type=int, help="repetitions 0..N-1 only (default: all)")
     pa.add_argument("--out", type=Path, help="CSV of every action count's intervals")
+    di = sub.add_parser("dist")
+    di.add_argument("cells_csv", type=Path)
+    di.add_argument("settings", nargs="*")
     ta = sub.add_parser("table")
     ta.add_argument("labels_csv", type=Path)
     fi = sub.add_parser("figure")
@@ -467,6 +518,8 @@ def main(argv: list[str]) -> int:
         if args.out:
             table.to_csv(args.out, index=False)
         print(paired_markdown(table, named, readings, args.reps))
+    elif args.command == "dist":
+        print(dist_markdown(dist_ratios(pd.read_csv(args.cells_csv)), chosen))
     elif args.command == "table":
         print(label_markdown(pd.read_csv(args.labels_csv)))
     else:

@@ -133,3 +133,22 @@ def test_label_markdown_follows_the_settings_order(study: ModuleType) -> None:
         ["| 4B4R", "s8"],
         ["| 4B8R", "s8"],
     ]
+
+
+def test_dist_ratios_are_the_naive_bayes_factors(study: ModuleType) -> None:
+    # near (0.2 m): boxes 1 "+" of 4, robots 6 of 6; far (1.7 m): boxes 3 of 4, robots 0 of 2
+    rows = [
+        (0, 0.0, "left", "box", 0.25, 4),
+        (0, 0.0, "left", "robot", 1.0, 6),
+        (0, 1.5, "left", "box", 0.75, 4),
+        (0, 1.5, "left", "robot", 0.0, 2),
+    ]
+    cols = ["ang_band", "dist_band", "action", "kind", "mean", "size"]
+    cells_ = pd.DataFrame(rows, columns=cols).assign(world="4B4R", setting="s8")
+    r = study.dist_ratios(cells_).set_index(["examples", "band"])["ratio"]
+    assert r[("boxes", 0.0)] == pytest.approx((1 / 4) / (3 / 4))
+    assert r[("pooled", 0.0)] == pytest.approx((7 / 10) / (3 / 6))
+    assert r[("pooled", 1.5)] == pytest.approx((3 / 10) / (3 / 6))
+    assert "| 4B4R | s8 | 0.33 / 1.40 | – | – | 3.00 / 0.60 |" in study.dist_markdown(
+        study.dist_ratios(cells_), ["s8"]
+    )
