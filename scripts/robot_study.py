@@ -11,6 +11,7 @@ pools them with the boxes' (MergeAll), without any learner:
     python scripts/robot_study.py paired [--reps N] [--readings A,B] [--out CSV] [NAME=]FOLDER...
     python scripts/robot_study.py table LABELS_CSV               # labels.csv as markdown
     python scripts/robot_study.py dist CELLS_CSV [SETTING...]    # nbc's dist likelihood ratios
+    python scripts/robot_study.py claims [--reps N] 4B4R-nbc=FOLDER 4B8R-nbc=FOLDER 4B8R-c45=FOLDER
     python scripts/robot_study.py figure LABELS_CSV PAIRED_CSV OUT.png
 
 `labels` simulates seeds 0..N-1 (default 10) of 100 actions of 4 boxes with 4 and 8
@@ -344,6 +345,39 @@ def above_from(table: pd.DataFrame, sweep: str, difference: str) -> int | None:
     return int(part["actions"].to_numpy()[k])
 
 
+def claims(named: dict[str, Path], reps: int | None = None) -> list[str]:
+    """The reproduction page's claim rows (scripts/reproduction_page.py, its rules at
+    its reading points) for sweeps of other worlds, each given the page's sweep name
+    (`4B4R-nbc`, `4B8R-nbc`, `4B8R-c45`): so a setting is judged as the page judges
+    simgen's default."""
+    import importlib.util
+    import tempfile
+
+    spec = importlib.util.spec_from_file_location(
+        "reproduction_page", Path(__file__).resolve().parent / "reproduction_page.py"
+    )
+    assert spec is not None and spec.loader is not None
+    page_module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("reproduction_page", page_module)  # its dataclasses look it up
+    spec.loader.exec_module(page_module)
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, folder in named.items():
+            runs = pd.read_csv(read_table(folder, "runs.csv"))
+            if reps is not None:
+                runs = runs[runs["repetition"] < reps]
+            # the paper's four strategies: the page's claims 1a-4 (Split's claim 5 and
+            # svm's claim 4 need the page's mean curves, which a study sweep has not)
+            runs = runs[runs["strategy"].isin(["NoMerging", "MergeAll", "Oracle", "ERM"])]
+            dest = Path(tmp) / name
+            dest.mkdir()
+            runs.to_csv(dest / "runs.csv.gz", index=False)
+            # the page reads only which strategies and action counts a sweep has from it
+            runs[["strategy", "actions"]].drop_duplicates().to_csv(dest / "curves.csv", index=False)
+        page = page_module.Page(page_module.Data(Path(tmp)))
+        page_module.claims(page)
+    return [line for line in page.lines if line.startswith("| ") and "| not tested |" not in line]
+
+
 def erm_final(folder: Path, reps: int | None = None) -> str:
     """ERM's final grouping over a sweep's repetitions (0..reps-1; None: all): the share
     of repetitions with a group holding boxes and robots together, and the mean number
@@ -487,6 +521,9 @@ def main(argv: list[str]) -> int:
     di = sub.add_parser("dist")
     di.add_argument("cells_csv", type=Path)
     di.add_argument("settings", nargs="*")
+    cl = sub.add_parser("claims")
+    cl.add_argument("folders", nargs="+", help="NAME=FOLDER, NAME one of the page's sweeps")
+    cl.add_argument("--reps", type=int, help="repetitions 0..N-1 only (default: all)")
     ta = sub.add_parser("table")
     ta.add_argument("labels_csv", type=Path)
     fi = sub.add_parser("figure")
@@ -520,6 +557,13 @@ def main(argv: list[str]) -> int:
         print(paired_markdown(table, named, readings, args.reps))
     elif args.command == "dist":
         print(dist_markdown(dist_ratios(pd.read_csv(args.cells_csv)), chosen))
+    elif args.command == "claims":
+        bad = [f for f in args.folders if "=" not in f]
+        if bad:
+            print(f"error: give NAME=FOLDER (e.g. 4B8R-c45=sweeps/4B8R-s12-c45), not {bad[0]}")
+            return 2
+        named = {f.split("=", 1)[0]: Path(f.split("=", 1)[1]) for f in args.folders}
+        print("\n".join(claims(named, args.reps)))
     elif args.command == "table":
         print(label_markdown(pd.read_csv(args.labels_csv)))
     else:

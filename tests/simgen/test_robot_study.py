@@ -152,3 +152,26 @@ def test_dist_ratios_are_the_naive_bayes_factors(study: ModuleType) -> None:
     assert "| 4B4R | s8 | 0.33 / 1.40 | – | – | 3.00 / 0.60 |" in study.dist_markdown(
         study.dist_ratios(cells_), ["s8"]
     )
+
+
+@pytest.mark.parametrize(("shift", "verdict"), [(-0.05, "reproduced"), (0.05, "not reproduced")])
+def test_claims_judges_a_study_sweep_by_the_pages_rules(
+    study: ModuleType, tmp_path: Path, shift: float, verdict: str
+) -> None:
+    # 2d: MergeAll - NoMerging significantly below 0 at the last reading, or above it
+    rng = np.random.default_rng(2)
+    rows = []
+    for rep in range(10):
+        for actions in (5, 10, 15, 25, 100):
+            base = rng.uniform(0.6, 0.8)
+            cas = {"NoMerging": base, "MergeAll": base + shift, "Oracle": base, "ERM": base}
+            cas = {k: v + rng.normal(0, 0.005) for k, v in cas.items()}
+            rows += [(rep, k, actions, v) for k, v in cas.items()]
+    runs = pd.DataFrame(rows, columns=["repetition", "strategy", "actions", "ca"])
+    folder = tmp_path / "4B4R-s12-nbc"
+    folder.mkdir()
+    runs.to_csv(folder / "runs.csv.gz", index=False)
+    lines = study.claims({"4B4R-nbc": folder})
+    row = next(line for line in lines if line.startswith("| 2d |"))
+    assert row.endswith(f"| {verdict} |")
+    assert not any(line.startswith("| 5 |") for line in lines)
