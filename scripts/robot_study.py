@@ -220,43 +220,65 @@ DIST_RATIO_BANDS = (0.0, 0.5, 1.0, 1.5)
 
 
 def dist_ratios(cell_table: pd.DataFrame) -> pd.DataFrame:
-    """P(dist band | +) / P(dist band | -) of the boxes' examples and of every object's
-    pooled, per world and setting, from `cells.csv`: the factor a naive Bayes model
-    multiplies into a prediction for the distance alone (above 1: towards "+")."""
+    """P(band | +) / P(band | -) of the boxes' examples and of every object's pooled,
+    per world and setting, from `cells.csv`: the factor a naive Bayes model multiplies
+    into a prediction for that attribute alone (above 1: towards "+"). Attribute
+    "dist": per dist band (`DIST_RATIO_BANDS`); "ang": ahead (|ang| < 90°, band 0)."""
     c = cell_table.assign(
         pos=cell_table["mean"] * cell_table["size"],
         neg=(1 - cell_table["mean"]) * cell_table["size"],
     )
     edges = np.asarray(DIST_RATIO_BANDS)
-    c["band"] = edges[np.searchsorted(edges, c["dist_band"].to_numpy(float), side="right") - 1]
+    c["dist_group"] = edges[
+        np.searchsorted(edges, c["dist_band"].to_numpy(float), side="right") - 1
+    ]
+    c["ang_group"] = np.where((c["ang_band"] >= -90) & (c["ang_band"] < 90), 0.0, 1.0)
     rows = []
     for (world, setting), g in c.groupby(["world", "setting"], sort=False):
         for name, part in (("boxes", g[g["kind"] == "box"]), ("pooled", g)):
-            t = part.groupby("band")[["pos", "neg"]].sum()
-            ratio = (t["pos"] / t["pos"].sum()) / (t["neg"] / t["neg"].sum())
-            for band, r in ratio.items():
-                rows.append(
-                    {"world": world, "setting": setting, "examples": name, "band": band, "ratio": r}
-                )
+            for attribute in ("dist", "ang"):
+                t = part.groupby(f"{attribute}_group")[["pos", "neg"]].sum()
+                ratio = (t["pos"] / t["pos"].sum()) / (t["neg"] / t["neg"].sum())
+                for band, r in ratio.items():
+                    if attribute == "ang" and band != 0.0:
+                        continue
+                    rows.append(
+                        {
+                            "world": world,
+                            "setting": setting,
+                            "examples": name,
+                            "attribute": attribute,
+                            "band": band,
+                            "ratio": r,
+                        }
+                    )
     return pd.DataFrame(rows)
 
 
 def dist_markdown(ratios: pd.DataFrame, settings: list[str]) -> str:
-    """One row per world and setting: boxes' and pooled ratios per dist band."""
+    """One row per world and setting: boxes' and pooled factors per dist band, ahead,
+    and their product for a near example ahead (dist < 0.5 m, |ang| < 90°)."""
     bands = [f"{lo:g}–{hi:g} m" for lo, hi in itertools.pairwise(DIST_RATIO_BANDS)]
     bands.append(f"≥ {DIST_RATIO_BANDS[-1]:g} m")
-    lines = ["| world | setting | " + " | ".join(f"{b}: boxes / pooled" for b in bands) + " |"]
-    lines.append("|---|---|" + "---:|" * len(bands))
-    w = ratios.pivot_table(index=["world", "setting", "band"], columns="examples", values="ratio")
+    heads = [f"{b}: boxes / pooled" for b in bands]
+    heads += ["ahead: boxes / pooled", "near × ahead: boxes / pooled"]
+    lines = ["| world | setting | " + " | ".join(heads) + " |"]
+    lines.append("|---|---|" + "---:|" * len(heads))
+    w = ratios.pivot_table(
+        index=["world", "setting", "attribute", "band"], columns="examples", values="ratio"
+    )
+
+    def pair(r: pd.Series) -> str:
+        return "–" if np.isnan(r["boxes"]) else f"{r['boxes']:.2f} / {r['pooled']:.2f}"
+
     for world in WORLDS:
         for setting in settings:
-            if (world, setting) not in w.index.droplevel("band"):
+            if (world, setting) not in w.index.droplevel(["attribute", "band"]):
                 continue
-            part = w.loc[(world, setting)].reindex(list(DIST_RATIO_BANDS))
-            cells_ = [
-                "–" if np.isnan(r["boxes"]) else f"{r['boxes']:.2f} / {r['pooled']:.2f}"
-                for _, r in part.iterrows()
-            ]
+            dist = w.loc[(world, setting, "dist")].reindex(list(DIST_RATIO_BANDS))
+            ahead = w.loc[(world, setting, "ang")].reindex([0.0]).iloc[0]
+            cells_ = [pair(r) for _, r in dist.iterrows()]
+            cells_ += [pair(ahead), pair(dist.iloc[0] * ahead)]
             lines.append(f"| {world} | {setting} | " + " | ".join(cells_) + " |")
     return "\n".join(lines)
 

@@ -145,13 +145,20 @@ def test_dist_ratios_are_the_naive_bayes_factors(study: ModuleType) -> None:
     ]
     cols = ["ang_band", "dist_band", "action", "kind", "mean", "size"]
     cells_ = pd.DataFrame(rows, columns=cols).assign(world="4B4R", setting="s8")
-    r = study.dist_ratios(cells_).set_index(["examples", "band"])["ratio"]
+    ratios = study.dist_ratios(cells_)
+    r = ratios[ratios["attribute"] == "dist"].set_index(["examples", "band"])["ratio"]
     assert r[("boxes", 0.0)] == pytest.approx((1 / 4) / (3 / 4))
     assert r[("pooled", 0.0)] == pytest.approx((7 / 10) / (3 / 6))
     assert r[("pooled", 1.5)] == pytest.approx((3 / 10) / (3 / 6))
-    assert "| 4B4R | s8 | 0.33 / 1.40 | – | – | 3.00 / 0.60 |" in study.dist_markdown(
-        study.dist_ratios(cells_), ["s8"]
-    )
+    # every example is ahead (ang 0): the ahead factor is 1, the product the near factor
+    assert set(ratios.loc[ratios["attribute"] == "ang", "ratio"]) == {1.0}
+    row = "| 4B4R | s8 | 0.33 / 1.40 | – | – | 3.00 / 0.60 | 1.00 / 1.00 | 0.33 / 1.40 |"
+    assert row in study.dist_markdown(ratios, ["s8"])
+    # boxes ahead: 4 "+" and 4 "-"; behind (8 more) all "+": (4/12) / (4/4)
+    behind = cells_.assign(ang_band=120, mean=[1.0, 0.0, 1.0, 1.0])
+    both = study.dist_ratios(pd.concat([cells_, behind]))
+    ahead = both[(both["attribute"] == "ang") & (both["examples"] == "boxes")]["ratio"]
+    assert ahead.iloc[0] == pytest.approx((4 / 12) / (4 / 4))
 
 
 @pytest.mark.parametrize(("shift", "verdict"), [(-0.05, "reproduced"), (0.05, "not reproduced")])
