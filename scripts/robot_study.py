@@ -8,7 +8,10 @@ pools them with the boxes' (MergeAll), without any learner:
 
     python scripts/robot_study.py labels [--seeds N] [--out DIR] [SETTING...]
     python scripts/robot_study.py scenarios DIR [SETTING...]    # the settings as TOML files
-    python scripts/robot_study.py paired SWEEP_FOLDER...        # paired differences of sweeps
+    python scripts/robot_study.py paired [--reps N] [--readings A,B] [--out CSV] [NAME=]FOLDER...
+    python scripts/robot_study.py table LABELS_CSV               # labels.csv as markdown
+    python scripts/robot_study.py dist CELLS_CSV [SETTING...]    # nbc's dist likelihood ratios
+    python scripts/robot_study.py claims [--reps N] 4B4R-nbc=FOLDER 4B8R-nbc=FOLDER 4B8R-c45=FOLDER
     python scripts/robot_study.py figure LABELS_CSV PAIRED_CSV OUT.png
 
 `labels` simulates seeds 0..N-1 (default 10) of 100 actions of 4 boxes with 4 and 8
@@ -19,15 +22,20 @@ the robots' examples are pooled with the boxes' (cells: 30° of ang x 0.25 m of 
 action), as a share of the boxes' examples and of the dense test set's (what CA is
 measured on). It writes `labels.csv` and `cells.csv` (P(+) per cell and class) to
 `--out`. `scenarios` writes one scenario file per setting and world (`<world>-<setting>.toml`)
-for `ermtrace sweep --scenario-file`. `paired` reads sweeps' `runs.csv` and prints the
-paired 95% intervals of MergeAll - NoMerging, MergeAll - Oracle and ERM - MergeAll at
-25, 50, 90 and 100 actions (those a sweep has), and writes `paired.csv` beside the
-first folder's parent.
+for `ermtrace sweep --scenario-file`. `paired` reads sweeps' `runs.csv` (or
+`runs.csv.gz`, as kept in docs/robot-study/data/) and prints the paired 95% intervals
+of MergeAll - NoMerging, MergeAll - Oracle and ERM - MergeAll at 25, 50, 90 and 100
+actions (those a sweep has; `--readings` others), with the action count from which
+ERM - MergeAll is significantly above 0 at every later reading; `--out` writes every
+action count's intervals to a CSV. A folder given as NAME=FOLDER is named NAME (the
+reproduction's `4B8R-c45` is the study's `4B8R-s3-c45`); `--reps N` keeps repetitions
+0..N-1, so a 100-repetition sweep pairs with the study's 40 on the same seeds.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import sys
 from pathlib import Path
 from typing import Any
@@ -196,6 +204,85 @@ def label_line(world: str, setting: str, r: dict[str, float]) -> str:
     )
 
 
+def label_markdown(table: pd.DataFrame) -> str:
+    """The extended label table of `labels.csv` rows, in `SETTINGS` order, 4B4R first."""
+    order = {name: k for k, name in enumerate(SETTINGS)}
+    table = table.sort_values(
+        ["setting", "world"], key=lambda c: c.map(order) if c.name == "setting" else c
+    )
+    lines = [LABEL_HEADER]
+    lines += [label_line(r["world"], r["setting"], r) for r in table.to_dict("records")]
+    return "\n".join(lines)
+
+
+DIST_RATIO_BANDS = (0.0, 0.5, 1.0, 1.5)
+"""dist bands (m, lower edges; the last open) of `dist_ratios`."""
+
+
+def dist_ratios(cell_table: pd.DataFrame) -> pd.DataFrame:
+    """P(band | +) / P(band | -) of the boxes' examples and of every object's pooled,
+    per world and setting, from `cells.csv`: the factor a naive Bayes model multiplies
+    into a prediction for that attribute alone (above 1: towards "+"). Attribute
+    "dist": per dist band (`DIST_RATIO_BANDS`); "ang": ahead (|ang| < 90°, band 0)."""
+    c = cell_table.assign(
+        pos=cell_table["mean"] * cell_table["size"],
+        neg=(1 - cell_table["mean"]) * cell_table["size"],
+    )
+    edges = np.asarray(DIST_RATIO_BANDS)
+    c["dist_group"] = edges[
+        np.searchsorted(edges, c["dist_band"].to_numpy(float), side="right") - 1
+    ]
+    c["ang_group"] = np.where((c["ang_band"] >= -90) & (c["ang_band"] < 90), 0.0, 1.0)
+    rows = []
+    for (world, setting), g in c.groupby(["world", "setting"], sort=False):
+        for name, part in (("boxes", g[g["kind"] == "box"]), ("pooled", g)):
+            for attribute in ("dist", "ang"):
+                t = part.groupby(f"{attribute}_group")[["pos", "neg"]].sum()
+                ratio = (t["pos"] / t["pos"].sum()) / (t["neg"] / t["neg"].sum())
+                for band, r in ratio.items():
+                    if attribute == "ang" and band != 0.0:
+                        continue
+                    rows.append(
+                        {
+                            "world": world,
+                            "setting": setting,
+                            "examples": name,
+                            "attribute": attribute,
+                            "band": band,
+                            "ratio": r,
+                        }
+                    )
+    return pd.DataFrame(rows)
+
+
+def dist_markdown(ratios: pd.DataFrame, settings: list[str]) -> str:
+    """One row per world and setting: boxes' and pooled factors per dist band, ahead,
+    and their product for a near example ahead (dist < 0.5 m, |ang| < 90°)."""
+    bands = [f"{lo:g}–{hi:g} m" for lo, hi in itertools.pairwise(DIST_RATIO_BANDS)]
+    bands.append(f"≥ {DIST_RATIO_BANDS[-1]:g} m")
+    heads = [f"{b}: boxes / pooled" for b in bands]
+    heads += ["ahead: boxes / pooled", "near × ahead: boxes / pooled"]
+    lines = ["| world | setting | " + " | ".join(heads) + " |"]
+    lines.append("|---|---|" + "---:|" * len(heads))
+    w = ratios.pivot_table(
+        index=["world", "setting", "attribute", "band"], columns="examples", values="ratio"
+    )
+
+    def pair(r: pd.Series) -> str:
+        return "–" if np.isnan(r["boxes"]) else f"{r['boxes']:.2f} / {r['pooled']:.2f}"
+
+    for world in WORLDS:
+        for setting in settings:
+            if (world, setting) not in w.index.droplevel(["attribute", "band"]):
+                continue
+            dist = w.loc[(world, setting, "dist")].reindex(list(DIST_RATIO_BANDS))
+            ahead = w.loc[(world, setting, "ang")].reindex([0.0]).iloc[0]
+            cells_ = [pair(r) for _, r in dist.iterrows()]
+            cells_ += [pair(ahead), pair(dist.iloc[0] * ahead)]
+            lines.append(f"| {world} | {setting} | " + " | ".join(cells_) + " |")
+    return "\n".join(lines)
+
+
 def labels(settings: list[str], seeds: int, out: Path) -> pd.DataFrame:
     """The extended label table of every setting (printed as it goes; CSVs in `out`)."""
     out.mkdir(parents=True, exist_ok=True)
@@ -221,26 +308,41 @@ def labels(settings: list[str], seeds: int, out: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def paired(folders: list[Path], readings: tuple[int, ...] = READINGS) -> pd.DataFrame:
-    """Paired differences (mean, 95% t half-width) of every sweep folder's runs.csv."""
+def read_table(folder: Path, name: str) -> Path:
+    """`folder/name`, or its gzipped copy (`name.gz`) where only that is kept."""
+    path = folder / name
+    return path if path.exists() or not (folder / f"{name}.gz").exists() else folder / f"{name}.gz"
+
+
+def paired(
+    folders: list[Path] | dict[str, Path],
+    readings: tuple[int, ...] | None = READINGS,
+    reps: int | None = None,
+) -> pd.DataFrame:
+    """Paired differences (mean, 95% t half-width) of every sweep folder's runs.csv, at
+    `readings` (None: every action count), over repetitions 0..reps-1 (None: all).
+    A dict names each folder; a list names it by the folder's name."""
     from scipy import stats
 
+    named = folders if isinstance(folders, dict) else {f.name: f for f in folders}
     rows = []
-    for folder in folders:
-        runs = pd.read_csv(folder / "runs.csv")
+    for sweep, folder in named.items():
+        runs = pd.read_csv(read_table(folder, "runs.csv"))
+        if reps is not None:
+            runs = runs[runs["repetition"] < reps]
         wide = runs.pivot_table(index=["repetition", "actions"], columns="strategy", values="ca")
         for a, b in DIFFERENCES:
             if a not in wide or b not in wide:
                 continue
             d = (wide[a] - wide[b]).unstack("actions")
-            for actions in readings:
+            for actions in readings if readings is not None else sorted(d.columns):
                 if actions not in d:
                     continue
                 x = d[actions].dropna().to_numpy()
                 half = stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x))
                 rows.append(
                     {
-                        "sweep": folder.name,
+                        "sweep": sweep,
                         "difference": f"{a} - {b}",
                         "actions": actions,
                         "mean": float(x.mean()),
@@ -251,17 +353,73 @@ def paired(folders: list[Path], readings: tuple[int, ...] = READINGS) -> pd.Data
     return pd.DataFrame(rows)
 
 
-def erm_final(folder: Path) -> str:
-    """ERM's final grouping over a sweep's repetitions: the share of repetitions with a
-    group holding boxes and robots together, and the mean number of groups the boxes
-    are spread over (Oracle: 1)."""
+def above_from(table: pd.DataFrame, sweep: str, difference: str) -> int | None:
+    """The smallest action count from which `difference` is significantly above 0 at
+    every later action count of `table` (claims 2c, 3b); None if not at the last."""
+    part = table[(table["sweep"] == sweep) & (table["difference"] == difference)]
+    part = part.sort_values("actions")
+    above = (part["mean"] - part["half"] > 0).to_numpy()
+    if not len(above) or not above[-1]:
+        return None
+    k = len(above)
+    while k > 0 and above[k - 1]:
+        k -= 1
+    return int(part["actions"].to_numpy()[k])
+
+
+def claims(named: dict[str, Path], reps: int | None = None) -> list[str]:
+    """The reproduction page's claim rows (scripts/reproduction_page.py, its rules at
+    its reading points) for sweeps of other worlds, each given the page's sweep name
+    (`4B4R-nbc`, `4B8R-nbc`, `4B8R-c45`): so a setting is judged as the page judges
+    simgen's default."""
+    import importlib.util
+    import tempfile
+
+    spec = importlib.util.spec_from_file_location(
+        "reproduction_page", Path(__file__).resolve().parent / "reproduction_page.py"
+    )
+    assert spec is not None and spec.loader is not None
+    page_module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("reproduction_page", page_module)  # its dataclasses look it up
+    spec.loader.exec_module(page_module)
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, folder in named.items():
+            runs = pd.read_csv(read_table(folder, "runs.csv"))
+            if reps is not None:
+                runs = runs[runs["repetition"] < reps]
+            # the paper's four strategies: the page's claims 1a-4 (Split's claim 5 and
+            # svm's claim 4 need the page's mean curves, which a study sweep has not)
+            runs = runs[runs["strategy"].isin(["NoMerging", "MergeAll", "Oracle", "ERM"])]
+            dest = Path(tmp) / name
+            dest.mkdir()
+            runs.to_csv(dest / "runs.csv.gz", index=False)
+            # the page reads only which strategies and action counts a sweep has from it
+            runs[["strategy", "actions"]].drop_duplicates().to_csv(dest / "curves.csv", index=False)
+        page = page_module.Page(page_module.Data(Path(tmp)))
+        page_module.claims(page)
+    return [line for line in page.lines if line.startswith("| ") and "| not tested |" not in line]
+
+
+def erm_final(folder: Path, reps: int | None = None) -> str:
+    """ERM's final grouping over a sweep's repetitions (0..reps-1; None: all): the share
+    of repetitions with a group holding boxes and robots together, and the mean number
+    of groups the boxes are spread over (Oracle: 1). Read from the sweep's report.json,
+    or the reproduction's summary.json."""
+    import gzip
     import json
 
-    report = folder / "report.json"
-    if not report.exists():
+    for name in ("report.json", "summary.json"):
+        path = read_table(folder, name)
+        if path.exists():
+            break
+    else:
         return "–"
-    reps = json.loads(report.read_text())["repetitions"]
-    done = [r["final_groups"]["ERM"] for r in reps if "ERM" in r.get("final_groups", {})]
+    text = gzip.decompress(path.read_bytes()).decode() if path.suffix == ".gz" else path.read_text()
+    done = [
+        r["final_groups"]["ERM"]
+        for r in json.loads(text)["repetitions"]
+        if "ERM" in r.get("final_groups", {}) and (reps is None or r["repetition"] < reps)
+    ]
     if not done:
         return "–"
 
@@ -279,13 +437,16 @@ def paired_markdown(
     table: pd.DataFrame,
     folders: dict[str, Path] | None = None,
     readings: tuple[int, ...] = READINGS,
+    reps: int | None = None,
 ) -> str:
-    """One row per sweep: each difference at the readings, mean ± half-width."""
+    """One row per sweep: each difference at the readings, mean ± half-width; the
+    action count from which ERM - MergeAll is significantly above 0 at every later one
+    of `table` (so pass every action count's rows for it); ERM's final grouping."""
     diffs = [f"{a} - {b}" for a, b in DIFFERENCES]
     at = " / ".join(map(str, readings))
     head = "| sweep | reps | " + " | ".join(f"{d} at {at}" for d in diffs)
-    head += " | ERM at 100: mixed box+robot groups / box groups |"
-    lines = [head, "|---|---:|" + "---|" * (len(diffs) + 1)]
+    head += " | ERM > MergeAll from | ERM at 100: mixed box+robot groups / box groups |"
+    lines = [head, "|---|---:|" + "---|" * len(diffs) + "---:|---|"]
     for sweep, g in table.groupby("sweep", sort=False):
         cells_ = []
         for d in diffs:
@@ -298,7 +459,9 @@ def paired_markdown(
                     for a in readings
                 )
             )
-        erm = erm_final(folders[str(sweep)]) if folders else "–"
+        start = above_from(table, str(sweep), "ERM - MergeAll")
+        cells_.append("–" if start is None else str(start))
+        erm = erm_final(folders[str(sweep)], reps) if folders else "–"
         lines.append(f"| {sweep} | {int(g['n'].max())} | " + " | ".join(cells_) + f" | {erm} |")
     return "\n".join(lines)
 
@@ -353,7 +516,7 @@ def figure(labels_csv: Path, paired_csv: Path, out: Path) -> None:
     ax2.axhline(0, color="grey", lw=0.8)
     ax2.set_xticks(np.arange(len(sweeps)), sweeps, rotation=70, fontsize=8)
     ax2.set_ylabel("paired CA difference at 100 actions (95% CI)")
-    ax2.set_title("nbc sweeps")
+    ax2.set_title("sweeps (world-setting-learner)")
     ax2.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
@@ -371,10 +534,20 @@ def main(argv: list[str]) -> int:
     sc.add_argument("folder", type=Path)
     sc.add_argument("settings", nargs="*")
     pa = sub.add_parser("paired")
-    pa.add_argument("folders", type=Path, nargs="+")
+    pa.add_argument("folders", nargs="+", help="sweep folders, each FOLDER or NAME=FOLDER")
     pa.add_argument(
         "--readings", default=",".join(map(str, READINGS)), help="action counts, e.g. 5,10,15"
     )
+    pa.add_argument("--reps", type=int, help="repetitions 0..N-1 only (default: all)")
+    pa.add_argument("--out", type=Path, help="CSV of every action count's intervals")
+    di = sub.add_parser("dist")
+    di.add_argument("cells_csv", type=Path)
+    di.add_argument("settings", nargs="*")
+    cl = sub.add_parser("claims")
+    cl.add_argument("folders", nargs="+", help="NAME=FOLDER, NAME one of the page's sweeps")
+    cl.add_argument("--reps", type=int, help="repetitions 0..N-1 only (default: all)")
+    ta = sub.add_parser("table")
+    ta.add_argument("labels_csv", type=Path)
     fi = sub.add_parser("figure")
     fi.add_argument("labels_csv", type=Path)
     fi.add_argument("paired_csv", type=Path)
@@ -392,10 +565,29 @@ def main(argv: list[str]) -> int:
             print(path)
     elif args.command == "paired":
         readings = tuple(int(a) for a in args.readings.split(","))
-        table = paired(args.folders, readings)
-        if readings == READINGS:
-            table.to_csv(args.folders[0].parent / "paired.csv", index=False)
-        print(paired_markdown(table, {f.name: f for f in args.folders}, readings))
+        named = dict(
+            (f.split("=", 1)[0], Path(f.split("=", 1)[1])) if "=" in f else (Path(f).name, Path(f))
+            for f in args.folders
+        )
+        missing = [str(f) for f in named.values() if not read_table(f, "runs.csv").exists()]
+        if missing:
+            print(f"error: no runs.csv or runs.csv.gz in {', '.join(missing)}")
+            return 2
+        table = paired(named, None, args.reps)
+        if args.out:
+            table.to_csv(args.out, index=False)
+        print(paired_markdown(table, named, readings, args.reps))
+    elif args.command == "dist":
+        print(dist_markdown(dist_ratios(pd.read_csv(args.cells_csv)), chosen))
+    elif args.command == "claims":
+        bad = [f for f in args.folders if "=" not in f]
+        if bad:
+            print(f"error: give NAME=FOLDER (e.g. 4B8R-c45=sweeps/4B8R-s12-c45), not {bad[0]}")
+            return 2
+        named = {f.split("=", 1)[0]: Path(f.split("=", 1)[1]) for f in args.folders}
+        print("\n".join(claims(named, args.reps)))
+    elif args.command == "table":
+        print(label_markdown(pd.read_csv(args.labels_csv)))
     else:
         figure(args.labels_csv, args.paired_csv, args.out)
     return 0
