@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 from ermtrace.config import AnalysisConfig
@@ -26,6 +27,7 @@ from ermtrace.errors import AnalysisError, InputError
 from ermtrace.evaluation import Evaluation, scored_objects
 from ermtrace.learningsets import LearningSets
 from ermtrace.report.build import SliceReport, slice_report
+from ermtrace.report.merge_summary import SummarySink
 from ermtrace.report.pair_table import PairSpool
 
 
@@ -157,7 +159,9 @@ def run_analysis(
     Each slice is kept as its report entry as soon as it is done: ERM's record
     summarized (``config.top_rejected`` rejected pairs listed) and, with
     ``keep_pairs``, every pair it evaluated appended to the result's ``pairs`` spool
-    (on disk), so memory holds one slice's pairs at a time.
+    (on disk). When the slices run one by one, ERM streams its pairs there as it
+    evaluates them (``erm.merge(sink=...)``), so memory holds ERM's candidates, not
+    the slice's evaluated pairs.
     """
     from ermtrace.engine.loop import replay, slice_points
     from ermtrace.engine.strategies import ERM, Split
@@ -227,15 +231,22 @@ def run_analysis(
             workers = PairWorkers.local(sets, estimator, n_jobs)
     try:
         if n_jobs == 1 or workers is not None:
-            run: list[Any] = [
-                ERM(gloo_folds, seed, search_progress, workers=workers)
-                if s == "ERM"
-                else Split(workers=workers)
-                if s == "Split"
-                else s
-                for s in names
-            ]
             for k, a in enumerate(points, start=1):
+                # ERM hands each evaluated pair to this slice's sink (spooled to disk,
+                # summarized) as it is judged: no record of every pair is kept
+                sink = (
+                    partial(pairs.slice, "ERM", a, config.top_rejected)
+                    if pairs is not None
+                    else partial(SummarySink, config.top_rejected)
+                )
+                run: list[Any] = [
+                    ERM(gloo_folds, seed, search_progress, workers=workers, sink=sink)
+                    if s == "ERM"
+                    else Split(workers=workers)
+                    if s == "Split"
+                    else s
+                    for s in names
+                ]
                 replay(
                     sets,
                     estimator,

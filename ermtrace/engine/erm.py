@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -86,11 +86,19 @@ class Merge:
         return cls(int(data["order"]), (a, b), str(data["merged"]), (left, right), estimate)
 
 
+class PairSink(Protocol):
+    """Where ``merge(sink=...)`` hands each evaluated pair, in evaluation order, instead
+    of keeping it in the record (``ermtrace/report/pair_table.py`` spools them to disk)."""
+
+    def add(self, estimate: PairEstimate) -> None: ...
+
+
 @dataclass
 class MergeRecord:
     """Everything ERM decided: every pair evaluated, the merges in order, the groups,
     and the objects below n (``below_n``: id -> examples, in collection order), which
-    enter no pair (each would fail criterion 1 with every other object).
+    enter no pair (each would fail criterion 1 with every other object). A record made
+    with a :class:`PairSink` keeps no evaluations: they went to ``sink``, in order.
 
     :meth:`to_dict` is its one JSON form, ``ermtrace merge --json``'s record
     (``evaluations``, ``below_n``, ``merges``, ``groups``). ``objects``, ``sizes``, ``n`` and
@@ -106,6 +114,7 @@ class MergeRecord:
     group_ids: list[str] = field(default_factory=list)
     gloo: str = field(default="leave-one-out", compare=False)
     below_n: dict[str, int] = field(default_factory=dict)
+    sink: PairSink | None = field(default=None, compare=False, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -278,6 +287,7 @@ def merge(
     vectors: bool = True,
     progress: SearchProgress | None = None,
     workers: PairWorkers | None = None,
+    sink: PairSink | None = None,
 ) -> ERMResult:
     """Run ERM on ``sets`` with base learner ``learner`` and threshold ``n``.
 
@@ -292,7 +302,10 @@ def merge(
     (``to_dict()``) is the same. ``progress(evaluated, merges)`` is called every
     :data:`PROGRESS_EVERY` pairs and after each merge. ``workers``
     (:class:`ermtrace.engine.search.PairWorkers`, made for ``sets`` or the log they were
-    cut from) evaluates each round's pairs on its workers: the same record, bit for bit."""
+    cut from) evaluates each round's pairs on its workers: the same record, bit for bit.
+    ``sink`` (:class:`PairSink`) receives each evaluated pair as it is judged and the
+    record keeps none (``record.evaluations`` stays empty, ``record.sink`` is it), so
+    memory holds the candidates, not every pair of the search."""
     est = PairEstimator(sets, learner, n=n, cv=cv, cache=cache)
     est.keep_vectors = vectors
     # the batched path keeps no candidate's LOO(M): a merged object's LOO is computed
@@ -306,6 +319,7 @@ def merge(
         sizes=sets.sizes(),
         n=n,
         gloo=cv.describe() if cv is not None else "leave-one-out",
+        sink=sink,
     )
     # an object below n fails criterion 1 with every other: it is listed once, not paired
     # (k objects below n made k(k-1)/2 failed records per slice, 500,000 at k = 1,000)
@@ -315,15 +329,21 @@ def merge(
     current: list[Block] = [b for b in everyone if len(b) >= max(n, 1)]
     by_id = {b.id: b for b in current}
     cands = Candidates()
+    evaluated = 0
 
     def judged(e: PairEstimate) -> None:
-        record.evaluations.append(e)
+        nonlocal evaluated
+        evaluated += 1
+        if sink is None:
+            record.evaluations.append(e)
         if e.passed:
             cands.add(e, e.vectors[("M", "M")] if keep_loo else None)
         if not vectors:
             e.vectors = {}
-        if progress is not None and len(record.evaluations) % PROGRESS_EVERY == 0:
-            progress(len(record.evaluations), len(record.merges))
+        if sink is not None:
+            sink.add(e)
+        if progress is not None and evaluated % PROGRESS_EVERY == 0:
+            progress(evaluated, len(record.merges))
 
     first = [
         (current[x], current[z]) for x in range(len(current)) for z in range(x + 1, len(current))
@@ -350,7 +370,7 @@ def merge(
         current.append(m)
         by_id[m.id] = m
         if progress is not None:
-            progress(len(record.evaluations), len(record.merges))
+            progress(evaluated, len(record.merges))
     groups, ordered = canonical_groups([*current, *below], sets.ids)
     record.groups = groups
     record.group_ids = [b.id for b in ordered]
@@ -371,6 +391,7 @@ __all__ = [
     "ERMResult",
     "Merge",
     "MergeRecord",
+    "PairSink",
     "SearchProgress",
     "canonical_groups",
     "merge",

@@ -31,6 +31,7 @@ from ermtrace.engine.memo import fitted
 from ermtrace.learningsets import LearningSets
 
 if TYPE_CHECKING:
+    from ermtrace.engine.erm import PairSink
     from ermtrace.engine.search import PairWorkers
 
 
@@ -113,7 +114,9 @@ class ERM:
     vectors unless ``vectors`` (memory: one vector per candidate, not nine per pair
     evaluated);
     ``progress(evaluated, merges)`` follows each run's pair search; ``workers``
-    (``ermtrace.engine.search.PairWorkers``) spreads it (the same record)."""
+    (``ermtrace.engine.search.PairWorkers``) spreads it (the same record); ``sink()``
+    makes the :class:`~ermtrace.engine.erm.PairSink` each run hands its evaluated pairs
+    to instead of keeping them in the record."""
 
     name = "ERM"
 
@@ -124,12 +127,14 @@ class ERM:
         progress: Callable[[int, int], None] | None = None,
         vectors: bool = False,
         workers: PairWorkers | None = None,
+        sink: Callable[[], PairSink] | None = None,
     ) -> None:
         self.gloo_folds = gloo_folds
         self.seed = seed
         self.progress = progress
         self.vectors = vectors
         self.workers = workers
+        self.sink = sink
 
     def cv(self) -> KFoldCV | None:
         return KFoldCV(self.gloo_folds, self.seed) if self.gloo_folds else None
@@ -145,6 +150,7 @@ class ERM:
             vectors=self.vectors,
             progress=self.progress,
             workers=self.workers,
+            sink=self.sink() if self.sink is not None else None,
         )
         rec = result.record
         return Grouping(rec.groups, rec.group_ids, record=rec, models=result.models)

@@ -218,11 +218,13 @@ def slice_report(
 ) -> SliceReport:
     """A :class:`SliceReport`, its purity computed from the ground truth (None: none).
     ERM's record is summarized (its ``top_rejected`` closest rejected pairs listed) and
-    its evaluated pairs go to ``pairs`` when given: the full record is not kept."""
+    its evaluated pairs go to ``pairs`` when given: the full record is not kept. A
+    record whose pairs went to its sink (``erm.merge(sink=...)``) is summarized by
+    that sink, which spooled them already (``PairSpool.slice``)."""
     groups = [list(g) for g in groups]
     kept: MergeSummary | SplitRecord | None
     if isinstance(record, MergeRecord):
-        if pairs is not None:
+        if pairs is not None and record.sink is None:
             pairs.add(strategy, int(actions), record)
         kept = MergeSummary.of(record, top_rejected)
     else:

@@ -37,21 +37,6 @@ DECISIONS = (MERGED, OUTRANKED, FAILED_MIN_EXAMPLES, FAILED_ER, FAILED_COMPLEMEN
 """Every decision a pair can get, in the order ``outcomes`` lists them."""
 
 
-def decisions(record: MergeRecord) -> tuple[list[str], list[int | None]]:
-    """Per evaluated pair (in evaluation order): its decision, and the order of the
-    merge it made (None: not merged)."""
-    merged = {m.pair: m.order for m in record.merges}
-    out, orders = [], []
-    for e in record.evaluations:
-        order = merged.get(e.pair) if e.passed else None
-        orders.append(order)
-        if order is not None:
-            out.append(MERGED)
-        else:
-            out.append(OUTRANKED if e.passed else str(e.failed))
-    return out, orders
-
-
 def _low(v: float | None) -> float:
     return math.inf if v is None or math.isnan(v) else float(v)
 
@@ -100,25 +85,17 @@ class MergeSummary:
 
     @classmethod
     def of(cls, record: MergeRecord, top_rejected: int = TOP_REJECTED) -> MergeSummary:
-        """The summary of a full record, listing its ``top_rejected`` closest rejected pairs."""
-        decided, _ = decisions(record)
-        position = {e.pair: k for k, e in enumerate(record.evaluations, start=1)}
-        rejected = [
-            (rejection_key(e, k), RejectedPair(k, d, e))
-            for k, (e, d) in enumerate(zip(record.evaluations, decided, strict=True), start=1)
-            if d != MERGED
-        ]
-        rejected.sort(key=lambda item: item[0])
-        return cls(
-            evaluated=len(record.evaluations),
-            outcomes={d: decided.count(d) for d in DECISIONS},
-            below_n=dict(record.below_n),
-            merges=list(record.merges),
-            merged_at=[position[m.pair] for m in record.merges],
-            rejected=[r for _, r in rejected[: max(top_rejected, 0)]],
-            groups=[list(g) for g in record.groups],
-            group_ids=list(record.group_ids),
-        )
+        """The summary of a full record, listing its ``top_rejected`` closest rejected
+        pairs; of a record whose evaluations went to a :class:`SummarySink`, that sink's
+        summary (its own number of rejected pairs)."""
+        if isinstance(record.sink, SummarySink):
+            return record.sink.finish(record)
+        if record.sink is not None:
+            raise ValueError("the record's evaluations went to its sink: it cannot be summarized")
+        sink = SummarySink(top_rejected)
+        for e in record.evaluations:
+            sink.add(e)
+        return sink.finish(record)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -181,12 +158,73 @@ class MergeSummary:
         )
 
 
+Ranked = tuple[tuple[float, float, float, int], RejectedPair]
+
+
+class SummarySink:
+    """A slice's :class:`MergeSummary` gathered from its evaluations one at a time, as
+    ``erm.merge(sink=...)`` hands them on (:meth:`add`), so that no list of every pair
+    is kept: it holds the pairs that passed (ERM's candidates; whether each was merged
+    or outranked is known once the search is done, :meth:`finish`), the
+    ``top_rejected`` failed pairs closest to a merge and a count per criterion failed.
+    :meth:`MergeSummary.of` a full record feeds one with its evaluations."""
+
+    def __init__(self, top_rejected: int = TOP_REJECTED) -> None:
+        self.top_rejected = max(top_rejected, 0)
+        self.evaluated = 0
+        self._passed: list[tuple[int, PairEstimate]] = []
+        self._failed: list[Ranked] = []
+        self._failures: dict[str, int] = {}
+
+    def add(self, estimate: PairEstimate) -> None:
+        """The next evaluated pair (its position: one more than the last's)."""
+        self.evaluated += 1
+        if estimate.passed:
+            self._passed.append((self.evaluated, estimate))
+            return
+        decision = str(estimate.failed)
+        self._failures[decision] = self._failures.get(decision, 0) + 1
+        if self.top_rejected:
+            ranked = RejectedPair(self.evaluated, decision, estimate)
+            self._failed.append((rejection_key(estimate, self.evaluated), ranked))
+            if len(self._failed) >= 2 * self.top_rejected + 256:
+                self._failed = _closest(self._failed, self.top_rejected)
+
+    def finish(self, record: MergeRecord) -> MergeSummary:
+        """The summary, once ERM's search (``record``: its merges, groups) is done."""
+        merged = {m.pair for m in record.merges}
+        position = {e.pair: k for k, e in self._passed}
+        outranked: list[Ranked] = [
+            (rejection_key(e, k), RejectedPair(k, OUTRANKED, e))
+            for k, e in self._passed
+            if e.pair not in merged
+        ]
+        outcomes = {d: self._failures.get(d, 0) for d in DECISIONS}
+        outcomes[MERGED] = len(self._passed) - len(outranked)
+        outcomes[OUTRANKED] = len(outranked)
+        return MergeSummary(
+            evaluated=self.evaluated,
+            outcomes=outcomes,
+            below_n=dict(record.below_n),
+            merges=list(record.merges),
+            merged_at=[position[m.pair] for m in record.merges],
+            rejected=[r for _, r in _closest(self._failed + outranked, self.top_rejected)],
+            groups=[list(g) for g in record.groups],
+            group_ids=list(record.group_ids),
+        )
+
+
+def _closest(ranked: list[Ranked], k: int) -> list[Ranked]:
+    """The ``k`` first in :func:`rejection_key` order (the keys differ: their evaluations do)."""
+    return sorted(ranked, key=lambda item: item[0])[:k]
+
+
 __all__ = [
     "DECISIONS",
     "MERGED",
     "OUTRANKED",
     "MergeSummary",
     "RejectedPair",
-    "decisions",
+    "SummarySink",
     "rejection_key",
 ]

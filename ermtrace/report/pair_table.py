@@ -1,10 +1,13 @@
 """pairs.parquet: every pair ERM evaluated, one row each, beside report.json.
 
-An analysis hands each ERM slice's record to a :class:`PairSpool` as soon as the slice
-is done; the spool appends the slice's pairs as Arrow record batches of at most
-:data:`ROW_GROUP` rows (made one at a time: a slice of 10^6 pairs is not converted at
-once) to a temporary Arrow IPC file and the record itself can go, so memory holds one
-slice's pairs at a time, not pairs x slices. Writing the report folder copies the batches into
+An analysis streams each ERM slice's pairs into a :class:`PairSpool` as ERM evaluates
+them (:meth:`PairSpool.slice`, a :class:`SpooledSlice` given to ``erm.merge(sink=...)``):
+the spool appends them as Arrow record batches of :data:`ROW_GROUP` rows to a
+temporary Arrow IPC file, so memory holds one batch of pairs, not a slice's (nor
+pairs x slices). A pair that passed is written ``outranked``; the merged ones, known
+when the slice's search is done, are marked then and decided ``merged`` as the
+batches are read back. A full record can be added too (:meth:`PairSpool.add`: a
+version-1 report read back). Writing the report folder copies the batches into
 pairs.parquet in the report's slice order (row groups of at most :data:`ROW_GROUP`
 rows), one batch at a time from the spool. :class:`PairFile` is a
 pairs.parquet already written (a report folder read back). Both give the table as a
@@ -34,8 +37,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ermtrace.engine.erm import MergeRecord
-from ermtrace.engine.pairs import KEYS, finite
-from ermtrace.report.merge_summary import decisions
+from ermtrace.engine.pairs import KEYS, PairEstimate, finite
+from ermtrace.report.merge_summary import MERGED, OUTRANKED, MergeSummary, SummarySink
+from ermtrace.report.schema import TOP_REJECTED
 
 PAIRS_FILE = "pairs.parquet"
 ROW_GROUP = 1 << 16
@@ -67,51 +71,124 @@ PAIR_COLUMNS = tuple(SCHEMA.names)
 """Columns of pairs.parquet and of ``Analysis.pairs``, in order."""
 
 
-def record_batches(
-    strategy: str, actions: int, record: MergeRecord, rows: int | None = None
-) -> Iterator[pa.RecordBatch]:
-    """One slice's evaluated pairs as record batches of at most ``rows`` rows of
-    :data:`SCHEMA`, in evaluation order (one batch if there are none): made one at a
-    time, so the Python lists behind a batch cover ``rows`` pairs, not the slice's
-    10^5-10^6."""
-    rows = rows or ROW_GROUP
-    decided, orders = decisions(record)
-    total = len(record.evaluations)
-    for start in range(0, max(total, 1), rows):
-        end = min(start + rows, total)
-        yield _batch(strategy, actions, record, start, end, decided, orders)
+CHUNK = 4096
+"""Pairs a :class:`SpooledSlice` holds before converting them to Arrow (then a few
+hundred bytes each until :data:`ROW_GROUP` rows are written)."""
 
 
-def _batch(
-    strategy: str,
-    actions: int,
-    record: MergeRecord,
-    start: int,
-    end: int,
-    decided: list[str],
-    orders: list[int | None],
+def _rows(
+    strategy: str, actions: int, first: int, estimates: Sequence[PairEstimate]
 ) -> pa.RecordBatch:
-    evaluations = record.evaluations[start:end]
-    rows = len(evaluations)
+    """Rows of :data:`SCHEMA` for consecutive evaluations (the first is evaluation
+    ``first``), each pair that passed as ``outranked``: the merged ones are marked when
+    the slice is done (:meth:`PairSpool.finish`)."""
+    rows = len(estimates)
     columns: dict[str, list[object]] = {
         "strategy": [strategy] * rows,
         "actions": [int(actions)] * rows,
-        "evaluation": list(range(start + 1, end + 1)),
-        "object_i": [e.i for e in evaluations],
-        "object_j": [e.j for e in evaluations],
-        "size_i": [int(e.n_i) for e in evaluations],
-        "size_j": [int(e.n_j) for e in evaluations],
-        "er": [finite(e.er) for e in evaluations],
-        "p_i": [finite(e.p_i) for e in evaluations],
-        "p_j": [finite(e.p_j) for e in evaluations],
+        "evaluation": list(range(first, first + rows)),
+        "object_i": [e.i for e in estimates],
+        "object_j": [e.j for e in estimates],
+        "size_i": [int(e.n_i) for e in estimates],
+        "size_j": [int(e.n_j) for e in estimates],
+        "er": [finite(e.er) for e in estimates],
+        "p_i": [finite(e.p_i) for e in estimates],
+        "p_j": [finite(e.p_j) for e in estimates],
     }
     for key, name in zip(KEYS, ERROR_COLUMNS, strict=True):
-        columns[name] = [finite(e.errors[key]) if key in e.errors else None for e in evaluations]
-    columns["passed"] = [bool(e.passed) for e in evaluations]
-    columns["failed"] = [e.failed for e in evaluations]
-    columns["decision"] = list[object](decided[start:end])
-    columns["merge"] = list[object](orders[start:end])
+        columns[name] = [finite(e.errors[key]) if key in e.errors else None for e in estimates]
+    columns["passed"] = [bool(e.passed) for e in estimates]
+    columns["failed"] = [e.failed for e in estimates]
+    columns["decision"] = [OUTRANKED if e.passed else str(e.failed) for e in estimates]
+    columns["merge"] = [None] * rows
     return pa.RecordBatch.from_pydict(columns, schema=SCHEMA)
+
+
+class SpooledSlice(SummarySink):
+    """One ERM slice's pairs going to a :class:`PairSpool` as ERM evaluates them
+    (``erm.merge(sink=...)``) while its summary is gathered (:class:`SummarySink`):
+    converted to Arrow :data:`CHUNK` at a time and written in batches of
+    :data:`ROW_GROUP` rows, so memory holds a batch, not the slice's pairs.
+    :meth:`finish` writes the rest and marks the merged pairs in the spool."""
+
+    def __init__(
+        self, spool: PairSpool, strategy: str, actions: int, top_rejected: int = TOP_REJECTED
+    ) -> None:
+        super().__init__(top_rejected)
+        self.spool, self.strategy, self.actions = spool, strategy, int(actions)
+        self._batch_rows = ROW_GROUP
+        self._waiting: list[PairEstimate] = []
+        self._converted: list[pa.RecordBatch] = []
+        self._converted_rows = 0
+        self._batches = 0
+        self._done = False
+
+    def add(self, estimate: PairEstimate) -> None:
+        if self._done:
+            raise ValueError(f"slice {(self.strategy, self.actions)} is already spooled")
+        super().add(estimate)
+        self._waiting.append(estimate)
+        if len(self._waiting) >= min(CHUNK, self._batch_rows):
+            self._convert()
+
+    def _convert(self) -> None:
+        first = self.evaluated - len(self._waiting) + 1
+        batch = _rows(self.strategy, self.actions, first, self._waiting)
+        self._waiting = []
+        self._converted.append(batch)
+        self._converted_rows += batch.num_rows
+        while self._converted_rows >= self._batch_rows:
+            self._write(self._batch_rows)
+
+    def _write(self, rows: int) -> None:
+        """The first ``rows`` converted rows as one batch of the spool."""
+        table = pa.Table.from_batches(self._converted, schema=SCHEMA)
+        head = table.slice(0, rows).combine_chunks()
+        self._converted = table.slice(rows).to_batches()
+        self._converted_rows -= rows
+        self.spool._append((self.strategy, self.actions), _one_batch(head))
+        self._batches += 1
+
+    def finish(self, record: MergeRecord) -> MergeSummary:
+        if not self._done:
+            if self._waiting:
+                self._convert()
+            if self._converted_rows or not self._batches:  # a slice without pairs: one empty batch
+                self._write(self._converted_rows)
+            self._done = True
+            summary = super().finish(record)
+            marks: dict[int, dict[int, int]] = {}
+            for m, k in zip(summary.merges, summary.merged_at, strict=True):
+                batch, row = divmod(k - 1, self._batch_rows)
+                marks.setdefault(batch, {})[row] = m.order
+            self.spool._mark((self.strategy, self.actions), marks)
+            return summary
+        return super().finish(record)
+
+
+def _one_batch(table: pa.Table) -> pa.RecordBatch:
+    batches = table.to_batches()
+    if not batches:
+        return pa.RecordBatch.from_pylist([], schema=SCHEMA)
+    if len(batches) > 1:
+        raise AssertionError("a combined table is one batch")
+    return batches[0]
+
+
+def _marked(batch: pa.RecordBatch, merges: dict[int, int]) -> pa.RecordBatch:
+    """``batch`` with these rows (row -> merge order) decided ``merged``."""
+    decision = batch.column("decision").to_pylist()
+    order = batch.column("merge").to_pylist()
+    for row, merge in merges.items():
+        decision[row], order[row] = MERGED, merge
+    batch = batch.set_column(
+        SCHEMA.get_field_index("decision"),
+        SCHEMA.field("decision"),
+        pa.array(decision, pa.string()),
+    )
+    return batch.set_column(
+        SCHEMA.get_field_index("merge"), SCHEMA.field("merge"), pa.array(order, pa.int64())
+    )
 
 
 def empty_frame() -> pd.DataFrame:
@@ -139,9 +216,10 @@ class Pairs(Protocol):
 class PairSpool:
     """The evaluated pairs of an analysis in progress, on disk (see module doc).
 
-    :meth:`add` one slice at a time (any order), :meth:`close` when the analysis is
-    done; then :meth:`frame` and :meth:`write` read them in the report's slice order.
-    The temporary file goes when the spool does."""
+    :meth:`add` one slice's full record at a time (any order), or stream a slice's
+    pairs into :meth:`slice` while ERM runs; :meth:`close` when the analysis is done;
+    then :meth:`frame` and :meth:`write` read them in the report's slice order. The
+    temporary file goes when the spool does."""
 
     def __init__(self) -> None:
         fd, name = tempfile.mkstemp(prefix="ermtrace-pairs-", suffix=".arrow")
@@ -150,6 +228,7 @@ class PairSpool:
         self._finalizer = weakref.finalize(self, _unlink, self.path)
         self._writer: pa.ipc.RecordBatchFileWriter | None = pa.ipc.new_file(str(self.path), SCHEMA)
         self._batches: dict[tuple[str, int], list[int]] = {}
+        self._marks: dict[int, dict[int, int]] = {}  # batch -> {row: merge order}
         self._written = 0
         self._rows = 0
 
@@ -158,19 +237,36 @@ class PairSpool:
         return self._rows
 
     def add(self, strategy: str, actions: int, record: MergeRecord) -> None:
-        """Append one slice's pairs (each slice once), in batches of at most
-        :data:`ROW_GROUP` rows."""
+        """Append one slice's pairs from its full record (each slice once), in batches
+        of at most :data:`ROW_GROUP` rows."""
+        spooled = self.slice(strategy, actions)
+        for e in record.evaluations:
+            spooled.add(e)
+        spooled.finish(record)
+
+    def slice(self, strategy: str, actions: int, top_rejected: int = TOP_REJECTED) -> SpooledSlice:
+        """The sink of one slice's pairs (each slice once), for ``erm.merge(sink=...)``;
+        its ``finish(record)`` gives the slice's summary (``top_rejected`` rejected pairs)."""
         if self._writer is None:
             raise ValueError("the pair spool is closed")
         key = (strategy, int(actions))
         if key in self._batches:
             raise ValueError(f"slice {key} is already in the pair spool")
         self._batches[key] = []
-        for batch in record_batches(strategy, actions, record):
-            self._batches[key].append(self._written)
-            self._writer.write_batch(batch)
-            self._written += 1
-            self._rows += batch.num_rows
+        return SpooledSlice(self, strategy, int(actions), top_rejected)
+
+    def _append(self, key: tuple[str, int], batch: pa.RecordBatch) -> None:
+        if self._writer is None:
+            raise ValueError("the pair spool is closed")
+        self._batches[key].append(self._written)
+        self._writer.write_batch(batch)
+        self._written += 1
+        self._rows += batch.num_rows
+
+    def _mark(self, key: tuple[str, int], marks: dict[int, dict[int, int]]) -> None:
+        """Decide these rows ``merged`` (the slice's batch -> {row: merge order})."""
+        for k, rows in marks.items():
+            self._marks[self._batches[key][k]] = rows
 
     def close(self) -> PairSpool:
         if self._writer is not None:
@@ -185,7 +281,8 @@ class PairSpool:
             reader = pa.ipc.open_file(source)
             for key in order:
                 for k in self._batches.get((key[0], int(key[1])), []):
-                    yield reader.get_batch(k)
+                    batch = reader.get_batch(k)
+                    yield _marked(batch, self._marks[k]) if k in self._marks else batch
 
     def order(self) -> list[tuple[str, int]]:
         """The slices in the order they were added."""
@@ -242,6 +339,7 @@ class PairFile:
 
 
 __all__ = [
+    "CHUNK",
     "ERROR_COLUMNS",
     "PAIRS_FILE",
     "PAIR_COLUMNS",
@@ -250,6 +348,6 @@ __all__ = [
     "PairFile",
     "PairSpool",
     "Pairs",
+    "SpooledSlice",
     "empty_frame",
-    "record_batches",
 ]

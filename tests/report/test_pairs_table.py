@@ -21,7 +21,7 @@ from ermtrace.errors import InputError
 from ermtrace.ingest import load
 from ermtrace.pipeline import Analysis
 from ermtrace.prepare import learning_sets
-from ermtrace.report.pair_table import PAIR_COLUMNS, PairSpool
+from ermtrace.report.pair_table import PAIR_COLUMNS, PairSpool, SpooledSlice
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "sample_logs" / "4b4r-parquet.parquet"
@@ -240,3 +240,71 @@ def test_a_large_slice_is_spooled_in_bounded_batches(
     meta = pq.ParquetFile(tmp_path / "p.parquet").metadata
     assert meta.num_rows == rows
     assert max(meta.row_group(g).num_rows for g in range(meta.num_row_groups)) <= 7
+
+
+def test_erm_streams_a_slices_pairs_in_bounded_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``merge(sink=spool.slice(...))``: the record keeps no evaluation, the sink never
+    holds more than ``CHUNK`` pairs unconverted and a batch of rows, and the
+    spooled table and the summary are those of the full record (every pair kept)."""
+    from ermtrace.engine.erm import merge
+    from ermtrace.report import pair_table
+    from ermtrace.report.merge_summary import OUTRANKED, MergeSummary, rejection_key
+
+    ingested = load(SAMPLE)
+    sets = learning_sets(ingested.observations, ingested.behaviours, False, None).upto(30)
+    learner = AnalysisConfig(learner="nbc").make_learner(engine=sets.encodable())
+    full = merge(sets, learner, n=5, fit_models=False, vectors=False).record
+    monkeypatch.setattr(pair_table, "CHUNK", 4)
+    monkeypatch.setattr(pair_table, "ROW_GROUP", 10)
+    held: list[int] = []
+
+    class Spy(pair_table.SpooledSlice):
+        def add(self, estimate: Any) -> None:
+            super().add(estimate)
+            held.append(len(self._waiting) + self._converted_rows)
+
+    monkeypatch.setattr(pair_table, "SpooledSlice", Spy)
+    streamed_spool = PairSpool()
+    sink = streamed_spool.slice("ERM", 30, top_rejected=3)
+    record = merge(sets, learner, n=5, fit_models=False, vectors=False, sink=sink).record
+    summary = MergeSummary.of(record)
+    assert record.evaluations == [] and record.sink is sink
+    rows = len(full.evaluations)
+    assert rows > 30 and len(held) == rows and max(held) < 10 + 4
+    assert len(streamed_spool._batches[("ERM", 30)]) == -(-rows // 10)
+    whole = PairSpool()
+    whole.add("ERM", 30, full)
+    pd.testing.assert_frame_equal(streamed_spool.frame(), whole.frame())
+    assert (streamed_spool.frame()["decision"] == "merged").sum() == len(full.merges) > 0
+    assert summary.to_dict() == MergeSummary.of(full, top_rejected=3).to_dict()
+    # the closest rejected pairs, ranked here over every evaluation of the full record
+    merged = {m.pair for m in full.merges}
+    ranked = sorted(
+        (rejection_key(e, k), k, OUTRANKED if e.passed else e.failed)
+        for k, e in enumerate(full.evaluations, start=1)
+        if not (e.passed and e.pair in merged)
+    )
+    assert [(r.evaluation, r.decision) for r in summary.rejected] == [
+        (k, d) for _, k, d in ranked[:3]
+    ]
+    assert summary.evaluated == rows and sum(summary.outcomes.values()) == rows
+
+
+def test_the_analysis_hands_erm_a_sink(monkeypatch: pytest.MonkeyPatch) -> None:
+    """An analysis's ERM keeps no slice's evaluated pairs in its record: they go to the
+    spool as they are evaluated (the same table: ``engine_pairs`` above)."""
+    from ermtrace.engine import erm
+
+    records: list[Any] = []
+    real = erm.merge
+
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        out = real(*args, **kwargs)
+        records.append(out.record)
+        return out
+
+    monkeypatch.setattr(erm, "merge", spy)
+    done = ermtrace.analyze(SAMPLE, learner="nbc", strategies=["ERM"], slices=[15, 30])
+    assert len(records) == 2 and all(r.evaluations == [] for r in records)
+    assert all(isinstance(r.sink, SpooledSlice) for r in records)
+    assert len(done.pairs) == sum(r.sink.evaluated for r in records) > 0
