@@ -21,6 +21,7 @@ fitted model per group.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
@@ -275,6 +276,8 @@ SearchProgress = Callable[[int, int], None]
 """``progress(pairs evaluated, merges made)`` during one ERM run."""
 PROGRESS_EVERY = 1000
 """Pairs evaluated between two calls of a run's progress callback (and one per merge)."""
+FIRST_ROUND_CHUNK = 1 << 14
+"""Pairs of the first round evaluated per ``estimate_many`` call."""
 
 
 def merge(
@@ -345,13 +348,13 @@ def merge(
         if progress is not None and evaluated % PROGRESS_EVERY == 0:
             progress(evaluated, len(record.merges))
 
-    first = [
-        (current[x], current[z]) for x in range(len(current)) for z in range(x + 1, len(current))
-    ]
     _alive(search, current)
-    for e in search.estimate_many(first):
-        judged(e)
-    del first
+    # the first round in chunks, so that one chunk's estimates are alive at a time (with
+    # a sink, the k(k-1)/2 of them are never all in memory); the same pairs in order
+    first = itertools.combinations(current, 2)
+    while chunk := list(itertools.islice(first, FIRST_ROUND_CHUNK)):
+        for e in search.estimate_many(chunk):
+            judged(e)
     while cands:
         k = cands.best()
         best, loo = cands.items[k], cands.loo[k]
@@ -385,6 +388,7 @@ def _alive(search: PairEstimator | Searcher, current: Sequence[Block]) -> None:
 
 
 __all__ = [
+    "FIRST_ROUND_CHUNK",
     "PROGRESS_EVERY",
     "P_TIE",
     "Candidates",

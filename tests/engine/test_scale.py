@@ -221,3 +221,22 @@ def test_the_default_limit_refuses_one_object_more(tmp_path: Path) -> None:
         done.stderr
     )
     analysis.check_pair_search(_sets(MAX_OBJECTS, 5), 5, [5], MAX_OBJECTS)  # the limit runs
+
+
+def test_the_first_round_is_evaluated_in_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The k(k-1)/2 first-round pairs go to the estimator a chunk at a time (so that a
+    sink holds no round of estimates at once): the same record as one call."""
+    cut = _sets(30, 10).upto(10)
+    whole = erm.merge(cut, make("nbc"), fit_models=False, vectors=False).record
+    calls: list[int] = []
+    many = PairEstimator.estimate_many
+
+    def spy(self, pairs):  # type: ignore[no-untyped-def]
+        calls.append(len(pairs))
+        return many(self, pairs)
+
+    monkeypatch.setattr(erm, "FIRST_ROUND_CHUNK", 50)
+    monkeypatch.setattr(PairEstimator, "estimate_many", spy)
+    chunked = erm.merge(cut, make("nbc"), fit_models=False, vectors=False).record
+    assert calls[:9] == [50] * 8 + [35] and max(calls) <= 50  # 435 pairs of 30 objects
+    assert chunked.to_dict() == whole.to_dict()
