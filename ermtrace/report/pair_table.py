@@ -239,6 +239,8 @@ class PairSpool:
     def add(self, strategy: str, actions: int, record: MergeRecord) -> None:
         """Append one slice's pairs from its full record (each slice once), in batches
         of at most :data:`ROW_GROUP` rows."""
+        if record.sink is not None:
+            raise ValueError("the record's pairs went to its sink, not into the record")
         spooled = self.slice(strategy, actions)
         for e in record.evaluations:
             spooled.add(e)
