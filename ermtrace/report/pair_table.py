@@ -81,7 +81,7 @@ def _rows(
 ) -> pa.RecordBatch:
     """Rows of :data:`SCHEMA` for consecutive evaluations (the first is evaluation
     ``first``), each pair that passed as ``outranked``: the merged ones are marked when
-    the slice is done (:meth:`PairSpool.finish`)."""
+    the slice is done (:meth:`SpooledSlice.finish`)."""
     rows = len(estimates)
     columns: dict[str, list[object]] = {
         "strategy": [strategy] * rows,
