@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from ermtrace.config import AnalysisConfig
+from ermtrace.engine.search import dask_client, distributed
 from ermtrace.errors import InputError
 
 CACHE_FORMAT = 3
@@ -341,30 +342,14 @@ def _with_task(task: Task) -> tuple[Task, dict[str, Any]]:
     return task, run_repetition(task)
 
 
-def _distributed() -> tuple[Any, Any]:
-    """Dask's client and ``as_completed``, or an InputError saying which extra to install."""
-    try:
-        from distributed import Client, as_completed
-    except ImportError:
-        raise InputError(
-            None,
-            "--scheduler needs Dask distributed, an optional extra: "
-            "pip install 'ermtrace[cluster]'",
-        ) from None
-    return Client, as_completed
-
-
 def dask_runner(address: str) -> Runner:
     """Run tasks on the Dask cluster whose scheduler is at ``address`` (the ``cluster``
     extra: Dask is imported only here)."""
-    _distributed()  # fail before any work when it is not installed
+    distributed()  # fail before any work when it is not installed
 
     def run(todo: Sequence[Task]) -> Iterator[tuple[Task, dict[str, Any]]]:
-        Client, as_completed = _distributed()
-        try:
-            client = Client(address, timeout=30, set_as_default=False)
-        except (OSError, TimeoutError) as exc:
-            raise InputError(None, f"cannot reach Dask scheduler {address}: {exc}") from None
+        as_completed = distributed().as_completed
+        client = dask_client(address)
         try:
             # The repetition is in the Dask key too: two identical logs in one folder are
             # two repetitions, not one task.

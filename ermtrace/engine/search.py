@@ -189,6 +189,32 @@ def runs(costs: Sequence[int], parts: int) -> list[tuple[int, int]]:
     return [r for r in out if r[0] < r[1]]
 
 
+def distributed() -> Any:
+    """Dask's ``distributed`` module, or an InputError saying which extra to install
+    (Dask is optional: imported only when a scheduler is named)."""
+    from ermtrace.errors import InputError
+
+    try:
+        import distributed as dask_distributed
+    except ImportError:
+        raise InputError(
+            None,
+            "--scheduler needs Dask distributed, an optional extra: "
+            "pip install 'ermtrace[cluster]'",
+        ) from None
+    return dask_distributed
+
+
+def dask_client(address: str) -> Any:
+    """A client of the Dask scheduler at ``address``, or an InputError naming it."""
+    from ermtrace.errors import InputError
+
+    try:
+        return distributed().Client(address, timeout=30, set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise InputError(None, f"cannot reach Dask scheduler {address}: {exc}") from None
+
+
 class PairWorkers:
     """Evaluates ERM's rounds of pairs on several workers (module doc).
 
@@ -243,20 +269,7 @@ class PairWorkers:
     def dask(cls, address: str, source: LearningSets, learner: Any) -> PairWorkers:
         """The workers of the Dask cluster at ``address``; the sets are scattered to
         every worker once (``broadcast=True``) and each task names them by their future."""
-        from ermtrace.errors import InputError
-
-        try:
-            from distributed import Client
-        except ImportError:
-            raise InputError(
-                None,
-                "--scheduler needs Dask distributed, an optional extra: "
-                "pip install 'ermtrace[cluster]'",
-            ) from None
-        try:
-            client = Client(address, timeout=30, set_as_default=False)
-        except (OSError, TimeoutError) as exc:
-            raise InputError(None, f"cannot reach Dask scheduler {address}: {exc}") from None
+        client = dask_client(address)
         token = _token()
         if _wants_encoded(learner):
             source.encode()
