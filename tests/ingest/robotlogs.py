@@ -128,7 +128,8 @@ def _fix(m: Msgs, t: int) -> Any:
     )
 
 
-def _write2(path: Path, m: Msgs, events: list[tuple[int, str, str, Any]]) -> None:
+def write_ros2_events(path: Path, m: Msgs, events: list[tuple[int, str, str, Any]]) -> None:
+    """A ROS 2 bag of ``(time, topic, type, message)`` events, written in time order."""
     events.sort(key=lambda e: e[0])
     with Writer2(path, version=9) as w:
         conns: dict[str, Any] = {}
@@ -165,7 +166,7 @@ def write_husky_bag(run: DrivenRun, path: Path, driven: bool = True) -> None:
             events.append((t, "/gps/fix", "sensor_msgs/msg/NavSatFix", _fix(m, t)))
     for t, v, w in run.commands():
         events.append((t, "/cmd_vel", "geometry_msgs/msg/Twist", m.twist(v, w)))
-    _write2(path, m, events)
+    write_ros2_events(path, m, events)
 
 
 def write_tf_lab_mcap(run: DrivenRun, path: Path, robot_frame: str = "turtlebot") -> None:

@@ -19,7 +19,6 @@ import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from rosbags.rosbag2 import Writer as Writer2
 
 from ermtrace.errors import InputError
 from ermtrace.ingest import load
@@ -29,6 +28,7 @@ from ermtrace.ingest.mapping import build_mapping, mapping_from_dict
 from ermtrace.learningsets import LearningSets
 
 from ..cli import run
+from .robotlogs import write_ros2_events
 from .synth import NS, Msgs, observation, robot_pose
 
 PLANNER = ("forward", "back", "turn_left", "turn_right", "stop")
@@ -91,14 +91,7 @@ def write_lab_bag(path: Path, labels: list[str]) -> None:
             events.append(
                 (s * NS + k * NS // 10, "/cmd_vel", "geometry_msgs/msg/Twist", m.twist(lin, ang))
             )
-    events.sort(key=lambda e: e[0])
-    with Writer2(path, version=9) as w:
-        conns: dict[str, Any] = {}
-        for _, topic, typ, _ in events:
-            if topic not in conns:
-                conns[topic] = w.add_connection(topic, typ, typestore=m.store)
-        for t, topic, typ, msg in events:
-            w.write(conns[topic], t, m.ser(msg, typ))
+    write_ros2_events(path, m, events)
 
 
 def expected(labels: list[str]) -> pd.DataFrame:
