@@ -37,6 +37,7 @@ import struct
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 import pyarrow as pa
@@ -180,37 +181,9 @@ def ros1_redefined(src: Path, dst: Path, msgtype: str, msgdef: str, md5sum: str 
 
 
 def mcap_schema_edited(src: Path, dst: Path, edit: Callable[[str, bytes], bytes]) -> None:
-    """A copy of the MCAP (written anew) whose schema texts went through ``edit(name, text)``."""
-    from mcap.reader import make_reader
-    from mcap.writer import Writer
-
-    with src.open("rb") as fin, dst.open("wb") as fout:
-        reader = make_reader(fin)
-        summary = reader.get_summary()
-        assert summary is not None
-        w = Writer(fout)
-        w.start(profile=reader.get_header().profile, library="ermtrace-fuzz")
-        sids = {
-            sid: w.register_schema(sc.name, sc.encoding, edit(sc.name, sc.data))
-            for sid, sc in summary.schemas.items()
-        }
-        cids = {
-            cid: w.register_channel(
-                c.topic, c.message_encoding, sids.get(c.schema_id, 0), dict(c.metadata)
-            )
-            for cid, c in summary.channels.items()
-        }
-        for _, channel, message in reader.iter_messages():
-            w.add_message(
-                cids[channel.id],
-                message.log_time,
-                message.data,
-                message.publish_time,
-                message.sequence,
-            )
-        for rec in reader.iter_metadata():
-            w.add_metadata(rec.name, dict(rec.metadata))
-        w.finish()
+    """A copy of the MCAP (written anew) whose schema texts went through ``edit(name, text)``;
+    attachments are not copied."""
+    _mcap_rewritten(src, dst, edit, None)
 
 
 def unusable_test_sets(grid: pd.DataFrame) -> dict[str, pd.DataFrame]:
@@ -226,6 +199,19 @@ def unusable_test_sets(grid: pd.DataFrame) -> dict[str, pd.DataFrame]:
 
 def mcap_attachment_replaced(src: Path, dst: Path, name: str, data: bytes) -> None:
     """A copy of the MCAP whose attachment ``name`` holds ``data`` instead."""
+    _mcap_rewritten(
+        src, dst, lambda _, text: text, lambda rec: data if rec.name == name else rec.data
+    )
+
+
+def _mcap_rewritten(
+    src: Path,
+    dst: Path,
+    schema: Callable[[str, bytes], bytes],
+    attachment: Callable[[Any], bytes] | None,
+) -> None:
+    """The MCAP written anew with ``schema(name, text)`` as each schema's text and, unless
+    ``attachment`` is None (attachments dropped), ``attachment(record)`` as each body."""
     from mcap.reader import make_reader
     from mcap.writer import Writer
 
@@ -236,7 +222,7 @@ def mcap_attachment_replaced(src: Path, dst: Path, name: str, data: bytes) -> No
         w = Writer(fout)
         w.start(profile=reader.get_header().profile, library="ermtrace-fuzz")
         sids = {
-            sid: w.register_schema(sc.name, sc.encoding, sc.data)
+            sid: w.register_schema(sc.name, sc.encoding, schema(sc.name, sc.data))
             for sid, sc in summary.schemas.items()
         }
         cids = {
@@ -253,9 +239,11 @@ def mcap_attachment_replaced(src: Path, dst: Path, name: str, data: bytes) -> No
                 message.publish_time,
                 message.sequence,
             )
-        for rec in reader.iter_attachments():
-            body = data if rec.name == name else rec.data
-            w.add_attachment(rec.create_time, rec.log_time, rec.name, rec.media_type, body)
+        if attachment is not None:
+            for rec in reader.iter_attachments():
+                w.add_attachment(
+                    rec.create_time, rec.log_time, rec.name, rec.media_type, attachment(rec)
+                )
         for rec in reader.iter_metadata():
             w.add_metadata(rec.name, dict(rec.metadata))
         w.finish()
