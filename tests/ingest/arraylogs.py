@@ -208,23 +208,22 @@ def action_events(m: Msgs, s: Synth, topic: str = "/planner/action") -> list[Eve
 
 
 def write_ros1(path: Path, m: ArrayMsgs, events: list[Event]) -> None:
-    events = sorted(events, key=lambda e: e[0])
     with Writer1(path) as w:
-        conns: dict[str, Any] = {}
-        for t, topic, typ, msg in events:
-            if topic not in conns:
-                conns[topic] = w.add_connection(topic, typ, typestore=m.store)
-            w.write(conns[topic], t, m.ser(msg, typ))
+        _write_bag(w, m, events)
 
 
 def write_ros2(path: Path, m: ArrayMsgs, events: list[Event]) -> None:
-    events = sorted(events, key=lambda e: e[0])
     with Writer2(path, version=9) as w:
-        conns: dict[str, Any] = {}
-        for t, topic, typ, msg in events:
-            if topic not in conns:
-                conns[topic] = w.add_connection(topic, typ, typestore=m.store)
-            w.write(conns[topic], t, m.ser(msg, typ))
+        _write_bag(w, m, events)
+
+
+def _write_bag(w: Any, m: ArrayMsgs, events: list[Event]) -> None:
+    """The events in time order through an open rosbags writer, a connection a topic."""
+    conns: dict[str, Any] = {}
+    for t, topic, typ, msg in sorted(events, key=lambda e: e[0]):
+        if topic not in conns:
+            conns[topic] = w.add_connection(topic, typ, typestore=m.store)
+        w.write(conns[topic], t, m.ser(msg, typ))
 
 
 def write_mcap_ros2(path: Path, m: ArrayMsgs, events: list[Event]) -> None:
