@@ -528,6 +528,7 @@ def sweep(
     cache: PathLike | bool = True,
     progress: bool = False,
     config: AnalysisConfig | None = None,
+    robot_speed: float | None = None,
     **options: Any,
 ) -> SweepAnalysis:
     """Mean learning curves with 95% CIs over many runs (``ermtrace sweep``).
@@ -535,6 +536,8 @@ def sweep(
     Give one of ``scenario`` (a simgen scenario name such as ``4B8R``: repetitions
     use seeds ``seed, seed+1, ...``), ``scenario_file`` (a simgen TOML scenario) or
     ``logs`` (a folder: one repetition per log, read with the TOML ``mapping`` file).
+    ``robot_speed``: the scenario's mobile robots at that many times the learner's
+    speeds (``--robot-speed``; the sweep's scenario is then named ``4B4R-s3``, say).
     ``cache``: True for the default cache folder, False for none, or a folder;
     finished repetitions are reused. ``scheduler``: a Dask scheduler address.
     The analysis options (``learner``, ``u``, ``n``, ``strategies``, ``seed``,
@@ -558,6 +561,10 @@ def sweep(
         from ermtrace.analysis import chosen_slices
 
         chosen_slices(cfg.slices, actions if logs is None else max(cfg.slices))
+    if robot_speed is not None:
+        scenario = reps.with_robot_speed(
+            None if scenario_toml is not None else scenario, robot_speed, scenario_file
+        )
     if scenario is not None and scenario_toml is None:
         reps.scenario_from_name(scenario)  # an unknown scenario or one that cannot fit
     log_files = reps.logs_in(Path(logs)) if logs is not None else []

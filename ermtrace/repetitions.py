@@ -29,30 +29,50 @@ from ermtrace.config import AnalysisConfig
 from ermtrace.engine.search import dask_client, distributed
 from ermtrace.errors import InputError
 
-CACHE_FORMAT = 3
+CACHE_FORMAT = 4
 """Bump when the cached result layout or simgen's numbers change (old entries are then
 ignored). 2: simgen writes canonical yaws (ermtrace.geometry), which can move a run's
 observations by about 1e-12 rad. 3: simgen's learner avoids actions it foresees
-would collide (simgen.foresight)."""
+would collide (simgen.foresight). 4: the mobile robots of a named world move at 12x
+the learner's speeds (3x is ``4B4R-s3``), so a cached ``4B4R`` is another world."""
 
 LOG_SUFFIXES = (".mcap", ".bag", ".db3", ".csv", ".parquet")
 
 
-def scenario_from_name(name: str) -> Any:
+def scenario_from_name(name: str, robot_speed: float | None = None) -> Any:
     """A simgen scenario by name: the paper's (``4B8R``...), ``4B4C``, or any
-    ``<boxes>B[<robots>R][<shadows>C]`` mix, with ``-nofs`` for a learner without
+    ``<boxes>B[<robots>R][<shadows>C]`` mix, with ``-s<N>`` (or `robot_speed`) for
+    mobile robots at N times the learner's speeds and ``-nofs`` for a learner without
     collision foresight (`simgen.scenarios.from_name`)."""
     from simgen.scenarios import PAPER_SCENARIOS, from_name
 
-    scenario = from_name(name)
+    scenario = from_name(name, robot_speed)
     if scenario is None:
         raise InputError(
             None,
             f"unknown scenario {name!r}: use {', '.join(PAPER_SCENARIOS)}, 4B4C "
-            "or <boxes>B<robots>R<shadows>C such as 3B6R or 4B4C (-nofs: a learner "
-            "without collision foresight)",
+            "or <boxes>B<robots>R<shadows>C such as 3B6R or 4B4C (-s<N>: mobile robots "
+            "at N x the learner's speeds, 4B4R-s3; -nofs: a learner without collision "
+            "foresight)",
         )
     return scenario
+
+
+def with_robot_speed(
+    scenario: str | None, robot_speed: float | None, scenario_file: Any = None
+) -> str | None:
+    """`scenario`'s name with its mobile robots at `robot_speed` times the learner's
+    speeds (``4B4R`` and 3: ``4B4R-s3``; ``--robot-speed``); unchanged without a speed."""
+    if robot_speed is None:
+        return scenario
+    if scenario is None:
+        raise InputError(
+            scenario_file,
+            "--robot-speed applies to --scenario only; a scenario file gives each robot "
+            "group its own speed",
+        )
+    name: str = scenario_from_name(scenario, robot_speed).name
+    return name
 
 
 def _scenario_of(source: SimgenSource) -> Any:

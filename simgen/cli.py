@@ -84,6 +84,7 @@ def _scenario(
     arena_size: float | None = None,
     view_range: float | None = None,
     view_angle: float | None = None,
+    robot_speed: float | None = None,
 ) -> Scenario:
     from simgen import scenarios
     from simgen.observe import MAX_RANGE, FieldOfView
@@ -102,11 +103,20 @@ def _scenario(
         )
     # the fit is checked once, in the arena the options give
     if scenario_file is not None:
+        if robot_speed is not None:
+            raise InputError(
+                scenario_file,
+                "--robot-speed applies to --scenario and --boxes/--robots worlds; "
+                "a scenario file gives each robot group its own speed",
+            )
         world = scenarios.load_file(scenario_file, check=False)
     elif scenario is not None:
-        world = scenarios.builtin(scenario)
+        world = scenarios.builtin(scenario, robot_speed)
     else:
-        world = scenarios.from_counts(boxes or 0, robots or 0, shadows=shadows or 0, check=False)
+        speed = scenarios.MOBILE_SPEED_FACTOR if robot_speed is None else robot_speed
+        world = scenarios.from_counts(
+            boxes or 0, robots or 0, speed, shadows=shadows or 0, check=False
+        )
     if no_foresight and world.learner_foresight:
         import dataclasses
 
@@ -161,7 +171,8 @@ def run(
         typer.Option(
             "--scenario",
             "-s",
-            help="Paper scenario: 1B, 2B, 4B, 4B4R, 4B8R; or 4B4C (with shadow robots); -nofs: no foresight.",
+            help="Paper scenario: 1B, 2B, 4B, 4B4R, 4B8R; or 4B4C (with shadow robots); "
+            "-s<N>: mobile robots at N x the learner's speeds (4B4R-s3); -nofs: no foresight.",
         ),
     ] = None,
     boxes: Annotated[
@@ -174,6 +185,15 @@ def run(
         int | None,
         typer.Option(
             help="Number of shadow robots, whose labels contradict the boxes' (instead of --scenario)."
+        ),
+    ] = None,
+    robot_speed: Annotated[
+        float | None,
+        typer.Option(
+            "--robot-speed",
+            metavar="N",
+            help="The mobile robots move N times as fast as the learner (default 12; "
+            "3 before issue 25). Shadow robots keep theirs.",
         ),
     ] = None,
     no_foresight: Annotated[
@@ -266,6 +286,7 @@ def run(
         arena_size,
         view_range,
         view_angle,
+        robot_speed,
     )
     paths, fmt_name = _output_paths(output, fmt, repetitions)
     for p in paths[:1]:

@@ -1,6 +1,7 @@
 """Scenarios: which objects share the arena with the learning robot.
 
-The paper's five (1B, 2B, 4B, 4B4R, 4B8R: boxes and faster mobile robots), any
+The paper's five (1B, 2B, 4B, 4B4R, 4B8R: boxes and faster mobile robots, each also
+with its robots at another speed, ``4B4R-s3``), any
 `--boxes N --robots M` mix, and TOML scenario files for worlds the paper never tried
 (robots of several speeds, cylinders, light balls that roll when pushed).
 """
@@ -20,8 +21,16 @@ from simgen.bodies import OBJECT_KINDS, OBJECT_PARAMS, RobotParams, footprint_ra
 from simgen.controller import ACTIONS, ExtraAction
 from simgen.observe import MAX_RANGE, FieldOfView
 
-MOBILE_SPEED_FACTOR = 3.0
-"""Other mobile robots move this many times faster than the learner (paper: "substantially")."""
+MOBILE_SPEED_FACTOR = 12.0
+"""Other mobile robots move this many times faster than the learner (paper: "substantially
+faster"): 12, from the study in docs/robot-study.md; 3 before it, which the worlds
+``4B4R-s3`` and ``4B8R-s3`` keep (`SPEED_SUFFIX`)."""
+SHADOW_SPEED_FACTOR = 3.0
+"""A shadow robot's top speed as a multiple of the learner's (4B4C's, not the mobile robots')."""
+SPEED_RANGE = (0.0, 20.0)
+"""A robot's speed factor lies in (lo, hi]."""
+SPEED_SUFFIX = "-s"
+"""``4B4R-s3``: a named world with its mobile robots at 3x the learner's speeds."""
 
 KINDS = (*OBJECT_KINDS, "robot")
 DEFAULT_BEHAVIOUR = {"box": "static", "cylinder": "static", "ball": "rolling", "robot": "moving"}
@@ -183,23 +192,36 @@ def from_counts(
     learner_foresight: bool = True,
     check: bool = True,
 ) -> Scenario:
-    """`boxes` boxes, `robots` mobile robots and `shadows` shadow robots, named like the
-    paper's scenarios (``4B8R``; shadows add ``<n>C``, for conflicting: ``4B4C``).
+    """`boxes` boxes, `robots` mobile robots at `speed` times the learner's speeds and
+    `shadows` shadow robots, named like the paper's scenarios (``4B8R``; shadows add
+    ``<n>C``, for conflicting: ``4B4C``).
 
-    A learner without foresight (only the bumper, as simgen's before it had one) gets
-    the suffix ``-nofs``. `check=False` leaves the fit to the caller (`with_world`, once
-    it has given the scenario its arena).
+    Mobile robots at another speed than `MOBILE_SPEED_FACTOR` get the suffix ``-s<speed>``
+    (``4B4R-s3``), a learner without foresight (only the bumper, as simgen's before it
+    had one) the suffix ``-nofs``. `check=False` leaves the fit to the caller
+    (`with_world`, once it has given the scenario its arena).
     """
     for what, n in (("boxes", boxes), ("robots", robots), ("shadows", shadows)):
         if isinstance(n, bool) or not isinstance(n, int) or n < 0 or n > MAX_OBJECTS:
             raise InputError(None, f"--{what} must be an integer in 0..{MAX_OBJECTS}, got {n!r}")
+    lo, hi = SPEED_RANGE
+    if isinstance(speed, bool) or not isinstance(speed, int | float) or not lo < speed <= hi:
+        raise InputError(
+            None,
+            f"the mobile robots' speed (--robot-speed, -s<N>) must be in ({lo:g}, {hi:g}], "
+            f"got {speed!r}",
+        )
+    speed = float(speed)
     objs = [ObjectSpec(f"box{i + 1}", "box", "static") for i in range(boxes)]
     objs += [ObjectSpec(f"mobile{i + 1}", "robot", "moving", speed) for i in range(robots)]
     objs += [
-        ObjectSpec(f"shadow{i + 1}", "robot", "shadowing", MOBILE_SPEED_FACTOR, "shadow")
+        ObjectSpec(f"shadow{i + 1}", "robot", "shadowing", SHADOW_SPEED_FACTOR, "shadow")
         for i in range(shadows)
     ]
     name = f"{boxes}B" + (f"{robots}R" if robots else "") + (f"{shadows}C" if shadows else "")
+    # Only a speed that changes the world names it, so 4B4R-s12 is 4B4R and 4B-s3 is 4B.
+    if robots and speed != MOBILE_SPEED_FACTOR:
+        name += SPEED_SUFFIX + f"{speed:.6f}".rstrip("0").rstrip(".")
     if not learner_foresight:
         name += "-nofs"
     scenario = Scenario(name, tuple(objs), learner_foresight=learner_foresight)
@@ -222,36 +244,50 @@ CONFLICT_SCENARIOS: dict[str, tuple[int, int, int]] = {
 """Named worlds beyond the paper's: boxes with shadow robots, whose labels contradict
 the boxes' rule (docs/simgen.md), so that pooling everything must hurt."""
 
-_COUNTS = re.compile(r"^(\d+)B(?:(\d+)R)?(?:(\d+)C)?(-NOFS)?$")
+_COUNTS = re.compile(r"^(\d+)B(?:(\d+)R)?(?:(\d+)C)?(?:-S(\d+(?:\.\d+)?))?(-NOFS)?$")
 NO_FORESIGHT_SUFFIX = "-nofs"
 
 
-def builtin(name: str) -> Scenario:
+def builtin(name: str, speed: float | None = None) -> Scenario:
     """A named scenario (case-insensitive): the paper's five or ``4B4C``, each also with
-    ``-nofs`` for a learner without collision foresight (``2B-nofs``)."""
-    key = name.strip().upper()
-    base = key.removesuffix(NO_FORESIGHT_SUFFIX.upper())
-    if base not in PAPER_SCENARIOS and base not in CONFLICT_SCENARIOS:
+    ``-s<N>`` for mobile robots at N times the learner's speeds (``4B4R-s3``) and
+    ``-nofs`` for a learner without collision foresight (``2B-nofs``, ``4B8R-s3-nofs``).
+    `speed` (``--robot-speed``) is the same as the suffix."""
+    match = _COUNTS.match(name.strip().upper())
+    base = name.strip().upper().split("-")[0]
+    if match is None or (base not in PAPER_SCENARIOS and base not in CONFLICT_SCENARIOS):
         known = ", ".join((*PAPER_SCENARIOS, *CONFLICT_SCENARIOS))
         raise InputError(
             None,
-            f"unknown scenario {name!r} (known: {known}, each also with "
-            f"{NO_FORESIGHT_SUFFIX}; or --boxes/--robots/--shadows, --scenario-file)",
+            f"unknown scenario {name!r} (known: {known}, each also with {SPEED_SUFFIX}<N> "
+            f"for robots N times the learner's speed and {NO_FORESIGHT_SUFFIX}; "
+            "or --boxes/--robots/--shadows, --scenario-file)",
         )
-    scenario = from_name(key)
+    scenario = from_name(name, speed)
     if scenario is None:  # pragma: no cover - every known name has the counts form
         raise InputError(None, f"unknown scenario {name!r}")
     return scenario
 
 
-def from_name(name: str) -> Scenario | None:
-    """Any ``<boxes>B[<robots>R][<shadows>C][-nofs]`` name (case-insensitive) as a
-    scenario (`from_counts`), or None when the name is not of that form."""
+def from_name(name: str, speed: float | None = None) -> Scenario | None:
+    """Any ``<boxes>B[<robots>R][<shadows>C][-s<speed>][-nofs]`` name (case-insensitive)
+    as a scenario (`from_counts`), or None when the name is not of that form. `speed`
+    gives the mobile robots' speed factor instead of the suffix (both: they must agree)."""
     match = _COUNTS.match(name.strip().upper())
     if match is None:
         return None
     boxes, robots, shadows = (int(g or 0) for g in match.group(1, 2, 3))
-    return from_counts(boxes, robots, shadows=shadows, learner_foresight=match.group(4) is None)
+    suffix = None if match.group(4) is None else float(match.group(4))
+    if suffix is not None and speed is not None and suffix != speed:
+        raise InputError(
+            None,
+            f"scenario {name!r} gives the robots' speed {suffix:g} and --robot-speed {speed:g}: "
+            "give it once",
+        )
+    chosen = next((x for x in (speed, suffix) if x is not None), MOBILE_SPEED_FACTOR)
+    return from_counts(
+        boxes, robots, chosen, shadows=shadows, learner_foresight=match.group(5) is None
+    )
 
 
 def _check_keys(path: Path, where: str, table: dict[str, Any], allowed: set[str]) -> None:
@@ -433,7 +469,8 @@ def load_file(path: str | Path, check: bool = True) -> Scenario:
             )
         speed = 1.0
         if kind == "robot":
-            speed = _number(path, f"{where} speed", g.get("speed", MOBILE_SPEED_FACTOR), 0.0, 20.0)
+            default = SHADOW_SPEED_FACTOR if drive == "shadow" else MOBILE_SPEED_FACTOR
+            speed = _number(path, f"{where} speed", g.get("speed", default), *SPEED_RANGE)
         elif "speed" in g:
             raise InputError(path, f'{where}: speed applies to kind = "robot" only')
         motion, collide, walls = _motion(path, where, g, kind, drive)
@@ -475,6 +512,9 @@ __all__ = [
     "MOTION_KEYS",
     "OBJECT_PARAMS",
     "PAPER_SCENARIOS",
+    "SHADOW_SPEED_FACTOR",
+    "SPEED_RANGE",
+    "SPEED_SUFFIX",
     "WALL_CONTACTS",
     "ObjectSpec",
     "Scenario",

@@ -119,7 +119,15 @@ def _commands(config: type[AnalysisConfig]) -> dict[str, Callable[..., None]]:
             str | None,
             typer.Option(
                 "--scenario",
-                help="simgen scenario: the paper's 1B, 2B, 4B, 4B4R, 4B8R, the conflicting 4B4C, or any <boxes>B[<robots>R][<shadows>C] such as 3B6R; -nofs: a learner without collision foresight.",
+                help="simgen scenario: the paper's 1B, 2B, 4B, 4B4R, 4B8R, the conflicting 4B4C, or any <boxes>B[<robots>R][<shadows>C] such as 3B6R; -s<N>: mobile robots at N x the learner's speeds (4B4R-s3); -nofs: a learner without collision foresight.",
+            ),
+        ] = None,
+        robot_speed: Annotated[
+            float | None,
+            typer.Option(
+                "--robot-speed",
+                metavar="N",
+                help="With --scenario: its mobile robots move N times as fast as the learner (default 12; 3 before issue 25), named like 4B4R-s3.",
             ),
         ] = None,
         scenario_file: Annotated[
@@ -153,7 +161,17 @@ def _commands(config: type[AnalysisConfig]) -> dict[str, Callable[..., None]]:
         strategies by default. Finished repetitions are cached, so an interrupted sweep
         picks up where it stopped.
         """
-        _run_sweep(config, scenario, scenario_file, repetitions, actions, logs, map_file, options)
+        _run_sweep(
+            config,
+            scenario,
+            scenario_file,
+            repetitions,
+            actions,
+            logs,
+            map_file,
+            options,
+            robot_speed,
+        )
 
     return {"analyze": analyze, "compare": compare, "sweep": sweep}
 
@@ -251,6 +269,7 @@ def _run_sweep(
     logs: Path | None,
     map_file: Path | None,
     options: dict[str, Any],
+    robot_speed: float | None = None,
 ) -> None:
     from ermtrace import pipeline
     from ermtrace.report.writer import check_target
@@ -265,6 +284,10 @@ def _run_sweep(
     if sum(x is not None for x in (scenario, scenario_file, logs)) != 1:
         raise InputError(None, "give one of --scenario, --scenario-file or --logs FOLDER")
     cfg = config.from_cli(options)
+    if robot_speed is not None:
+        from ermtrace.repetitions import with_robot_speed
+
+        scenario = with_robot_speed(scenario, robot_speed, scenario_file or logs)  # 4B4R-s3
     if scenario_file is not None:
         from simgen.scenarios import load_file
 
