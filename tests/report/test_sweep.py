@@ -10,6 +10,7 @@ import pytest
 
 from ermtrace import repetitions
 from ermtrace.config import AnalysisConfig
+from ermtrace.errors import InputError
 from ermtrace.report import schema
 
 SPEC = repetitions.SweepSpec(
@@ -177,6 +178,45 @@ def test_sweep_cli_report(tmp_path: Path) -> None:
     page = (out / "report.html").read_text()
     assert "95% confidence interval" in page and "class='plot curves-plot'" in page
     assert report["parameters"]["gloo_folds"] is None and "exact leave-one-out" in page
+
+
+REPO_EXAMPLE = Path(__file__).resolve().parents[2] / "simgen" / "examples" / "mixed_speeds.toml"
+
+
+def test_sweep_robot_speed_is_the_s_variant(tmp_path: Path, capsys) -> None:
+    """--robot-speed 3 sweeps 4B4R-s3: the same cached repetitions as --scenario 4B4R-s3,
+    other ones than 4B4R's (12x), and the report and its default folder say so."""
+    from ermtrace import pipeline
+    from ermtrace.cli.main import main
+
+    def run(folder: str, *args: str) -> dict:
+        out = [] if folder == "sweep-4B4R-s3-nbc" else ["--out", folder]
+        with pytest.raises(SystemExit) as stop:
+            main(
+                ["sweep", *args, "-r", "1", "--actions", "5", "-l", "nbc", "-s", "MergeAll"]
+                + ["--cache", str(tmp_path / "c"), "--quiet", *out]
+            )
+        assert stop.value.code in (0, None)
+        return json.loads((tmp_path / folder / "report.json").read_text())
+
+    monkey = pytest.MonkeyPatch()
+    monkey.chdir(tmp_path)
+    try:  # the first one's folder is the default, named after 4B4R-s3
+        by_option = run("sweep-4B4R-s3-nbc", "--scenario", "4B4R", "--robot-speed", "3")
+        by_name = run("by-name", "--scenario", "4B4R-s3")
+        default = run("default", "--scenario", "4B4R")
+    finally:
+        monkey.undo()
+    assert by_option["parameters"]["scenario"] == "4B4R-s3" == by_name["parameters"]["scenario"]
+    keys = [r["cache_key"] for r in by_option["repetitions"]]
+    assert keys == [r["cache_key"] for r in by_name["repetitions"]]
+    assert keys != [r["cache_key"] for r in default["repetitions"]]
+    assert len(list((tmp_path / "c").rglob("*.json"))) == 2
+    with pytest.raises(InputError, match="applies to --scenario only"):
+        pipeline.sweep(scenario_file=REPO_EXAMPLE, robot_speed=3.0)
+    with pytest.raises(SystemExit):
+        main(["sweep", "--logs", str(tmp_path), "--robot-speed", "3", "--quiet"])
+    assert "applies to --scenario only" in capsys.readouterr().err
 
 
 def test_sweep_cli_gloo_folds(tmp_path: Path) -> None:

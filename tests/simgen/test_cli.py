@@ -109,6 +109,27 @@ def test_shadows_and_no_foresight_options(
     )
 
 
+def test_robot_speed_option_names_the_world(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--robot-speed N on a named world is its -s<N> variant; on counts, their -s<N> name."""
+    from simgen.writers.parquet import read
+
+    common = ["--actions", "3", "--no-testgrid", "-o"]
+    assert main(["--scenario", "4B4R", "--robot-speed", "3", *common, str(tmp_path / "a.parquet")]) == 0
+    assert main(["--scenario", "4B4R-s3", *common, str(tmp_path / "b.parquet")]) == 0
+    assert main(["--boxes", "1", "--robots", "2", "--robot-speed", "5", *common, str(tmp_path / "c.parquet")]) == 0
+    assert main(["--scenario", "4B4R", *common, str(tmp_path / "d.parquet")]) == 0
+    out = capsys.readouterr().out
+    assert "(4B4R-s3, seed 0" in out and "(1B2R-s5, seed 0" in out and "(4B4R, seed 0" in out
+    a, b, c, d = (read(tmp_path / f"{k}.parquet") for k in "abcd")
+    assert a["metadata"] == b["metadata"] and a["observations"].equals(b["observations"])
+    assert a["metadata"]["scenario"] == "4B4R-s3"
+    assert {o["speed"] for o in a["metadata"]["objects"].values() if o["kind"] == "robot"} == {3.0}
+    assert [o["speed"] for o in c["metadata"]["objects"].values() if o["kind"] == "robot"] == [5.0] * 2
+    assert {o["speed"] for o in d["metadata"]["objects"].values() if o["kind"] == "robot"} == {12.0}
+
+
 def test_format_option_overrides_suffix(tmp_path: Path) -> None:
     out = tmp_path / "log.bin"
     assert (
@@ -174,6 +195,11 @@ BAD = {
     "missing_file": ["--scenario-file", "OUT/none.toml"],
     "malformed_file": ["--scenario-file", "BAD"],
     "testgrid_suffix": ["testgrid", "-o", "OUT/grid.txt"],
+    "robot_speed_zero": ["--scenario", "4B4R", "--robot-speed", "0"],
+    "robot_speed_absurd": ["--boxes", "1", "--robots", "1", "--robot-speed", "50"],
+    "robot_speed_twice": ["--scenario", "4B4R-s3", "--robot-speed", "5"],
+    "robot_speed_file": ["--scenario-file", "FILE", "--robot-speed", "3"],
+    "robot_speed_bad_suffix": ["--scenario", "4B4R-s0"],
 }
 
 
