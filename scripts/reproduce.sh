@@ -98,6 +98,12 @@ sweep 2B-nofs-nbc "$REPS" "$ACTIONS" "" --scenario 2B-nofs -l nbc
 for sc in 4B8R 4B4C; do
     sweep "$sc-c45" "$C45_REPS" "$ACTIONS" "" --scenario "$sc" -l c45
 done
+# The mobile robots as they were before issue 25 (3x the learner's speeds, now 12x:
+# docs/robot-study.md), same seeds, so the page can say what the speed changed.
+for sc in 4B4R-s3 4B8R-s3; do
+    sweep "$sc-nbc" "$REPS" "$ACTIONS" "" --scenario "$sc" -l nbc
+done
+sweep 4B8R-s3-c45 "$C45_REPS" "$ACTIONS" "" --scenario 4B8R-s3 -l c45
 if [[ "$SVM_GLOO_FOLDS" != 0 ]]; then
     sweep 4B8R-svm "$SVM_REPS" "$SVM_ACTIONS" "$SVM_GLOO_FOLDS" --scenario 4B8R -l svm --gloo-folds "$SVM_GLOO_FOLDS"
 else

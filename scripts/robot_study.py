@@ -51,7 +51,7 @@ WORLDS = {"4B4R": 4, "4B8R": 8}
 """The paper's two worlds with mobile robots: 4 boxes and this many robots."""
 
 SETTINGS: dict[str, dict[str, Any]] = {
-    # speed factor (simgen's default 3x)
+    # speed factor (simgen's default: 3x before this study, 12x after it)
     "s3": {"speed": 3.0},
     "s5": {"speed": 5.0},
     "s8": {"speed": 8.0},
