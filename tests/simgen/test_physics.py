@@ -8,9 +8,9 @@ import pandas as pd
 import pytest
 
 from simgen.arena import Arena
-from simgen.bodies import OBJECT_PARAMS
+from simgen.bodies import GRAVITY, OBJECT_PARAMS, RobotParams
 from simgen.run import SimRun, build_arena
-from simgen.scenarios import builtin
+from simgen.scenarios import MOBILE_SPEED_FACTOR, builtin
 
 
 def _half_extent(name: str, run: SimRun) -> float:
@@ -23,7 +23,8 @@ def test_nothing_leaves_the_arena(long_run: SimRun) -> None:
     half = long_run.metadata["arena"]["size"] / 2
     # contacts are found after a physics step, so a body may overlap a wall by about
     # one step of its motion before the solver pushes it back
-    fastest = long_run.metadata["robot"]["speed"] * 3.0
+    factor = max(o.get("speed", 1.0) for o in long_run.metadata["objects"].values())
+    fastest = long_run.metadata["robot"]["speed"] * factor
     slop = 2 * fastest / long_run.metadata["arena"]["physics_hz"] + 0.001
     p = long_run.poses
     for name, g in p.groupby("object"):
@@ -59,6 +60,11 @@ def test_boxes_stop_when_no_longer_pushed() -> None:
     last_contact = dict.fromkeys(boxes, -np.inf)
     prev = {b: arena.bodies[arena.names.index(b)].position for b in boxes}
     moved_after_contact = 0
+    # A robot at v hitting a box leaves it at most 2 m_r / (m_r + m_b) v (an elastic
+    # hit); floor friction stops it from there in that speed / (mu g), plus a tick.
+    box, robot = OBJECT_PARAMS["box"], RobotParams()
+    hit = 2 * robot.mass / (robot.mass + box.mass) * robot.speed * MOBILE_SPEED_FACTOR
+    stops_within = hit / (box.floor_friction * GRAVITY) + 1 / scenario.arena.control_hz
     for _ in range(60 * 30):  # 60 s
         arena.control()
         for _ in range(scenario.arena.substeps):
@@ -70,7 +76,7 @@ def test_boxes_stop_when_no_longer_pushed() -> None:
             pos = arena.bodies[arena.names.index(b)].position
             if (pos - prev[b]).length > 1e-9:
                 # floor friction stops a pushed box within a fraction of a second
-                assert arena.time - last_contact[b] <= 0.25, (b, arena.time, last_contact[b])
+                assert arena.time - last_contact[b] <= stops_within, (b, arena.time, last_contact[b])
                 moved_after_contact += 1
             prev[b] = pos
     assert moved_after_contact > 0
@@ -85,9 +91,10 @@ def test_mobile_robots_are_substantially_faster(long_run: SimRun) -> None:
     learner = speeds["robot"]
     mobiles = [speeds[n] for n, b in long_run.metadata["behaviours"].items() if b == "moving"]
     assert len(mobiles) == 8
-    assert min(mobiles) > 2.0 * learner
+    assert min(mobiles) > MOBILE_SPEED_FACTOR / 2 * learner  # 12x: about 9.7x measured
     boxes = [speeds[n] for n, b in long_run.metadata["behaviours"].items() if b == "static"]
-    assert max(boxes) < 0.1 * learner
+    # boxes move only when pushed, so at a small share of the pushers' speed
+    assert max(boxes) < 0.02 * min(mobiles)
 
 
 def test_bumper_manoeuvre_happens_and_is_flagged(long_run: SimRun) -> None:

@@ -76,9 +76,11 @@ def test_action_duration_changes_how_often_the_robot_changes_course(tmp_path: Pa
 def test_turn_rate_sets_the_turning_of_the_actions(tmp_path: Path) -> None:
     default = np.abs(_yaw_rates(tmp_path, ""))
     slow = np.abs(_yaw_rates(tmp_path, "turn_rate = 20\n"))
-    # 3x the learner's 36 °/s by default; the avoidance turn is 90 °/s in both
-    assert np.mean(np.isclose(default, 108.0, atol=3.0)) > 0.2
-    assert not np.isclose(slow, 108.0, atol=3.0).any()
+    # the speed factor (12 by default) times the learner's 36 °/s; the avoidance turn
+    # is 90 °/s in both
+    fast = 36.0 * MOBILE_SPEED_FACTOR
+    assert np.mean(np.isclose(default, fast, atol=3.0)) > 0.2
+    assert not np.isclose(slow, fast, atol=3.0).any()
     assert np.mean(np.isclose(slow, 20.0, atol=2.0)) > 0.2
 
 
