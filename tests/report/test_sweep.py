@@ -193,8 +193,12 @@ def test_sweep_robot_speed_is_the_s_variant(tmp_path: Path, capsys) -> None:
         out = [] if folder == "sweep-4B4R-s3-nbc" else ["--out", folder]
         with pytest.raises(SystemExit) as stop:
             main(
-                ["sweep", *args, "-r", "1", "--actions", "5", "-l", "nbc", "-s", "MergeAll"]
-                + ["--cache", str(tmp_path / "c"), "--quiet", *out]
+                [
+                    "sweep",
+                    *args,
+                    *("-r", "1", "--actions", "5", "-l", "nbc", "-s", "MergeAll"),
+                    *("--cache", str(tmp_path / "c"), "--quiet", *out),
+                ]
             )
         assert stop.value.code in (0, None)
         return json.loads((tmp_path / folder / "report.json").read_text())

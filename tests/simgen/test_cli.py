@@ -116,9 +116,26 @@ def test_robot_speed_option_names_the_world(
     from simgen.writers.parquet import read
 
     common = ["--actions", "3", "--no-testgrid", "-o"]
-    assert main(["--scenario", "4B4R", "--robot-speed", "3", *common, str(tmp_path / "a.parquet")]) == 0
+    assert (
+        main(["--scenario", "4B4R", "--robot-speed", "3", *common, str(tmp_path / "a.parquet")])
+        == 0
+    )
     assert main(["--scenario", "4B4R-s3", *common, str(tmp_path / "b.parquet")]) == 0
-    assert main(["--boxes", "1", "--robots", "2", "--robot-speed", "5", *common, str(tmp_path / "c.parquet")]) == 0
+    assert (
+        main(
+            [
+                "--boxes",
+                "1",
+                "--robots",
+                "2",
+                "--robot-speed",
+                "5",
+                *common,
+                str(tmp_path / "c.parquet"),
+            ]
+        )
+        == 0
+    )
     assert main(["--scenario", "4B4R", *common, str(tmp_path / "d.parquet")]) == 0
     out = capsys.readouterr().out
     assert "(4B4R-s3, seed 0" in out and "(1B2R-s5, seed 0" in out and "(4B4R, seed 0" in out
@@ -126,7 +143,9 @@ def test_robot_speed_option_names_the_world(
     assert a["metadata"] == b["metadata"] and a["observations"].equals(b["observations"])
     assert a["metadata"]["scenario"] == "4B4R-s3"
     assert {o["speed"] for o in a["metadata"]["objects"].values() if o["kind"] == "robot"} == {3.0}
-    assert [o["speed"] for o in c["metadata"]["objects"].values() if o["kind"] == "robot"] == [5.0] * 2
+    assert [o["speed"] for o in c["metadata"]["objects"].values() if o["kind"] == "robot"] == [
+        5.0
+    ] * 2
     assert {o["speed"] for o in d["metadata"]["objects"].values() if o["kind"] == "robot"} == {12.0}
 
 

@@ -76,7 +76,11 @@ def test_boxes_stop_when_no_longer_pushed() -> None:
             pos = arena.bodies[arena.names.index(b)].position
             if (pos - prev[b]).length > 1e-9:
                 # floor friction stops a pushed box within a fraction of a second
-                assert arena.time - last_contact[b] <= stops_within, (b, arena.time, last_contact[b])
+                assert arena.time - last_contact[b] <= stops_within, (
+                    b,
+                    arena.time,
+                    last_contact[b],
+                )
                 moved_after_contact += 1
             prev[b] = pos
     assert moved_after_contact > 0

@@ -141,4 +141,6 @@ def test_4B4R_is_the_study_s_12x_world(tmp_path: Path) -> None:
     path = tmp_path / "4B4R-s12.toml"
     path.write_text(study.scenario_toml("4B4R", "s12"))
     for seed in (0, 3):
-        assert _observations(builtin("4B4R"), seed, 20).equals(_observations(load_file(path), seed, 20))
+        assert _observations(builtin("4B4R"), seed, 20).equals(
+            _observations(load_file(path), seed, 20)
+        )
