@@ -21,12 +21,16 @@ from ..cli import run
 pytestmark = pytest.mark.slow
 
 BOXES, ROBOTS, ACTIONS = 20, 80, 60
+SPEED = 3.0
+"""The robots at 3x, as when this test was written (simgen's default is 12x since issue
+25): the test is about tracks and ERM's grouping of them, and at 12x eighty robots in a
+3 m arena mix boxes with robots in about half of ERM's merged groups at 60 actions."""
 
 
 @pytest.fixture(scope="module")
 def tracked_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     world = with_world(
-        from_counts(BOXES, ROBOTS, check=False), 3.0, FieldOfView(range=1.5, angle=180.0)
+        from_counts(BOXES, ROBOTS, SPEED, check=False), 3.0, FieldOfView(range=1.5, angle=180.0)
     )
     sim = simulate(world, actions=ACTIONS, seed=0)
     return write(sim, tmp_path_factory.mktemp("tracks") / "tracks.mcap")
