@@ -123,7 +123,8 @@ def test_committed_page_comes_from_the_data_beside_it(tmp_path: Path) -> None:
 @pytest.mark.long  # make test-long and CI (.ci/run); make test leaves it out
 @pytest.mark.slow
 def test_a_tiny_reproduction_end_to_end(tmp_path: Path) -> None:
-    """scripts/reproduce.sh at 2 repetitions x 10 actions for three sweeps, then its page."""
+    """scripts/reproduce.sh at 2 repetitions x 10 actions for four sweeps (one of them the
+    robots at 3x, 4B4R-s3), then its page."""
     env = {
         **os.environ,
         "OUT": str(tmp_path / "out"),
@@ -132,7 +133,7 @@ def test_a_tiny_reproduction_end_to_end(tmp_path: Path) -> None:
         "ACTIONS": "10",
         "DOCS": str(tmp_path / "docs"),
         "LABEL": "Tiny test run",
-        "SWEEPS": "2B-nbc 4B4C-nbc 4B8R-c45",
+        "SWEEPS": "2B-nbc 4B4C-nbc 4B8R-c45 4B4R-s3-nbc",
         "PY": sys.executable,
         "ERMTRACE": str(Path(sys.executable).parent / "ermtrace"),
     }
@@ -150,9 +151,10 @@ def test_a_tiny_reproduction_end_to_end(tmp_path: Path) -> None:
     page = docs / "reproduction.md"
     text = page.read_text()
     assert text.startswith("# Reproducing the paper's section 6") and "Tiny test run" in text
-    for sweep in ("2B-nbc", "4B4C-nbc", "4B8R-c45"):
+    for sweep in ("2B-nbc", "4B4C-nbc", "4B8R-c45", "4B4R-s3-nbc"):
         assert (docs / "reproduction" / "data" / sweep / "runs.csv.gz").is_file()
         assert f"**{sweep}:" in text
+    assert "| `4B4R-s3-nbc` | 4B4R-s3 | nbc |" in text  # the 3x world, by its name
     assert (docs / "reproduction" / "fig13.png").is_file() and (
         docs / "reproduction" / "conflict.png"
     ).is_file()
