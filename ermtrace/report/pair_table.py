@@ -38,6 +38,7 @@ import pyarrow.parquet as pq
 
 from ermtrace.engine.erm import MergeRecord
 from ermtrace.engine.pairs import KEYS, PairEstimate, finite
+from ermtrace.report import pair_file
 from ermtrace.report.merge_summary import MERGED, OUTRANKED, MergeSummary, SummarySink
 from ermtrace.report.schema import TOP_REJECTED
 
@@ -298,21 +299,24 @@ class PairSpool:
 
     def write(self, path: Path, order: Sequence[tuple[str, int]]) -> None:
         """pairs.parquet at ``path``, slices in ``order`` (those without pairs skipped)."""
-        with pq.ParquetWriter(str(path), SCHEMA, compression="zstd") as writer:
+        with pair_file.writer(path, SCHEMA) as writer:
             pending: list[pa.RecordBatch] = []
             size = 0
             for batch in self._ordered(order):
                 pending.append(batch)
                 size += batch.num_rows
                 if size >= ROW_GROUP:
-                    writer.write_table(
-                        pa.Table.from_batches(pending, schema=SCHEMA), row_group_size=ROW_GROUP
-                    )
+                    _write_rows(writer, pending)
                     pending, size = [], 0
             if pending:
-                writer.write_table(
-                    pa.Table.from_batches(pending, schema=SCHEMA), row_group_size=ROW_GROUP
-                )
+                _write_rows(writer, pending)
+
+
+def _write_rows(writer: pq.ParquetWriter, batches: list[pa.RecordBatch]) -> None:
+    """Rows of :data:`SCHEMA` into pairs.parquet, in its stored form
+    (``ermtrace/report/pair_file.py``)."""
+    table = pa.Table.from_batches(batches, schema=SCHEMA)
+    writer.write_table(pair_file.stored(table), row_group_size=ROW_GROUP)
 
 
 def _unlink(path: Path) -> None:
@@ -333,7 +337,7 @@ class PairFile:
 
     def frame(self, order: Sequence[tuple[str, int]] | None = None) -> pd.DataFrame:
         """The file's rows (``order`` is the file's own: report order)."""
-        return _frame(pq.read_table(str(self.path), schema=SCHEMA))
+        return _frame(pair_file.restored(pq.read_table(str(self.path)), SCHEMA))
 
     def write(self, path: Path, order: Sequence[tuple[str, int]]) -> None:
         """A copy of the file (its slices are already in report order)."""

@@ -9,6 +9,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
@@ -21,7 +22,8 @@ from ermtrace.errors import InputError
 from ermtrace.ingest import load
 from ermtrace.pipeline import Analysis
 from ermtrace.prepare import learning_sets
-from ermtrace.report.pair_table import PAIR_COLUMNS, PairSpool, SpooledSlice
+from ermtrace.report import pair_file
+from ermtrace.report.pair_table import PAIR_COLUMNS, SCHEMA, PairFile, PairSpool, SpooledSlice
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "sample_logs" / "4b4r-parquet.parquet"
@@ -107,8 +109,57 @@ def test_pairs_round_trip_through_the_folder(result: Analysis, folder: Path) -> 
     pd.testing.assert_frame_equal(back.merges, result.merges)
     again = back.write(folder.parent / "again")
     assert (again / "pairs.parquet").read_bytes() == (folder / "pairs.parquet").read_bytes()
-    plain = pd.read_parquet(folder / "pairs.parquet")  # any Parquet reader: merge is float
-    pd.testing.assert_frame_equal(plain.astype({"merge": "Int64"}), result.pairs)
+    assert_same_bits(back.pairs, result.pairs)
+
+
+def assert_same_bits(got: pd.DataFrame, want: pd.DataFrame) -> None:
+    """The same frame, every double bit for bit (assert_frame_equal's default compares
+    floats to a relative 1e-5)."""
+    pd.testing.assert_frame_equal(got, want, check_exact=True)
+    for name in want.columns:
+        if want[name].dtype == np.float64:
+            a, b = got[name].to_numpy(), want[name].to_numpy()
+            assert np.array_equal(a.view(np.uint64), b.view(np.uint64)), name
+
+
+def test_a_plain_parquet_reader_gets_every_column_by_the_documented_recipe(
+    result: Analysis, folder: Path
+) -> None:
+    """pandas alone, with docs/report-schema.md's recipe for the columns recomputed on
+    read (the formula's bits plus the stored correction), gives Analysis.pairs."""
+    t = pd.read_parquet(folder / "pairs.parquet")
+    assert not {"er", "e_i_M", "e_j_M", "e_M_M"} & set(t.columns)
+    si, sj = t["size_i"].astype(float), t["size_j"].astype(float)
+
+    def exact(formula: pd.Series, name: str) -> np.ndarray:
+        fix = t[name + "_ulp"].to_numpy(dtype=np.int64).view(np.uint64)
+        return (formula.to_numpy(dtype=float).view(np.uint64) + fix).view(np.float64)
+
+    t["e_i_M"] = exact((si * t.e_i_i + sj * t.e_i_j) / (si + sj), "e_i_M")
+    t["e_j_M"] = exact((si * t.e_j_i + sj * t.e_j_j) / (si + sj), "e_j_M")
+    t["e_M_M"] = exact((si * t.e_M_i + sj * t.e_M_j) / (si + sj), "e_M_M")
+    t["er"] = exact((si * t.e_i_i + sj * t.e_j_j) / (si + sj) - t.e_M_M, "er")
+    plain = t[list(PAIR_COLUMNS)].astype({"merge": "Int64"})  # any Parquet reader: merge is float
+    assert_same_bits(plain, result.pairs)
+    formula_only = (si * t.e_i_i + sj * t.e_i_j) / (si + sj)  # the formula alone: a few ulps off
+    assert np.allclose(formula_only, result.pairs["e_i_M"], rtol=1e-14, atol=0)
+
+
+def test_a_folder_written_before_the_stored_form_reads_the_same_pairs(
+    result: Analysis, tmp_path: Path
+) -> None:
+    """tests/fixtures/reports/pairs-4b4r-nbc-v2-plain/pairs.parquet was written by the code
+    before pairs.parquet stored corrections for er, e_i_M, e_j_M and e_M_M (every column
+    a plain float64), for this module's analysis: read back, it is Analysis.pairs now,
+    and so is the same table rewritten in today's form, bit for bit, in fewer bytes."""
+    before = ROOT / "tests" / "fixtures" / "reports" / "pairs-4b4r-nbc-v2-plain" / "pairs.parquet"
+    old = PairFile(before)
+    assert "er" in pq.ParquetFile(before).schema_arrow.names
+    assert_same_bits(old.frame(), result.pairs)
+    with pair_file.writer(tmp_path / "pairs.parquet", SCHEMA) as writer:
+        writer.write_table(pair_file.stored(pq.read_table(before, schema=SCHEMA)))
+    assert_same_bits(PairFile(tmp_path / "pairs.parquet").frame(), old.frame())
+    assert (tmp_path / "pairs.parquet").stat().st_size < before.stat().st_size
 
 
 def rejection_order(rows: pd.DataFrame) -> list[int]:
