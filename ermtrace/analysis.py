@@ -199,7 +199,7 @@ def run_analysis(
             len(PAIR_SEARCH & set(names)),
             n_jobs,
         )
-    pairs = PairSpool() if keep_pairs else None
+    pairs = PairSpool(config.pair_table) if keep_pairs else None
     done: dict[tuple[int, str], tuple[SliceReport, Any]] = {}
 
     def take(sl: Any) -> None:

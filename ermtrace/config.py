@@ -26,7 +26,7 @@ from typing import Any, Literal
 
 from ermtrace.errors import InputError
 from ermtrace.relation import DIST, Relation, as_relation
-from ermtrace.report.schema import TOP_REJECTED
+from ermtrace.report.schema import PAIR_TABLE_FORMS, TOP_REJECTED
 
 MAX_OBJECTS = 300
 """Default limit on the objects entering ERM's (or Split's) pair search: those with at
@@ -276,6 +276,18 @@ class AnalysisConfig:
         task=None,  # a sweep keeps no pairs
     )
 
+    pair_table: str = option(
+        PAIR_TABLE_FORMS[0],
+        help="How pairs.parquet stores every evaluated pair: full (every number exactly, the default) or compact (float32 numbers, the columns that follow from others recomputed on read: about half the bytes, for analyses of hundreds of objects; docs/report-schema.md).",
+        flags=("--pair-table",),
+        metavar="full|compact",
+        commands=frozenset({"analyze", "compare"}),
+        section="execution",
+        report="after",
+        report_default=False,  # listed only when compact: earlier reports stay as they were
+        task=None,  # a sweep keeps no pairs
+    )
+
     def __post_init__(self) -> None:
         # normal forms, so equal options give equal configs, tasks and cache keys
         set_ = object.__setattr__
@@ -296,6 +308,12 @@ class AnalysisConfig:
                 ) from None
             set_(self, "slices", tuple(sorted(points)) or None)
         self.check(**{f.name: getattr(self, f.name) for f in dataclasses.fields(self)})
+        if self.pair_table not in PAIR_TABLE_FORMS:
+            raise InputError(
+                None,
+                f"pair_table (--pair-table) must be one of {', '.join(PAIR_TABLE_FORMS)}, "
+                f"got {self.pair_table!r}",
+            )
         if not isinstance(self.learner, str):
             raise InputError(None, f"learner must be a name such as c45, got {self.learner!r}")
         self.make_learner(engine=True)  # the learner's name and parameters

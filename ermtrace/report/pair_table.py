@@ -222,7 +222,10 @@ class PairSpool:
     then :meth:`frame` and :meth:`write` read them in the report's slice order. The
     temporary file goes when the spool does."""
 
-    def __init__(self) -> None:
+    def __init__(self, form: str = pair_file.FULL) -> None:
+        self.form = pair_file.check_form(form)
+        """How :meth:`write` stores the pairs (``ermtrace/report/pair_file.py``): exact or
+        compact; the spool itself and :meth:`frame` are exact either way."""
         fd, name = tempfile.mkstemp(prefix="ermtrace-pairs-", suffix=".arrow")
         os.close(fd)
         self.path = Path(name)
@@ -299,24 +302,24 @@ class PairSpool:
 
     def write(self, path: Path, order: Sequence[tuple[str, int]]) -> None:
         """pairs.parquet at ``path``, slices in ``order`` (those without pairs skipped)."""
-        with pair_file.writer(path, SCHEMA) as writer:
+        with pair_file.writer(path, SCHEMA, self.form) as writer:
             pending: list[pa.RecordBatch] = []
             size = 0
             for batch in self._ordered(order):
                 pending.append(batch)
                 size += batch.num_rows
                 if size >= ROW_GROUP:
-                    _write_rows(writer, pending)
+                    _write_rows(writer, pending, self.form)
                     pending, size = [], 0
             if pending:
-                _write_rows(writer, pending)
+                _write_rows(writer, pending, self.form)
 
 
-def _write_rows(writer: pq.ParquetWriter, batches: list[pa.RecordBatch]) -> None:
-    """Rows of :data:`SCHEMA` into pairs.parquet, in its stored form
+def _write_rows(writer: pq.ParquetWriter, batches: list[pa.RecordBatch], form: str) -> None:
+    """Rows of :data:`SCHEMA` into pairs.parquet, as its ``form`` stores them
     (``ermtrace/report/pair_file.py``)."""
     table = pa.Table.from_batches(batches, schema=SCHEMA)
-    writer.write_table(pair_file.stored(table), row_group_size=ROW_GROUP)
+    writer.write_table(pair_file.stored(table, form), row_group_size=ROW_GROUP)
 
 
 def _unlink(path: Path) -> None:

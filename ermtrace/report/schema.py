@@ -23,6 +23,11 @@ TOP_REJECTED = 10
 """Rejected pairs each ERM slice lists in report.json (``merge_record.rejected``) unless
 ``AnalysisConfig.top_rejected`` says otherwise; every pair is in pairs.parquet."""
 
+PAIR_TABLE_FORMS = ("full", "compact")
+"""How pairs.parquet stores the pairs (``AnalysisConfig.pair_table``, the first the
+default; ``ermtrace/report/pair_file.py``): exactly, or float32 without the derived
+columns."""
+
 
 @cache
 def load_schema() -> dict[str, Any]:

@@ -3,6 +3,7 @@ table written, bit for bit, whatever its doubles, in the encodings the file prom
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -141,3 +142,54 @@ def test_an_engine_like_table_costs_the_bytes_of_its_independent_doubles(tmp_pat
     back = PairFile(tmp_path / "p.parquet").frame()
     for name in DOUBLES:
         assert np.array_equal(back[name].to_numpy().view(np.uint64), bits(table, name)), name
+
+
+SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs" / "4b4r-parquet.parquet"
+
+
+def test_the_compact_form_rounds_the_numbers_and_keeps_every_decision(tmp_path: Path) -> None:
+    """``pair_table="compact"``: float32 numbers, the derived columns recomputed from
+    them, everything else exact; report.json says so; about half the bytes of the full
+    form on the same pairs."""
+    import pandas as pd
+
+    import ermtrace
+    from ermtrace.pipeline import Analysis
+    from ermtrace.report import schema
+
+    options = {"learner": "nbc", "strategies": ["ERM"], "slices": [15, 30]}
+    full = ermtrace.analyze(SAMPLE, **options)
+    compact = ermtrace.analyze(SAMPLE, pair_table="compact", **options)
+    full_folder = full.write(tmp_path / "full")
+    folder = compact.write(tmp_path / "compact")
+    report = json.loads((folder / "report.json").read_text())
+    assert report["parameters"]["pair_table"] == "compact"
+    assert "pair_table" not in json.loads((full_folder / "report.json").read_text())["parameters"]
+    schema.validate(report)
+    exact, back = full.pairs, Analysis.read(folder).pairs
+    pd.testing.assert_frame_equal(compact.pairs, exact, check_exact=True)  # in memory: exact
+    assert list(back.columns) == list(exact.columns) and (back.dtypes == exact.dtypes).all()
+    numbers = [*DOUBLES]
+    others = [c for c in exact.columns if c not in numbers]
+    pd.testing.assert_frame_equal(back[others], exact[others], check_exact=True)
+    for name in ("p_i", "p_j", *pair_file.ROUNDED):
+        want = exact[name].to_numpy().astype(np.float32).astype(np.float64)
+        assert np.array_equal(back[name].to_numpy(), want), name
+    for name in pair_file.DERIVED:  # from the rounded numbers: float32's precision
+        assert np.allclose(back[name], exact[name], rtol=0, atol=1e-6), name
+    assert not np.array_equal(back["e_M_M"].to_numpy(), exact["e_M_M"].to_numpy())
+    stored = pq.ParquetFile(folder / "pairs.parquet").schema_arrow
+    assert stored.field("e_M_i").type == pa.float32()
+    assert not set(pair_file.DERIVED) & set(stored.names)
+    small, large = (f / "pairs.parquet" for f in (folder, full_folder))
+    assert small.stat().st_size < 0.75 * large.stat().st_size
+
+
+def test_a_form_that_does_not_exist_is_refused() -> None:
+    import pytest
+
+    from ermtrace.config import AnalysisConfig
+    from ermtrace.errors import InputError
+
+    with pytest.raises(InputError, match="--pair-table"):
+        AnalysisConfig(pair_table="float16")
