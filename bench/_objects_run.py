@@ -2,7 +2,8 @@
 
 ``python bench/_objects_run.py LOG OUT JOBS MAX_OBJECTS [SCHEDULER]`` runs
 ``ermtrace.analyze(LOG, "nbc", jobs=JOBS, max_objects=MAX_OBJECTS)`` (on the Dask
-cluster at SCHEDULER when given), writes the report folder to OUT and prints one JSON
+cluster at SCHEDULER when given; with ``pair_table=$ERMTRACE_BENCH_PAIR_TABLE`` when
+that is set), writes the report folder to OUT and prints one JSON
 line: wall and CPU seconds (analysis, write), this process's peak RSS and the peak of
 the sum over it, its worker processes and ``$ERMTRACE_BENCH_WATCH``'s (and their CPU
 seconds: worker processes are not waited for, so ``RUSAGE_CHILDREN`` misses them), the report
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import resource
 import sys
 import time
@@ -144,6 +146,8 @@ def main(log: Path, out: Path, jobs: int, max_objects: int, scheduler: str | Non
     options: dict[str, Any] = {"jobs": jobs, "max_objects": max_objects}
     if scheduler:
         options["scheduler"] = scheduler
+    if os.environ.get("ERMTRACE_BENCH_PAIR_TABLE"):  # pairs.parquet's form (after issue 23)
+        options["pair_table"] = os.environ["ERMTRACE_BENCH_PAIR_TABLE"]
     memory = TreeMemory()
     cpu, start = _cpu_s(), time.perf_counter()
     result = ermtrace.analyze(log, "nbc", **options)

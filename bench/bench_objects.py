@@ -7,7 +7,9 @@ written, each analysis in a fresh process (``bench/_objects_run.py``: wall and C
 peak memory summed over the process, its workers and the Dask workers, report size,
 digests of groups, curves and every ERM record):
 
-1. this checkout, ``--jobs 2`` (each slice's pair search on two worker processes);
+1. this checkout, ``--jobs 2`` (each slice's pair search on two worker processes),
+   ``--pair-table compact`` (the folder the 50 MB goal is about; 2 and 3 write the
+   default full form, so both sizes are measured);
 2. this checkout on a local Dask cluster (a ``dask scheduler`` and two ``dask worker``
    processes on localhost, started here), ``--scheduler``;
 3. this checkout, ``--jobs 1`` (one process);
@@ -82,10 +84,13 @@ def run(
     max_objects: int,
     scheduler: str = "",
     watch: str = "",
+    pair_table: str = "",
 ) -> dict[str, Any]:
-    """One analysis in a fresh process with ``code`` first on ``PYTHONPATH``."""
+    """One analysis in a fresh process with ``code`` first on ``PYTHONPATH`` (and
+    pairs.parquet in the form ``pair_table``, when given)."""
     env = {**os.environ, "PYTHONPATH": str(code), "PYTHONHASHSEED": "0"}
     env["ERMTRACE_BENCH_WATCH"] = watch
+    env["ERMTRACE_BENCH_PAIR_TABLE"] = pair_table
     done = subprocess.run(
         [sys.executable, str(RUNNER), str(log), str(out), str(jobs), str(max_objects), scheduler],
         capture_output=True,
@@ -199,8 +204,8 @@ def main(quick: bool = False) -> None:
         )
         warm = write_csv(tmp / "warm.csv", 20, 20)
         run(REPO, warm, tmp / "warm", 2, k)  # numba's on-disk cache for this checkout
-        two = run(REPO, log, tmp / "two", 2, k)
-        print(_line("this checkout, --jobs 2", two), flush=True)
+        two = run(REPO, log, tmp / "two", 2, k, pair_table="compact")
+        print(_line("this checkout, --jobs 2 --pair-table compact", two), flush=True)
         cluster = DaskCluster(2)
         try:
             on_dask = run(REPO, log, tmp / "dask", 1, k, cluster.address, cluster.pids)
@@ -229,8 +234,10 @@ def main(quick: bool = False) -> None:
             f"{two['tree_pss_mb']:.0f} MB PSS (goal <= {GOAL_PEAK_MB:.0f} MB: RSS "
             f"{'met' if two['tree_rss_mb'] <= GOAL_PEAK_MB else 'not met'}, PSS "
             f"{'met' if two['tree_pss_mb'] <= GOAL_PEAK_MB else 'not met'}); report folder "
-            f"{two['report_bytes'] / 1e6:.0f} MB (goal <= {GOAL_REPORT_MB:.0f} MB: "
-            f"{'met' if two['report_bytes'] / 1e6 <= GOAL_REPORT_MB else 'not met'}); "
+            f"{two['report_bytes'] / 1e6:.1f} MB with --pair-table compact (goal <= "
+            f"{GOAL_REPORT_MB:.0f} MB: "
+            f"{'met' if two['report_bytes'] / 1e6 <= GOAL_REPORT_MB else 'not met'}; "
+            f"{one['report_bytes'] / 1e6:.1f} MB in the default full form, every number exact); "
             f"groups and curves identical to the baseline's, every pair's numbers {same}",
             flush=True,
         )
