@@ -9,9 +9,11 @@ when the slice's search is done, are marked then and decided ``merged`` as the
 batches are read back. A full record can be added too (:meth:`PairSpool.add`: a
 version-1 report read back). Writing the report folder copies the batches into
 pairs.parquet in the report's slice order (row groups of at most :data:`ROW_GROUP`
-rows), one batch at a time from the spool. :class:`PairFile` is a
-pairs.parquet already written (a report folder read back). Both give the table as a
-pandas DataFrame (``Analysis.pairs``).
+rows), one batch at a time from the spool, in the stored form of
+``ermtrace/report/pair_file.py`` (derived columns as corrections, or the compact
+form). :class:`PairFile` is a pairs.parquet already written (a report folder read
+back). Both give the table as a pandas DataFrame (``Analysis.pairs``), the same frame
+bit for bit in the full form.
 
 Columns (:data:`PAIR_COLUMNS`, docs/report-schema.md): the slice (``strategy``,
 ``actions``), ``evaluation`` (1, 2, ... in the order ERM evaluated the slice's pairs),
