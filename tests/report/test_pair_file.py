@@ -51,10 +51,10 @@ def awkward_table(rows: int = 3000, seed: int = 0) -> pa.Table:
 
 def bits(table: pa.Table, name: str) -> np.ndarray:
     column = table.column(name)
-    return np.where(column.is_null().to_numpy(), 0, pc_fill(column).view(np.uint64))
+    return np.where(column.is_null().to_numpy(), 0, _filled(column).view(np.uint64))
 
 
-def pc_fill(column: pa.ChunkedArray) -> np.ndarray:
+def _filled(column: pa.ChunkedArray) -> np.ndarray:
     return np.asarray(column.fill_null(0.0).to_numpy(), dtype=np.float64)
 
 
