@@ -9,9 +9,11 @@ when the slice's search is done, are marked then and decided ``merged`` as the
 batches are read back. A full record can be added too (:meth:`PairSpool.add`: a
 version-1 report read back). Writing the report folder copies the batches into
 pairs.parquet in the report's slice order (row groups of at most :data:`ROW_GROUP`
-rows), one batch at a time from the spool. :class:`PairFile` is a
-pairs.parquet already written (a report folder read back). Both give the table as a
-pandas DataFrame (``Analysis.pairs``).
+rows), one batch at a time from the spool, in the stored form of
+``ermtrace/report/pair_file.py`` (derived columns as corrections, or the compact
+form). :class:`PairFile` is a pairs.parquet already written (a report folder read
+back). Both give the table as a pandas DataFrame (``Analysis.pairs``), the same frame
+bit for bit in the full form.
 
 Columns (:data:`PAIR_COLUMNS`, docs/report-schema.md): the slice (``strategy``,
 ``actions``), ``evaluation`` (1, 2, ... in the order ERM evaluated the slice's pairs),
@@ -38,6 +40,7 @@ import pyarrow.parquet as pq
 
 from ermtrace.engine.erm import MergeRecord
 from ermtrace.engine.pairs import KEYS, PairEstimate, finite
+from ermtrace.report import pair_file
 from ermtrace.report.merge_summary import MERGED, OUTRANKED, MergeSummary, SummarySink
 from ermtrace.report.schema import TOP_REJECTED
 
@@ -221,7 +224,10 @@ class PairSpool:
     then :meth:`frame` and :meth:`write` read them in the report's slice order. The
     temporary file goes when the spool does."""
 
-    def __init__(self) -> None:
+    def __init__(self, form: str = pair_file.FULL) -> None:
+        self.form = pair_file.check_form(form)
+        """How :meth:`write` stores the pairs (``ermtrace/report/pair_file.py``): exact or
+        compact; the spool itself and :meth:`frame` are exact either way."""
         fd, name = tempfile.mkstemp(prefix="ermtrace-pairs-", suffix=".arrow")
         os.close(fd)
         self.path = Path(name)
@@ -298,21 +304,24 @@ class PairSpool:
 
     def write(self, path: Path, order: Sequence[tuple[str, int]]) -> None:
         """pairs.parquet at ``path``, slices in ``order`` (those without pairs skipped)."""
-        with pq.ParquetWriter(str(path), SCHEMA, compression="zstd") as writer:
+        with pair_file.writer(path, SCHEMA, self.form) as writer:
             pending: list[pa.RecordBatch] = []
             size = 0
             for batch in self._ordered(order):
                 pending.append(batch)
                 size += batch.num_rows
                 if size >= ROW_GROUP:
-                    writer.write_table(
-                        pa.Table.from_batches(pending, schema=SCHEMA), row_group_size=ROW_GROUP
-                    )
+                    _write_rows(writer, pending, self.form)
                     pending, size = [], 0
             if pending:
-                writer.write_table(
-                    pa.Table.from_batches(pending, schema=SCHEMA), row_group_size=ROW_GROUP
-                )
+                _write_rows(writer, pending, self.form)
+
+
+def _write_rows(writer: pq.ParquetWriter, batches: list[pa.RecordBatch], form: str) -> None:
+    """Rows of :data:`SCHEMA` into pairs.parquet, as its ``form`` stores them
+    (``ermtrace/report/pair_file.py``)."""
+    table = pa.Table.from_batches(batches, schema=SCHEMA)
+    writer.write_table(pair_file.stored(table, form), row_group_size=ROW_GROUP)
 
 
 def _unlink(path: Path) -> None:
@@ -333,7 +342,7 @@ class PairFile:
 
     def frame(self, order: Sequence[tuple[str, int]] | None = None) -> pd.DataFrame:
         """The file's rows (``order`` is the file's own: report order)."""
-        return _frame(pq.read_table(str(self.path), schema=SCHEMA))
+        return _frame(pair_file.restored(pq.read_table(str(self.path)), SCHEMA))
 
     def write(self, path: Path, order: Sequence[tuple[str, int]]) -> None:
         """A copy of the file (its slices are already in report order)."""
