@@ -13,7 +13,10 @@
 - the exact leave-one-out's duplicate rows are found the same way by the small-set
   kernel as by the sort (signed zeros equal, as the sort compares them);
 - the cut scan's shortcuts (a cut's gain only above ``split._r_limit``, counts in
-  registers) keep the cut, gain and midpoint of J48's literal scan.
+  registers) keep the cut, gain and midpoint of J48's literal scan;
+- a set's columns (``columns.prepare_columns``: numpy's unstable sort, the stable
+  row orders counted out of the value indexes) are those a stable argsort of every
+  attribute defines, ties and signed zeros included.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from hypothesis import strategies as st
 from ermtrace.engine.gloo import Runtime
 from ermtrace.learners._tabular import MISSING
 from ermtrace.learners.c45 import loo
+from ermtrace.learners.c45.columns import prepare_columns
 from ermtrace.learners.c45.core import C45ClassifierCore
 from ermtrace.learners.c45.kfold import kfold_proba
 from ermtrace.learners.c45.loo import loo_proba
@@ -304,3 +308,70 @@ def test_cut_scan_equals_j48s_literal_scan(seed: int) -> None:
         ok, gain, _, n_left, mid = numeric_split(vals, cls, -1, n_classes, min_obj, lnf)
         want = _j48_scan(vals, cls, n_classes, min_obj)
         assert (ok, gain, n_left, mid) == want
+
+
+def _columns_by_stable_sort(
+    mat: np.ndarray, nominal: np.ndarray, limit: int
+) -> tuple[np.ndarray, ...]:
+    """``prepare_columns``' arrays by their definition: each numeric attribute's rows
+    sorted stably, value indexes counted along them, the first row of each value (in
+    row order) giving its value."""
+    n_attr, n = mat.shape
+    codes = np.zeros((n_attr, n), np.int64)
+    orow = np.full(n_attr, -1, np.int64)
+    uv: list[float] = []
+    uc: list[int] = []
+    uoff = [0]
+    rows = [np.arange(n)]
+    for a in range(n_attr):
+        if nominal[a]:
+            codes[a] = mat[a].astype(np.int64)
+            uoff.append(uoff[-1])
+            continue
+        srt = np.argsort(mat[a], kind="stable")
+        j = -1
+        for t, r in enumerate(srt.tolist()):
+            if t == 0 or mat[a, r] != mat[a, srt[t - 1]]:
+                j += 1
+                first = int(srt[t:][mat[a, srt[t:]] == mat[a, r]].min())
+                uv.append(float(mat[a, first]))
+                uc.append(0)
+            uc[-1] += 1
+            codes[a, r] = j
+        uoff.append(uoff[-1] + j + 1)
+        if j + 1 > limit:
+            orow[a] = len(rows)
+            rows.append(srt)
+    return (
+        np.array(rows, dtype=np.int64).reshape(len(rows), n),
+        orow,
+        codes,
+        np.array(uv, dtype=np.float64),
+        np.array(uc, dtype=np.int64),
+        np.array(uoff, dtype=np.int64),
+    )
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_prepared_columns_equal_a_stable_sort_of_every_attribute(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    pool = np.array([0.0, -0.0, 1.0, -1.5, 2.0, 1e-6, 2e-6])
+    for _ in range(60):
+        n = int(rng.integers(0, 50))
+        n_attr = int(rng.integers(1, 7))
+        nominal = rng.random(n_attr) < 0.3
+        mat = np.empty((n_attr, n))
+        for a in range(n_attr):
+            kind = int(rng.integers(0, 3))
+            if nominal[a]:
+                mat[a] = rng.integers(0, 3, n)
+            elif kind == 0:  # few values, both zeros
+                mat[a] = rng.choice(pool, n)
+            else:
+                mat[a] = np.round(rng.normal(size=n), 1 if kind == 1 else 6)
+        limit = int(rng.integers(0, 10))
+        got = prepare_columns(mat, nominal, limit)
+        want = _columns_by_stable_sort(mat, nominal, limit)
+        for g, w in zip(got, want, strict=True):
+            assert g.dtype == w.dtype and np.array_equal(g, w)
+        assert np.array_equal(np.signbit(got[3]), np.signbit(want[3]))  # which zero

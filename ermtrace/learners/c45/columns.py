@@ -40,7 +40,6 @@ def counted_limit(n_rows: int) -> int:
     return max(COUNTED_MAX, n_rows // 4)
 
 
-@njit(cache=True)
 def prepare_columns(
     mat: np.ndarray, nominal: np.ndarray, limit: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -51,28 +50,46 @@ def prepare_columns(
     for every value but a signed zero), ``uc`` how many rows hold each; ``codes[a,
     r]`` is row r's value index there (its nominal code for a nominal attribute);
     ``orow[a]`` the row of ``order`` sorting a's rows (-1: counted, which a numeric
-    attribute with at most ``limit`` distinct values is).
+    attribute with at most ``limit`` distinct values is), ties by row number.
+
+    numpy sorts every numeric attribute in one call (its quicksort: equal values in
+    any order), which gives each row's value index; a sorted attribute's row order is
+    then counted out from those indexes in row order, so ties come by row number:
+    the arrays a stable argsort of each attribute gave, at about half the cost.
     """
+    numeric = np.flatnonzero(~nominal)
+    srt = np.argsort(mat[numeric], axis=1)
+    return _prepare(mat, nominal, limit, np.ascontiguousarray(srt, dtype=np.int64), numeric)
+
+
+@njit(cache=True)
+def _prepare(
+    mat: np.ndarray, nominal: np.ndarray, limit: int, srt: np.ndarray, numeric: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``prepare_columns`` from ``srt[i]``, the rows of attribute ``numeric[i]`` by
+    value (equal values in any order)."""
     n_attr, n = mat.shape
     codes = np.zeros((n_attr, n), np.int64)
     orow = np.full(n_attr, -1, np.int64)
     uoff = np.zeros(n_attr + 1, np.int64)
-    sorts = np.empty((n_attr, n), np.int64)
-    n_sorted = 0
+    distinct = np.zeros(n_attr, np.int64)
     for a in range(n_attr):
         if nominal[a]:
             for r in range(n):
                 codes[a, r] = int(mat[a, r])
-            uoff[a + 1] = uoff[a]
-            continue
-        srt = np.argsort(mat[a], kind="mergesort")
-        sorts[a] = srt
-        distinct = 1 if n > 0 else 0
-        for t in range(1, n):
-            if mat[a, srt[t]] != mat[a, srt[t - 1]]:
-                distinct += 1
-        uoff[a + 1] = uoff[a] + distinct
-        if distinct > limit:
+    for i in range(numeric.shape[0]):
+        a = numeric[i]
+        s = srt[i]
+        j = 0
+        for t in range(n):
+            if t > 0 and mat[a, s[t]] != mat[a, s[t - 1]]:
+                j += 1
+            codes[a, s[t]] = j
+        distinct[a] = j + 1 if n > 0 else 0
+    n_sorted = 0
+    for a in range(n_attr):
+        uoff[a + 1] = uoff[a] + distinct[a]
+        if not nominal[a] and distinct[a] > limit:
             n_sorted += 1
             orow[a] = n_sorted
     uv = np.empty(uoff[n_attr])
@@ -80,21 +97,25 @@ def prepare_columns(
     order = np.empty((1 + n_sorted, n), np.int64)
     for r in range(n):
         order[0, r] = r
-    for a in range(n_attr):
-        if nominal[a]:
-            continue
+    start = np.empty(max(n, 1), np.int64)
+    for i in range(numeric.shape[0]):
+        a = numeric[i]
         lo = uoff[a]
-        j = -1
-        for t in range(n):
-            r = sorts[a, t]
-            v = mat[a, r]
-            if t == 0 or v != uv[lo + j]:
-                j += 1
-                uv[lo + j] = v
-            uc[lo + j] += 1
-            codes[a, r] = j
+        for r in range(n):
+            k = lo + codes[a, r]
+            if uc[k] == 0:  # the first row holding the value
+                uv[k] = mat[a, r]
+            uc[k] += 1
         if orow[a] >= 0:
-            order[orow[a]] = sorts[a]
+            at = 0
+            for k in range(distinct[a]):
+                start[k] = at
+                at += uc[lo + k]
+            row = order[orow[a]]
+            for r in range(n):
+                k = codes[a, r]
+                row[start[k]] = r
+                start[k] += 1
     return order, orow, codes, uv, uc, uoff
 
 
