@@ -29,8 +29,7 @@ from hypothesis import strategies as st
 
 from ermtrace.engine.gloo import Runtime
 from ermtrace.learners._tabular import MISSING
-from ermtrace.learners.c45 import loo
-from ermtrace.learners.c45.columns import prepare_columns
+from ermtrace.learners.c45 import columns, loo
 from ermtrace.learners.c45.core import C45ClassifierCore
 from ermtrace.learners.c45.kfold import kfold_proba
 from ermtrace.learners.c45.loo import loo_proba
@@ -352,8 +351,13 @@ def _columns_by_stable_sort(
     )
 
 
-@pytest.mark.parametrize("seed", range(8))
-def test_prepared_columns_equal_a_stable_sort_of_every_attribute(seed: int) -> None:
+@pytest.mark.parametrize("numpy_sort", [False, True])
+@pytest.mark.parametrize("seed", range(6))
+def test_prepared_columns_equal_a_stable_sort_of_every_attribute(
+    seed: int, numpy_sort: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # both ways of sorting: the kernel's (small sets) and numpy's (from NUMPY_SORT_FROM)
+    monkeypatch.setattr(columns, "NUMPY_SORT_FROM", 0 if numpy_sort else 10**9)
     rng = np.random.default_rng(seed)
     pool = np.array([0.0, -0.0, 1.0, -1.5, 2.0, 1e-6, 2e-6])
     for _ in range(60):
@@ -370,7 +374,7 @@ def test_prepared_columns_equal_a_stable_sort_of_every_attribute(seed: int) -> N
             else:
                 mat[a] = np.round(rng.normal(size=n), 1 if kind == 1 else 6)
         limit = int(rng.integers(0, 10))
-        got = prepare_columns(mat, nominal, limit)
+        got = columns.prepare_columns(mat, nominal, limit)
         want = _columns_by_stable_sort(mat, nominal, limit)
         for g, w in zip(got, want, strict=True):
             assert g.dtype == w.dtype and np.array_equal(g, w)

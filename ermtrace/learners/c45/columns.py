@@ -52,14 +52,26 @@ def prepare_columns(
     ``orow[a]`` the row of ``order`` sorting a's rows (-1: counted, which a numeric
     attribute with at most ``limit`` distinct values is), ties by row number.
 
-    numpy sorts every numeric attribute in one call (its quicksort: equal values in
-    any order), which gives each row's value index; a sorted attribute's row order is
-    then counted out from those indexes in row order, so ties come by row number:
-    the arrays a stable argsort of each attribute gave, at about half the cost.
+    Every numeric attribute is sorted by value (equal values in any order), which
+    gives each row's value index; a sorted attribute's row order is then counted out
+    of those indexes in row order, so ties come by row number: the arrays a stable
+    argsort of each attribute gives. From ``NUMPY_SORT_FROM`` values on, numpy sorts
+    them all in one call (2.7x cheaper than numba's sort at 300 rows x 152
+    attributes); below, the kernel sorts them itself (numpy's calls would cost more
+    than the sorting).
     """
+    if mat.shape[0] * mat.shape[1] < NUMPY_SORT_FROM:
+        return _prepare(mat, nominal, limit, _UNSORTED, _NONE)
     numeric = np.flatnonzero(~nominal)
     srt = np.argsort(mat[numeric], axis=1)
     return _prepare(mat, nominal, limit, np.ascontiguousarray(srt, dtype=np.int64), numeric)
+
+
+NUMPY_SORT_FROM = 4096
+"""Values (rows x attributes) from which ``prepare_columns`` sorts with numpy."""
+
+_UNSORTED = np.zeros((0, 0), np.int64)
+_NONE = np.zeros(0, np.int64)
 
 
 @njit(cache=True)
@@ -67,8 +79,13 @@ def _prepare(
     mat: np.ndarray, nominal: np.ndarray, limit: int, srt: np.ndarray, numeric: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``prepare_columns`` from ``srt[i]``, the rows of attribute ``numeric[i]`` by
-    value (equal values in any order)."""
+    value (equal values in any order); with no rows in ``srt``, sorted here."""
     n_attr, n = mat.shape
+    if srt.shape[0] == 0:
+        numeric = np.flatnonzero(~nominal)
+        srt = np.empty((numeric.shape[0], n), np.int64)
+        for i in range(numeric.shape[0]):
+            srt[i] = np.argsort(mat[numeric[i]])
     codes = np.zeros((n_attr, n), np.int64)
     orow = np.full(n_attr, -1, np.int64)
     uoff = np.zeros(n_attr + 1, np.int64)
