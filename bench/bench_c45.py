@@ -41,7 +41,10 @@ vector is asserted identical. Then a whole ``ERMClassifier`` fit (5-fold) on a
 Run: ``.venv/bin/python -m bench c45 [--quick]`` (``--quick``: fewer refits, 2 runs);
 ``.venv/bin/python -m bench.bench_c45 --real [--quick] [--against=REV]``: the real
 inputs only (``--against``: the c45 package at that git revision instead);
-``.venv/bin/python -m bench.bench_c45 --wide [--quick] [--against=REV]``: the wide sets.
+``.venv/bin/python -m bench.bench_c45 --wide [--quick] [--against=REV]``: the wide sets;
+``.venv/bin/python -m bench.bench_c45 --wide-phases``: where the merged set's 5-fold
+GLOO of each wide pair goes, by phase, and how much of it building the fold trees
+jointly could share.
 """
 
 from __future__ import annotations
@@ -406,11 +409,102 @@ def _wide_erm(old_estimator: type, rounds: int) -> tuple[float, float]:
     return t_old, t_new
 
 
+def _grown_folds(prob: object, folds: np.ndarray, n_folds: int) -> list[tuple[object, int]]:
+    """Each fold's grown (unpruned) tree on its training rows, as ``kfold_kernel``
+    grows it: (``Grown``, root) per fold."""
+    from ermtrace.learners.c45 import kfold, tree
+
+    data = prob.pack()  # type: ignore[attr-defined]
+    out = []
+    for k in range(n_folds):
+        fold, _ = kfold.fold_data(data, folds != k)
+        m = fold.order.shape[1]
+        grown = tree.new_grown(fold, fold.order, 1 + m * fold.maxk, np.zeros(tree.M_LEN, np.int64))
+        out.append((grown, tree.grow(fold, grown, 0, m)))
+    return out
+
+
+def _shared_share(prob: object, grown: list[tuple[object, int]]) -> float:
+    """The share of the split choices' rows at nodes where two or more fold trees
+    still share the path (the same tests above): what building them jointly could
+    share."""
+    from ermtrace.learners.c45 import tree
+
+    nominal = prob.nominal  # type: ignore[attr-defined]
+    shared = total = 0
+    stack = [[(g, root) for g, root in grown]]
+    while stack:
+        group = stack.pop()
+        by_test: dict[tuple[int, float], list[tuple[object, int]]] = {}
+        for g, node in group:
+            gi, gf = g.ints, g.floats  # type: ignore[attr-defined]
+            a = int(gi[node, tree.G_ATTR])
+            if a < 0:
+                continue
+            rows = int(gi[node, tree.G_E] - gi[node, tree.G_S])
+            total += rows
+            shared += rows if len(group) > 1 else 0
+            key = (a, 0.0 if nominal[a] else float(gf[node, tree.G_THR]))
+            by_test.setdefault(key, []).append((g, node))
+        for same in by_test.values():
+            g0, n0 = same[0]
+            for b in range(int(g0.ints[n0, tree.G_NK])):  # type: ignore[attr-defined]
+                stack.append(
+                    [(g, int(g.kids[g.ints[n, tree.G_KID0] + b])) for g, n in same]  # type: ignore[attr-defined]
+                )
+    return shared / max(total, 1)
+
+
+def _phases(rows: int, attributes: int, classes: int, kinds: str, rounds: int) -> tuple:
+    """CPU seconds (best of ``rounds``) of the merged set's ``Problem``, its K-fold
+    kernel, the fold setup and the growing with it, and the shared share."""
+    from bench._wide_data import wide_table
+    from ermtrace.engine.gloo import KFoldCV
+    from ermtrace.learners.c45 import kfold
+    from ermtrace.learners.c45.core import C45ClassifierCore
+
+    cv = KFoldCV(5, 0)
+    X, y, _ = wide_table(2, rows, attributes, classes, kinds)
+    folds = np.concatenate([cv.folds("0", rows), cv.folds("1", rows)])
+    D = EncodedData.from_frame(X)
+    core = C45ClassifierCore()
+    prob = core._problem(D, y, classes)
+    data = prob.pack()
+    t_prob = cpu_timed(lambda: core._problem(D, y, classes), rounds)[0]
+    t_kernel = cpu_timed(lambda: kfold.kfold_proba(prob, folds), rounds)[0]
+    t_setup = cpu_timed(lambda: [kfold.fold_data(data, folds != k) for k in range(5)], rounds)[0]
+    t_grow, grown = cpu_timed(lambda: _grown_folds(prob, folds, 5), rounds)
+    return t_prob, t_kernel, t_setup, t_grow, _shared_share(prob, grown)  # type: ignore[arg-type]
+
+
+def wide_phases(rounds: int = 20) -> None:
+    """Where the merged set's 5-fold GLOO of each wide pair goes (this c45; CPU, best
+    of ``rounds``): building its ``Problem``, the K-fold kernel, and in it the fold
+    setup, the growing (each fold grown alone) and the rest (pruning, predicting);
+    then the share of the split choices' rows at nodes shared by two or more fold
+    trees (``docs/performance.md``, "Where a cached pair's time goes")."""
+    print(f" wide sets, the merged set's 5-fold GLOO by phase: CPU ms, best of {rounds}")
+    print(
+        f"   {'set':<20}{'rows':>6}{'Problem':>9}{'kernel':>9}{'setup':>8}{'growing':>9}"
+        f"{'rest':>7}{'shared':>8}"
+    )
+    for label, rows, attributes, classes, kinds in WIDE_PAIRS:
+        t_prob, t_kernel, t_setup, t_grow, share = _phases(rows, attributes, classes, kinds, rounds)
+        print(
+            f"   {label:<20}{2 * rows:>6}{t_prob * 1e3:9.2f}{t_kernel * 1e3:9.2f}"
+            f"{t_setup * 1e3:8.2f}{(t_grow - t_setup) * 1e3:9.2f}"
+            f"{(t_kernel - t_grow) * 1e3:7.2f}{share:8.0%}"
+        )
+
+
 if __name__ == "__main__":  # ``python -m bench.bench_c45 --real|--wide [--quick]``: that part only
     revs = [a.split("=", 1)[1] for a in sys.argv if a.startswith("--against=")]
     if "--real" in sys.argv:
         warm_up()
         real_inputs("--quick" in sys.argv, revs[-1] if revs else None)
+    elif "--wide-phases" in sys.argv:
+        warm_up()
+        wide_phases()
     elif "--wide" in sys.argv:
         warm_up()
         wide("--quick" in sys.argv, revs[-1] if revs else None)
