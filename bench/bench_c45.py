@@ -426,8 +426,8 @@ def _grown_folds(prob: object, folds: np.ndarray, n_folds: int) -> list[tuple[ob
 
 def _shared_share(prob: object, grown: list[tuple[object, int]]) -> float:
     """The share of the split choices' rows at nodes where two or more fold trees
-    still share the path (the same tests above): what building them jointly could
-    share."""
+    still share the path (the same tests above) and split: what building them
+    jointly could share."""
     from ermtrace.learners.c45 import tree
 
     nominal = prob.nominal  # type: ignore[attr-defined]
@@ -436,14 +436,13 @@ def _shared_share(prob: object, grown: list[tuple[object, int]]) -> float:
     while stack:
         group = stack.pop()
         by_test: dict[tuple[int, float], list[tuple[object, int]]] = {}
-        for g, node in group:
+        splits = [(g, node) for g, node in group if g.ints[node, tree.G_ATTR] >= 0]  # type: ignore[attr-defined]
+        for g, node in splits:
             gi, gf = g.ints, g.floats  # type: ignore[attr-defined]
             a = int(gi[node, tree.G_ATTR])
-            if a < 0:
-                continue
             rows = int(gi[node, tree.G_E] - gi[node, tree.G_S])
             total += rows
-            shared += rows if len(group) > 1 else 0
+            shared += rows if len(splits) > 1 else 0
             key = (a, 0.0 if nominal[a] else float(gf[node, tree.G_THR]))
             by_test.setdefault(key, []).append((g, node))
         for same in by_test.values():
@@ -482,18 +481,18 @@ def wide_phases(rounds: int = 20) -> None:
     of ``rounds``): building its ``Problem``, the K-fold kernel, and in it the fold
     setup, the growing (each fold grown alone) and the rest (pruning, predicting);
     then the share of the split choices' rows at nodes shared by two or more fold
-    trees (``docs/performance.md``, "Where a cached pair's time goes")."""
+    trees (``docs/performance.md``, "Where a cached pair's time goes"). Growing is
+    timed one call per fold, so it holds a few calls' overhead more than the kernel."""
     print(f" wide sets, the merged set's 5-fold GLOO by phase: CPU ms, best of {rounds}")
     print(
         f"   {'set':<20}{'rows':>6}{'Problem':>9}{'kernel':>9}{'setup':>8}{'growing':>9}"
-        f"{'rest':>7}{'shared':>8}"
+        f"{'shared':>8}"
     )
     for label, rows, attributes, classes, kinds in WIDE_PAIRS:
         t_prob, t_kernel, t_setup, t_grow, share = _phases(rows, attributes, classes, kinds, rounds)
         print(
             f"   {label:<20}{2 * rows:>6}{t_prob * 1e3:9.2f}{t_kernel * 1e3:9.2f}"
-            f"{t_setup * 1e3:8.2f}{(t_grow - t_setup) * 1e3:9.2f}"
-            f"{(t_kernel - t_grow) * 1e3:7.2f}{share:8.0%}"
+            f"{t_setup * 1e3:8.2f}{(t_grow - t_setup) * 1e3:9.2f}{share:8.0%}"
         )
 
 
