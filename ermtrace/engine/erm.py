@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 from ermtrace.engine.gloo import KFoldCV
-from ermtrace.engine.pairs import Block, PairEstimate, PairEstimator, finite
+from ermtrace.engine.pairs import Block, PairBatch, PairEstimate, PairEstimator, finite
 from ermtrace.learningsets import LearningSets
 
 if TYPE_CHECKING:
@@ -88,10 +88,14 @@ class Merge:
 
 
 class PairSink(Protocol):
-    """Where ``merge(sink=...)`` hands each evaluated pair, in evaluation order, instead
-    of keeping it in the record (``ermtrace/report/pair_table.py`` spools them to disk)."""
+    """Where ``merge(sink=...)`` hands the evaluated pairs, in evaluation order, instead
+    of keeping them in the record (``ermtrace/report/pair_table.py`` spools them to
+    disk): a batch at a time (:meth:`add_batch`; its candidates' estimates are made,
+    the other pairs are arrays), or one at a time (:meth:`add`)."""
 
     def add(self, estimate: PairEstimate) -> None: ...
+
+    def add_batch(self, batch: PairBatch) -> None: ...
 
 
 @dataclass
@@ -277,7 +281,7 @@ SearchProgress = Callable[[int, int], None]
 PROGRESS_EVERY = 1000
 """Pairs evaluated between two calls of a run's progress callback (and one per merge)."""
 FIRST_ROUND_CHUNK = 1 << 14
-"""Pairs of the first round evaluated per ``estimate_many`` call."""
+"""Pairs of the first round evaluated per ``estimate_batch`` call."""
 
 
 def merge(
@@ -334,27 +338,30 @@ def merge(
     cands = Candidates()
     evaluated = 0
 
-    def judged(e: PairEstimate) -> None:
+    def judged(batch: PairBatch) -> None:
         nonlocal evaluated
-        evaluated += 1
-        if sink is None:
-            record.evaluations.append(e)
-        if e.passed:
+        before = evaluated
+        evaluated += len(batch)
+        for k in np.flatnonzero(batch.passed).tolist():
+            e = batch.estimate(k)
             cands.add(e, e.vectors[("M", "M")] if keep_loo else None)
+        if sink is None:
+            record.evaluations.extend(batch.estimates())
         if not vectors:
-            e.vectors = {}
+            batch.drop_vectors()
         if sink is not None:
-            sink.add(e)
-        if progress is not None and evaluated % PROGRESS_EVERY == 0:
-            progress(evaluated, len(record.merges))
+            sink.add_batch(batch)
+        if progress is not None:
+            every = PROGRESS_EVERY
+            for done in range(before + every - before % every, evaluated + 1, every):
+                progress(done, len(record.merges))
 
     _alive(search, current)
     # the first round in chunks, so that one chunk's estimates are alive at a time (with
     # a sink, the k(k-1)/2 of them are never all in memory); the same pairs in order
     first = itertools.combinations(current, 2)
     while chunk := list(itertools.islice(first, FIRST_ROUND_CHUNK)):
-        for e in search.estimate_many(chunk):
-            judged(e)
+        judged(search.estimate_batch(chunk))
     while cands:
         k = cands.best()
         best, loo = cands.items[k], cands.loo[k]
@@ -368,8 +375,7 @@ def merge(
         est.forget(b)
         current = [c for c in current if c is not a and c is not b]
         _alive(search, [*current, m])
-        for e in search.estimate_many([(c, m) for c in current]):
-            judged(e)
+        judged(search.estimate_batch([(c, m) for c in current]))
         current.append(m)
         by_id[m.id] = m
         if progress is not None:

@@ -45,6 +45,7 @@ from ermtrace.engine.memo import fitted
 from ermtrace.engine.pairstats import (
     FAILED_COMPLEMENT_CODE,
     FAILED_ER_CODE,
+    FAILED_MIN_EXAMPLES_CODE,
     NOT_FAILED,
     gloo_rules,
     p_values,
@@ -262,6 +263,182 @@ def _optional(v: Any) -> float | None:
     return None if v is None else float(v)
 
 
+FAILED_NAMES: dict[int, str | None] = {
+    NOT_FAILED: None,
+    FAILED_MIN_EXAMPLES_CODE: FAILED_MIN_EXAMPLES,
+    FAILED_ER_CODE: FAILED_ER,
+    FAILED_COMPLEMENT_CODE: FAILED_COMPLEMENT,
+}
+"""``failed`` code (``ermtrace/engine/pairstats.py``) -> the criterion's name (None: passed)."""
+FAILED_CODES = {name: code for code, name in FAILED_NAMES.items()}
+
+Vectors = dict[tuple[str, str], np.ndarray]
+
+
+@dataclass(eq=False)
+class PairNumbers:
+    """The numbers of consecutive pair evaluations as arrays, one row a pair: the nine
+    ē's (``errors``, ``KEYS`` order), ER, ``(p_i, p_j)`` and the ``failed`` code
+    (:data:`FAILED_NAMES`); a pair that failed criterion 1 has NaN for all of them (its
+    estimate has none). ``vectors``: each pair's nine error vectors, when kept.
+
+    What a worker sends back for a run of pairs (a few arrays pickle in one piece,
+    where one :class:`PairEstimate` per pair cost more to make, pickle and unpickle
+    than the numbers themselves); :class:`PairBatch` joins them to the pairs' sides."""
+
+    errors: np.ndarray
+    er: np.ndarray
+    p: np.ndarray
+    failed: np.ndarray
+    vectors: list[Vectors] | None = None
+
+    def __len__(self) -> int:
+        return len(self.failed)
+
+    @classmethod
+    def blank(cls, pairs: int) -> PairNumbers:
+        """``pairs`` rows of criterion-1 failures, to be filled."""
+        return cls(
+            np.full((pairs, len(KEYS)), np.nan),
+            np.full(pairs, np.nan),
+            np.full((pairs, 2), np.nan),
+            np.full(pairs, FAILED_MIN_EXAMPLES_CODE, dtype=np.int8),
+        )
+
+    @classmethod
+    def of(cls, estimates: Sequence[PairEstimate]) -> PairNumbers:
+        """The numbers of these estimates (their vectors too, when they have some)."""
+        out = cls.blank(len(estimates))
+        nan = float("nan")
+        for k, e in enumerate(estimates):
+            out.failed[k] = FAILED_CODES[e.failed]
+            if e.failed != FAILED_MIN_EXAMPLES:
+                out.errors[k] = [e.errors.get(key, nan) for key in KEYS]
+                out.er[k] = nan if e.er is None else e.er
+                out.p[k] = (nan if e.p_i is None else e.p_i, nan if e.p_j is None else e.p_j)
+        if any(e.vectors for e in estimates):
+            out.vectors = [e.vectors for e in estimates]
+        return out
+
+    @classmethod
+    def join(cls, parts: Sequence[PairNumbers]) -> PairNumbers:
+        """The runs ``parts`` end to end."""
+        if len(parts) == 1:
+            return parts[0]
+        if not parts:
+            return cls.blank(0)
+        vectors: list[Vectors] | None = None
+        if any(p.vectors is not None for p in parts):
+            vectors = []
+            for p in parts:
+                vectors.extend(p.vectors if p.vectors is not None else [{}] * len(p))
+        return cls(
+            np.concatenate([p.errors for p in parts]),
+            np.concatenate([p.er for p in parts]),
+            np.concatenate([p.p for p in parts]),
+            np.concatenate([p.failed for p in parts]),
+            vectors,
+        )
+
+
+class PairBatch:
+    """Consecutive evaluated pairs: each pair's two sides (ids, original members,
+    examples) and its :class:`PairNumbers`. A :class:`PairEstimate` is made only for a
+    pair that needs one (:meth:`estimate`, kept: ERM's candidates and a summary's
+    closest rejected pairs), the same record the per-pair path makes, bit for bit;
+    the rest stays in the arrays (a report's pair table reads them as columns)."""
+
+    def __init__(
+        self,
+        i: list[str],
+        j: list[str],
+        members_i: list[tuple[str, ...]],
+        members_j: list[tuple[str, ...]],
+        n_i: np.ndarray,
+        n_j: np.ndarray,
+        numbers: PairNumbers,
+    ) -> None:
+        self.i, self.j = i, j
+        self.members_i, self.members_j = members_i, members_j
+        self.n_i, self.n_j = n_i, n_j
+        self.numbers = numbers
+        self._made: dict[int, PairEstimate] = {}
+
+    @classmethod
+    def of_pairs(cls, pairs: Sequence[tuple[Block, Block]], numbers: PairNumbers) -> PairBatch:
+        """The batch of these pairs of blocks, evaluated as ``numbers``."""
+        return cls(
+            [a.id for a, _ in pairs],
+            [b.id for _, b in pairs],
+            [a.members for a, _ in pairs],
+            [b.members for _, b in pairs],
+            np.array([len(a) for a, _ in pairs], dtype=np.int64),
+            np.array([len(b) for _, b in pairs], dtype=np.int64),
+            numbers,
+        )
+
+    @classmethod
+    def of(cls, estimates: Sequence[PairEstimate]) -> PairBatch:
+        """The batch of these estimates (each is its own :meth:`estimate`)."""
+        batch = cls(
+            [e.i for e in estimates],
+            [e.j for e in estimates],
+            [e.members_i for e in estimates],
+            [e.members_j for e in estimates],
+            np.array([e.n_i for e in estimates], dtype=np.int64),
+            np.array([e.n_j for e in estimates], dtype=np.int64),
+            PairNumbers.of(estimates),
+        )
+        batch._made = dict(enumerate(estimates))
+        return batch
+
+    def __len__(self) -> int:
+        return len(self.numbers)
+
+    @property
+    def passed(self) -> np.ndarray:
+        """Which pairs passed every criterion (booleans)."""
+        return np.asarray(self.numbers.failed == NOT_FAILED)
+
+    def estimate(self, k: int) -> PairEstimate:
+        """The ``k``-th pair's record (made once, then the same object)."""
+        e = self._made.get(k)
+        if e is None:
+            e = self._made[k] = self._make(k)
+        return e
+
+    def _make(self, k: int) -> PairEstimate:
+        nums = self.numbers
+        code = int(nums.failed[k])
+        e = PairEstimate(
+            self.i[k],
+            self.j[k],
+            self.members_i[k],
+            self.members_j[k],
+            int(self.n_i[k]),
+            int(self.n_j[k]),
+        )
+        if code != FAILED_MIN_EXAMPLES_CODE:
+            e.errors = dict(zip(KEYS, nums.errors[k].tolist(), strict=True))
+            e.er = float(nums.er[k])
+            e.p_i, e.p_j = nums.p[k].tolist()
+        e.failed = FAILED_NAMES[code]
+        e.passed = code == NOT_FAILED
+        if nums.vectors is not None:
+            e.vectors = nums.vectors[k]
+        return e
+
+    def estimates(self) -> list[PairEstimate]:
+        """Every pair's record, in order."""
+        return [self.estimate(k) for k in range(len(self))]
+
+    def drop_vectors(self) -> None:
+        """Forget every pair's error vectors (the records made so far keep none either)."""
+        self.numbers.vectors = None
+        for e in self._made.values():
+            e.vectors = {}
+
+
 def judge(n_i: int, n_j: int, errors: dict[tuple[str, str], float], n: int) -> str | None:
     """Which criterion fails first (None: a candidate). ``errors`` may be empty for 1."""
     if min(n_i, n_j) < max(n, 1):
@@ -339,6 +516,8 @@ class Block:
     """Its model's slot in the batched path's model table (``PairEstimator.estimate_many``)."""
     rows: np.ndarray | None = None
     """Its rows in the batched path's packed table of every original's rows."""
+    positions: np.ndarray | None = None
+    """The positions of its original members in the collection (the batched path)."""
 
     def __len__(self) -> int:
         return len(self.y)
@@ -382,9 +561,15 @@ class PairEstimator:
         if self.batched:
             ids = list(sets.ids)
             sizes = np.array([len(self.originals[o]) for o in ids], dtype=np.int64)
-            self._start = dict(
-                zip(ids, np.concatenate([[0], np.cumsum(sizes)]).tolist(), strict=False)
-            )
+            self._position = {o: k for k, o in enumerate(ids)}
+            self._orig_start: list[int] = np.concatenate([[0], np.cumsum(sizes)]).tolist()
+            self._orig_rows = [
+                np.arange(lo, lo + size, dtype=np.int64)
+                for lo, size in zip(self._orig_start, sizes.tolist(), strict=False)
+            ]
+            self._errors: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+            """Block id -> its model's errors on every packed row, and which originals'
+            rows are computed (the batched path's ``_cross``)."""
             self._codes = np.zeros(0, dtype=np.int64)
             if ids:
                 self._rows = concat_rows([self.originals[o].Z for o in ids])
@@ -452,6 +637,8 @@ class PairEstimator:
         """Drop ``block``'s cached error vectors (it was merged away: no pair uses its
         model again). Its LOO and model go with the block itself."""
         self._cross.pop(block.id, None)
+        if self.batched:
+            self._errors.pop(block.id, None)
 
     def vectors(self, a: Block, b: Block) -> tuple[dict[tuple[str, str], np.ndarray], np.ndarray]:
         """The nine vectors and LOO(M)."""
@@ -505,28 +692,53 @@ class PairEstimator:
         return block.slot
 
     def _original_rows(self, member: str) -> np.ndarray:
-        start = self._start[member]
-        return np.arange(start, start + len(self.originals[member]), dtype=np.int64)
+        return self._orig_rows[self._position[member]]
+
+    def _positions(self, block: Block) -> np.ndarray:
+        """The positions of the block's original members in the collection (kept on it)."""
+        if block.positions is None:
+            block.positions = np.array([self._position[m] for m in block.members], dtype=np.int64)
+        return block.positions
+
+    def _model_errors(self, block: Block) -> tuple[np.ndarray, np.ndarray]:
+        """The errors of ``block``'s model on every packed row (those computed so far)
+        and which originals' rows are computed."""
+        got = self._errors.get(block.id)
+        if got is None:
+            got = self._errors[block.id] = (
+                np.empty(len(self._codes)),
+                np.zeros(len(self._orig_rows), dtype=np.bool_),
+            )
+        return got
 
     def _cross_many(self, pairs: Sequence[tuple[Block, Block]]) -> tuple[np.ndarray, np.ndarray]:
         """Each pair's ``A(i)`` errors on j's examples, then ``A(j)``'s on i's, end to end,
         and where each run starts. Errors of a block's model on an original object's
-        examples are kept (``cross``'s cache: a merged set's are its members' end to end),
-        so only those not seen before are computed, in one call of the model table."""
-        need: list[tuple[Block, str]] = []
-        cache = self._cross
+        examples are kept for the slice (as ``cross``'s cache keeps them: a merged set's
+        are its members' end to end), in one vector over every packed row per model, so
+        only those not seen before are computed, in one call of the model table, and a
+        pair's are read with one slice or gather, whatever its members."""
+        need_models: list[Block] = []
+        need_at: list[int] = []
         for a, b in pairs:
             for block, target in ((a, b), (b, a)):
-                known = cache.get(block.id)
-                if known is None:
-                    known = cache[block.id] = {}
-                for m in target.members:
-                    if m not in known:
-                        known[m] = None  # type: ignore[assignment]  # filled below
-                        need.append((block, m))
-        if need:
-            models = np.array([self._slot(block) for block, _ in need], dtype=np.int64)
-            rows = [self._original_rows(m) for _, m in need]
+                filled = self._model_errors(block)[1]
+                if len(target.members) == 1:
+                    at = self._position[target.members[0]]
+                    if not filled[at]:
+                        filled[at] = True
+                        need_models.append(block)
+                        need_at.append(at)
+                else:
+                    where = self._positions(target)
+                    missing = where[~filled[where]]
+                    if len(missing):
+                        filled[missing] = True
+                        need_models.extend([block] * len(missing))
+                        need_at.extend(missing.tolist())
+        if need_models:
+            models = np.array([self._slot(block) for block in need_models], dtype=np.int64)
+            rows = [self._orig_rows[at] for at in need_at]
             starts = np.zeros(len(rows) + 1, dtype=np.int64)
             np.cumsum([len(r) for r in rows], out=starts[1:])
             own = self._table.own_proba(
@@ -538,44 +750,54 @@ class PairEstimator:
                 starts,
             )
             errors = 1.0 - own
-            for (block, m), lo, hi in zip(need, starts[:-1], starts[1:], strict=True):
-                self._cross[block.id][m] = errors[lo:hi].copy()
+            orig_start = self._orig_start
+            for block, at, lo, hi in zip(
+                need_models, need_at, starts[:-1], starts[1:], strict=True
+            ):
+                first = orig_start[at]
+                self._errors[block.id][0][first : first + hi - lo] = errors[lo:hi]
         parts: list[np.ndarray] = []
-        lengths: list[int] = []
         for a, b in pairs:
-            known = cache[a.id]
-            if len(b.members) == 1:
-                parts.append(known[b.members[0]])
-            else:
-                parts.extend([known[m] for m in b.members])
-            lengths.append(len(b))
-            known = cache[b.id]
-            if len(a.members) == 1:
-                parts.append(known[a.members[0]])
-            else:
-                parts.extend([known[m] for m in a.members])
-            lengths.append(len(a))
-        starts = np.zeros(len(lengths) + 1, dtype=np.int64)
-        np.cumsum(lengths, out=starts[1:])
+            parts.append(self._read_errors(a, b))
+            parts.append(self._read_errors(b, a))
+        starts = np.zeros(len(parts) + 1, dtype=np.int64)
+        np.cumsum([len(x) for x in parts], out=starts[1:])
         return np.concatenate(parts), starts
 
+    def _read_errors(self, block: Block, target: Block) -> np.ndarray:
+        """``block``'s model's kept errors on ``target``'s examples (all computed)."""
+        errors = self._errors[block.id][0]
+        if len(target.members) == 1:
+            first = self._orig_start[self._position[target.members[0]]]
+            return errors[first : first + len(target)]
+        return errors[self._index(target)]
+
     def estimate_many(self, pairs: Sequence[tuple[Block, Block]]) -> list[PairEstimate]:
-        """:meth:`estimate` of each pair, in order, the same numbers bit for bit; on the
-        batched path (``self.batched``) with a few compiled calls per batch
+        """:meth:`estimate` of each pair, in order, the same numbers bit for bit (see
+        :meth:`estimate_numbers`)."""
+        if not self.batched:
+            return [self.estimate(a, b) for a, b in pairs]
+        return self.estimate_batch(pairs).estimates()
+
+    def estimate_batch(self, pairs: Sequence[tuple[Block, Block]]) -> PairBatch:
+        """The pairs and their :meth:`estimate_numbers`, as one :class:`PairBatch`."""
+        if not self.batched:
+            return PairBatch.of([self.estimate(a, b) for a, b in pairs])
+        return PairBatch.of_pairs(pairs, self.estimate_numbers(pairs))
+
+    def estimate_numbers(self, pairs: Sequence[tuple[Block, Block]]) -> PairNumbers:
+        """The numbers of :meth:`estimate` of each pair, in order, bit for bit, as arrays
+        (each pair's vectors too with :attr:`keep_vectors`, or on the per-pair path); on
+        the batched path (``self.batched``) with a few compiled calls per batch
         (``ermtrace/engine/pairstats.py``, the learner's ``loo_own_many`` and model
         table) instead of several Python round trips per pair."""
         if not self.batched:
-            return [self.estimate(a, b) for a, b in pairs]
-        out: list[PairEstimate | None] = [None] * len(pairs)
-        todo: list[int] = []
+            return PairNumbers.of([self.estimate(a, b) for a, b in pairs])
+        out = PairNumbers.blank(len(pairs))
+        if self.keep_vectors:
+            out.vectors = [{} for _ in pairs]
         least = max(self.n, 1)
-        for p, (a, b) in enumerate(pairs):
-            if min(len(a), len(b)) < least:
-                out[p] = PairEstimate(
-                    a.id, b.id, a.members, b.members, len(a), len(b), failed=FAILED_MIN_EXAMPLES
-                )
-            else:
-                todo.append(p)
+        todo = [p for p, (a, b) in enumerate(pairs) if min(len(a), len(b)) >= least]
         start = 0
         while start < len(todo):
             # batches of at most BATCH_ROWS merged rows (memory: a few arrays of that size)
@@ -585,12 +807,18 @@ class PairEstimator:
                 rows += len(a) + len(b)
                 end += 1
             chunk = todo[start:end]
-            for p, e in zip(chunk, self._estimate_batch([pairs[p] for p in chunk]), strict=True):
-                out[p] = e
+            if end - start == len(pairs):
+                self._estimate_batch(pairs, out, slice(None))
+            else:
+                self._estimate_batch([pairs[p] for p in chunk], out, np.array(chunk))
             start = end
-        return out  # type: ignore[return-value]
+        return out
 
-    def _estimate_batch(self, pairs: Sequence[tuple[Block, Block]]) -> list[PairEstimate]:
+    def _estimate_batch(
+        self, pairs: Sequence[tuple[Block, Block]], out: PairNumbers, rows: Any
+    ) -> None:
+        """Evaluate ``pairs`` (each side with at least n examples) into ``out``'s
+        ``rows`` (an index array, or every row)."""
         blocks: dict[int, Block] = {}
         for a, b in pairs:
             blocks.setdefault(id(a), a)
@@ -615,35 +843,18 @@ class PairEstimator:
         errors, er, kinds, tests, failed = pair_stats(
             block_loo, block_start, side_a, side_b, merged, merged_start, cross, cross_start
         )
-        p_both = p_values(kinds, tests)
-        found = []
-        codes = {FAILED_ER_CODE: FAILED_ER, FAILED_COMPLEMENT_CODE: FAILED_COMPLEMENT}
-        for k, ((a, b), row, er_k, (p_i, p_j), f) in enumerate(
-            zip(pairs, errors.tolist(), er.tolist(), p_both.tolist(), failed.tolist(), strict=True)
-        ):
-            est = PairEstimate(
-                a.id,
-                b.id,
-                a.members,
-                b.members,
-                len(a),
-                len(b),
-                dict(zip(KEYS, row, strict=True)),
-                er=er_k,
-                p_i=p_i,
-                p_j=p_j,
-                failed=codes.get(f),
-                passed=f == NOT_FAILED,
-            )
-            if self.keep_vectors:
-                ni = len(a)
+        out.errors[rows] = errors
+        out.er[rows] = er
+        out.p[rows] = p_values(kinds, tests)
+        out.failed[rows] = failed
+        if out.vectors is not None:
+            targets = range(len(out))[rows] if isinstance(rows, slice) else rows.tolist()
+            for k, ((a, b), row) in enumerate(zip(pairs, targets, strict=True)):
                 loo_m = merged[merged_start[k] : merged_start[k + 1]].copy()
                 e_ij = cross[cross_start[2 * k] : cross_start[2 * k + 1]].copy()
                 e_ji = cross[cross_start[2 * k + 1] : cross_start[2 * k + 2]].copy()
                 assert a.loo is not None and b.loo is not None
-                est.vectors = _nine(a.loo, b.loo, e_ij, e_ji, loo_m, ni)
-            found.append(est)
-        return found
+                out.vectors[row] = _nine(a.loo, b.loo, e_ij, e_ji, loo_m, len(a))
 
     def user_model(self, block: Block) -> Any:
         """The block's full-data model as a user-facing model taking DataFrames."""
@@ -662,13 +873,17 @@ def estimate_pair(
 
 
 __all__ = [
+    "FAILED_CODES",
     "FAILED_COMPLEMENT",
     "FAILED_ER",
     "FAILED_MIN_EXAMPLES",
+    "FAILED_NAMES",
     "KEYS",
     "Block",
+    "PairBatch",
     "PairEstimate",
     "PairEstimator",
+    "PairNumbers",
     "estimate_from_vectors",
     "estimate_pair",
     "finite",

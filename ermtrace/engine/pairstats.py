@@ -22,8 +22,9 @@ from scipy.special import stdtr
 
 from ermtrace.engine.gloo import TOLERANCE, ZERO
 
-#: ``failed`` codes of :func:`pair_stats` (0: a candidate).
-NOT_FAILED, FAILED_ER_CODE, FAILED_COMPLEMENT_CODE = 0, 2, 3
+#: ``failed`` codes of :func:`pair_stats` (0: a candidate; 1, criterion 1, is decided
+#: before it: ``pairs.PairNumbers`` uses all four).
+NOT_FAILED, FAILED_MIN_EXAMPLES_CODE, FAILED_ER_CODE, FAILED_COMPLEMENT_CODE = 0, 1, 2, 3
 #: t-test outcome kinds: p = 0, p = 1 (the zero-variance rule), or Student's t CDF.
 P_ZERO, P_ONE, P_STUDENT = 0, 1, 2
 _BLOCK = 128  # numpy's PW_BLOCKSIZE
@@ -281,6 +282,7 @@ def p_values(kinds: np.ndarray, tests: np.ndarray) -> np.ndarray:
 __all__ = [
     "FAILED_COMPLEMENT_CODE",
     "FAILED_ER_CODE",
+    "FAILED_MIN_EXAMPLES_CODE",
     "NOT_FAILED",
     "gloo_rules",
     "p_values",

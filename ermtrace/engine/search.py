@@ -15,10 +15,13 @@ What is sent where:
   slice's sets itself (``sets.upto(actions)``, the cut the analysis made) and keeps
   what it computes for the slice (each object's LOO vector and model) across rounds.
 - **Per task**: the slice (its action count and examples per object, checked), n, the
-  GLOO mode, a run of consecutive pairs (each side's id and original members) and the
-  ids of the current objects (the worker forgets the others).
-- **Back**: the pairs' :class:`~ermtrace.engine.pairs.PairEstimate` records (no error
-  vectors unless the run keeps them).
+  GLOO mode, a run of consecutive pairs (the objects they hold, each once with its
+  original members, and each pair as two positions among them) and the ids of the
+  current objects (the worker forgets the others).
+- **Back**: the pairs' numbers as a few arrays (:class:`~ermtrace.engine.pairs.PairNumbers`:
+  the nine ē's, ER, p-values, failed criterion; no error vectors unless the run keeps
+  them), not one record per pair: the main process knows each pair's sides and makes a
+  record only for the pairs that need one (``ermtrace/engine/erm.py``).
 
 A round's pairs are cut into consecutive runs of about equal cost (merged examples),
 a few per worker, so a slow run does not hold the others up; the runs come back in
@@ -38,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from ermtrace.engine.gloo import KFoldCV, concat_rows
-from ermtrace.engine.pairs import Block, PairEstimate, PairEstimator
+from ermtrace.engine.pairs import Block, PairBatch, PairEstimate, PairEstimator, PairNumbers
 from ermtrace.learningsets import LearningSets
 
 #: Consecutive runs of pairs per worker and round (balance against round trips).
@@ -84,7 +87,10 @@ class Task:
     n: int
     cv: KFoldCV | None
     keep_vectors: bool
-    pairs: tuple[tuple[str, tuple[str, ...], str, tuple[str, ...]], ...]
+    blocks: tuple[tuple[str, tuple[str, ...]], ...]
+    """The objects the pairs hold: (id, original members), each once."""
+    pairs: np.ndarray
+    """(P, 2) positions in ``blocks`` of each pair's two sides, in order."""
     alive: frozenset[str]
 
 
@@ -162,8 +168,11 @@ def evaluate(shipment: Shipment | None, task: Task | Call) -> tuple[Any, int, in
             est.keep_vectors = task.keep_vectors
             state = _STATE[task.token] = _SliceState(key, est)
         state.forget_all_but(task.alive)
-        pairs = [(state.block(ia, ma), state.block(ib, mb)) for ia, ma, ib, mb in task.pairs]
-        found = state.est.estimate_many(pairs)
+        blocks = [state.block(b, members) for b, members in task.blocks]
+        pairs = [(blocks[x], blocks[z]) for x, z in task.pairs.tolist()]
+        found = state.est.estimate_numbers(pairs)
+        if not task.keep_vectors:
+            found.vectors = None  # the per-pair path makes them anyway
     return found, os.getpid(), TRANSFERS
 
 
@@ -345,29 +354,44 @@ class Searcher:
     alive: frozenset[str] = frozenset()
 
     def estimate_many(self, pairs: Sequence[tuple[Block, Block]]) -> list[PairEstimate]:
+        return self.estimate_batch(pairs).estimates()
+
+    def estimate_batch(self, pairs: Sequence[tuple[Block, Block]]) -> PairBatch:
+        """The pairs evaluated on the workers, as the ``PairEstimator``'s ``estimate_batch``."""
         if not pairs:
-            return []
+            return PairBatch.of_pairs(pairs, PairNumbers.blank(0))
         costs = [len(a) + len(b) for a, b in pairs]
         spans = runs(costs, self.workers.workers * RUNS_PER_WORKER)
-        tasks = [
-            Task(
-                self.workers.token,
-                self.actions,
-                self.sizes,
-                self.n,
-                self.cv,
-                self.keep_vectors,
-                tuple((a.id, a.members, b.id, b.members) for a, b in pairs[lo:hi]),
-                self.alive,
-            )
-            for lo, hi in spans
-        ]
-        out: list[PairEstimate] = []
+        tasks = [self._task(pairs[lo:hi]) for lo, hi in spans]
+        parts: list[PairNumbers] = []
         for found, pid, transfers in self.workers._submit(tasks):
             self.workers.seen[pid] = transfers
-            out.extend(found)
+            parts.append(found)
         self.workers.tasks += len(tasks)
-        return out
+        return PairBatch.of_pairs(pairs, PairNumbers.join(parts))
+
+    def _task(self, pairs: Sequence[tuple[Block, Block]]) -> Task:
+        where: dict[int, int] = {}
+        blocks: list[tuple[str, tuple[str, ...]]] = []
+        sides = np.empty((len(pairs), 2), dtype=np.int32)
+        for k, pair in enumerate(pairs):
+            for side, b in enumerate(pair):
+                at = where.get(id(b))
+                if at is None:
+                    at = where[id(b)] = len(blocks)
+                    blocks.append((b.id, b.members))
+                sides[k, side] = at
+        return Task(
+            self.workers.token,
+            self.actions,
+            self.sizes,
+            self.n,
+            self.cv,
+            self.keep_vectors,
+            tuple(blocks),
+            sides,
+            self.alive,
+        )
 
 
 def _token() -> str:

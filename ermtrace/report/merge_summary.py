@@ -22,13 +22,18 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from ermtrace.engine.erm import Merge, MergeRecord
 from ermtrace.engine.pairs import (
     FAILED_COMPLEMENT,
     FAILED_ER,
     FAILED_MIN_EXAMPLES,
+    FAILED_NAMES,
+    PairBatch,
     PairEstimate,
 )
+from ermtrace.engine.pairstats import NOT_FAILED
 from ermtrace.report.schema import TOP_REJECTED
 
 MERGED = "merged"
@@ -162,9 +167,9 @@ Ranked = tuple[tuple[float, float, float, int], RejectedPair]
 
 
 class SummarySink:
-    """A slice's :class:`MergeSummary` gathered from its evaluations one at a time, as
-    ``erm.merge(sink=...)`` hands them on (:meth:`add`), so that no list of every pair
-    is kept: it holds the pairs that passed (ERM's candidates; whether each was merged
+    """A slice's :class:`MergeSummary` gathered from its evaluations as
+    ``erm.merge(sink=...)`` hands them on (:meth:`add_batch`, or one at a time with
+    :meth:`add`), so that no list of every pair is kept: it holds the pairs that passed (ERM's candidates; whether each was merged
     or outranked is known once the search is done, :meth:`finish`), the
     ``top_rejected`` failed pairs closest to a merge and a count per criterion failed.
     :meth:`MergeSummary.of` a full record feeds one with its evaluations."""
@@ -189,6 +194,38 @@ class SummarySink:
             self._failed.append((rejection_key(estimate, self.evaluated), ranked))
             if len(self._failed) >= 2 * self.top_rejected + 256:
                 self._failed = _closest(self._failed, self.top_rejected)
+
+    def add_batch(self, batch: PairBatch) -> None:
+        """The next evaluated pairs, as :meth:`add` of each in order: a record is made
+        only for those that passed and the batch's ``top_rejected`` closest failed
+        ones (their keys computed on the arrays, as :func:`rejection_key` orders them)."""
+        first = self.evaluated + 1
+        self.evaluated += len(batch)
+        codes = batch.numbers.failed
+        for k in np.flatnonzero(codes == NOT_FAILED).tolist():
+            self._passed.append((first + k, batch.estimate(k)))
+        failed = np.flatnonzero(codes != NOT_FAILED)
+        if not len(failed):
+            return
+        for code, count in enumerate(np.bincount(codes[failed]).tolist()):
+            if count:
+                decision = str(FAILED_NAMES[code])
+                self._failures[decision] = self._failures.get(decision, 0) + count
+        if not self.top_rejected:
+            return
+        nums = batch.numbers
+        p = nums.p[failed]
+        p = np.where(np.isnan(p), np.inf, p)
+        larger_er_first = -nums.er[failed]
+        larger_er_first[np.isnan(larger_er_first)] = np.inf
+        # rejection_key: (max p, min p, -ER, evaluation); lexsort's last key comes first
+        order = np.lexsort((failed, larger_er_first, p.min(axis=1), p.max(axis=1)))
+        for k in failed[order[: self.top_rejected]].tolist():
+            e = batch.estimate(k)
+            ranked = RejectedPair(first + k, str(e.failed), e)
+            self._failed.append((rejection_key(e, first + k), ranked))
+        if len(self._failed) >= 2 * self.top_rejected + 256:
+            self._failed = _closest(self._failed, self.top_rejected)
 
     def finish(self, record: MergeRecord) -> MergeSummary:
         """The summary, once ERM's search (``record``: its merges, groups) is done."""

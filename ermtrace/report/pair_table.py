@@ -32,12 +32,14 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Protocol
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ermtrace.engine.erm import MergeRecord
-from ermtrace.engine.pairs import KEYS, PairEstimate, finite
+from ermtrace.engine.pairs import FAILED_NAMES, KEYS, PairBatch, PairEstimate
+from ermtrace.engine.pairstats import NOT_FAILED
 from ermtrace.report.merge_summary import MERGED, OUTRANKED, MergeSummary, SummarySink
 from ermtrace.report.schema import TOP_REJECTED
 
@@ -76,39 +78,51 @@ CHUNK = 4096
 hundred bytes each until :data:`ROW_GROUP` rows are written)."""
 
 
-def _rows(
-    strategy: str, actions: int, first: int, estimates: Sequence[PairEstimate]
-) -> pa.RecordBatch:
+def _rows(strategy: str, actions: int, first: int, batch: PairBatch) -> pa.RecordBatch:
     """Rows of :data:`SCHEMA` for consecutive evaluations (the first is evaluation
     ``first``), each pair that passed as ``outranked``: the merged ones are marked when
-    the slice is done (:meth:`SpooledSlice.finish`)."""
-    rows = len(estimates)
-    columns: dict[str, list[object]] = {
+    the slice is done (:meth:`SpooledSlice.finish`). Built from the batch's arrays,
+    without a Python object per pair and number."""
+    rows = len(batch)
+    nums = batch.numbers
+    failed = _FAILED[nums.failed]
+
+    def number(values: np.ndarray, name: str) -> pa.Array:
+        return pa.array(values, SCHEMA.field(name).type, mask=~np.isfinite(values))
+
+    columns: dict[str, object] = {
         "strategy": [strategy] * rows,
-        "actions": [int(actions)] * rows,
-        "evaluation": list(range(first, first + rows)),
-        "object_i": [e.i for e in estimates],
-        "object_j": [e.j for e in estimates],
-        "size_i": [int(e.n_i) for e in estimates],
-        "size_j": [int(e.n_j) for e in estimates],
-        "er": [finite(e.er) for e in estimates],
-        "p_i": [finite(e.p_i) for e in estimates],
-        "p_j": [finite(e.p_j) for e in estimates],
+        "actions": np.full(rows, int(actions), dtype=np.int64),
+        "evaluation": np.arange(first, first + rows, dtype=np.int64),
+        "object_i": batch.i,
+        "object_j": batch.j,
+        "size_i": batch.n_i,
+        "size_j": batch.n_j,
+        "er": number(nums.er, "er"),
+        "p_i": number(nums.p[:, 0], "p_i"),
+        "p_j": number(nums.p[:, 1], "p_j"),
     }
-    for key, name in zip(KEYS, ERROR_COLUMNS, strict=True):
-        columns[name] = [finite(e.errors[key]) if key in e.errors else None for e in estimates]
-    columns["passed"] = [bool(e.passed) for e in estimates]
-    columns["failed"] = [e.failed for e in estimates]
-    columns["decision"] = [OUTRANKED if e.passed else str(e.failed) for e in estimates]
-    columns["merge"] = [None] * rows
+    for k, name in enumerate(ERROR_COLUMNS):
+        columns[name] = number(nums.errors[:, k], name)
+    columns["passed"] = nums.failed == NOT_FAILED
+    columns["failed"] = pa.array(failed, pa.string())
+    columns["decision"] = pa.array(_DECIDED[nums.failed], pa.string())
+    columns["merge"] = pa.nulls(rows, pa.int64())
     return pa.RecordBatch.from_pydict(columns, schema=SCHEMA)
+
+
+_FAILED = np.array([FAILED_NAMES[code] for code in range(len(FAILED_NAMES))], dtype=object)
+"""``failed`` code -> the ``failed`` column's value (None: passed)."""
+_DECIDED = np.array([OUTRANKED, *_FAILED[1:]], dtype=object)
+"""``failed`` code -> the ``decision`` column's value before the merges are marked."""
 
 
 class SpooledSlice(SummarySink):
     """One ERM slice's pairs going to a :class:`PairSpool` as ERM evaluates them
     (``erm.merge(sink=...)``) while its summary is gathered (:class:`SummarySink`):
-    converted to Arrow :data:`CHUNK` at a time and written in batches of
-    :data:`ROW_GROUP` rows, so memory holds a batch, not the slice's pairs.
+    converted to Arrow a batch at a time (:meth:`add_batch`; pairs given one by one,
+    :meth:`add`, :data:`CHUNK` at a time) and written in batches of :data:`ROW_GROUP`
+    rows, so memory holds a batch, not the slice's pairs.
     :meth:`finish` writes the rest and marks the merged pairs in the spool."""
 
     def __init__(
@@ -131,10 +145,22 @@ class SpooledSlice(SummarySink):
         if len(self._waiting) >= min(CHUNK, self._batch_rows):
             self._convert()
 
+    def add_batch(self, batch: PairBatch) -> None:
+        if self._done:
+            raise ValueError(f"slice {(self.strategy, self.actions)} is already spooled")
+        if self._waiting:
+            self._convert()
+        first = self.evaluated + 1
+        super().add_batch(batch)
+        self._append_rows(_rows(self.strategy, self.actions, first, batch))
+
     def _convert(self) -> None:
         first = self.evaluated - len(self._waiting) + 1
-        batch = _rows(self.strategy, self.actions, first, self._waiting)
+        batch = _rows(self.strategy, self.actions, first, PairBatch.of(self._waiting))
         self._waiting = []
+        self._append_rows(batch)
+
+    def _append_rows(self, batch: pa.RecordBatch) -> None:
         self._converted.append(batch)
         self._converted_rows += batch.num_rows
         while self._converted_rows >= self._batch_rows:

@@ -42,9 +42,9 @@ def test_objects_below_n_never_reach_an_estimation(monkeypatch: pytest.MonkeyPat
 
     batch = PairEstimator._estimate_batch
 
-    def spy_batch(self, pairs):  # type: ignore[no-untyped-def]
+    def spy_batch(self, pairs, out, rows):  # type: ignore[no-untyped-def]
         estimated.extend(a.members + b.members for a, b in pairs)
-        return batch(self, pairs)
+        return batch(self, pairs, out, rows)
 
     monkeypatch.setattr(PairEstimator, "vectors", spy)
     monkeypatch.setattr(PairEstimator, "_estimate_batch", spy_batch)  # the batched path
@@ -229,14 +229,14 @@ def test_the_first_round_is_evaluated_in_chunks(monkeypatch: pytest.MonkeyPatch)
     cut = _sets(30, 10).upto(10)
     whole = erm.merge(cut, make("nbc"), fit_models=False, vectors=False).record
     calls: list[int] = []
-    many = PairEstimator.estimate_many
+    many = PairEstimator.estimate_batch
 
     def spy(self, pairs):  # type: ignore[no-untyped-def]
         calls.append(len(pairs))
         return many(self, pairs)
 
     monkeypatch.setattr(erm, "FIRST_ROUND_CHUNK", 50)
-    monkeypatch.setattr(PairEstimator, "estimate_many", spy)
+    monkeypatch.setattr(PairEstimator, "estimate_batch", spy)
     chunked = erm.merge(cut, make("nbc"), fit_models=False, vectors=False).record
     assert calls[:9] == [50] * 8 + [35] and max(calls) <= 50  # 435 pairs of 30 objects
     assert chunked.to_dict() == whole.to_dict()

@@ -243,9 +243,10 @@ def test_a_large_slice_is_spooled_in_bounded_batches(
 
 
 def test_erm_streams_a_slices_pairs_in_bounded_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
-    """``merge(sink=spool.slice(...))``: the record keeps no evaluation, the sink never
-    holds more than ``CHUNK`` pairs unconverted and a batch of rows, and the
-    spooled table and the summary are those of the full record (every pair kept)."""
+    """``merge(sink=spool.slice(...))``: the record keeps no evaluation, ERM hands the
+    sink each round's pairs as one batch of arrays, the sink holds less than a batch of
+    rows once it has written them, and the spooled table and the summary are those of
+    the full record (every pair kept) fed one pair at a time."""
     from ermtrace.engine.erm import merge
     from ermtrace.report import pair_table
     from ermtrace.report.merge_summary import OUTRANKED, MergeSummary, rejection_key
@@ -256,12 +257,17 @@ def test_erm_streams_a_slices_pairs_in_bounded_chunks(monkeypatch: pytest.Monkey
     full = merge(sets, learner, n=5, fit_models=False, vectors=False).record
     monkeypatch.setattr(pair_table, "CHUNK", 4)
     monkeypatch.setattr(pair_table, "ROW_GROUP", 10)
-    held: list[int] = []
+    held: list[tuple[int, int]] = []
+    singles: list[Any] = []
 
     class Spy(pair_table.SpooledSlice):
         def add(self, estimate: Any) -> None:
             super().add(estimate)
-            held.append(len(self._waiting) + self._converted_rows)
+            singles.append(estimate)
+
+        def add_batch(self, batch: Any) -> None:
+            super().add_batch(batch)
+            held.append((len(batch), len(self._waiting) + self._converted_rows))
 
     monkeypatch.setattr(pair_table, "SpooledSlice", Spy)
     streamed_spool = PairSpool()
@@ -270,7 +276,9 @@ def test_erm_streams_a_slices_pairs_in_bounded_chunks(monkeypatch: pytest.Monkey
     summary = MergeSummary.of(record)
     assert record.evaluations == [] and record.sink is sink
     rows = len(full.evaluations)
-    assert rows > 30 and len(held) == rows and max(held) < 10 + 4
+    assert rows > 30 and sum(n for n, _ in held) == rows and max(h for _, h in held) < 10
+    assert len(held) == len(full.merges) + 1  # the first round, then one round per merge
+    assert not singles  # ERM hands its pairs on a batch at a time
     assert len(streamed_spool._batches[("ERM", 30)]) == -(-rows // 10)
     whole = PairSpool()
     whole.add("ERM", 30, full)
