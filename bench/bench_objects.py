@@ -23,9 +23,13 @@ equal the baseline's. ``--large`` then analyses 1,000 objects x 50 actions with
 (``$ERMTRACE_BASELINE_DIR`` or ``baseline-<commit>`` beside this checkout, made when
 missing) with this interpreter and ``PYTHONPATH`` set to it.
 
-Run: ``.venv/bin/python -m bench objects [--quick] [--large] [--baseline=COMMIT]
-[--wait-baseline]`` (the last: wait for the baseline's cached answer, which another
-process is measuring, instead of running it).
+Run: ``.venv/bin/python -m bench objects [--quick] [--size=KxA] [--jobs2-only]
+[--fresh-baseline] [--large] [--baseline=COMMIT] [--wait-baseline]``: ``--size=120x100``
+another log of ``bench/_scale.py`` (K objects x A actions); ``--jobs2-only`` measures
+1 and 4 only (this checkout's Dask and ``--jobs 1`` runs skipped, as when comparing
+steps of a change); ``--fresh-baseline`` measures the baseline in this run even when
+an earlier answer is kept (and keeps the new one); ``--wait-baseline`` waits for the
+baseline's cached answer, which another process is measuring, instead of running it.
 """
 
 from __future__ import annotations
@@ -96,6 +100,7 @@ def run(
         raise RuntimeError(f"analysis of {log.name} failed:\n{done.stderr[-3000:]}")
     shutil.rmtree(out, ignore_errors=True)
     answer: dict[str, Any] = json.loads(done.stdout.splitlines()[-1])
+    answer["load_after"] = list(os.getloadavg())  # the machine's share is not ours alone
     return answer
 
 
@@ -153,14 +158,16 @@ def _line(name: str, r: dict[str, Any]) -> str:
         f"   {name:<26} {r['wall_s']:7.0f} s wall  {r['tree_cpu_s']:6.0f} s CPU  "
         f"peak {r['tree_rss_mb']:6.0f} MB RSS, {pss} MB PSS (main process {r['peak_rss_mb']:5.0f})  "
         f"report {r['report_bytes'] / 1e6:7.1f} MB  {r['pairs']:,} pairs"
+        + (f"  (load {'/'.join(f'{x:.1f}' for x in r['load_after'])})" if "load_after" in r else "")
     )
 
 
 def baseline_answer(
-    commit: str, log: Path, tag: str, tmp: Path, k: int, wait: bool = False
+    commit: str, log: Path, tag: str, tmp: Path, k: int, wait: bool = False, fresh: bool = False
 ) -> dict[str, Any]:
     """The baseline's ``--jobs 2`` analysis: from the cache, or run once and kept
-    (``wait``: wait for the cache instead, another process being at it)."""
+    (``wait``: wait for the cache instead, another process being at it; ``fresh``:
+    run it even when kept)."""
     cache = Path(os.environ.get("ERMTRACE_BENCH_CACHE", "/tmp/ermtrace-bench"))
     kept = cache / f"objects-{commit[:10]}-{tag}-jobs2.json"
     if wait and not kept.exists():
@@ -168,7 +175,7 @@ def baseline_answer(
         print(f"   baseline: waiting for {kept}", flush=True)
         while not kept.exists():
             time.sleep(30)
-    if kept.exists():
+    if kept.exists() and not fresh:
         print(f"   baseline: measured earlier, {kept}", flush=True)
         answer: dict[str, Any] = json.loads(kept.read_text())
         return answer
@@ -188,6 +195,9 @@ def main(quick: bool = False) -> None:
     argv = sys.argv[1:]
     commit = _arg(argv, "baseline", MAIN_BEFORE)
     k, actions = (120, 40) if quick else (300, 100)
+    size = _arg(argv, "size", "")
+    if size:
+        k, actions = (int(x) for x in size.lower().split("x"))
     tag = f"{k}x{actions}"
     with tempfile.TemporaryDirectory(prefix="bench-objects-") as tmp_name:
         tmp = Path(tmp_name)
@@ -201,19 +211,28 @@ def main(quick: bool = False) -> None:
         run(REPO, warm, tmp / "warm", 2, k)  # numba's on-disk cache for this checkout
         two = run(REPO, log, tmp / "two", 2, k)
         print(_line("this checkout, --jobs 2", two), flush=True)
-        cluster = DaskCluster(2)
-        try:
-            on_dask = run(REPO, log, tmp / "dask", 1, k, cluster.address, cluster.pids)
-        finally:
-            cluster.close()
-        print(_line("this checkout, Dask (2)", on_dask), flush=True)
-        one = run(REPO, log, tmp / "one", 1, k)
-        print(_line("this checkout, --jobs 1", one), flush=True)
-        for name, r in (("Dask", on_dask), ("--jobs 1", one)):
-            for what in ("groups", "curves", "records", "pairs"):
-                assert r[f"{what}_digest"] == two[f"{what}_digest"], f"{name}: {what} differ"
-        print("   --jobs 2, Dask and --jobs 1: groups, curves and every ERM record identical")
-        base = baseline_answer(commit, log, tag, tmp, k, wait="--wait-baseline" in argv)
+        if "--jobs2-only" not in argv:
+            cluster = DaskCluster(2)
+            try:
+                on_dask = run(REPO, log, tmp / "dask", 1, k, cluster.address, cluster.pids)
+            finally:
+                cluster.close()
+            print(_line("this checkout, Dask (2)", on_dask), flush=True)
+            one = run(REPO, log, tmp / "one", 1, k)
+            print(_line("this checkout, --jobs 1", one), flush=True)
+            for name, r in (("Dask", on_dask), ("--jobs 1", one)):
+                for what in ("groups", "curves", "records", "pairs"):
+                    assert r[f"{what}_digest"] == two[f"{what}_digest"], f"{name}: {what} differ"
+            print("   --jobs 2, Dask and --jobs 1: groups, curves and every ERM record identical")
+        base = baseline_answer(
+            commit,
+            log,
+            tag,
+            tmp,
+            k,
+            wait="--wait-baseline" in argv,
+            fresh="--fresh-baseline" in argv,
+        )
         print(_line(f"baseline {commit[:10]}, --jobs 2", base), flush=True)
         assert base["groups_digest"] == two["groups_digest"], "groups differ from the baseline's"
         assert base["curves_digest"] == two["curves_digest"], "curves differ from the baseline's"
