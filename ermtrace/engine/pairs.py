@@ -567,9 +567,16 @@ class PairEstimator:
                 np.arange(lo, lo + size, dtype=np.int64)
                 for lo, size in zip(self._orig_start, sizes.tolist(), strict=False)
             ]
-            self._errors: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-            """Block id -> its model's errors on every packed row, and which originals'
-            rows are computed (the batched path's ``_cross``)."""
+            self._orig_first = np.array(self._orig_start[:-1], dtype=np.int64)
+            self._orig_len = sizes
+            self._errors = np.empty((0, int(sizes.sum())))
+            """Row r: the errors of one current block's model on every packed row, those
+            computed so far (``_filled[r]``: which originals' rows); the batched path's
+            ``_cross``, one row per model (``_error_rows``: block id -> row)."""
+            self._filled = np.zeros((0, len(ids)), dtype=np.bool_)
+            self._error_rows: dict[str, int] = {}
+            self._row_block: list[Block | None] = []
+            self._free_rows: list[int] = []
             self._codes = np.zeros(0, dtype=np.int64)
             if ids:
                 self._rows = concat_rows([self.originals[o].Z for o in ids])
@@ -638,7 +645,10 @@ class PairEstimator:
         model again). Its LOO and model go with the block itself."""
         self._cross.pop(block.id, None)
         if self.batched:
-            self._errors.pop(block.id, None)
+            row = self._error_rows.pop(block.id, None)
+            if row is not None:
+                self._row_block[row] = None
+                self._free_rows.append(row)
 
     def vectors(self, a: Block, b: Block) -> tuple[dict[tuple[str, str], np.ndarray], np.ndarray]:
         """The nine vectors and LOO(M)."""
@@ -700,77 +710,79 @@ class PairEstimator:
             block.positions = np.array([self._position[m] for m in block.members], dtype=np.int64)
         return block.positions
 
-    def _model_errors(self, block: Block) -> tuple[np.ndarray, np.ndarray]:
-        """The errors of ``block``'s model on every packed row (those computed so far)
-        and which originals' rows are computed."""
-        got = self._errors.get(block.id)
-        if got is None:
-            got = self._errors[block.id] = (
-                np.empty(len(self._codes)),
-                np.zeros(len(self._orig_rows), dtype=np.bool_),
-            )
-        return got
+    def _error_row(self, block: Block) -> int:
+        """``block``'s row of the kept model errors (:attr:`_errors`), taken on first use
+        (a row freed by :meth:`forget` if any)."""
+        row = self._error_rows.get(block.id)
+        if row is None:
+            if not self._free_rows:
+                self._grow_errors()
+            row = self._error_rows[block.id] = self._free_rows.pop()
+            self._filled[row] = False
+            self._row_block[row] = block
+        return row
+
+    def _grow_errors(self) -> None:
+        have = len(self._errors)
+        rows = max(2 * have, len(self._orig_rows) + 16)
+        errors = np.empty((rows, len(self._codes)))
+        errors[:have] = self._errors
+        filled = np.zeros((rows, len(self._orig_rows)), dtype=np.bool_)
+        filled[:have] = self._filled
+        self._errors, self._filled = errors, filled
+        self._row_block.extend([None] * (rows - have))
+        self._free_rows.extend(range(rows - 1, have - 1, -1))
+
+    def _runs(self, starts: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The rows ``starts[k] .. starts[k] + lengths[k]`` end to end, and where each run
+        starts (``offsets``, one more than the runs)."""
+        offsets = np.zeros(len(lengths) + 1, dtype=np.int64)
+        np.cumsum(lengths, out=offsets[1:])
+        index = np.repeat(starts - offsets[:-1], lengths) + np.arange(offsets[-1], dtype=np.int64)
+        return index, offsets
 
     def _cross_many(self, pairs: Sequence[tuple[Block, Block]]) -> tuple[np.ndarray, np.ndarray]:
         """Each pair's ``A(i)`` errors on j's examples, then ``A(j)``'s on i's, end to end,
         and where each run starts. Errors of a block's model on an original object's
         examples are kept for the slice (as ``cross``'s cache keeps them: a merged set's
-        are its members' end to end), in one vector over every packed row per model, so
-        only those not seen before are computed, in one call of the model table, and a
-        pair's are read with one slice or gather, whatever its members."""
-        need_models: list[Block] = []
-        need_at: list[int] = []
+        are its members' end to end), one row over every packed row per model, so only
+        those not seen before are computed, in one call of the model table, and the
+        round's are read with one gather: array passes, not Python loops over the
+        pairs' members."""
+        models: list[int] = []
+        targets: list[Block] = []
         for a, b in pairs:
-            for block, target in ((a, b), (b, a)):
-                filled = self._model_errors(block)[1]
-                if len(target.members) == 1:
-                    at = self._position[target.members[0]]
-                    if not filled[at]:
-                        filled[at] = True
-                        need_models.append(block)
-                        need_at.append(at)
-                else:
-                    where = self._positions(target)
-                    missing = where[~filled[where]]
-                    if len(missing):
-                        filled[missing] = True
-                        need_models.extend([block] * len(missing))
-                        need_at.extend(missing.tolist())
-        if need_models:
-            models = np.array([self._slot(block) for block in need_models], dtype=np.int64)
-            rows = [self._orig_rows[at] for at in need_at]
-            starts = np.zeros(len(rows) + 1, dtype=np.int64)
-            np.cumsum([len(r) for r in rows], out=starts[1:])
+            models.append(self._error_row(a))
+            targets.append(b)
+            models.append(self._error_row(b))
+            targets.append(a)
+        model_rows = np.array(models, dtype=np.int64)
+        members = np.array([len(t.members) for t in targets], dtype=np.int64)
+        positions = np.concatenate([self._positions(t) for t in targets])
+        wanted = np.repeat(model_rows, members)
+        missing = ~self._filled[wanted, positions]
+        if missing.any():
+            need_rows, need_at = wanted[missing], positions[missing]
+            self._filled[need_rows, need_at] = True
+            unique = np.unique(need_rows)
+            slot = np.zeros(len(self._errors), dtype=np.int64)
+            slot[unique] = [self._slot(self._row_block[r]) for r in unique.tolist()]
+            lengths = self._orig_len[need_at]
+            index, starts = self._runs(self._orig_first[need_at], lengths)
             own = self._table.own_proba(
-                models,
+                slot[need_rows],
                 self._rows.continuous,
                 self._rows.nominal,
                 self._codes,
-                np.concatenate(rows),
+                index,
                 starts,
             )
-            errors = 1.0 - own
-            orig_start = self._orig_start
-            for block, at, lo, hi in zip(
-                need_models, need_at, starts[:-1], starts[1:], strict=True
-            ):
-                first = orig_start[at]
-                self._errors[block.id][0][first : first + hi - lo] = errors[lo:hi]
-        parts: list[np.ndarray] = []
-        for a, b in pairs:
-            parts.append(self._read_errors(a, b))
-            parts.append(self._read_errors(b, a))
-        starts = np.zeros(len(parts) + 1, dtype=np.int64)
-        np.cumsum([len(x) for x in parts], out=starts[1:])
-        return np.concatenate(parts), starts
-
-    def _read_errors(self, block: Block, target: Block) -> np.ndarray:
-        """``block``'s model's kept errors on ``target``'s examples (all computed)."""
-        errors = self._errors[block.id][0]
-        if len(target.members) == 1:
-            first = self._orig_start[self._position[target.members[0]]]
-            return errors[first : first + len(target)]
-        return errors[self._index(target)]
+            self._errors[np.repeat(need_rows, lengths), index] = 1.0 - own
+        sizes = np.array([len(t) for t in targets], dtype=np.int64)
+        starts = np.zeros(len(targets) + 1, dtype=np.int64)
+        np.cumsum(sizes, out=starts[1:])
+        index = np.concatenate([self._index(t) for t in targets])
+        return self._errors[np.repeat(model_rows, sizes), index], starts
 
     def estimate_many(self, pairs: Sequence[tuple[Block, Block]]) -> list[PairEstimate]:
         """:meth:`estimate` of each pair, in order, the same numbers bit for bit (see
