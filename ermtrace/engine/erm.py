@@ -223,6 +223,7 @@ class Candidates:
         self._sides = np.empty((0, 2), dtype=np.int64)
         self._alive = np.empty(0, dtype=np.bool_)
         self._live = 0
+        self._member_keys: dict[int, list[list[str]]] = {}  # members_key, once asked
 
     def __len__(self) -> int:
         return self._live
@@ -241,6 +242,36 @@ class Candidates:
         self.loo.append(loo)
         self._live += 1
 
+    def add_many(self, estimates: Sequence[PairEstimate], p: np.ndarray) -> None:
+        """:meth:`add` of each of these estimates (no LOO(M)), ``p`` their ``(p_i,
+        p_j)``: the rank keys computed on the arrays, as ``rank_key`` computes them."""
+        if not estimates:
+            return
+        k = len(self.items)
+        end = k + len(estimates)
+        if end > len(self._alive):
+            grow = max(1024, end, k)
+            self._keys = np.concatenate([self._keys, np.empty((grow, 2))])
+            self._sides = np.concatenate([self._sides, np.empty((grow, 2), dtype=np.int64)])
+            self._alive = np.concatenate([self._alive, np.zeros(grow, dtype=np.bool_)])
+        p_i, p_j = p[:, 0], p[:, 1]
+        # Python's max(p_i, p_j) and min(p_i, p_j): the first unless the second is
+        # larger (smaller), NaN and signed zeros included
+        self._keys[k:end, 0] = np.where(p_j > p_i, p_j, p_i)
+        self._keys[k:end, 1] = np.where(p_j < p_i, p_j, p_i)
+        of = self._of
+        self._sides[k:end] = [(of(e.i), of(e.j)) for e in estimates]
+        self._alive[k:end] = True
+        self.items.extend(estimates)
+        self.loo.extend([None] * len(estimates))
+        self._live += len(estimates)
+
+    def _member_key(self, k: int) -> list[list[str]]:
+        key = self._member_keys.get(k)
+        if key is None:
+            key = self._member_keys[k] = self.items[k].members_key()
+        return key
+
     def _of(self, block_id: str) -> int:
         return self._number.setdefault(block_id, len(self._number))
 
@@ -254,7 +285,7 @@ class Candidates:
         pool = live[keys[:, 0] <= keys[:, 0].min() + P_TIE]
         lows = self._keys[pool, 1]
         tied = pool[lows <= lows.min() + P_TIE]
-        return int(min(tied, key=lambda k: self.items[k].members_key()))
+        return int(min(tied.tolist(), key=self._member_key))
 
     def drop(self, *block_ids: str) -> None:
         """Drop every candidate holding one of these objects."""
@@ -342,9 +373,13 @@ def merge(
         nonlocal evaluated
         before = evaluated
         evaluated += len(batch)
-        for k in np.flatnonzero(batch.passed).tolist():
-            e = batch.estimate(k)
-            cands.add(e, e.vectors[("M", "M")] if keep_loo else None)
+        passed = np.flatnonzero(batch.passed)
+        made = batch.estimates_at(passed.tolist())
+        if keep_loo:
+            for e in made:
+                cands.add(e, e.vectors[("M", "M")])
+        else:
+            cands.add_many(made, batch.numbers.p[passed])
         if sink is None:
             record.evaluations.extend(batch.estimates())
         if not vectors:

@@ -404,33 +404,43 @@ class PairBatch:
         """The ``k``-th pair's record (made once, then the same object)."""
         e = self._made.get(k)
         if e is None:
-            e = self._made[k] = self._make(k)
+            e = self.estimates_at([k])[0]
         return e
 
-    def _make(self, k: int) -> PairEstimate:
-        nums = self.numbers
-        code = int(nums.failed[k])
-        e = PairEstimate(
-            self.i[k],
-            self.j[k],
-            self.members_i[k],
-            self.members_j[k],
-            int(self.n_i[k]),
-            int(self.n_j[k]),
-        )
-        if code != FAILED_MIN_EXAMPLES_CODE:
-            e.errors = dict(zip(KEYS, nums.errors[k].tolist(), strict=True))
-            e.er = float(nums.er[k])
-            e.p_i, e.p_j = nums.p[k].tolist()
-        e.failed = FAILED_NAMES[code]
-        e.passed = code == NOT_FAILED
-        if nums.vectors is not None:
-            e.vectors = nums.vectors[k]
-        return e
+    def estimates_at(self, at: Sequence[int]) -> list[PairEstimate]:
+        """The records of the pairs at these positions (each made once: the numbers
+        read from the arrays in one pass, not one numpy read per number)."""
+        made = self._made
+        new = [k for k in at if k not in made]
+        if new:
+            nums = self.numbers
+            ix = np.array(new, dtype=np.int64)
+            errors = nums.errors[ix].tolist()
+            er = nums.er[ix].tolist()
+            p = nums.p[ix].tolist()
+            codes = nums.failed[ix].tolist()
+            n_i = self.n_i[ix].tolist()
+            n_j = self.n_j[ix].tolist()
+            vectors = nums.vectors
+            for r, k in enumerate(new):
+                e = PairEstimate(
+                    self.i[k], self.j[k], self.members_i[k], self.members_j[k], n_i[r], n_j[r]
+                )
+                code = codes[r]
+                if code != FAILED_MIN_EXAMPLES_CODE:
+                    e.errors = dict(zip(KEYS, errors[r], strict=True))
+                    e.er = er[r]
+                    e.p_i, e.p_j = p[r]
+                e.failed = FAILED_NAMES[code]
+                e.passed = code == NOT_FAILED
+                if vectors is not None:
+                    e.vectors = vectors[k]
+                made[k] = e
+        return [made[k] for k in at]
 
     def estimates(self) -> list[PairEstimate]:
         """Every pair's record, in order."""
-        return [self.estimate(k) for k in range(len(self))]
+        return self.estimates_at(range(len(self)))
 
     def drop_vectors(self) -> None:
         """Forget every pair's error vectors (the records made so far keep none either)."""

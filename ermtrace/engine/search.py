@@ -373,14 +373,15 @@ class Searcher:
     def _task(self, pairs: Sequence[tuple[Block, Block]]) -> Task:
         where: dict[int, int] = {}
         blocks: list[tuple[str, tuple[str, ...]]] = []
-        sides = np.empty((len(pairs), 2), dtype=np.int32)
-        for k, pair in enumerate(pairs):
-            for side, b in enumerate(pair):
+        positions: list[int] = []
+        for pair in pairs:
+            for b in pair:
                 at = where.get(id(b))
                 if at is None:
                     at = where[id(b)] = len(blocks)
                     blocks.append((b.id, b.members))
-                sides[k, side] = at
+                positions.append(at)
+        sides = np.array(positions, dtype=np.int32).reshape(-1, 2)
         return Task(
             self.workers.token,
             self.actions,
