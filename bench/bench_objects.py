@@ -9,7 +9,7 @@ digests of groups, curves and every ERM record):
 
 1. this checkout, ``--jobs 2`` (each slice's pair search on two worker processes),
    ``--pair-table compact`` (the folder the 50 MB goal is about; 2 and 3 write the
-   default full form, so both sizes are measured);
+   default full form, so both sizes are measured; with ``--jobs2-only``, the full form);
 2. this checkout on a local Dask cluster (a ``dask scheduler`` and two ``dask worker``
    processes on localhost, started here), ``--scheduler``;
 3. this checkout, ``--jobs 1`` (one process);
@@ -18,16 +18,20 @@ digests of groups, curves and every ERM record):
    ``/tmp/ermtrace-bench``) under the commit and log, and reused by later runs.
 
 It prints the ratios (goal: >= 4x wall against the baseline, peak <= 1 GB) and asserts
-that groups, curves and every ERM record are identical in 1-3 and that groups and curves
-equal the baseline's. ``--large`` then analyses 1,000 objects x 50 actions with
+that groups, curves and every ERM record are identical in 1-3 (every pair too in 2 and
+3, which store them exactly) and that groups and curves equal the baseline's. ``--large`` then analyses 1,000 objects x 50 actions with
 ``--jobs 2`` (time and memory for docs/engine.md). Long runs: start it under ``nice -n
 10`` in the background. The baseline runs from its git worktree
 (``$ERMTRACE_BASELINE_DIR`` or ``baseline-<commit>`` beside this checkout, made when
 missing) with this interpreter and ``PYTHONPATH`` set to it.
 
-Run: ``.venv/bin/python -m bench objects [--quick] [--large] [--baseline=COMMIT]
-[--wait-baseline]`` (the last: wait for the baseline's cached answer, which another
-process is measuring, instead of running it).
+Run: ``.venv/bin/python -m bench objects [--quick] [--size=KxA] [--jobs2-only]
+[--fresh-baseline] [--large] [--baseline=COMMIT] [--wait-baseline]``: ``--size=120x100``
+another log of ``bench/_scale.py`` (K objects x A actions); ``--jobs2-only`` measures
+1 and 4 only (this checkout's Dask and ``--jobs 1`` runs skipped, as when comparing
+steps of a change); ``--fresh-baseline`` measures the baseline in this run even when
+an earlier answer is kept (and keeps the new one); ``--wait-baseline`` waits for the
+baseline's cached answer, which another process is measuring, instead of running it.
 """
 
 from __future__ import annotations
@@ -101,6 +105,7 @@ def run(
         raise RuntimeError(f"analysis of {log.name} failed:\n{done.stderr[-3000:]}")
     shutil.rmtree(out, ignore_errors=True)
     answer: dict[str, Any] = json.loads(done.stdout.splitlines()[-1])
+    answer["load_after"] = list(os.getloadavg())  # the machine's share is not ours alone
     return answer
 
 
@@ -158,14 +163,16 @@ def _line(name: str, r: dict[str, Any]) -> str:
         f"   {name:<26} {r['wall_s']:7.0f} s wall  {r['tree_cpu_s']:6.0f} s CPU  "
         f"peak {r['tree_rss_mb']:6.0f} MB RSS, {pss} MB PSS (main process {r['peak_rss_mb']:5.0f})  "
         f"report {r['report_bytes'] / 1e6:7.1f} MB  {r['pairs']:,} pairs"
+        + (f"  (load {'/'.join(f'{x:.1f}' for x in r['load_after'])})" if "load_after" in r else "")
     )
 
 
 def baseline_answer(
-    commit: str, log: Path, tag: str, tmp: Path, k: int, wait: bool = False
+    commit: str, log: Path, tag: str, tmp: Path, k: int, wait: bool = False, fresh: bool = False
 ) -> dict[str, Any]:
     """The baseline's ``--jobs 2`` analysis: from the cache, or run once and kept
-    (``wait``: wait for the cache instead, another process being at it)."""
+    (``wait``: wait for the cache instead, another process being at it; ``fresh``:
+    run it even when kept)."""
     cache = Path(os.environ.get("ERMTRACE_BENCH_CACHE", "/tmp/ermtrace-bench"))
     kept = cache / f"objects-{commit[:10]}-{tag}-jobs2.json"
     if wait and not kept.exists():
@@ -173,7 +180,7 @@ def baseline_answer(
         print(f"   baseline: waiting for {kept}", flush=True)
         while not kept.exists():
             time.sleep(30)
-    if kept.exists():
+    if kept.exists() and not fresh:
         print(f"   baseline: measured earlier, {kept}", flush=True)
         answer: dict[str, Any] = json.loads(kept.read_text())
         return answer
@@ -193,6 +200,9 @@ def main(quick: bool = False) -> None:
     argv = sys.argv[1:]
     commit = _arg(argv, "baseline", MAIN_BEFORE)
     k, actions = (120, 40) if quick else (300, 100)
+    size = _arg(argv, "size", "")
+    if size:
+        k, actions = (int(x) for x in size.lower().split("x"))
     tag = f"{k}x{actions}"
     with tempfile.TemporaryDirectory(prefix="bench-objects-") as tmp_name:
         tmp = Path(tmp_name)
@@ -204,26 +214,40 @@ def main(quick: bool = False) -> None:
         )
         warm = write_csv(tmp / "warm.csv", 20, 20)
         run(REPO, warm, tmp / "warm", 2, k)  # numba's on-disk cache for this checkout
-        two = run(REPO, log, tmp / "two", 2, k, pair_table="compact")
-        print(_line("this checkout, --jobs 2 --pair-table compact", two), flush=True)
-        cluster = DaskCluster(2)
-        try:
-            on_dask = run(REPO, log, tmp / "dask", 1, k, cluster.address, cluster.pids)
-        finally:
-            cluster.close()
-        print(_line("this checkout, Dask (2)", on_dask), flush=True)
-        one = run(REPO, log, tmp / "one", 1, k)
-        print(_line("this checkout, --jobs 1", one), flush=True)
-        for name, r in (("Dask", on_dask), ("--jobs 1", one)):
-            for what in ("groups", "curves", "records", "pairs"):
-                assert r[f"{what}_digest"] == two[f"{what}_digest"], f"{name}: {what} differ"
-        print("   --jobs 2, Dask and --jobs 1: groups, curves and every ERM record identical")
-        base = baseline_answer(commit, log, tag, tmp, k, wait="--wait-baseline" in argv)
+        jobs2_only = "--jobs2-only" in argv
+        form = "" if jobs2_only else "compact"  # --jobs2-only: its pairs compared exactly
+        two = run(REPO, log, tmp / "two", 2, k, pair_table=form)
+        print(_line(f"this checkout, --jobs 2{' --pair-table compact' if form else ''}", two))
+        exact = two  # the run whose pairs.parquet holds every number exactly
+        if not jobs2_only:
+            cluster = DaskCluster(2)
+            try:
+                on_dask = run(REPO, log, tmp / "dask", 1, k, cluster.address, cluster.pids)
+            finally:
+                cluster.close()
+            print(_line("this checkout, Dask (2)", on_dask), flush=True)
+            one = run(REPO, log, tmp / "one", 1, k)
+            print(_line("this checkout, --jobs 1", one), flush=True)
+            for name, r in (("Dask", on_dask), ("--jobs 2", two)):
+                for what in ("groups", "curves", "records"):
+                    assert r[f"{what}_digest"] == one[f"{what}_digest"], f"{name}: {what} differ"
+            assert on_dask["pairs_digest"] == one["pairs_digest"], "Dask: pairs differ"
+            print("   --jobs 2, Dask and --jobs 1: groups, curves and every ERM record identical")
+            exact = one
+        base = baseline_answer(
+            commit,
+            log,
+            tag,
+            tmp,
+            k,
+            wait="--wait-baseline" in argv,
+            fresh="--fresh-baseline" in argv,
+        )
         print(_line(f"baseline {commit[:10]}, --jobs 2", base), flush=True)
         assert base["groups_digest"] == two["groups_digest"], "groups differ from the baseline's"
         assert base["curves_digest"] == two["curves_digest"], "curves differ from the baseline's"
         same = {True: "identical", False: "differ"}.get(
-            base.get("pairs_digest") == two["pairs_digest"] if "pairs_digest" in base else None,
+            base.get("pairs_digest") == exact["pairs_digest"] if "pairs_digest" in base else None,
             "not compared (the cached baseline answer has no pairs digest)",
         )
         ratio = base["wall_s"] / two["wall_s"]
@@ -234,10 +258,10 @@ def main(quick: bool = False) -> None:
             f"{two['tree_pss_mb']:.0f} MB PSS (goal <= {GOAL_PEAK_MB:.0f} MB: RSS "
             f"{'met' if two['tree_rss_mb'] <= GOAL_PEAK_MB else 'not met'}, PSS "
             f"{'met' if two['tree_pss_mb'] <= GOAL_PEAK_MB else 'not met'}); report folder "
-            f"{two['report_bytes'] / 1e6:.1f} MB with --pair-table compact (goal <= "
-            f"{GOAL_REPORT_MB:.0f} MB: "
+            f"{two['report_bytes'] / 1e6:.1f} MB{' with --pair-table compact' if form else ''} "
+            f"(goal <= {GOAL_REPORT_MB:.0f} MB: "
             f"{'met' if two['report_bytes'] / 1e6 <= GOAL_REPORT_MB else 'not met'}; "
-            f"{one['report_bytes'] / 1e6:.1f} MB in the default full form, every number exact); "
+            f"{exact['report_bytes'] / 1e6:.1f} MB in the default full form, every number exact); "
             f"groups and curves identical to the baseline's, every pair's numbers {same}",
             flush=True,
         )

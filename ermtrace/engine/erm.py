@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 from ermtrace.engine.gloo import KFoldCV
-from ermtrace.engine.pairs import Block, PairEstimate, PairEstimator, finite
+from ermtrace.engine.pairs import Block, PairBatch, PairEstimate, PairEstimator, finite
 from ermtrace.learningsets import LearningSets
 
 if TYPE_CHECKING:
@@ -88,10 +88,14 @@ class Merge:
 
 
 class PairSink(Protocol):
-    """Where ``merge(sink=...)`` hands each evaluated pair, in evaluation order, instead
-    of keeping it in the record (``ermtrace/report/pair_table.py`` spools them to disk)."""
+    """Where ``merge(sink=...)`` hands the evaluated pairs, in evaluation order, instead
+    of keeping them in the record (``ermtrace/report/pair_table.py`` spools them to
+    disk): a batch at a time (:meth:`add_batch`; its candidates' estimates are made,
+    the other pairs are arrays), or one at a time (:meth:`add`)."""
 
     def add(self, estimate: PairEstimate) -> None: ...
+
+    def add_batch(self, batch: PairBatch) -> None: ...
 
 
 @dataclass
@@ -219,6 +223,7 @@ class Candidates:
         self._sides = np.empty((0, 2), dtype=np.int64)
         self._alive = np.empty(0, dtype=np.bool_)
         self._live = 0
+        self._member_keys: dict[int, list[list[str]]] = {}  # members_key, once asked
 
     def __len__(self) -> int:
         return self._live
@@ -237,6 +242,36 @@ class Candidates:
         self.loo.append(loo)
         self._live += 1
 
+    def add_many(self, estimates: Sequence[PairEstimate], p: np.ndarray) -> None:
+        """:meth:`add` of each of these estimates (no LOO(M)), ``p`` their ``(p_i,
+        p_j)``: the rank keys computed on the arrays, as ``rank_key`` computes them."""
+        if not estimates:
+            return
+        k = len(self.items)
+        end = k + len(estimates)
+        if end > len(self._alive):
+            grow = max(1024, end, k)
+            self._keys = np.concatenate([self._keys, np.empty((grow, 2))])
+            self._sides = np.concatenate([self._sides, np.empty((grow, 2), dtype=np.int64)])
+            self._alive = np.concatenate([self._alive, np.zeros(grow, dtype=np.bool_)])
+        p_i, p_j = p[:, 0], p[:, 1]
+        # Python's max(p_i, p_j) and min(p_i, p_j): the first unless the second is
+        # larger (smaller), NaN and signed zeros included
+        self._keys[k:end, 0] = np.where(p_j > p_i, p_j, p_i)
+        self._keys[k:end, 1] = np.where(p_j < p_i, p_j, p_i)
+        of = self._of
+        self._sides[k:end] = [(of(e.i), of(e.j)) for e in estimates]
+        self._alive[k:end] = True
+        self.items.extend(estimates)
+        self.loo.extend([None] * len(estimates))
+        self._live += len(estimates)
+
+    def _member_key(self, k: int) -> list[list[str]]:
+        key = self._member_keys.get(k)
+        if key is None:
+            key = self._member_keys[k] = self.items[k].members_key()
+        return key
+
     def _of(self, block_id: str) -> int:
         return self._number.setdefault(block_id, len(self._number))
 
@@ -250,7 +285,7 @@ class Candidates:
         pool = live[keys[:, 0] <= keys[:, 0].min() + P_TIE]
         lows = self._keys[pool, 1]
         tied = pool[lows <= lows.min() + P_TIE]
-        return int(min(tied, key=lambda k: self.items[k].members_key()))
+        return int(min(tied.tolist(), key=self._member_key))
 
     def drop(self, *block_ids: str) -> None:
         """Drop every candidate holding one of these objects."""
@@ -277,7 +312,7 @@ SearchProgress = Callable[[int, int], None]
 PROGRESS_EVERY = 1000
 """Pairs evaluated between two calls of a run's progress callback (and one per merge)."""
 FIRST_ROUND_CHUNK = 1 << 14
-"""Pairs of the first round evaluated per ``estimate_many`` call."""
+"""Pairs of the first round evaluated per ``estimate_batch`` call."""
 
 
 def merge(
@@ -334,27 +369,34 @@ def merge(
     cands = Candidates()
     evaluated = 0
 
-    def judged(e: PairEstimate) -> None:
+    def judged(batch: PairBatch) -> None:
         nonlocal evaluated
-        evaluated += 1
+        before = evaluated
+        evaluated += len(batch)
+        passed = np.flatnonzero(batch.passed)
+        made = batch.estimates_at(passed.tolist())
+        if keep_loo:
+            for e in made:
+                cands.add(e, e.vectors[("M", "M")])
+        else:
+            cands.add_many(made, batch.numbers.p[passed])
         if sink is None:
-            record.evaluations.append(e)
-        if e.passed:
-            cands.add(e, e.vectors[("M", "M")] if keep_loo else None)
+            record.evaluations.extend(batch.estimates())
         if not vectors:
-            e.vectors = {}
+            batch.drop_vectors()
         if sink is not None:
-            sink.add(e)
-        if progress is not None and evaluated % PROGRESS_EVERY == 0:
-            progress(evaluated, len(record.merges))
+            sink.add_batch(batch)
+        if progress is not None:
+            every = PROGRESS_EVERY
+            for done in range(before + every - before % every, evaluated + 1, every):
+                progress(done, len(record.merges))
 
     _alive(search, current)
     # the first round in chunks, so that one chunk's estimates are alive at a time (with
     # a sink, the k(k-1)/2 of them are never all in memory); the same pairs in order
     first = itertools.combinations(current, 2)
     while chunk := list(itertools.islice(first, FIRST_ROUND_CHUNK)):
-        for e in search.estimate_many(chunk):
-            judged(e)
+        judged(search.estimate_batch(chunk))
     while cands:
         k = cands.best()
         best, loo = cands.items[k], cands.loo[k]
@@ -368,8 +410,7 @@ def merge(
         est.forget(b)
         current = [c for c in current if c is not a and c is not b]
         _alive(search, [*current, m])
-        for e in search.estimate_many([(c, m) for c in current]):
-            judged(e)
+        judged(search.estimate_batch([(c, m) for c in current]))
         current.append(m)
         by_id[m.id] = m
         if progress is not None:
