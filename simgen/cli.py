@@ -193,7 +193,8 @@ def run(
             "--robot-speed",
             metavar="N",
             help="The mobile robots move N times as fast as the learner (default 12; "
-            "3 before issue 25). Shadow robots keep theirs.",
+            "3 gives the slower robots of simgen before 12 became the default). Shadow robots "
+            "keep theirs.",
         ),
     ] = None,
     no_foresight: Annotated[

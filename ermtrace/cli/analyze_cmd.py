@@ -127,7 +127,7 @@ def _commands(config: type[AnalysisConfig]) -> dict[str, Callable[..., None]]:
             typer.Option(
                 "--robot-speed",
                 metavar="N",
-                help="With --scenario: its mobile robots move N times as fast as the learner (default 12; 3 before issue 25), named like 4B4R-s3.",
+                help="With --scenario: its mobile robots move N times as fast as the learner (default 12; 3 gives the slower robots of simgen before 12 became the default), named like 4B4R-s3.",
             ),
         ] = None,
         scenario_file: Annotated[
