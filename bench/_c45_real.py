@@ -51,7 +51,7 @@ def capture(actions: int = 100, seed: int = 5) -> list[Call]:
 
     with tempfile.TemporaryDirectory() as tmp:
         log = write(
-            simulate(builtin("4B8R"), actions=actions, seed=seed), Path(tmp) / "r.mcap", "mcap"
+            simulate(builtin("4B8R-s3"), actions=actions, seed=seed), Path(tmp) / "r.mcap", "mcap"
         )
         core.loo_proba = record
         try:

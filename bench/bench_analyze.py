@@ -1,13 +1,14 @@
 """`ermtrace analyze` against a baseline commit (main before issue 9, ``TAG``, unless
 ``--baseline=COMMIT`` names another), in one run.
 
-The same simgen 4B8R log (100 actions, seed 5; 40 with ``--quick``) is analysed by
-this checkout's ``ermtrace`` and by the baseline's, each as a whole command in its
-own process (start-up, ingest, the LEARNING-LOOP replay with all four strategies,
-report.json, HTML and the atomic write), for nbc and c45. It prints wall and CPU
-seconds and the baseline/current ratios (targets: >= 7x with nbc, >= 15x with c45),
-and asserts that both wrote the same learning curves and the same groups for every
-slice and strategy (and says whether the whole slice records match).
+The same simgen 4B8R-s3 log (the 3x robots the documented numbers were measured with;
+100 actions, seed 5; 40 with ``--quick``) is analysed by this checkout's ``ermtrace``
+and by the baseline's, each as a whole command in its own process (start-up, ingest,
+the LEARNING-LOOP replay with all four strategies, report.json, HTML and the atomic
+write), for nbc and c45. It prints wall and CPU seconds and the baseline/current
+ratios (targets: >= 7x with nbc, >= 15x with c45), and asserts that both wrote the same
+learning curves and the same groups for every slice and strategy (and says whether the
+whole slice records match).
 
 The baseline is that commit checked out in a git worktree with its own venv; the bench
 creates both when they are missing (``git worktree add``, ``python -m venv``, ``pip
@@ -106,7 +107,7 @@ def write_log(folder: Path, actions: int) -> Path:
     from simgen.scenarios import builtin
     from simgen.writers import write
 
-    run = simulate(builtin("4B8R"), actions=actions, seed=5)
+    run = simulate(builtin("4B8R-s3"), actions=actions, seed=5)
     return write(run, folder / "4b8r.mcap", "mcap")
 
 
@@ -153,7 +154,7 @@ def main(quick: bool = False) -> None:
         folder = Path(tmp)
         log = write_log(folder, actions)
         print(
-            f"analyze: 4B8R, {actions} actions, seed 5, u = 5, all four strategies, shipped "
+            f"analyze: 4B8R-s3, {actions} actions, seed 5, u = 5, all four strategies, shipped "
             f"test grid ({log.stat().st_size / 1e6:.1f} MB MCAP); baseline = {commit[:10]}",
             flush=True,
         )

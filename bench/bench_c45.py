@@ -233,7 +233,7 @@ def real_inputs(quick: bool, against: str | None = None) -> None:
     before = _c45_real.earlier_loo(rev)
     best = _c45_real.compare(calls, before, loo, rounds=4 if quick else 5)
     print(
-        f" real inputs: the {len(calls)} loo_proba calls of `ermtrace analyze` on the 4B8R"
+        f" real inputs: the {len(calls)} loo_proba calls of `ermtrace analyze` on the 4B8R-s3"
         f" log ({actions} actions, seed 5, four strategies; {rows.min()}-{rows.max()} rows,"
         f" mean {rows.mean():.0f}); c45 at {rev[:8]} vs now,"
         " CPU, best of interleaved rounds"

@@ -28,7 +28,7 @@ def _write_log(folder: Path, actions: int) -> Path:
     from simgen.scenarios import builtin
     from simgen.writers import write
 
-    run = simulate(builtin("4B8R"), actions=actions, seed=3)
+    run = simulate(builtin("4B8R-s3"), actions=actions, seed=3)
     return write(run, folder / "4b8r.mcap", "mcap")
 
 
@@ -46,7 +46,7 @@ def _sweep_rate(jobs: int, repetitions: int, actions: int) -> float:
 
     spec = repetitions.SweepSpec(
         AnalysisConfig(learner="nbc", u=5, seed=100),
-        scenario="4B4R",
+        scenario="4B4R-s3",
         actions=actions,
         repetitions=repetitions,
     )
@@ -60,7 +60,7 @@ def _sweep_rate(jobs: int, repetitions: int, actions: int) -> float:
 def _table(folder: Path, actions: int, learners: tuple[str, ...]) -> None:
     log = _write_log(folder, actions)
     print(
-        f"analyze: 4B8R, {actions} actions, u = 5, all strategies, shipped test grid "
+        f"analyze: 4B8R-s3, {actions} actions, u = 5, all strategies, shipped test grid "
         f"({log.stat().st_size / 1e6:.1f} MB MCAP)",
         flush=True,
     )

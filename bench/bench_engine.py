@@ -56,11 +56,11 @@ def main(quick: bool = False) -> None:
     from simgen.scenarios import builtin
 
     actions = 40 if quick else 100
-    run = simulate(builtin("4B8R"), actions=actions, seed=5)
+    run = simulate(builtin("4B8R-s3"), actions=actions, seed=5)
     sets = LearningSets.from_observations(run.observations, behaviours=run.metadata["behaviours"])
     test = run.testgrid
     print(
-        f"problem: simgen 4B8R, {actions} actions, seed 5: {len(sets)} objects x "
+        f"problem: simgen 4B8R-s3, {actions} actions, seed 5: {len(sets)} objects x "
         f"{max(sets.sizes().values())} examples, exact GLOO",
         flush=True,
     )

@@ -68,7 +68,7 @@ def write_logs(folder: Path, actions: int) -> dict[str, Path]:
     from simgen.scenarios import builtin
     from simgen.writers import write
 
-    run = simulate(builtin("4B8R"), actions=actions, seed=5)
+    run = simulate(builtin("4B8R-s3"), actions=actions, seed=5)
     out = {}
     for name, (file, fmt) in FORMATS.items():
         if fmt is not None:
@@ -228,7 +228,8 @@ def speed(folder: Path, quick: bool) -> None:
     repeats = 3 if quick else 5
     logs = write_logs(folder, actions)
     print(
-        f"speed: simgen 4B8R, seed 5, {actions} actions; best of {repeats}, alternating", flush=True
+        f"speed: simgen 4B8R-s3, seed 5, {actions} actions; best of {repeats}, alternating",
+        flush=True,
     )
     base = baseline_times(folder, list(logs.values()), repeats)
     print(

@@ -33,7 +33,7 @@ def problem(actions: int):
     from simgen.run import simulate
     from simgen.scenarios import builtin
 
-    run = simulate(builtin("4B8R"), actions=actions, seed=5)
+    run = simulate(builtin("4B8R-s3"), actions=actions, seed=5)
     sets = LearningSets.from_observations(run.observations, behaviours=run.metadata["behaviours"])
     return sets, run.testgrid
 

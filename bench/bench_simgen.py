@@ -42,7 +42,7 @@ def main(quick: bool) -> None:
         f"   poses off, learner without foresight: {bare:6.1f} actions/s  "
         f"ratio foresight/without = {off / bare:.2f}"
     )
-    run = simulate(builtin("4B8R"), actions=actions, seed=0, pose_rate_hz=30, testgrid=False)
+    run = simulate(builtin("4B8R-s3"), actions=actions, seed=0, pose_rate_hz=30, testgrid=False)
     with tempfile.TemporaryDirectory() as d:
         for fmt in ("mcap", "parquet"):
             start = time.perf_counter()

@@ -125,7 +125,7 @@ def main(quick: bool = False) -> None:
         f"{' (kernels were compiled: the cache was stale)' if w > 10 else ' (cache loaded)'}",
         flush=True,
     )
-    run = simulate(builtin("4B8R"), actions=actions, seed=5)
+    run = simulate(builtin("4B8R-s3"), actions=actions, seed=5)
     sets = LearningSets.from_observations(run.observations, behaviours=run.metadata["behaviours"])
     print(
         f"1. replay: simgen 4B8R seed 5, {actions} actions, {len(sets)} objects, every slice "
