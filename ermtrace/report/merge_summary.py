@@ -33,7 +33,6 @@ from ermtrace.engine.pairs import (
     PairBatch,
     PairEstimate,
 )
-from ermtrace.engine.pairstats import NOT_FAILED
 from ermtrace.report.schema import TOP_REJECTED
 
 MERGED = "merged"
@@ -169,8 +168,9 @@ Ranked = tuple[tuple[float, float, float, int], RejectedPair]
 class SummarySink:
     """A slice's :class:`MergeSummary` gathered from its evaluations as
     ``erm.merge(sink=...)`` hands them on (:meth:`add_batch`, or one at a time with
-    :meth:`add`), so that no list of every pair is kept: it holds the pairs that passed (ERM's candidates; whether each was merged
-    or outranked is known once the search is done, :meth:`finish`), the
+    :meth:`add`), so that no list of every pair is kept: it holds the pairs that passed
+    (ERM's candidates; whether each was merged or outranked is known once the search is
+    done, :meth:`finish`), the
     ``top_rejected`` failed pairs closest to a merge and a count per criterion failed.
     :meth:`MergeSummary.of` a full record feeds one with its evaluations."""
 
@@ -190,10 +190,15 @@ class SummarySink:
         decision = str(estimate.failed)
         self._failures[decision] = self._failures.get(decision, 0) + 1
         if self.top_rejected:
-            ranked = RejectedPair(self.evaluated, decision, estimate)
-            self._failed.append((rejection_key(estimate, self.evaluated), ranked))
-            if len(self._failed) >= 2 * self.top_rejected + 256:
-                self._failed = _closest(self._failed, self.top_rejected)
+            self._keep_failed(self.evaluated, decision, estimate)
+
+    def _keep_failed(self, evaluation: int, decision: str, estimate: PairEstimate) -> None:
+        """A failed pair among the candidates for :attr:`top_rejected`, the list cut
+        back to the closest ones once it has grown well past them."""
+        ranked = RejectedPair(evaluation, decision, estimate)
+        self._failed.append((rejection_key(estimate, evaluation), ranked))
+        if len(self._failed) >= 2 * self.top_rejected + 256:
+            self._failed = _closest(self._failed, self.top_rejected)
 
     def add_batch(self, batch: PairBatch) -> None:
         """The next evaluated pairs, as :meth:`add` of each in order: a record is made
@@ -202,9 +207,10 @@ class SummarySink:
         first = self.evaluated + 1
         self.evaluated += len(batch)
         codes = batch.numbers.failed
-        for k in np.flatnonzero(codes == NOT_FAILED).tolist():
+        passed = batch.passed
+        for k in np.flatnonzero(passed).tolist():
             self._passed.append((first + k, batch.estimate(k)))
-        failed = np.flatnonzero(codes != NOT_FAILED)
+        failed = np.flatnonzero(~passed)
         if not len(failed):
             return
         for code, count in enumerate(np.bincount(codes[failed]).tolist()):
@@ -222,10 +228,7 @@ class SummarySink:
         order = np.lexsort((failed, larger_er_first, p.min(axis=1), p.max(axis=1)))
         for k in failed[order[: self.top_rejected]].tolist():
             e = batch.estimate(k)
-            ranked = RejectedPair(first + k, str(e.failed), e)
-            self._failed.append((rejection_key(e, first + k), ranked))
-        if len(self._failed) >= 2 * self.top_rejected + 256:
-            self._failed = _closest(self._failed, self.top_rejected)
+            self._keep_failed(first + k, str(e.failed), e)
 
     def finish(self, record: MergeRecord) -> MergeSummary:
         """The summary, once ERM's search (``record``: its merges, groups) is done."""

@@ -41,7 +41,6 @@ import pyarrow.parquet as pq
 
 from ermtrace.engine.erm import MergeRecord
 from ermtrace.engine.pairs import FAILED_NAMES, KEYS, PairBatch, PairEstimate
-from ermtrace.engine.pairstats import NOT_FAILED
 from ermtrace.report import pair_file
 from ermtrace.report.merge_summary import MERGED, OUTRANKED, MergeSummary, SummarySink
 from ermtrace.report.schema import TOP_REJECTED
@@ -107,7 +106,7 @@ def _rows(strategy: str, actions: int, first: int, batch: PairBatch) -> pa.Recor
     }
     for k, name in enumerate(ERROR_COLUMNS):
         columns[name] = number(nums.errors[:, k], name)
-    columns["passed"] = nums.failed == NOT_FAILED
+    columns["passed"] = batch.passed
     columns["failed"] = pa.array(failed, pa.string())
     columns["decision"] = pa.array(_DECIDED[nums.failed], pa.string())
     columns["merge"] = pa.nulls(rows, pa.int64())
