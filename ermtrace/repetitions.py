@@ -7,15 +7,17 @@ picklable data), so it gives the same numbers in this process, in a local worker
 process (``jobs``) or on a Dask worker (``scheduler``).
 
 Finished repetitions are cached on disk, content-addressed: the file name is the
-SHA-256 of the task (parameters, seed or log checksum, and the versions of
-ermtrace and simgen), written to a temporary name and renamed, so an interrupted
-sweep resumes where it stopped and a changed parameter never reuses a stale result.
+SHA-256 of the task (parameters, seed or log checksum, the versions of ermtrace
+and the numeric libraries, and a digest of ermtrace's and simgen's source files),
+written to a temporary name and renamed, so an interrupted sweep resumes where it
+stopped and a changed parameter or changed code never reuses a stale result.
 Only the calling process writes the cache (a remote Dask worker needs no access
 to it).
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -179,7 +181,33 @@ def _versions() -> dict[str, str]:
             out[package] = version(package)
         except PackageNotFoundError:
             out[package] = "none"
+    out["sources"] = _source_digest()
     return out
+
+
+@functools.cache
+def _source_digest() -> str:
+    """SHA-256 of ermtrace's and simgen's Python files as this process imports them.
+
+    An editable install's version string is fixed when it is installed, while the code
+    it runs is whatever the checkout holds, so the version alone would let a sweep
+    resumed after an edit reuse repetitions the older code computed."""
+    import ermtrace
+    import simgen
+
+    return source_digest([Path(ermtrace.__file__).parent, Path(simgen.__file__).parent])
+
+
+def source_digest(packages: Sequence[Path]) -> str:
+    """SHA-256 over each package folder's ``*.py`` files: name, relative path, bytes."""
+    h = hashlib.sha256()
+    for root in packages:
+        for path in sorted(root.rglob("*.py")):
+            rel = f"{root.name}/{path.relative_to(root).as_posix()}"
+            data = path.read_bytes()
+            h.update(f"{rel}\0{len(data)}\0".encode())
+            h.update(data)
+    return h.hexdigest()
 
 
 def tasks(spec: SweepSpec) -> list[Task]:

@@ -115,6 +115,30 @@ def test_cache_is_content_addressed(tmp_path: Path) -> None:
     assert cache.get(key) is None
 
 
+def test_cache_key_follows_the_source_files(tmp_path: Path) -> None:
+    """An edited checkout is another computation even though an editable install's
+    version string stays what it was at install time."""
+    tree = tmp_path / "ermtrace"
+    (tree / "learners").mkdir(parents=True)
+    (tree / "__init__.py").write_text("")
+    (tree / "learners" / "nbc.py").write_text("x = 1\n")
+    (tree / "notes.txt").write_text("not code")
+    before = repetitions.source_digest([tree])
+    (tree / "notes.txt").write_text("still not code")
+    assert repetitions.source_digest([tree]) == before
+    (tree / "learners" / "nbc.py").write_text("x = 2\n")
+    edited = repetitions.source_digest([tree])
+    assert edited != before
+    # moving bytes between files is an edit too
+    (tree / "learners" / "nbc.py").write_text("")
+    (tree / "__init__.py").write_text("x = 2\n")
+    assert repetitions.source_digest([tree]) not in {before, edited}
+    task = repetitions.tasks(SPEC)[0]
+    assert task.to_dict()["versions"]["sources"] == repetitions._source_digest()
+    stale = replace(task, versions={**task.versions, "sources": before})
+    assert repetitions.task_key(stale) != repetitions.task_key(task)
+
+
 def test_sweep_over_a_folder_of_logs(tmp_path: Path) -> None:
     samples = Path(__file__).resolve().parents[2] / "sample_logs"
     folder = tmp_path / "logs"
