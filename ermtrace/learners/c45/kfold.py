@@ -61,6 +61,7 @@ def fold_data(data: Data, keep: np.ndarray) -> tuple[Data, np.ndarray]:
         orow=data.orow,
         order=order,
         scan=data.scan,
+        counted=data.counted,
         nominal=data.nominal,
         n_values=data.n_values,
         y=fy,

@@ -87,6 +87,30 @@ class Values(NamedTuple):
     uoff: np.ndarray
 
 
+class Counted(NamedTuple):
+    """The counted attributes' value codes laid out by row, so that one pass over a
+    node's rows tallies all of them (``select``): ``attr[j]`` is the j-th counted
+    attribute, its codes are the rows ``off[j]:off[j + 1]`` of one tally (as many as
+    its values in ``scan``, or its declared nominal values), and ``codes[r, j]`` is
+    row r's code plus ``off[j]``, its row in that tally."""
+
+    codes: np.ndarray  # (rows, counted) int64
+    attr: np.ndarray  # (counted,) int64
+    off: np.ndarray  # (counted + 1,) int64
+
+
+def counted_codes(
+    codes: np.ndarray, orow: np.ndarray, nominal: np.ndarray, n_values: np.ndarray, uoff: np.ndarray
+) -> Counted:
+    """``Counted`` of a set whose attributes are read as ``orow`` says (-1: counted)."""
+    attr = np.flatnonzero(orow < 0).astype(np.int64)
+    width = np.where(nominal[attr], n_values[attr], uoff[attr + 1] - uoff[attr])
+    off = np.zeros(len(attr) + 1, np.int64)
+    np.cumsum(width, out=off[1:])
+    by_row = np.ascontiguousarray((codes[attr] + off[:-1, None]).T, dtype=np.int64)
+    return Counted(by_row, attr, off)
+
+
 class Data(NamedTuple):
     """One training set as the kernels read it (``Problem.pack``)."""
 
@@ -97,6 +121,7 @@ class Data(NamedTuple):
         np.ndarray
     )  # the rows' initial order (``columns.prepare_columns``); copied, never changed
     scan: Values  # the distinct values ``codes`` index (a K-fold fit's: the whole set's)
+    counted: Counted  # the counted attributes' codes by row, for ``select``'s tally
     nominal: np.ndarray  # (attributes,) bool
     n_values: np.ndarray  # (attributes,) int64, declared nominal values (0 numeric)
     y: np.ndarray  # int64 class codes
@@ -194,6 +219,7 @@ class Problem:
     order: np.ndarray = field(init=False)  # row 0 by row number, then the sorted attributes
     orow: np.ndarray = field(init=False)  # attribute a's row in ``order`` (-1: counted)
     codes: np.ndarray = field(init=False)  # nominal codes, numeric values' ranks in uv
+    tallied: Counted = field(init=False)  # the counted attributes' codes by row
     missing: bool = field(init=False)  # a value is NaN: J48's fractional path (``missing.py``)
 
     def __post_init__(self) -> None:
@@ -209,12 +235,14 @@ class Problem:
             empty = np.zeros((0, 0), np.int64)
             self.order, self.orow, self.codes = empty, np.zeros(0, np.int64), empty
             self.uv, self.uc, self.uoff = np.zeros(0), np.zeros(0, np.int64), np.zeros(1, np.int64)
+            self.tallied = Counted(empty, np.zeros(0, np.int64), np.zeros(1, np.int64))
             return
         limit = counted_limit(n) if self.counted < 0 else self.counted
         self.order, self.orow, self.codes, self.uv, self.uc, self.uoff = prepare_columns(
             self.mat, np.ascontiguousarray(self.nominal, dtype=np.bool_), limit
         )
         self._signed_zeros()
+        self.tallied = counted_codes(self.codes, self.orow, self.nominal, self.n_values, self.uoff)
 
     def _signed_zeros(self) -> None:
         """Where an attribute holds both zeros, take ``np.unique``'s one as the value
@@ -242,6 +270,7 @@ class Problem:
             orow=self.orow,
             order=self.order,
             scan=values,
+            counted=self.tallied,
             nominal=self.nominal,
             n_values=self.n_values,
             y=self.y,
@@ -337,8 +366,9 @@ def select(data: Data, order: np.ndarray, s: int, e: int) -> tuple[int, float, i
     """C45ModelSelection's choice on the node ``order[:, s:e]``: (attribute or -1,
     midpoint, rows left). The chosen attribute has the best gain ratio among those
     whose gain is at least the average gain (over ``in_average`` attributes with a
-    valid split) minus 1e-3. Counted attributes are tallied over the node's rows
-    (``order[0]``), sorted ones scanned along their row of ``order``."""
+    valid split) minus 1e-3. Counted attributes are tallied together, in one pass
+    over the node's rows (``order[0]``) that reads each row's codes side by side
+    (``Counted``), sorted ones scanned along their row of ``order``."""
     mat, nominal, y, lnf = data.mat, data.nominal, data.y, data.lnf
     n_classes = data.n_classes
     min_obj = data.min_obj
@@ -352,44 +382,51 @@ def select(data: Data, order: np.ndarray, s: int, e: int) -> tuple[int, float, i
     per_class = np.zeros(n_classes, np.int64)
     for t in range(s, e):
         per_class[y[order[0, t]]] += 1
-    widest = _widest(data)
-    tally = np.zeros((widest, n_classes), np.int64)  # zero again after each attribute
-    mark = np.zeros(widest, np.int64)
-    touched = np.empty(min(widest, m), np.int64)
-    held = np.empty(min(widest, m), np.int64)
-    left = np.empty(n_classes, np.int64)
     for a in range(n_attr):
         if data.orow[a] >= 0:
             ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split_rows(
                 mat[a], y, order[data.orow[a], s:e], False, per_class, min_obj, lnf
             )
-            continue
-        width = data.n_values[a] if nominal[a] else data.scan.uoff[a + 1] - data.scan.uoff[a]
-        n_held = _tally(data, order, s, e, a, tally, mark, touched)
+    cc, cattr, coff = data.counted
+    n_counted = cattr.shape[0]
+    if n_counted == 0:
+        return _chosen(data, ok, gain, ratio, n_left, mid)
+    tally = _tally(cc, y, order[0, s:e], coff[n_counted], n_classes)
+    held = np.empty(max(m, 1), np.int64)
+    left = np.empty(n_classes, np.int64)
+    uoff = data.scan.uoff
+    for j in range(n_counted):
+        a = cattr[j]
+        lo = coff[j]
+        width = coff[j + 1] - lo
+        table = tally[lo : lo + width]
         if nominal[a]:
-            ok[a], gain[a], ratio[a] = nominal_split_counts(tally, width, min_obj, lnf)
-        else:
-            if 8 * n_held < width:  # a few of many values: sort those
-                held[:n_held] = np.sort(touched[:n_held])
-            else:
-                n_held = 0
-                for j in range(width):
-                    if mark[j] == a + 1:
-                        held[n_held] = j
-                        n_held += 1
-            uoff = data.scan.uoff
-            ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split_held(
-                tally,
-                held[:n_held],
-                data.scan.uv[uoff[a] : uoff[a + 1]],
-                m,
-                per_class,
-                min_obj,
-                lnf,
-                left,
-            )
-        for i in range(n_held):
-            tally[touched[i]] = 0
+            ok[a], gain[a], ratio[a] = nominal_split_counts(table, width, min_obj, lnf)
+            continue
+        n_held = _held_codes(table, data.codes[a], order[0, s:e], held)
+        ok[a], gain[a], ratio[a], n_left[a], mid[a] = numeric_split_held(
+            table,
+            held[:n_held],
+            data.scan.uv[uoff[a] : uoff[a + 1]],
+            m,
+            per_class,
+            min_obj,
+            lnf,
+            left,
+        )
+    return _chosen(data, ok, gain, ratio, n_left, mid)
+
+
+@njit(cache=True)
+def _chosen(
+    data: Data,
+    ok: np.ndarray,
+    gain: np.ndarray,
+    ratio: np.ndarray,
+    n_left: np.ndarray,
+    mid: np.ndarray,
+) -> tuple[int, float, int]:
+    """``select``'s answer from every attribute's split."""
     best = choose_attribute(ok, gain, ratio, data.in_average)
     if best < 0:
         return -1, 0.0, 0
@@ -397,40 +434,52 @@ def select(data: Data, order: np.ndarray, s: int, e: int) -> tuple[int, float, i
 
 
 @njit(cache=True)
-def _widest(data: Data) -> int:
-    """The most value codes of any attribute (a tally's rows)."""
-    uoff = data.scan.uoff
-    widest = 1
-    for a in range(data.mat.shape[0]):
-        width = data.n_values[a] if data.nominal[a] else uoff[a + 1] - uoff[a]
-        widest = max(widest, width)
-    return widest
+def _tally(
+    codes: np.ndarray, y: np.ndarray, rows: np.ndarray, n_codes: int, n_classes: int
+) -> np.ndarray:
+    """Class counts per code of every counted attribute over ``rows`` (``Counted``:
+    attribute j's are the tally's rows ``off[j]:off[j + 1]``). Row by row, the
+    attributes side by side: consecutive counts go to different cells, which a
+    per-attribute pass over a two- or four-valued attribute did not (each count
+    waited for the one before in the same cell)."""
+    tally = np.zeros((n_codes, n_classes), np.int64)
+    n_counted = codes.shape[1]
+    for t in range(rows.shape[0]):
+        r = rows[t]
+        c = y[r]
+        for j in range(n_counted):
+            tally[codes[r, j], c] += 1
+    return tally
 
 
 @njit(cache=True)
-def _tally(
-    data: Data,
-    order: np.ndarray,
-    s: int,
-    e: int,
-    a: int,
-    tally: np.ndarray,
-    mark: np.ndarray,
-    touched: np.ndarray,
-) -> int:
-    """Class counts per value code of attribute a over the node ``order[0, s:e]``
-    into ``tally`` (all zero before); the codes seen go to ``touched`` (first-seen
-    order) and are marked ``a + 1`` in ``mark``. Returns how many codes."""
-    codes, y = data.codes[a], data.y
+def _held_codes(table: np.ndarray, codes: np.ndarray, rows: np.ndarray, held: np.ndarray) -> int:
+    """The codes the node's ``rows`` hold of one counted attribute (``codes``, its
+    tally ``table``), in increasing order, into ``held``; how many. A node of a few
+    rows sorts its rows' codes (a year column has 110 values), a larger one reads
+    the tally."""
+    width = table.shape[0]
+    m = rows.shape[0]
     n_held = 0
-    for t in range(s, e):
-        r = order[0, t]
-        c = codes[r]
-        if mark[c] != a + 1:
-            mark[c] = a + 1
-            touched[n_held] = c
+    if 8 * m < width:
+        for t in range(m):  # insertion sort of the rows' codes, duplicates dropped
+            c = codes[rows[t]]
+            i = n_held
+            while i > 0 and held[i - 1] > c:
+                i -= 1
+            if i > 0 and held[i - 1] == c:
+                continue
+            for k in range(n_held, i, -1):
+                held[k] = held[k - 1]
+            held[i] = c
             n_held += 1
-        tally[c, y[r]] += 1
+        return n_held
+    for u in range(width):
+        for k in range(table.shape[1]):
+            if table[u, k] > 0:
+                held[n_held] = u
+                n_held += 1
+                break
     return n_held
 
 
