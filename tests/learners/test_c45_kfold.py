@@ -14,12 +14,17 @@
   kernel as by the sort (signed zeros equal, as the sort compares them);
 - the cut scan's shortcuts (a cut's gain only above ``split._r_limit``, counts in
   registers) keep the cut, gain and midpoint of J48's literal scan;
+- ``tree.select``'s tally of every counted attribute in one pass over a node's rows
+  (``tree.Counted``) holds each attribute's class counts per code, and the codes a
+  node holds come out sorted and distinct, on both of ``_held_codes``' paths;
 - a set's columns (``columns.prepare_columns``: numpy's unstable sort, the stable
   row orders counted out of the value indexes) are those a stable argsort of every
   attribute defines, ties and signed zeros included.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -29,7 +34,7 @@ from hypothesis import strategies as st
 
 from ermtrace.engine.gloo import Runtime
 from ermtrace.learners._tabular import MISSING
-from ermtrace.learners.c45 import columns, loo
+from ermtrace.learners.c45 import columns, loo, tree
 from ermtrace.learners.c45.core import C45ClassifierCore
 from ermtrace.learners.c45.kfold import kfold_proba
 from ermtrace.learners.c45.loo import loo_proba
@@ -168,7 +173,7 @@ def test_numeric_split_counts_equals_the_row_scan(seed: int) -> None:
     lnf = lnf_table(4096)
     for _ in range(300):
         n = int(rng.integers(1, 120))
-        n_classes = int(rng.integers(2, 4))
+        n_classes = int(rng.integers(2, 5))  # 2 and 3 have their own loops
         step = float(rng.choice([1.0, 1e-5, 4e-6, 0.3]))
         distinct = np.unique(np.round(rng.integers(0, int(rng.integers(1, 40)), n) * step, 9))
         vals = np.sort(rng.choice(distinct, n))
@@ -379,3 +384,30 @@ def test_prepared_columns_equal_a_stable_sort_of_every_attribute(
         for g, w in zip(got, want, strict=True):
             assert g.dtype == w.dtype and np.array_equal(g, w)
         assert np.array_equal(np.signbit(got[3]), np.signbit(want[3]))  # which zero
+
+
+@settings(max_examples=60, deadline=None)
+@given(wide_sets(max_rows=80, max_attrs=8), st.integers(0, 2**32 - 1), st.booleans())
+def test_joint_tally_holds_each_attributes_counts(drawn, seed, every) -> None:
+    D, codes, _ = drawn
+    present, local = np.unique(codes, return_inverse=True)
+    prob = C45ClassifierCore()._problem(D, local.ravel(), len(present))
+    if every:  # every numeric attribute counted, not only the few-valued ones
+        prob = replace(prob, counted=10**6)
+    counted = prob.tallied
+    rng = np.random.default_rng(seed)
+    rows = rng.permutation(prob.n_rows)[: int(rng.integers(1, prob.n_rows + 1))]
+    got = tree._tally(counted.codes, prob.y, rows.astype(np.int64), counted.off[-1], prob.n_classes)
+    held = np.empty(len(rows), np.int64)
+    for j, a in enumerate(counted.attr.tolist()):
+        want = np.zeros((counted.off[j + 1] - counted.off[j], prob.n_classes), np.int64)
+        np.add.at(want, (prob.codes[a, rows], prob.y[rows]), 1)
+        table = got[counted.off[j] : counted.off[j + 1]]
+        assert np.array_equal(table, want)
+        n_held = tree._held_codes(table, prob.codes[a], rows.astype(np.int64), held)
+        assert np.array_equal(held[:n_held], np.unique(prob.codes[a, rows]))
+        wide = np.zeros((max(8 * len(rows) + 1, len(table)), prob.n_classes), np.int64)  # sorting
+        wide[: len(table)] = table
+        n_held = tree._held_codes(wide, prob.codes[a], rows.astype(np.int64), held)
+        assert np.array_equal(held[:n_held], np.unique(prob.codes[a, rows]))
+

@@ -287,7 +287,8 @@ def numeric_split_held(
     """``numeric_split_counts`` reading only ``codes``, the values the node holds in
     increasing order (so a node of a few rows costs a few values, whatever the
     attribute's number of values), with ``per_class`` the node's class counts and
-    ``left`` scratch of one entry per class."""
+    ``left`` scratch of one entry per class. With two or three classes the counts
+    stay in registers (``numeric_split_rows``' sums, in the same order)."""
     n_classes = per_class.shape[0]
     total = float(n)
     min_split = j48_min_split(total, n_classes, min_obj)
@@ -306,6 +307,62 @@ def numeric_split_held(
     best_left = 0
     index = 0
     prev = -1
+    if n_classes == 2:
+        l0 = 0
+        l1 = 0
+        p0, p1 = per_class[0], per_class[1]
+        for i in range(codes.shape[0]):
+            j = codes[i]
+            if prev >= 0 and vals[prev] + 1e-5 < vals[j]:
+                bag1 = n - bag0
+                if min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
+                    r = lnf[l0] + lnf[l1] - lnf[bag0] + lnf[p0 - l0] + lnf[p1 - l1] - lnf[bag1]
+                    if r > r_lim:
+                        gain = _cut_gain(r, default_ent, total)
+                        if gain - best > 1e-6:
+                            best = gain
+                            best_lo = prev
+                            best_hi = j
+                            best_left = bag0
+                            r_lim = _r_limit(best, total, default_ent)
+                    index += 1
+            t0 = table[j, 0]
+            t1 = table[j, 1]
+            l0 += t0
+            l1 += t1
+            bag0 += t0 + t1
+            prev = j
+        return _held_result(vals, lnf, n, total, best, index, best_lo, best_hi, best_left)
+    if n_classes == 3:
+        l0 = 0
+        l1 = 0
+        l2 = 0
+        p0, p1, p2 = per_class[0], per_class[1], per_class[2]
+        for i in range(codes.shape[0]):
+            j = codes[i]
+            if prev >= 0 and vals[prev] + 1e-5 < vals[j]:
+                bag1 = n - bag0
+                if min_split - bag0 < 1e-6 and min_split - bag1 < 1e-6:
+                    r = lnf[l0] + lnf[l1] + lnf[l2] - lnf[bag0]
+                    r = r + lnf[p0 - l0] + lnf[p1 - l1] + lnf[p2 - l2] - lnf[bag1]
+                    if r > r_lim:
+                        gain = _cut_gain(r, default_ent, total)
+                        if gain - best > 1e-6:
+                            best = gain
+                            best_lo = prev
+                            best_hi = j
+                            best_left = bag0
+                            r_lim = _r_limit(best, total, default_ent)
+                    index += 1
+            t0 = table[j, 0]
+            t1 = table[j, 1]
+            t2 = table[j, 2]
+            l0 += t0
+            l1 += t1
+            l2 += t2
+            bag0 += t0 + t1 + t2
+            prev = j
+        return _held_result(vals, lnf, n, total, best, index, best_lo, best_hi, best_left)
     for i in range(codes.shape[0]):
         j = codes[i]
         if prev >= 0 and vals[prev] + 1e-5 < vals[j]:
@@ -331,6 +388,22 @@ def numeric_split_held(
             left[k] += table[j, k]
             bag0 += table[j, k]
         prev = j
+    return _held_result(vals, lnf, n, total, best, index, best_lo, best_hi, best_left)
+
+
+@njit(cache=True)
+def _held_result(
+    vals: np.ndarray,
+    lnf: np.ndarray,
+    n: int,
+    total: float,
+    best: float,
+    index: int,
+    best_lo: int,
+    best_hi: int,
+    best_left: int,
+) -> tuple[bool, float, float, int, float]:
+    """``numeric_split_held``'s answer from its scan: the MDL correction, the midpoint."""
     if index == 0:
         return False, 0.0, 0.0, 0, 0.0
     best = best - (math.log(index) / _LOG2) / total
