@@ -410,4 +410,3 @@ def test_joint_tally_holds_each_attributes_counts(drawn, seed, every) -> None:
         wide[: len(table)] = table
         n_held = tree._held_codes(wide, prob.codes[a], rows.astype(np.int64), held)
         assert np.array_equal(held[:n_held], np.unique(prob.codes[a, rows]))
-
