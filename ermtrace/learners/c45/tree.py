@@ -99,16 +99,24 @@ class Counted(NamedTuple):
     off: np.ndarray  # (counted + 1,) int64
 
 
+@njit(cache=True)
 def counted_codes(
     codes: np.ndarray, orow: np.ndarray, nominal: np.ndarray, n_values: np.ndarray, uoff: np.ndarray
 ) -> Counted:
-    """``Counted`` of a set whose attributes are read as ``orow`` says (-1: counted)."""
-    attr = np.flatnonzero(orow < 0).astype(np.int64)
-    width = np.where(nominal[attr], n_values[attr], uoff[attr + 1] - uoff[attr])
-    off = np.zeros(len(attr) + 1, np.int64)
-    np.cumsum(width, out=off[1:])
-    by_row = np.ascontiguousarray((codes[attr] + off[:-1, None]).T, dtype=np.int64)
-    return Counted(by_row, attr, off)
+    """``Counted`` of a set whose attributes are read as ``orow`` says (-1: counted).
+    A kernel: the same few numpy calls cost the robot domain's many small sets more."""
+    n = codes.shape[1]
+    attr = np.flatnonzero(orow < 0)
+    k = attr.shape[0]
+    off = np.zeros(k + 1, np.int64)
+    for j in range(k):
+        a = attr[j]
+        off[j + 1] = off[j] + (n_values[a] if nominal[a] else uoff[a + 1] - uoff[a])
+    by_row = np.empty((n, k), np.int64)
+    for r in range(n):
+        for j in range(k):
+            by_row[r, j] = codes[attr[j], r] + off[j]
+    return Counted(by_row, attr.astype(np.int64), off)
 
 
 class Data(NamedTuple):
@@ -242,7 +250,13 @@ class Problem:
             self.mat, np.ascontiguousarray(self.nominal, dtype=np.bool_), limit
         )
         self._signed_zeros()
-        self.tallied = counted_codes(self.codes, self.orow, self.nominal, self.n_values, self.uoff)
+        self.tallied = counted_codes(
+            self.codes,
+            self.orow,
+            np.ascontiguousarray(self.nominal, dtype=np.bool_),
+            np.ascontiguousarray(self.n_values, dtype=np.int64),
+            self.uoff,
+        )
 
     def _signed_zeros(self) -> None:
         """Where an attribute holds both zeros, take ``np.unique``'s one as the value
