@@ -284,3 +284,30 @@ def test_window_bounds_are_the_walks(
         for k in {steps, max(1, steps - 1)}:
             got = window_bounds(xs, point, k, steps, skip)
             assert got == walked_bounds(xs, point, k, steps, skip)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.integers(0, 12), min_size=2, max_size=40),
+    st.floats(0.0, 1.0),
+    st.lists(st.booleans(), min_size=13, max_size=13),
+)
+def test_slid_windows_are_the_searched_ones(
+    values: list[int], k_share: float, used: list[bool]
+) -> None:
+    """Over increasing points (any subset of the distinct values, as the shared points
+    of ``_loo_kernel`` are), the blocks slid right from the previous point's
+    (``loess._slide``) give ``window_bounds``'s window of k + 1, exactly: D_k, D_k+1
+    and both bounds, with ties at the block's edges and long runs of equal values."""
+    from ermtrace.learners.nbc.loess import _slid_bounds, _slide, window_bounds
+
+    xs = np.sort(np.asarray(values, dtype=np.float64) * 0.1)
+    n = len(xs)
+    k = min(n - 1, max(1, round(k_share * (n - 1))))
+    a_k = a_h = 0
+    for point in np.unique(xs)[np.asarray(used)[: len(np.unique(xs))]]:
+        a_k = _slide(xs, float(point), k, a_k)
+        a_h = _slide(xs, float(point), k + 1, a_h)
+        r = int(np.searchsorted(xs, point))
+        got = _slid_bounds(xs, float(point), k, r, a_k, a_h)
+        assert got == window_bounds(xs, float(point), k, k + 1, -1)

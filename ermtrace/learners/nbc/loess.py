@@ -329,6 +329,48 @@ _DK, _H, _SW, _MEAN, _Q1, _Q2, _FAR_DONE = 0, 1, 2, 3, 4, 5, 6
 
 
 @numba.njit(cache=True)
+def _slide(xs: np.ndarray, point: float, size: int, a: int) -> int:
+    """The start of a block ``xs[a:a + size]`` of the ``size`` examples nearest to
+    ``point`` (no example left out), from a start ``a`` no farther right than one:
+    the start of a lower point's block (or 0). Its larger end distance is the
+    ``size``-th smallest distance to ``point`` (:func:`_nth_distance`'s, the same
+    value: distances are abs of the same differences).
+
+    Moving the block one right drops ``xs[a]`` for ``xs[a + size]``; while the dropped
+    distance is at least the one taken, the block's larger end distance does not
+    grow, and once it is smaller no block farther right is better (the distances
+    fall, then rise, along the sorted xs). A block that was moved past at a lower
+    point is no better at a higher one, so starts only move right as the points
+    rise: over a curve's increasing points the slide costs O(n) in all.
+    """
+    n = xs.shape[0]
+    while a + size < n and abs(xs[a] - point) >= abs(xs[a + size] - point):
+        a += 1
+    return a
+
+
+@numba.njit(cache=True)
+def _slid_bounds(
+    xs: np.ndarray, point: float, k: int, r: int, a_k: int, a_h: int
+) -> tuple[float, float, int, int]:
+    """``window_bounds(xs, point, k, k + 1, -1)`` from the slid blocks of k and k + 1
+    examples starting at ``a_k`` and ``a_h`` (:func:`_slide`), ``r`` being
+    ``searchsorted(xs, point)``: the same four numbers. The bounds grow the k + 1
+    block outward over the examples at distance <= D_k+1 (ties at its edges), which
+    are the window's own rows."""
+    n = xs.shape[0]
+    h_k = max(abs(xs[a_k] - point), abs(xs[a_k + k - 1] - point))
+    h = max(abs(xs[a_h] - point), abs(xs[a_h + k] - point))
+    lo = min(a_h, r)
+    while lo > 0 and abs(xs[lo - 1] - point) <= h:
+        lo -= 1
+    hi = max(a_h + k + 1, r)
+    while hi < n and abs(xs[hi] - point) <= h:
+        hi += 1
+    return h_k, h, lo, hi
+
+
+@numba.njit(cache=True)
 def _point_sums(
     xs: np.ndarray,
     ys: np.ndarray,
@@ -340,6 +382,7 @@ def _point_sums(
     wc: np.ndarray,
     rc: np.ndarray,
     weights: np.ndarray,
+    bounds: tuple[float, float, int, int],
 ) -> None:
     """What every leave-one-out evaluation of the curve at ``point`` shares, into
     row ``t`` of the tables ``scalars``, ``wc`` and ``rc`` (``weights``: scratch of
@@ -353,8 +396,9 @@ def _point_sums(
     For the latter this stores the sums over the k + 1 window (total weight,
     weighted mean m0, first and second weighted moments about m0; per class the
     weight and first moment) from which :func:`_without` removes s's term.
+    ``bounds`` is ``window_bounds(xs, point, k, k + 1, -1)`` (:func:`_slid_bounds`).
     """
-    h_k, h, lo, hi = window_bounds(xs, point, k, k + 1, -1)
+    h_k, h, lo, hi = bounds
     scalars[t, _DK] = h_k
     scalars[t, _H] = h
     scalars[t, _FAR_DONE] = 0.0
@@ -553,7 +597,20 @@ def _loo_kernel(
     wc = np.empty((shared, n_classes))
     rc = np.empty((shared, n_classes))
     weights = np.empty(n)
-    done = np.zeros(shared, dtype=np.bool_)
+    # every shared point's sums, in increasing order so that the k and k + 1 nearest
+    # blocks slide right (every shared point is some non-copied row's)
+    first = 0  # position of distinct[r]'s first example: searchsorted(xs, distinct[r])
+    a_k = 0
+    a_h = 0
+    for r in range(m):
+        t = slot[r]
+        if t >= 0:
+            point = distinct[r]
+            a_k = _slide(xs, point, k, a_k)
+            a_h = _slide(xs, point, k + 1, a_h)
+            bounds = _slid_bounds(xs, point, k, first, a_k, a_h)
+            _point_sums(xs, ys, n_classes, point, k, t, scalars, wc, rc, weights, bounds)
+        first += counts[r]
     for s in range(n):
         if s > 0 and xs[s] == xs[s - 1] and ys[s] == ys[s - 1]:
             # the data without s is the data without s - 1 (an equal example): the same
@@ -581,9 +638,6 @@ def _loo_kernel(
             if t < 0:
                 loess_at(xs, ys, n_classes, point, k, s, v[s])
                 continue
-            if not done[t]:
-                _point_sums(xs, ys, n_classes, point, k, t, scalars, wc, rc, weights)
-                done[t] = True
             _without(xs, ys, n_classes, point, k, s, t, far, scalars, wc, rc, v, s)
 
 
