@@ -132,3 +132,35 @@ def test_nominal_only_and_continuous_only_rows() -> None:
 def test_warm_up_runs() -> None:
     warm_up()  # compiles or loads every kernel; a second call is only calls
     warm_up()
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    encoded_problems(max_size=60),
+    st.sampled_from([0.1, 0.3, 1.0]),
+    st.integers(0, 2**32 - 1),
+)
+def test_the_own_class_path_equals_the_array_formulation(
+    problem: tuple[EncodedData, np.ndarray, int, EncodedData], p: float, seed: int
+) -> None:
+    """``loo_own_many`` (each row's own class only: ``core._nbc_loo_own_kernel``, each
+    column's values written straight into the rows they belong to) gives the
+    reference's leave-one-out probability of each row's own class, bit for bit, on a
+    set given as rows of a packed table in another order (as the pair search gives a
+    merged set); with missing values, the full path's own column."""
+    D, y, k, _ = problem
+    rng = np.random.default_rng(seed)
+    est = LoessNaiveBayes(window_proportion=p)
+    n = len(D)
+    index = np.r_[np.arange(n // 2, n), np.arange(n // 2)]
+    offsets = np.array([0, n])
+    S, ys = D.take(index), y[index]
+    present = np.unique(y)
+    local = np.searchsorted(present, ys)
+    want = reference_loo(S, local, len(present), p, 50)[np.arange(n), local]
+    assert np.array_equal(est.loo_own_many(D, y, k, index, offsets), want)
+    holes = D.continuous.copy()
+    holes[rng.random(holes.shape) < 0.3] = np.nan
+    M = EncodedData(D.schema, holes, D.nominal)
+    full = est.loo_proba_encoded(M.take(index), ys, k)[np.arange(n), ys]
+    assert np.array_equal(est.loo_own_many(M, y, k, index, offsets), full, equal_nan=True)

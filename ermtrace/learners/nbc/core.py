@@ -34,7 +34,7 @@ from ermtrace.learners.nbc.loess import (
     DEFAULT_N_POINTS,
     curve_at,
     curve_into,
-    loo_values_into,
+    loo_values_rows,
     window_size,
 )
 from ermtrace.learners.plain_params import PlainParams
@@ -431,8 +431,46 @@ def _nbc_loo_kernel(
     n_points: int,
 ) -> np.ndarray:
     """Leave-one-out posteriors; ``windows[j]`` is column j's LOESS window for its known
-    rows less one. ``curve[j, r]`` is NaN where row r gets no factor for column j (its
-    value is missing, or it is the column's only known row)."""
+    rows less one."""
+    out = np.empty((cont.shape[0], n_classes))
+    _loo_into(cont, nom, codes, n_classes, n_values, windows, n_points, out, False)
+    return out
+
+
+@numba.njit(cache=True)
+def _nbc_loo_own_kernel(
+    cont: np.ndarray,
+    nom: np.ndarray,
+    codes: np.ndarray,
+    n_classes: int,
+    n_values: np.ndarray,
+    windows: np.ndarray,
+    n_points: int,
+) -> np.ndarray:
+    """:func:`_nbc_loo_kernel`'s posterior of each row's own class only (the batched
+    pair search's number): the same operations for that class."""
+    out = np.empty((cont.shape[0], 1))
+    _loo_into(cont, nom, codes, n_classes, n_values, windows, n_points, out, True)
+    return out[:, 0]
+
+
+@numba.njit(cache=True)
+def _loo_into(
+    cont: np.ndarray,
+    nom: np.ndarray,
+    codes: np.ndarray,
+    n_classes: int,
+    n_values: np.ndarray,
+    windows: np.ndarray,
+    n_points: int,
+    out: np.ndarray,
+    own_only: bool,
+) -> None:
+    """Leave-one-out posteriors into ``out`` (n, n_classes), or with ``own_only`` each
+    row's own class's into ``out[:, 0]`` (:func:`_posterior_into`'s number for that
+    class). ``curve[j, r]`` is NaN where row r gets no factor for column j (its value
+    is missing, or it is the column's only known row). Written element by element:
+    a view per row cost as much as a row's arithmetic."""
     n, n_cont = cont.shape
     n_nom = nom.shape[1]
     k = n_classes
@@ -440,15 +478,22 @@ def _nbc_loo_kernel(
     for i in range(n):
         counts[codes[i]] += 1.0
     curve = np.full((n_cont, n, k), np.nan)
+    every = np.arange(n)
     for j in range(n_cont):
-        known = np.flatnonzero(~np.isnan(cont[:, j]))
-        if known.shape[0] < 2:
+        n_known = 0
+        for i in range(n):
+            if not np.isnan(cont[i, j]):
+                n_known += 1
+        if n_known < 2:
             continue
-        part = np.empty((known.shape[0], k))
+        if n_known == n:
+            loo_values_rows(
+                np.ascontiguousarray(cont[:, j]), codes, k, windows[j], n_points, curve[j], every
+            )
+            continue
+        known = np.flatnonzero(~np.isnan(cont[:, j]))
         x = np.ascontiguousarray(cont[known, j])
-        loo_values_into(x, codes[known], k, windows[j], n_points, part)
-        for t in range(known.shape[0]):
-            curve[j, known[t]] = part[t]
+        loo_values_rows(x, codes[known], k, windows[j], n_points, curve[j], known)
     v_max = 0
     for j in range(n_nom):
         v_max = max(v_max, n_values[j])
@@ -462,12 +507,15 @@ def _nbc_loo_kernel(
     prior = np.empty((k, k))
     denom = np.empty((k, k))
     present = np.empty((k, k), dtype=np.bool_)
+    n_present = np.zeros(k, dtype=np.int64)
     for own in range(k):
         for c in range(k):
             reduced = counts[c] - (1.0 if c == own else 0.0)
             prior[own, c] = reduced / (n - 1)
             denom[own, c] = prior[own, c] if prior[own, c] > 0 else 1.0
             present[own, c] = reduced > 0
+            if present[own, c]:
+                n_present[own] += 1
     ratio = np.empty((n_nom, v_max, k, k))
     has = np.zeros((n_nom, v_max, k), dtype=np.bool_)
     factor = np.empty(k)
@@ -484,7 +532,6 @@ def _nbc_loo_kernel(
                 for c in range(k):
                     factor[c] = factor[c] / size
                     ratio[j, code, own, c] = factor[c] / denom[own, c]
-    out = np.empty((n, k))
     product = np.empty(k)
     for r in range(n):
         own = codes[r]
@@ -492,12 +539,26 @@ def _nbc_loo_kernel(
             product[c] = prior[own, c]
         for j in range(n_cont):
             if not np.isnan(curve[j, r, 0]):
-                _times_factor(product, curve[j, r], denom[own])
+                for c in range(k):
+                    product[c] = product[c] * (curve[j, r, c] / denom[own, c])
         for j in range(n_nom):
             code = nom[r, j]
             if code < 0 or not has[j, code, own]:
                 continue  # missing (no factor), or the value's only example is row r
             for c in range(k):
                 product[c] = product[c] * ratio[j, code, own, c]
-        _posterior_into(product, present[own], out[r])
-    return out
+        # _posterior_into, for every class or the own class only
+        total = 0.0
+        for c in range(k):
+            total += product[c]
+        m = n_present[own]
+        for c in range(k):
+            if own_only and c != own:
+                continue
+            if m == 1:
+                value = 1.0 if present[own, c] else 0.0
+            elif total == 0.0:
+                value = (1.0 if present[own, c] else 0.0) / m
+            else:
+                value = product[c] / total
+            out[r, 0 if own_only else c] = value

@@ -765,6 +765,22 @@ def loo_values_into(
 ) -> None:
     """:func:`loo_curve_values` into ``out`` (n, n_classes), rows in the order of ``x``;
     ``k`` is the window size for n - 1 examples."""
+    loo_values_rows(x, y, n_classes, k, n_points, out, np.arange(x.shape[0]))
+
+
+@numba.njit(cache=True)
+def loo_values_rows(
+    x: np.ndarray,
+    y: np.ndarray,
+    n_classes: int,
+    k: int,
+    n_points: int,
+    out: np.ndarray,
+    rows: np.ndarray,
+) -> None:
+    """:func:`loo_values_into` with example i's values into ``out[rows[i]]`` (nbc's
+    leave-one-out writes a column's known rows into its table of every row), element
+    by element: :func:`_interpolate_into`'s operations, without a view per row."""
     n = x.shape[0]
     order, xs, ys = _stable_sort(x, y)
     distinct, counts = _distinct(xs)
@@ -774,8 +790,18 @@ def loo_values_into(
     v2 = np.empty((n, n_classes))
     _loo_kernel(xs, ys, n_classes, distinct, counts, k, n_points, x1, x2, v1, v2)
     for s in range(n):
+        dst = rows[order[s]]
         if s > 0 and xs[s] == xs[s - 1] and ys[s] == ys[s - 1]:
-            out[order[s]] = out[order[s - 1]]
+            prev = rows[order[s - 1]]
+            for c in range(n_classes):
+                out[dst, c] = out[prev, c]
             continue
         x_eff = x1[s] if x1[s] == x2[s] else xs[s]
-        _interpolate_into(x_eff, x1[s], x2[s], v1[s], v2[s], out[order[s]])
+        if x_eff == x1[s]:
+            for c in range(n_classes):
+                out[dst, c] = v1[s, c]
+            continue
+        span = x2[s] - x1[s]
+        frac = x_eff - x1[s]
+        for c in range(n_classes):
+            out[dst, c] = v1[s, c] + frac * (v2[s, c] - v1[s, c]) / span

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ermtrace.learners.nbc.core import _curve_or_nan, _nbc_loo_kernel, _nominal_and_posterior
+from ermtrace.learners.nbc.core import _curve_or_nan, _nbc_loo_own_kernel, _nominal_and_posterior
 
 
 @numba.njit(cache=True)
@@ -82,9 +82,9 @@ def loo_own_many(
                 sub_cont[r, j] = cont[rows[r], j]
             for j in range(n_nom):
                 sub_nom[r, j] = nom[rows[r], j]
-        proba = _nbc_loo_kernel(sub_cont, sub_nom, local, k, n_values, windows[s], n_points)
+        own = _nbc_loo_own_kernel(sub_cont, sub_nom, local, k, n_values, windows[s], n_points)
         for r in range(n):
-            out[lo + r] = proba[r, local[r]]
+            out[lo + r] = own[r]
     return out
 
 
