@@ -44,11 +44,22 @@ POINTS = reproduction_table.POINTS
 # --------------------------------------------------------------------------- data
 
 
+RUN_FILES = ("timing.tsv", "version.txt")
+"""The run folder's files copied beside the sweeps."""
+
+
 def copy_data(run: Path, data: Path) -> None:
-    """Each sweep's curves, per-repetition CA (gzip) and a small summary, plus timing."""
-    if data.exists():
-        shutil.rmtree(data)
-    data.mkdir(parents=True)
+    """Each sweep's curves, per-repetition CA (gzip) and a small summary, plus timing.
+
+    What an earlier copy made (the sweep folders, the run's files) is removed first, so a
+    sweep this run lacks does not stay; other files kept there (docs/strategies.md's
+    ``split-evidence-4B8R.md``, made by scripts/split_evidence.py) are left alone."""
+    data.mkdir(parents=True, exist_ok=True)
+    for old in data.iterdir():
+        if old.is_dir():
+            shutil.rmtree(old)
+        elif old.name in RUN_FILES or old.match("merge-rate-*.md"):
+            old.unlink()
     for folder in reproduction_table.sweep_folders([run]):
         dest = data / folder.name
         dest.mkdir()
@@ -73,7 +84,7 @@ def copy_data(run: Path, data: Path) -> None:
             ],
         }
         (dest / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
-    for name in ("timing.tsv", "version.txt"):
+    for name in RUN_FILES:
         if (run / name).is_file():
             shutil.copyfile(run / name, data / name)
     for table in sorted(run.glob("merge-rate-*.md")):  # scripts/merge_rate.py's tables
