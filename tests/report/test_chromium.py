@@ -97,7 +97,7 @@ def test_real_analysis_report_opens(tmp_path: Path) -> None:
 @pytest.mark.long
 @pytest.mark.skipif(
     not os.environ.get("ERMTRACE_HOURS_TESTS"),
-    reason="about 2 CPU hours (4B8R, 1,600 actions, 320 slices), too long for CI's "
+    reason="about 2 CPU hours, 1 h on two cores (4B8R, 1,600 actions, 320 slices), too long for CI's "
     "30 minutes: run with ERMTRACE_HOURS_TESTS=1",
 )
 def test_a_long_run_writes_a_small_folder_whose_page_opens(tmp_path: Path) -> None:
@@ -109,7 +109,8 @@ def test_a_long_run_writes_a_small_folder_whose_page_opens(tmp_path: Path) -> No
 
     log = tmp_path / "4b8r.mcap"
     assert simgen(["--scenario", "4B8R", "--actions", "1600", "--seed", "0", "-o", str(log)]) == 0
-    out = ermtrace.analyze(log, learner="nbc").write(tmp_path / "rep")
+    # two workers: the same records as one (tests/engine/test_search.py), half the wall
+    out = ermtrace.analyze(log, learner="nbc", jobs=2).write(tmp_path / "rep")
     sizes = {p.name: p.stat().st_size for p in out.iterdir()}
     assert sum(sizes.values()) <= 20_000_000, sizes
     assert ermtrace.Analysis.read(out).document["pairs"]["rows"] > 20_000  # ~100 a slice
