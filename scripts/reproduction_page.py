@@ -480,12 +480,23 @@ def claims(page: Page) -> None:
         s = "4B8R-svm"
         last = data.last(s)
         gaps = {k: paired(data, s, k, "NoMerging", last)[0] for k in ("ERM", "Oracle")}
+        # the paper's other half of the claim, described but not judged: NoMerging
+        # "only catching up with the MergeAll strategy after 90 actions"
+        at = [a for a in sorted(set(data.curves(s)["actions"])) if 90 <= a < last][:1]
+        catch_up = (
+            f"; MergeAll − NoMerging {page.pair(s, 'MergeAll', 'NoMerging', at[0])} at {at[0]}, "
+            f"{page.pair(s, 'MergeAll', 'NoMerging', last)} at {last} (the paper: NoMerging "
+            "catches up with MergeAll only after 90 actions)"
+            if at
+            else ""
+        )
         row(
             "4",
             "SVM: NoMerging far behind (more than 0.1 below ERM and Oracle after 100 actions)",
             "ERM − NoMerging and Oracle − NoMerging above 0.1 at the end",
             f"at {last}: ERM − NoMerging {page.pair(s, 'ERM', 'NoMerging', last)}, Oracle − NoMerging "
-            f"{page.pair(s, 'Oracle', 'NoMerging', last)}; NoMerging {page.ca(s, 'NoMerging', last)}",
+            f"{page.pair(s, 'Oracle', 'NoMerging', last)}; NoMerging {page.ca(s, 'NoMerging', last)}"
+            + catch_up,
             yn(min(gaps.values()) > 0.1, min(gaps.values()) > 0),
         )
     split_sweeps = [s for s in data.sweeps() if "Split" in set(data.curves(s)["strategy"])]
