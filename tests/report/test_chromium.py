@@ -95,15 +95,11 @@ def test_real_analysis_report_opens(tmp_path: Path) -> None:
 
 
 @pytest.mark.long
-@pytest.mark.skipif(
-    not os.environ.get("ERMTRACE_HOURS_TESTS"),
-    reason="about 2 CPU hours, 1 h on two cores (4B8R, 1,600 actions, 320 slices), too long for CI's "
-    "30 minutes: run with ERMTRACE_HOURS_TESTS=1",
-)
 def test_a_long_run_writes_a_small_folder_whose_page_opens(tmp_path: Path) -> None:
     """Issue 23: 4B8R, 1,600 actions, the default slices (every 5 actions): the report
     folder stays within 20 MB (about 35 MB when report.json and report.html held every
-    evaluated pair) and the page renders in Chromium."""
+    evaluated pair) and the page renders in Chromium. About 4 minutes on two cores
+    (8.5 MB written, docs/engine.md)."""
     import ermtrace
     from simgen.cli import main as simgen
 
