@@ -5,8 +5,9 @@
 cluster at SCHEDULER when given; with ``pair_table=$ERMTRACE_BENCH_PAIR_TABLE`` when
 that is set), writes the report folder to OUT and prints one JSON
 line: wall and CPU seconds (analysis, write), this process's peak RSS and the peak of
-the sum over it, its worker processes and ``$ERMTRACE_BENCH_WATCH``'s (and their CPU
-seconds: worker processes are not waited for, so ``RUSAGE_CHILDREN`` misses them), the report
+the sum over it, its worker processes and ``$ERMTRACE_BENCH_WATCH``'s and their
+descendants (and their CPU seconds, the watched ones' from the start of the run:
+worker processes are not waited for, so ``RUSAGE_CHILDREN`` misses them), the report
 folder's size, and digests of the groups, the learning curves and every ERM record
 (its ``to_dict()``), a digest of every evaluated pair's numbers in one form for both
 versions (``pairs_digest``: from the records' evaluations before issue 23, from
@@ -64,21 +65,36 @@ class TreeMemory:
         self._me = psutil.Process()
         watch = os.environ.get("ERMTRACE_BENCH_WATCH", "")
         self._others = [psutil.Process(int(p)) for p in watch.split(",") if p]
+        # a `dask worker` is a nanny whose child does the work: count the children, and
+        # only the CPU they spend from now on (not their start-up before this run)
+        self._before = {p.pid: sum(p.cpu_times()[:2]) for p in self._watched()}
         self._done = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
+
+    def _watched(self) -> list[Any]:
+        """The watched processes and their descendants, as they are now."""
+        import contextlib
+
+        import psutil
+
+        found = []
+        for p in self._others:
+            with contextlib.suppress(psutil.Error):
+                found += [p, *p.children(recursive=True)]
+        return found
 
     def _sample(self) -> tuple[int, int]:
         import psutil
 
         total = shared = 0
-        for p in [self._me, *self._me.children(recursive=True), *self._others]:
+        for p in [self._me, *self._me.children(recursive=True), *self._watched()]:
             try:
                 memory = p.memory_full_info()
                 total += memory.rss
                 shared += memory.pss
                 times = p.cpu_times()
-                self._cpu[p.pid] = times.user + times.system
+                self._cpu[p.pid] = times.user + times.system - self._before.get(p.pid, 0.0)
             except psutil.Error:
                 pass
         return total, shared

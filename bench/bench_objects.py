@@ -26,7 +26,8 @@ that groups, curves and every ERM record are identical in 1-3 (every pair too in
 missing) with this interpreter and ``PYTHONPATH`` set to it.
 
 Run: ``.venv/bin/python -m bench objects [--quick] [--size=KxA] [--jobs2-only]
-[--fresh-baseline] [--large] [--baseline=COMMIT] [--wait-baseline]``: ``--size=120x100``
+[--fresh-baseline] [--large] [--baseline=COMMIT] [--wait-baseline] [--dask-only]``:
+``--dask-only`` measures 1 (in the full form) and 2 only, with no baseline; ``--size=120x100``
 another log of ``bench/_scale.py`` (K objects x A actions); ``--jobs2-only`` measures
 1 and 4 only (this checkout's Dask and ``--jobs 1`` runs skipped, as when comparing
 steps of a change); ``--fresh-baseline`` measures the baseline in this run even when
@@ -194,6 +195,22 @@ def baseline_answer(
     return answer
 
 
+def dask_only(log: Path, tmp: Path, k: int) -> None:
+    """``--dask-only``: this checkout on the local Dask cluster against ``--jobs 2``
+    (both writing every number exactly), every record and pair asserted identical."""
+    two = run(REPO, log, tmp / "two", 2, k)
+    print(_line("this checkout, --jobs 2", two), flush=True)
+    cluster = DaskCluster(2)
+    try:
+        on_dask = run(REPO, log, tmp / "dask", 1, k, cluster.address, cluster.pids)
+    finally:
+        cluster.close()
+    print(_line("this checkout, Dask (2)", on_dask), flush=True)
+    for what in ("groups", "curves", "records", "pairs"):
+        assert on_dask[f"{what}_digest"] == two[f"{what}_digest"], f"Dask: {what} differ"
+    print("   Dask and --jobs 2: groups, curves, every ERM record and every pair identical")
+
+
 def main(quick: bool = False) -> None:
     from bench._scale import write_csv
 
@@ -215,6 +232,9 @@ def main(quick: bool = False) -> None:
         warm = write_csv(tmp / "warm.csv", 20, 20)
         run(REPO, warm, tmp / "warm", 2, k)  # numba's on-disk cache for this checkout
         jobs2_only = "--jobs2-only" in argv
+        if "--dask-only" in argv:
+            dask_only(log, tmp, k)
+            return
         form = "" if jobs2_only else "compact"  # --jobs2-only: its pairs compared exactly
         two = run(REPO, log, tmp / "two", 2, k, pair_table=form)
         print(_line(f"this checkout, --jobs 2{' --pair-table compact' if form else ''}", two))

@@ -150,7 +150,8 @@ def main() -> None:
              "-k", str(args.runs), "--actions", str(max(actions)), "-o", str(base)],
             check=True, stdout=subprocess.DEVNULL,
         )  # fmt: skip
-        logs = sorted(str(p) for p in Path(tmp).glob("run-*.mcap"))
+        # simgen numbers its logs only when it writes more than one
+        logs = sorted(str(p) for p in Path(tmp).glob("run-*.mcap")) or [str(base)]
         with ProcessPoolExecutor(args.jobs) as pool:
             runs = list(pool.map(one_run, logs, [learners] * len(logs), [actions] * len(logs)))
     rows = [r for run in runs for r in run]
