@@ -53,7 +53,7 @@ def copy_data(run: Path, data: Path) -> None:
 
     What an earlier copy made (the sweep folders, the run's files) is removed first, so a
     sweep this run lacks does not stay; other files kept there (docs/strategies.md's
-    ``split-evidence-4B8R.md``, made by scripts/split_evidence.py) are left alone."""
+    ``split-evidence-*.md``, made by scripts/split_evidence.py) are left alone."""
     data.mkdir(parents=True, exist_ok=True)
     for old in data.iterdir():
         if old.is_dir():
