@@ -28,14 +28,15 @@ from ermtrace.errors import InputError
 from ermtrace.relation import DIST, Relation, as_relation
 from ermtrace.report.schema import PAIR_TABLE_FORMS, TOP_REJECTED
 
-MAX_OBJECTS = 300
+MAX_OBJECTS = 400
 """Default limit on the objects entering ERM's (or Split's) pair search: those with at
 least n examples at the last slice. Above it the analysis is refused before it starts,
 saying how long it would take (``max_objects`` / ``--max-objects`` raise it). Chosen
-from measurements (docs/engine.md, "Cost of the pair search"): the most objects whose
-default analysis of 100 actions (20 slices, nbc) takes about a quarter of an hour of
-CPU on this project's machine, 952 s at 300; the cost grows with the square of the
-objects (about 25 min at 400, 39 min at 500, hours at 1,000)."""
+from measurements (docs/engine.md, "Why 400"): the most objects whose default analysis
+of 100 actions (20 slices, nbc, ``--jobs 2``) the cost model, fitted to whole runs,
+puts at about a quarter of an hour of CPU on this project's machine (954 s at 400;
+530 s measured at 300); the cost grows with the square of the objects (about 25 min
+at 500, 36 min at 600; 1,000 objects x 50 actions took 33 min of CPU)."""
 
 COMMANDS = frozenset({"analyze", "compare", "sweep"})
 
@@ -253,7 +254,7 @@ class AnalysisConfig:
     )
     max_objects: int | None = option(
         MAX_OBJECTS,
-        help="Refuse to run ERM's pair search over more than K objects with at least n examples (default 300: about 16 min of CPU for 100 actions with nbc; the cost grows with the square of the objects, and the refusal says how long the run would take; see docs/engine.md).",
+        help="Refuse to run ERM's pair search over more than K objects with at least n examples (default 400: about 16 min of CPU for 100 actions with nbc; the cost grows with the square of the objects, and the refusal says how long the run would take; see docs/engine.md).",
         flags=("--max-objects",),
         low=2,
         metavar="K",

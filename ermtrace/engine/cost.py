@@ -36,12 +36,14 @@ class PairCost:
 
 
 PAIR_COSTS: dict[str, PairCost] = {
-    "nbc": PairCost(per_pair=1.83e-4, per_example=2.68e-6),
+    "nbc": PairCost(per_pair=2.72e-8, per_example=2.85e-6),
     "c45": PairCost(per_pair=8.1e-5, per_example=2.32e-5),
 }
-"""Measured on the shared 2-core machine (docs/engine.md: nbc by ``python -m bench cost``,
-c45 from the k = 300 slices timed there). Other learners are costed as nbc, and the
-refusal names whose speed it used."""
+"""Measured on the shared 2-core machine (docs/engine.md: nbc by ``python -m bench cost
+--whole``, fitted to whole ``--jobs 2`` analyses of 100, 200 and 300 objects, so the
+workers' round trips and the other strategies are in ``per_example``; c45 from the k =
+300 slices timed there). Other learners are costed as nbc, and the refusal names whose
+speed it used."""
 
 FALLBACK = "nbc"
 

@@ -102,7 +102,7 @@ def test_pair_search_over_too_many_objects_is_refused() -> None:
 def test_pipeline_default_is_the_documented_limit() -> None:
     from ermtrace.config import MAX_OBJECTS, AnalysisConfig
 
-    assert AnalysisConfig().max_objects == MAX_OBJECTS == 300
+    assert AnalysisConfig().max_objects == MAX_OBJECTS == 400
     with pytest.raises(InputError, match="max_objects"):
         AnalysisConfig(max_objects=1)
 
