@@ -195,17 +195,23 @@ def baseline_answer(
     return answer
 
 
-def dask_only(log: Path, tmp: Path, k: int) -> None:
-    """``--dask-only``: this checkout on the local Dask cluster against ``--jobs 2``
-    (both writing every number exactly), every record and pair asserted identical."""
-    two = run(REPO, log, tmp / "two", 2, k)
-    print(_line("this checkout, --jobs 2", two), flush=True)
+def on_local_dask(log: Path, tmp: Path, k: int) -> dict[str, Any]:
+    """This checkout's analysis on a local Dask cluster of two workers, started for it."""
     cluster = DaskCluster(2)
     try:
         on_dask = run(REPO, log, tmp / "dask", 1, k, cluster.address, cluster.pids)
     finally:
         cluster.close()
     print(_line("this checkout, Dask (2)", on_dask), flush=True)
+    return on_dask
+
+
+def dask_only(log: Path, tmp: Path, k: int) -> None:
+    """``--dask-only``: this checkout on the local Dask cluster against ``--jobs 2``
+    (both writing every number exactly), every record and pair asserted identical."""
+    two = run(REPO, log, tmp / "two", 2, k)
+    print(_line("this checkout, --jobs 2", two), flush=True)
+    on_dask = on_local_dask(log, tmp, k)
     for what in ("groups", "curves", "records", "pairs"):
         assert on_dask[f"{what}_digest"] == two[f"{what}_digest"], f"Dask: {what} differ"
     print("   Dask and --jobs 2: groups, curves, every ERM record and every pair identical")
@@ -240,12 +246,7 @@ def main(quick: bool = False) -> None:
         print(_line(f"this checkout, --jobs 2{' --pair-table compact' if form else ''}", two))
         exact = two  # the run whose pairs.parquet holds every number exactly
         if not jobs2_only:
-            cluster = DaskCluster(2)
-            try:
-                on_dask = run(REPO, log, tmp / "dask", 1, k, cluster.address, cluster.pids)
-            finally:
-                cluster.close()
-            print(_line("this checkout, Dask (2)", on_dask), flush=True)
+            on_dask = on_local_dask(log, tmp, k)
             one = run(REPO, log, tmp / "one", 1, k)
             print(_line("this checkout, --jobs 1", one), flush=True)
             for name, r in (("Dask", on_dask), ("--jobs 2", two)):
