@@ -1,8 +1,9 @@
 """The paper's SVM ("svm"): libsvm C-SVC with Orange 2's preprocessing and Platt scaling.
 
 Laid out as c45 and nbc are: ``core`` (Orange's preprocessing and libsvm's ``-b 1``
-probability procedure on arrays, without scikit-learn) and ``estimator``
-(``PaperSVM``, the scikit-learn estimator that trains libsvm through ``sklearn.svm.SVC``).
+probability procedure on arrays, without scikit-learn), ``libsvm`` (``CSVC``:
+scikit-learn's libsvm binding called as ``sklearn.svm.SVC`` calls it, without its
+per-call validation) and ``estimator`` (``PaperSVM``, the scikit-learn estimator).
 It has no compiled kernels of its own: libsvm is the kernel. Names are imported on
 first access.
 """

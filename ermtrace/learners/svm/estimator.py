@@ -6,7 +6,10 @@ coef0 1 and gamma 1/k (k = input columns after nominal expansion); continuous co
 scaled to [0, 1] by the training min and max (zero span counts as 1; test values are
 not clipped); a nominal attribute with more than two values becomes one 0/1 column per
 value, a binary (or single-valued) one a single 0/1 column. libsvm is scikit-learn's
-(``sklearn.svm.SVC``, eps 1e-3, shrinking on).
+(``sklearn.svm.SVC``, eps 1e-3, shrinking on), called through
+:class:`ermtrace.learners.svm.libsvm.CSVC`, which makes ``SVC``'s own libsvm calls
+without its input validation (the same model bit for bit, several times faster on
+ERM's small learning sets).
 
 Probabilities follow libsvm's own ``-b 1`` procedure, reimplemented here on top of
 ``SVC`` because ``SVC(probability=True)`` is deprecated in scikit-learn 1.9 and
@@ -38,7 +41,6 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 import sklearn
 from sklearn.base import BaseEstimator, ClassifierMixin, clone
-from sklearn.svm import SVC
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
@@ -58,6 +60,7 @@ from ermtrace.learners.svm.core import (
     sigmoid_predict,
     sigmoid_train,
 )
+from ermtrace.learners.svm.libsvm import CSVC
 
 
 def _no_checks() -> Any:
@@ -125,8 +128,10 @@ class PaperSVM(TablePredictions, ClassifierMixin, BaseEstimator):
 
     # -- fitting -----------------------------------------------------------------
 
-    def _svc(self) -> SVC:
-        return SVC(
+    def _svc(self) -> CSVC:
+        """libsvm's C-SVC as ``SVC(kernel="poly", decision_function_shape="ovo")`` with
+        these parameters would train it."""
+        return CSVC(
             C=float(self.C),
             kernel="poly",
             degree=int(self.degree),
@@ -135,7 +140,6 @@ class PaperSVM(TablePredictions, ClassifierMixin, BaseEstimator):
             tol=float(self.tol),
             shrinking=bool(self.shrinking),
             cache_size=float(self.cache_size),
-            decision_function_shape="ovo",
         )
 
     def fit(self, X: Any, y: Any) -> PaperSVM:
