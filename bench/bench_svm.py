@@ -45,17 +45,7 @@ def through_svc() -> Iterator[None]:
     fast = PaperSVM._svc
 
     def svc(self: PaperSVM) -> SVC:
-        return SVC(
-            C=float(self.C),
-            kernel="poly",
-            degree=int(self.degree),
-            gamma=self.gamma_,
-            coef0=float(self.coef0),
-            tol=float(self.tol),
-            shrinking=bool(self.shrinking),
-            cache_size=float(self.cache_size),
-            decision_function_shape="ovo",
-        )
+        return SVC(decision_function_shape="ovo", **self._svc_params())
 
     PaperSVM._svc = svc  # type: ignore[method-assign]
     try:

@@ -87,14 +87,7 @@ def _on_svc(monkeypatch: pytest.MonkeyPatch) -> None:
     """PaperSVM trained through scikit-learn's SVC, as before CSVC."""
 
     def through_svc(self: PaperSVM) -> SVC:
-        return svc(self.gamma_).set_params(
-            C=float(self.C),
-            degree=int(self.degree),
-            coef0=float(self.coef0),
-            tol=float(self.tol),
-            shrinking=bool(self.shrinking),
-            cache_size=float(self.cache_size),
-        )
+        return SVC(decision_function_shape="ovo", **self._svc_params())
 
     monkeypatch.setattr(PaperSVM, "_svc", through_svc)
 

@@ -128,10 +128,9 @@ class PaperSVM(TablePredictions, ClassifierMixin, BaseEstimator):
 
     # -- fitting -----------------------------------------------------------------
 
-    def _svc(self) -> CSVC:
-        """libsvm's C-SVC as ``SVC(kernel="poly", decision_function_shape="ovo")`` with
-        these parameters would train it."""
-        return CSVC(
+    def _svc_params(self) -> dict[str, Any]:
+        """The C-SVC's parameters, as ``CSVC`` and ``sklearn.svm.SVC`` both take them."""
+        return dict(
             C=float(self.C),
             kernel="poly",
             degree=int(self.degree),
@@ -141,6 +140,11 @@ class PaperSVM(TablePredictions, ClassifierMixin, BaseEstimator):
             shrinking=bool(self.shrinking),
             cache_size=float(self.cache_size),
         )
+
+    def _svc(self) -> CSVC:
+        """libsvm's C-SVC as ``SVC(**self._svc_params(), decision_function_shape="ovo")``
+        would train it."""
+        return CSVC(**self._svc_params())
 
     def fit(self, X: Any, y: Any) -> PaperSVM:
         """Fit on a DataFrame (numeric columns continuous, others nominal) or numeric array."""
