@@ -71,7 +71,7 @@ class CSVC:
         (
             self.support_,
             self.support_vectors_,
-            self._n_support,
+            self.n_support_,
             dual_coef,
             intercept,
             self._prob_a,
@@ -109,11 +109,6 @@ class CSVC:
         self.intercept_ = -intercept if binary else intercept.copy()
         return self
 
-    @property
-    def n_support_(self) -> np.ndarray:
-        """Support vectors per class."""
-        return self._n_support
-
     def decision_function(self, X: np.ndarray) -> np.ndarray:
         """One-vs-one decision values, ``SVC``'s: for two classes a 1-d array whose
         positive sign favours ``classes_[1]``, else (n, n_pairs)."""
@@ -121,7 +116,7 @@ class CSVC:
             np.ascontiguousarray(X, dtype=np.float64),
             self.support_,
             self.support_vectors_,
-            self._n_support,
+            self.n_support_,
             self._dual_coef,
             self._intercept,
             self._prob_a,
