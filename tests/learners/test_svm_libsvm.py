@@ -1,21 +1,25 @@
 """CSVC (scikit-learn's libsvm binding called directly) equals sklearn.svm.SVC bit for
 bit: the fitted model, its decision values, and numpy's global generator afterwards;
-and PaperSVM on CSVC equals PaperSVM on SVC, fits, probabilities and leave-one-out."""
+and PaperSVM on CSVC equals PaperSVM on SVC, fits, probabilities and leave-one-out.
+CSVC's iteration bound (libsvm's own, where SVC has none) stops where SVC's max_iter does."""
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from sklearn.base import clone
+from sklearn.exceptions import ConvergenceWarning
 from sklearn.svm import SVC
 
 from ermtrace.learners._tabular import infer_schema
 from ermtrace.learners.encoded import EncodedData
 from ermtrace.learners.svm import PaperSVM
-from ermtrace.learners.svm.libsvm import CSVC
+from ermtrace.learners.svm.libsvm import CSVC, libsvm_max_iter
 
 from .test_svm import robot
 
@@ -35,6 +39,7 @@ def assert_same_model(direct: CSVC, ref: SVC, test: np.ndarray) -> None:
     assert np.array_equal(direct.n_support_, ref.n_support_)
     assert np.array_equal(direct.dual_coef_, ref.dual_coef_)
     assert np.array_equal(direct.intercept_, ref.intercept_)
+    assert np.array_equal(direct.n_iter_, ref.n_iter_)
     got, want = direct.decision_function(test), ref.decision_function(test)
     assert got.shape == want.shape and np.array_equal(got, want)
 
@@ -126,3 +131,43 @@ def test_paper_svm_with_unsorted_codes_and_an_absent_class(monkeypatch: pytest.M
         _on_svc(m)
         want = PaperSVM().fit_encoded(data, codes, 3).predict_proba_encoded(data)
     assert np.array_equal(got, want) and np.all(got[:, 1] == 0.0)
+
+
+def test_libsvm_max_iter_is_the_reference_libsvms_bound() -> None:
+    assert libsvm_max_iter(0) == libsvm_max_iter(243) == 10_000_000
+    assert libsvm_max_iter(100_000) == 10_000_000
+    assert libsvm_max_iter(100_001) == 10_000_100
+    assert libsvm_max_iter(2**31 // 100 + 1) == 2**31 - 1
+
+
+@pytest.mark.parametrize("max_iter", [1, 3, 20])
+def test_a_bound_reached_warns_and_stops_where_svc_stops(max_iter: int) -> None:
+    rng = np.random.default_rng(11)
+    Z, y = rng.random((50, 4)), rng.integers(0, 2, 50)
+    test = rng.random((9, 4))
+    with pytest.warns(ConvergenceWarning):
+        ref = svc(0.25).set_params(max_iter=max_iter).fit(Z, y)
+    with pytest.warns(ConvergenceWarning, match=f"bound of {max_iter} iterations on 50 rows"):
+        direct = CSVC(gamma=0.25, max_iter=max_iter, **PARAMS).fit(Z, y)
+    assert_same_model(direct, ref, test)
+
+
+def test_the_default_bound_changes_nothing_that_converges_and_minus_one_is_unbounded() -> None:
+    rng = np.random.default_rng(12)
+    Z, y = rng.random((60, 5)), rng.integers(0, 3, 60)
+    ref = svc(0.2).fit(Z, y)  # SVC: max_iter=-1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ConvergenceWarning)
+        for max_iter in (None, -1, 10_000):
+            assert_same_model(CSVC(gamma=0.2, max_iter=max_iter, **PARAMS).fit(Z, y), ref, Z)
+
+
+def test_paper_svm_passes_max_iter_to_every_training() -> None:
+    X, y = robot(30, 6)
+    assert PaperSVM().get_params()["max_iter"] is None
+    assert clone(PaperSVM(max_iter=5)).max_iter == 5
+    with pytest.warns(ConvergenceWarning, match="bound of 1 iterations"):
+        fitted = PaperSVM(max_iter=1).fit(X, y)
+    assert fitted.svc_.max_iter == 1 and np.array_equal(fitted.n_iter_, [1])
+    with pytest.raises(ValueError, match="max_iter"):
+        PaperSVM(max_iter=-2).fit(X, y)

@@ -87,6 +87,11 @@ class PaperSVM(TablePredictions, ClassifierMixin, BaseEstimator):
         libsvm kernel cache in MB (speed only).
     loo : {"exact", "reuse_sv"}, default "exact"
         Leave-one-out method of :meth:`loo_proba`.
+    max_iter : int or None, default None
+        Bound on libsvm's SMO iterations per training: None is the reference libsvm's
+        max(10^7, 100 l) for l rows, -1 none (``SVC``'s default, under which some
+        problems never finish). A training that reaches it warns (``ConvergenceWarning``);
+        ``n_iter_`` holds the full model's iterations per class pair, as ``SVC``'s does.
     """
 
     _parameter_constraints: ClassVar[dict] = {
@@ -100,6 +105,7 @@ class PaperSVM(TablePredictions, ClassifierMixin, BaseEstimator):
         "random_state": [Interval(Integral, 0, None, closed="left"), None],
         "cache_size": [Interval(Real, 0.0, None, closed="neither")],
         "loo": [StrOptions({"exact", "reuse_sv"})],
+        "max_iter": [Interval(Integral, -1, None, closed="left"), None],
     }
 
     def __init__(
@@ -114,6 +120,7 @@ class PaperSVM(TablePredictions, ClassifierMixin, BaseEstimator):
         random_state: int | None = 0,
         cache_size: float = 200.0,
         loo: Literal["exact", "reuse_sv"] = "exact",
+        max_iter: int | None = None,
     ) -> None:
         self.C = C
         self.degree = degree
@@ -125,6 +132,7 @@ class PaperSVM(TablePredictions, ClassifierMixin, BaseEstimator):
         self.random_state = random_state
         self.cache_size = cache_size
         self.loo = loo
+        self.max_iter = max_iter
 
     # -- fitting -----------------------------------------------------------------
 
@@ -144,7 +152,7 @@ class PaperSVM(TablePredictions, ClassifierMixin, BaseEstimator):
     def _svc(self) -> CSVC:
         """libsvm's C-SVC as ``SVC(**self._svc_params(), decision_function_shape="ovo")``
         would train it."""
-        return CSVC(**self._svc_params())
+        return CSVC(**self._svc_params(), max_iter=self.max_iter)
 
     def fit(self, X: Any, y: Any) -> PaperSVM:
         """Fit on a DataFrame (numeric columns continuous, others nominal) or numeric array."""
@@ -190,10 +198,12 @@ class PaperSVM(TablePredictions, ClassifierMixin, BaseEstimator):
         self.pairs_: list[tuple[int, int]] = list(combinations(self.present_.tolist(), 2))
         if len(self.present_) < 2:
             self.svc_ = None
+            self.n_iter_ = np.ones(0, dtype=np.int32)
             self.prob_a_ = np.zeros(0)
             self.prob_b_ = np.zeros(0)
             return
         self.svc_ = self._svc().fit(Z, codes)
+        self.n_iter_ = self.svc_.n_iter_
         rng = np.random.default_rng(self.random_state)
         a_list, b_list = [], []
         for ci, cj in self.pairs_:

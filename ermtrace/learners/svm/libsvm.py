@@ -13,6 +13,14 @@ so a scikit-learn release that changes the binding fails the suite, not the
 results). It even draws libsvm's unused seed from numpy's global generator as
 ``SVC(random_state=None)`` does, so that generator's state is unchanged too.
 
+Unlike ``SVC``, whose default ``max_iter=-1`` lets the solver run without end, it
+bounds libsvm's SMO at libsvm's own limit, max(10^7, 100 l) iterations for l rows
+(the reference ``svm.cpp``'s; scikit-learn's copy replaced it by ``max_iter``). Some
+cubic-kernel problems at C = 100 make the unbounded solver cycle for ever (one fit of
+243 rows of the 12x 4B8R ran over 20 minutes without finishing; scikit-learn issues
+#13557 and #30353 report the same); a fit that converges within the bound is the same
+bit for bit either way, and one that reaches it warns, as libsvm does.
+
 Inputs are trusted: C-ordered float64 rows without missing values, and labels of at
 least two classes (``PaperSVM`` guarantees both).
 """
@@ -30,6 +38,15 @@ from sklearn.utils import check_random_state
 _C_SVC = 0
 _SEED_RANGE = np.iinfo("i").max
 _NO_WEIGHTS = np.empty(0, dtype=np.float64)
+#: libsvm's iteration limit: ``max(10000000, l > INT_MAX / 100 ? INT_MAX : 100 * l)``.
+_LIBSVM_MIN_ITER = 10_000_000
+_INT_MAX = np.iinfo(np.int32).max
+
+
+def libsvm_max_iter(n_rows: int) -> int:
+    """The reference libsvm's bound on SMO iterations for ``n_rows`` training rows."""
+    return max(_LIBSVM_MIN_ITER, _INT_MAX if n_rows > _INT_MAX // 100 else 100 * n_rows)
+
 
 _libsvm.set_verbosity_wrap(0)
 
@@ -39,7 +56,9 @@ class CSVC:
 
     The fitted attributes scikit-learn's ``SVC`` exposes and ``PaperSVM`` reads:
     ``classes_``, ``support_``, ``support_vectors_``, ``n_support_``, and
-    ``dual_coef_`` and ``intercept_`` with ``SVC``'s sign for two classes.
+    ``dual_coef_`` and ``intercept_`` with ``SVC``'s sign for two classes, and
+    ``n_iter_``, libsvm's iterations per class pair.
+    ``max_iter`` None is libsvm's bound (:func:`libsvm_max_iter`), -1 no bound.
     """
 
     def __init__(
@@ -52,6 +71,7 @@ class CSVC:
         tol: float,
         shrinking: bool,
         cache_size: float,
+        max_iter: int | None = None,
     ) -> None:
         self.C = C
         self.kernel = kernel
@@ -61,6 +81,7 @@ class CSVC:
         self.tol = tol
         self.shrinking = shrinking
         self.cache_size = cache_size
+        self.max_iter = max_iter
 
     def fit(self, X: np.ndarray, y: np.ndarray) -> CSVC:
         """Train on rows ``X`` and labels ``y`` (any sortable values, two classes or more)."""
@@ -68,6 +89,7 @@ class CSVC:
         classes, codes = np.unique(y, return_inverse=True)
         self.classes_ = classes
         seed = check_random_state(None).randint(_SEED_RANGE)
+        max_iter = libsvm_max_iter(len(X)) if self.max_iter is None else int(self.max_iter)
         (
             self.support_,
             self.support_vectors_,
@@ -77,7 +99,7 @@ class CSVC:
             self._prob_a,
             self._prob_b,
             fit_status,
-            _,
+            self.n_iter_,
         ) = _libsvm.fit(
             X,
             np.asarray(codes.ravel(), dtype=np.float64, order="C"),
@@ -95,11 +117,16 @@ class CSVC:
             coef0=float(self.coef0),
             gamma=float(self.gamma),
             epsilon=0.0,
-            max_iter=-1,
+            max_iter=max_iter,
             random_seed=seed,
         )
-        if fit_status == 1:  # only with a max_iter, as SVC warns
-            warnings.warn("libsvm terminated early", ConvergenceWarning, stacklevel=2)
+        if fit_status == 1:  # the bound reached before the tolerance, as SVC warns
+            warnings.warn(
+                f"libsvm stopped at its bound of {max_iter} iterations on {len(X)} rows "
+                f"before reaching tol={self.tol}",
+                ConvergenceWarning,
+                stacklevel=2,
+            )
         if not (np.isfinite(intercept).all() and np.isfinite(dual_coef).all()):
             raise ValueError("the SVM's dual coefficients or intercepts are not finite")
         self._dual_coef = dual_coef
