@@ -6,6 +6,7 @@ CSVC's iteration bound (libsvm's own, where SVC has none) stops where SVC's max_
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -171,3 +172,28 @@ def test_paper_svm_passes_max_iter_to_every_training() -> None:
     assert fitted.svc_.max_iter == 1 and np.array_equal(fitted.n_iter_, [1])
     with pytest.raises(ValueError, match="max_iter"):
         PaperSVM(max_iter=-2).fit(X, y)
+
+
+CYCLING = Path(__file__).resolve().parents[1] / "fixtures" / "svm" / "cycling_243x5.npz"
+
+
+def _cycling() -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    data = np.load(CYCLING)
+    return data["X"], data["y"], dict(PARAMS, gamma=0.2)
+
+
+def test_the_cycling_problem_does_not_converge_where_others_do() -> None:
+    # every other training of the sweep it came from converged in under 40,000 iterations
+    X, y, params = _cycling()
+    with pytest.warns(ConvergenceWarning, match="bound of 1000000 iterations on 243 rows"):
+        model = CSVC(max_iter=1_000_000, **params).fit(X, y)
+    assert np.array_equal(model.n_iter_, [1_000_000])
+
+
+@pytest.mark.long  # about 5 s of CPU: libsvm's ten million iterations
+def test_the_default_bound_ends_a_training_that_cycles_for_ever() -> None:
+    X, y, params = _cycling()
+    with pytest.warns(ConvergenceWarning, match="bound of 10000000 iterations"):
+        model = CSVC(**params).fit(X, y)
+    assert np.array_equal(model.n_iter_, [libsvm_max_iter(len(X))])
+    assert np.isfinite(model.decision_function(X)).all()
