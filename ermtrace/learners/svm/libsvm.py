@@ -17,7 +17,7 @@ Unlike ``SVC``, whose default ``max_iter=-1`` lets the solver run without end, i
 bounds libsvm's SMO at libsvm's own limit, max(10^7, 100 l) iterations for l rows
 (the reference ``svm.cpp``'s; scikit-learn's copy replaced it by ``max_iter``). Some
 cubic-kernel problems at C = 100 make the unbounded solver cycle for ever (one fit of
-243 rows of the 12x 4B8R ran over 20 minutes without finishing; scikit-learn issues
+243 rows of the 12x 4B8R ran over 45 minutes without finishing; scikit-learn issues
 #13557 and #30353 report the same); a fit that converges within the bound is the same
 bit for bit either way, and one that reaches it warns, as libsvm does.
 
